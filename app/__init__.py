@@ -1,0 +1,1 @@
+"""The application: main window, menus, settings, workers and the command line."""

@@ -1,0 +1,181 @@
+"""Chunked, compressed, lazily read frame storage inside the session file.
+
+Each ping is one compressed chunk (lz4) in the `frames` table, addressed by index, so a
+100,000-frame dive opens by reading only its timestamps, memory stays independent of its
+length, and a live dive appends chunk by chunk. A frame may instead reference an external
+log in place (`source_id` + `ref`), resolved by a reader registered for that source kind.
+"""
+
+from __future__ import annotations
+
+import json
+import threading
+from collections import OrderedDict
+from typing import Callable, Iterable
+
+import lz4.frame
+import numpy as np
+import zlib
+
+from ..sonar.frame import Mounting, PolarFrame, SonarSpec
+from .store import SessionStore
+
+# kind -> resolver(uri, ref, meta) -> intensity array. Registered by core.io readers.
+SourceResolver = Callable[[str, str, dict], np.ndarray]
+_RESOLVERS: dict[str, SourceResolver] = {}
+
+
+def register_source_kind(kind: str, resolver: SourceResolver) -> None:
+    """Let frames stored by reference to an external log of this kind be read back."""
+    _RESOLVERS[kind] = resolver
+
+
+def _encode(a: np.ndarray) -> bytes:
+    return lz4.frame.compress(np.ascontiguousarray(a).tobytes(), compression_level=0)
+
+
+def _decode(codec: str, blob: bytes) -> bytes:
+    if codec == "lz4":
+        return lz4.frame.decompress(blob)
+    if codec == "zlib":
+        return zlib.decompress(blob)
+    if codec == "raw":
+        return bytes(blob)
+    raise ValueError(f"unknown frame codec {codec!r}")
+
+
+class FrameStore:
+    """Sequence-like access to the frames of one session."""
+
+    def __init__(self, store: SessionStore, cache_frames: int = 32):
+        self.store = store
+        self._geoms: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._geom_keys: dict[tuple[bytes, bytes], int] = {}
+        self._sources: dict[int, tuple[str, str, dict]] = {}
+        self._cache: OrderedDict[int, PolarFrame] = OrderedDict()
+        self._cache_size = cache_frames
+        self._lock = threading.Lock()
+        self._t: np.ndarray | None = None
+        self._n = store.count("frames")
+        self.spec = SonarSpec.from_dict(store.get_json("sonar_spec", {}) or {})
+        self.mounting = Mounting.from_dict(store.get_json("mounting", {}) or {})
+
+    # --- description ----------------------------------------------------------------
+    def set_sonar(self, spec: SonarSpec, mounting: Mounting) -> None:
+        self.spec, self.mounting = spec, mounting
+        with self.store.transaction() as c:
+            c.execute("INSERT OR REPLACE INTO meta(key, value) VALUES ('sonar_spec', ?)", (json.dumps(spec.to_dict()),))
+            c.execute("INSERT OR REPLACE INTO meta(key, value) VALUES ('mounting', ?)", (json.dumps(mounting.to_dict()),))
+
+    def __len__(self) -> int:
+        return self._n
+
+    @property
+    def timestamps(self) -> np.ndarray:
+        """int64 ns per frame index (8 bytes a frame; read once, extended on append)."""
+        if self._t is None or self._t.size != self._n:
+            rows = self.store.reader().execute("SELECT t_ns FROM frames ORDER BY idx").fetchall()
+            self._t = np.fromiter((r[0] for r in rows), dtype=np.int64, count=len(rows))
+        return self._t
+
+    def index_at(self, t_ns: int) -> int:
+        """The frame nearest in time to t_ns."""
+        t = self.timestamps
+        if t.size == 0:
+            raise IndexError("session has no frames")
+        i = int(np.clip(np.searchsorted(t, t_ns), 1, t.size - 1)) if t.size > 1 else 0
+        return i - 1 if t.size > 1 and abs(t[i - 1] - t_ns) <= abs(t[i] - t_ns) else i
+
+    # --- writing --------------------------------------------------------------------
+    def _geom_id(self, c, bearings: np.ndarray, ranges: np.ndarray) -> int:
+        key = (np.asarray(bearings, np.float64).tobytes(), np.asarray(ranges, np.float64).tobytes())
+        gid = self._geom_keys.get(key)
+        if gid is None:
+            row = c.execute("SELECT id FROM geometries WHERE bearings=? AND ranges=?", key).fetchone()
+            gid = row[0] if row else c.execute("INSERT INTO geometries(bearings, ranges) VALUES (?, ?)", key).lastrowid
+            self._geom_keys[key] = gid
+        return gid
+
+    def add_source(self, kind: str, uri: str, meta: dict | None = None) -> int:
+        with self.store.transaction() as c:
+            return c.execute("INSERT INTO sources(kind, uri, meta) VALUES (?, ?, ?)",
+                             (kind, uri, json.dumps(meta or {}))).lastrowid
+
+    def append(self, frames: Iterable[PolarFrame], source_id: int | None = None,
+               refs: Iterable[str] | None = None) -> int:
+        """Append frames in one transaction; returns the new frame count.
+
+        With source_id and refs, frames are stored as references (no pixel data copied).
+        """
+        refs_it = iter(refs) if refs is not None else None
+        rows = []
+        with self.store.transaction() as c:
+            idx = self._n
+            for f in frames:
+                gid = self._geom_id(c, f.bearings, f.ranges)
+                if refs_it is not None:
+                    rows.append((idx, f.t_ns, gid, f.intensity.dtype.str, f.n_bins, f.n_beams, "ref", None,
+                                 source_id, next(refs_it)))
+                else:
+                    rows.append((idx, f.t_ns, gid, f.intensity.dtype.str, f.n_bins, f.n_beams, "lz4",
+                                 _encode(f.intensity), None, None))
+                idx += 1
+            c.executemany("INSERT INTO frames(idx, t_ns, geom_id, dtype, n_bins, n_beams, codec, data, source_id, ref)"
+                          " VALUES (?,?,?,?,?,?,?,?,?,?)", rows)
+        self._n += len(rows)
+        if self._t is not None:
+            self._t = np.concatenate([self._t, np.array([r[1] for r in rows], dtype=np.int64)])
+        return self._n
+
+    # --- reading --------------------------------------------------------------------
+    def _geometry(self, gid: int) -> tuple[np.ndarray, np.ndarray]:
+        g = self._geoms.get(gid)
+        if g is None:
+            b, r = self.store.reader().execute("SELECT bearings, ranges FROM geometries WHERE id=?", (gid,)).fetchone()
+            g = (np.frombuffer(b, np.float64).copy(), np.frombuffer(r, np.float64).copy())
+            self._geoms[gid] = g
+        return g
+
+    def _source(self, sid: int) -> tuple[str, str, dict]:
+        s = self._sources.get(sid)
+        if s is None:
+            kind, uri, meta = self.store.reader().execute("SELECT kind, uri, meta FROM sources WHERE id=?", (sid,)).fetchone()
+            s = (kind, uri, json.loads(meta))
+            self._sources[sid] = s
+        return s
+
+    def geometry_id(self, idx: int) -> int:
+        return int(self.store.reader().execute("SELECT geom_id FROM frames WHERE idx=?", (idx,)).fetchone()[0])
+
+    def __getitem__(self, idx: int) -> PolarFrame:
+        if idx < 0:
+            idx += self._n
+        if not 0 <= idx < self._n:
+            raise IndexError(f"frame {idx} out of range (0..{self._n - 1})")
+        with self._lock:
+            f = self._cache.get(idx)
+            if f is not None:
+                self._cache.move_to_end(idx)
+                return f
+        row = self.store.reader().execute(
+            "SELECT t_ns, geom_id, dtype, n_bins, n_beams, codec, data, source_id, ref FROM frames WHERE idx=?", (idx,)
+        ).fetchone()
+        t_ns, gid, dtype, nb, nm, codec, data, sid, ref = row
+        if codec == "ref":
+            kind, uri, meta = self._source(sid)
+            if kind not in _RESOLVERS:
+                from .. import io as _io  # noqa: F401  (readers register their source kinds)
+            a = _RESOLVERS[kind](uri, ref, meta)
+        else:
+            a = np.frombuffer(_decode(codec, data), dtype=np.dtype(dtype)).reshape(nb, nm)
+        b, r = self._geometry(gid)
+        f = PolarFrame(a, b, r, t_ns, self.spec, self.mounting, idx)
+        with self._lock:
+            self._cache[idx] = f
+            while len(self._cache) > self._cache_size:
+                self._cache.popitem(last=False)
+        return f
+
+    def __iter__(self):
+        for i in range(self._n):
+            yield self[i]

@@ -1,0 +1,257 @@
+"""The one Session every panel shares: the single source of truth of the workstation.
+
+Views subscribe to `session.events` (typed psygnal signals) and never poll; all operator edits
+go through `session.commands` (undoable, committed on the spot). Heavy results (segments,
+scores, models) are written by core pipelines through the methods here, which also emit.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from psygnal import Signal, SignalGroup
+
+from ..sonar.frame import Mounting, PolarFrame, SonarSpec
+from ..sonar.nav import NavTrack, Pose
+from .commands import CommandStack
+from .frames import FrameStore
+from .operator_commands import AddClass
+from .store import SessionError, SessionStore, now_ns
+
+DEFAULT_CLASSES = [
+    ("pole", "#2ecc71"), ("boat hull", "#e74c3c"), ("stone", "#1abc9c"),
+    ("fish", "#f1c40f"), ("swimmer", "#3498db"), ("wharf", "#9b59b6"),
+]
+
+
+class SessionEvents(SignalGroup):
+    """Everything a view may want to follow. Arguments are frame indices where one applies."""
+
+    current_frame = Signal(int)
+    frames_appended = Signal(int)          # new frame count
+    nav_changed = Signal()
+    classes_changed = Signal()
+    segments_changed = Signal(int)         # frame (-1: many)
+    segment_labels_changed = Signal(int)
+    frame_labels_changed = Signal(int)
+    scores_changed = Signal(str)           # model name
+    proposals_changed = Signal()
+    features_changed = Signal(int)
+    models_changed = Signal()
+    reconstructions_changed = Signal()
+    cad_changed = Signal()
+    ground_truth_changed = Signal()
+    insonification_changed = Signal()
+
+
+@dataclass(frozen=True)
+class ClassDef:
+    id: int
+    name: str
+    color: str
+
+
+class Session:
+    """A session file opened for work."""
+
+    def __init__(self, store: SessionStore):
+        self.store = store
+        self.events = SessionEvents()
+        self.commands = CommandStack(self)
+        self.frames = FrameStore(store)
+        self._nav: NavTrack | None = None
+        self._current = 0
+
+    # --- lifecycle ------------------------------------------------------------------
+    @classmethod
+    def create(cls, path: str | os.PathLike, spec: SonarSpec | None = None, mounting: Mounting | None = None,
+               name: str | None = None, classes=DEFAULT_CLASSES) -> "Session":
+        s = cls(SessionStore.create(path, name=name))
+        s.frames.set_sonar(spec or SonarSpec(), mounting or Mounting())
+        with s.store.transaction():
+            for n, col in classes:
+                AddClass(n, col).do(s)
+        return s
+
+    @classmethod
+    def open(cls, path: str | os.PathLike) -> "Session":
+        return cls(SessionStore.open(path))
+
+    def close(self) -> None:
+        self.store.close()
+
+    def __enter__(self) -> "Session":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    @property
+    def path(self) -> Path:
+        return self.store.path
+
+    @property
+    def name(self) -> str:
+        return self.store.get_meta("name", self.path.stem) or self.path.stem
+
+    @property
+    def spec(self) -> SonarSpec:
+        return self.frames.spec
+
+    @property
+    def mounting(self) -> Mounting:
+        return self.frames.mounting
+
+    # --- frames and time ----------------------------------------------------------------
+    def __len__(self) -> int:
+        return len(self.frames)
+
+    @property
+    def current_index(self) -> int:
+        return self._current
+
+    @current_index.setter
+    def current_index(self, idx: int) -> None:
+        n = len(self.frames)
+        idx = int(np.clip(idx, 0, max(n - 1, 0)))
+        if idx != self._current:
+            self._current = idx
+            self.events.current_frame.emit(idx)
+
+    def current_frame(self) -> PolarFrame | None:
+        return self.frames[self._current] if len(self.frames) else None
+
+    def append_frames(self, frames, **kw) -> int:
+        n = self.frames.append(frames, **kw)
+        self.events.frames_appended.emit(n)
+        return n
+
+    # --- navigation ----------------------------------------------------------------
+    @property
+    def nav(self) -> NavTrack:
+        if self._nav is None:
+            rows = self.store.reader().execute("SELECT t_ns, x, y, z, roll, pitch, yaw, cov FROM nav ORDER BY t_ns").fetchall()
+            if not rows:
+                self._nav = NavTrack.empty()
+            else:
+                a = np.array([r[:7] for r in rows], dtype=np.float64)
+                covs = [r[7] for r in rows]
+                cov = None
+                if all(c is not None for c in covs):
+                    cov = np.stack([np.frombuffer(c, np.float64).reshape(6, 6) for c in covs])
+                self._nav = NavTrack(np.array([r[0] for r in rows], np.int64), a[:, 1:4], a[:, 4:7], cov)
+        return self._nav
+
+    def set_nav(self, track: NavTrack, table: str = "nav") -> None:
+        """Replace navigation (table='nav') or the simulator's true trajectory (table='nav_truth')."""
+        with self.store.transaction() as c:
+            c.execute(f"DELETE FROM {table}")
+            if table == "nav":
+                cov = track.cov
+                c.executemany("INSERT INTO nav VALUES (?,?,?,?,?,?,?,?)", [
+                    (int(t), *map(float, p), *map(float, r), None if cov is None else cov[i].tobytes())
+                    for i, (t, p, r) in enumerate(zip(track.t_ns, track.xyz, track.rpy))])
+            else:
+                c.executemany(f"INSERT INTO {table} VALUES (?,?,?,?,?,?,?)", [
+                    (int(t), *map(float, p), *map(float, r)) for t, p, r in zip(track.t_ns, track.xyz, track.rpy)])
+        if table == "nav":
+            self._nav = None
+            self.events.nav_changed.emit()
+
+    def nav_truth(self) -> NavTrack:
+        rows = self.store.reader().execute("SELECT * FROM nav_truth ORDER BY t_ns").fetchall()
+        if not rows:
+            return NavTrack.empty()
+        a = np.array(rows, dtype=np.float64)
+        return NavTrack(a[:, 0].astype(np.int64), a[:, 1:4], a[:, 4:7])
+
+    def pose_of_frame(self, idx: int) -> Pose | None:
+        if len(self.nav) == 0:
+            return None
+        return self.nav.pose_at(int(self.frames.timestamps[idx]))
+
+    # --- class vocabulary -------------------------------------------------------------
+    def classes(self) -> list[ClassDef]:
+        rows = self.store.reader().execute("SELECT id, name, color FROM classes ORDER BY ord, id").fetchall()
+        return [ClassDef(*r) for r in rows]
+
+    def class_by_name(self, name: str) -> ClassDef | None:
+        return next((c for c in self.classes() if c.name == name), None)
+
+    # --- labels and results (read side) -------------------------------------------------
+    def frame_labels(self) -> dict[int, bool]:
+        return {int(f): bool(v) for f, v in self.store.reader().execute("SELECT frame_idx, informative FROM frame_labels")}
+
+    def segment_labels(self, frame_idx: int | None = None) -> dict[int, tuple[int, str, float | None]]:
+        q = ("SELECT l.segment_id, l.class_id, l.source, l.confidence FROM segment_labels l"
+             " JOIN segments s ON s.id = l.segment_id")
+        args: tuple = ()
+        if frame_idx is not None:
+            q += " WHERE s.frame_idx=?"
+            args = (frame_idx,)
+        return {r[0]: (r[1], r[2], r[3]) for r in self.store.reader().execute(q, args)}
+
+    def features(self, frame_idx: int) -> list[tuple[int | None, float, float]]:
+        return [tuple(r) for r in self.store.reader().execute(
+            "SELECT feature_id, r, theta FROM features WHERE frame_idx=? ORDER BY id", (frame_idx,))]
+
+    def annotated_frames(self) -> list[int]:
+        return [r[0] for r in self.store.reader().execute("SELECT DISTINCT frame_idx FROM features ORDER BY frame_idx")]
+
+    def scores(self, model: str = "default") -> np.ndarray:
+        """n_info per frame (NaN where not scored)."""
+        out = np.full(len(self.frames), np.nan)
+        for f, v in self.store.reader().execute("SELECT frame_idx, n_info FROM scores WHERE model=?", (model,)):
+            if 0 <= f < out.size:
+                out[f] = v
+        return out
+
+    def set_scores(self, model: str, frame_idx: np.ndarray, n_info: np.ndarray) -> None:
+        with self.store.transaction() as c:
+            c.executemany("INSERT OR REPLACE INTO scores VALUES (?,?,?)",
+                          [(int(i), model, float(v)) for i, v in zip(frame_idx, n_info)])
+        self.events.scores_changed.emit(model)
+
+    def score_models(self) -> list[str]:
+        return [r[0] for r in self.store.reader().execute("SELECT DISTINCT model FROM scores")]
+
+    # --- summary ----------------------------------------------------------------------
+    def summary(self) -> dict:
+        """What `sonardesk info` prints."""
+        t = self.frames.timestamps
+        st = self.store
+        nav = self.nav
+        label_counts: dict[str, int] = {}
+        for name, n in st.reader().execute(
+                "SELECT c.name, COUNT(*) FROM segment_labels l JOIN classes c ON c.id = l.class_id GROUP BY c.name"):
+            label_counts[name] = n
+        fl = dict(st.reader().execute("SELECT informative, COUNT(*) FROM frame_labels GROUP BY informative").fetchall())
+        return {
+            "path": str(self.path),
+            "name": self.name,
+            "schema_version": st.schema_version,
+            "frames": int(t.size),
+            "start_ns": int(t[0]) if t.size else None,
+            "duration_s": float((t[-1] - t[0]) * 1e-9) if t.size > 1 else 0.0,
+            "sonar": self.spec.to_dict(),
+            "mounting": self.mounting.to_dict(),
+            "nav": {"samples": len(nav), "span_s": float((nav.span_ns[1] - nav.span_ns[0]) * 1e-9) if len(nav) else 0.0},
+            "classes": [c.name for c in self.classes()],
+            "segments": st.count("segments"),
+            "segment_labels": label_counts,
+            "frame_labels": {"informative": fl.get(1, 0), "not_informative": fl.get(0, 0)},
+            "features": st.count("features"),
+            "annotated_frames": len(self.annotated_frames()),
+            "scored_frames": st.count("scores"),
+            "proposals": st.count("proposals"),
+            "models": st.count("models"),
+            "ground_truth_frames": st.count("gt_frames"),
+            "sources": [dict(kind=k, uri=u) for k, u in st.reader().execute("SELECT kind, uri FROM sources")],
+        }
+
+
+__all__ = ["ClassDef", "Session", "SessionError", "SessionEvents", "now_ns"]

@@ -1,0 +1,267 @@
+"""The on-disk session: one SQLite file (WAL) holding frames, navigation and all operator work.
+
+Every operator action is committed in its own transaction the moment it is made, so a killed
+process loses at most the action in flight. The schema carries a version; older files are
+migrated forward on open, newer ones are refused with a clear message.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sqlite3
+import threading
+import time
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Iterator
+
+APP_ID = "sonardesk-session"
+SCHEMA_VERSION = 3
+SQLITE_MAGIC = b"SQLite format 3\x00"
+
+
+class SessionError(Exception):
+    """A session file that cannot be used; str() is one line naming the file and the problem."""
+
+    def __init__(self, path: str | os.PathLike, problem: str):
+        self.path = str(path)
+        self.problem = problem
+        super().__init__(f"{self.path}: {problem}")
+
+
+_V1 = """
+CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+CREATE TABLE geometries (id INTEGER PRIMARY KEY, bearings BLOB NOT NULL, ranges BLOB NOT NULL);
+CREATE TABLE sources (id INTEGER PRIMARY KEY, kind TEXT NOT NULL, uri TEXT NOT NULL, meta TEXT NOT NULL DEFAULT '{}');
+CREATE TABLE frames (
+    idx INTEGER PRIMARY KEY, t_ns INTEGER NOT NULL, geom_id INTEGER NOT NULL REFERENCES geometries(id),
+    dtype TEXT NOT NULL, n_bins INTEGER NOT NULL, n_beams INTEGER NOT NULL,
+    codec TEXT NOT NULL, data BLOB, source_id INTEGER REFERENCES sources(id), ref TEXT);
+CREATE INDEX frames_t ON frames(t_ns);
+CREATE TABLE nav (t_ns INTEGER PRIMARY KEY, x REAL, y REAL, z REAL, roll REAL, pitch REAL, yaw REAL, cov BLOB);
+CREATE TABLE classes (id INTEGER PRIMARY KEY, name TEXT NOT NULL UNIQUE, color TEXT NOT NULL, ord INTEGER NOT NULL);
+CREATE TABLE frame_labels (frame_idx INTEGER PRIMARY KEY, informative INTEGER NOT NULL, source TEXT NOT NULL, t_made INTEGER NOT NULL);
+CREATE TABLE segments (
+    id INTEGER PRIMARY KEY, frame_idx INTEGER NOT NULL, run_id INTEGER NOT NULL, bbox TEXT NOT NULL,
+    n_px INTEGER NOT NULL, mask BLOB NOT NULL, features TEXT NOT NULL);
+CREATE INDEX segments_frame ON segments(frame_idx);
+CREATE TABLE segment_labels (segment_id INTEGER PRIMARY KEY REFERENCES segments(id), class_id INTEGER NOT NULL,
+    source TEXT NOT NULL, confidence REAL, t_made INTEGER NOT NULL);
+CREATE TABLE scores (frame_idx INTEGER NOT NULL, model TEXT NOT NULL, n_info REAL NOT NULL, PRIMARY KEY (frame_idx, model));
+CREATE TABLE proposals (id INTEGER PRIMARY KEY, frame_idx INTEGER NOT NULL, t_proposed INTEGER NOT NULL,
+    score REAL, policy TEXT NOT NULL, status TEXT NOT NULL);
+CREATE TABLE features (id INTEGER PRIMARY KEY, frame_idx INTEGER NOT NULL, feature_id INTEGER, r REAL NOT NULL,
+    theta REAL NOT NULL, t_made INTEGER NOT NULL);
+CREATE INDEX features_frame ON features(frame_idx);
+CREATE TABLE models (id INTEGER PRIMARY KEY, kind TEXT NOT NULL, name TEXT NOT NULL, created INTEGER NOT NULL,
+    params TEXT NOT NULL, data_hash TEXT, blob BLOB);
+CREATE TABLE reconstructions (id INTEGER PRIMARY KEY, created INTEGER NOT NULL, params TEXT NOT NULL, result TEXT NOT NULL);
+CREATE TABLE cad_models (id INTEGER PRIMARY KEY, name TEXT NOT NULL UNIQUE, mesh BLOB NOT NULL, meta TEXT NOT NULL DEFAULT '{}');
+CREATE TABLE cad_fits (id INTEGER PRIMARY KEY, cad_id INTEGER NOT NULL, pose TEXT NOT NULL, score REAL, meta TEXT NOT NULL DEFAULT '{}');
+CREATE TABLE gt_frames (frame_idx INTEGER PRIMARY KEY, pose TEXT NOT NULL, informative INTEGER, features TEXT NOT NULL,
+    objects TEXT NOT NULL, mask BLOB);
+CREATE TABLE gt_scene (key TEXT PRIMARY KEY, value BLOB NOT NULL);
+"""
+
+# v2: an event log of operator actions, and the time an operator took per annotated frame.
+_V2 = """
+CREATE TABLE events (id INTEGER PRIMARY KEY, t_ns INTEGER NOT NULL, kind TEXT NOT NULL, payload TEXT NOT NULL);
+ALTER TABLE features ADD COLUMN annotate_ms REAL;
+"""
+
+# v3: the insonification pattern (per sonar geometry) and per-frame navigation truth separated from nav.
+_V3 = """
+CREATE TABLE insonification (geom_id INTEGER PRIMARY KEY, n_frames INTEGER NOT NULL, dtype TEXT NOT NULL,
+    shape TEXT NOT NULL, data BLOB NOT NULL);
+CREATE TABLE nav_truth (t_ns INTEGER PRIMARY KEY, x REAL, y REAL, z REAL, roll REAL, pitch REAL, yaw REAL);
+"""
+
+MIGRATIONS: dict[int, str] = {1: _V1, 2: _V2, 3: _V3}
+
+
+def _apply(conn: sqlite3.Connection, script: str) -> None:
+    for stmt in filter(str.strip, script.split(";")):
+        conn.execute(stmt)
+
+
+def now_ns() -> int:
+    return time.time_ns()
+
+
+def _check_header(path: Path) -> None:
+    try:
+        with open(path, "rb") as f:
+            head = f.read(100)
+    except OSError as e:
+        raise SessionError(path, f"cannot read file ({e.strerror})") from None
+    if len(head) == 0:
+        raise SessionError(path, "file is empty, not a SonarDesk session")
+    if not head.startswith(SQLITE_MAGIC):
+        raise SessionError(path, "not a SonarDesk session (not an SQLite database)")
+    if len(head) < 100:
+        raise SessionError(path, "file is truncated (shorter than an SQLite header)")
+    page = int.from_bytes(head[16:18], "big")
+    page = 65536 if page == 1 else page
+    n_pages = int.from_bytes(head[28:32], "big")
+    size = path.stat().st_size
+    wal = Path(str(path) + "-wal")
+    if n_pages and size < page * n_pages and not (wal.exists() and wal.stat().st_size > 0):
+        raise SessionError(path, f"file is truncated ({size} bytes of {page * n_pages})")
+
+
+class SessionStore:
+    """Owns the SQLite connection of one session file."""
+
+    def __init__(self, path: str | os.PathLike, conn: sqlite3.Connection):
+        self.path = Path(path)
+        self.conn = conn
+        self.lock = threading.RLock()
+        self._local = threading.local()
+        self._readers: list[sqlite3.Connection] = []
+
+    # --- opening --------------------------------------------------------------------
+    @classmethod
+    def create(cls, path: str | os.PathLike, name: str | None = None, version: int = SCHEMA_VERSION) -> "SessionStore":
+        """A new, empty session at path (which must not exist). version < current is for tests of migration."""
+        path = Path(path)
+        if path.exists():
+            raise SessionError(path, "already exists")
+        path.parent.mkdir(parents=True, exist_ok=True)
+        conn = cls._connect(path)
+        store = cls(path, conn)
+        with store.transaction():
+            for v in range(1, version + 1):
+                _apply(conn, MIGRATIONS[v])
+            conn.executemany("INSERT INTO meta(key, value) VALUES (?, ?)", [
+                ("app", APP_ID), ("schema_version", str(version)), ("created_ns", str(now_ns())),
+                ("name", name or path.stem),
+            ])
+        return store
+
+    @classmethod
+    def open(cls, path: str | os.PathLike, migrate: bool = True) -> "SessionStore":
+        path = Path(path)
+        if not path.exists():
+            raise SessionError(path, "no such file")
+        if path.is_dir():
+            raise SessionError(path, "is a folder, not a session file")
+        _check_header(path)
+        try:
+            conn = cls._connect(path)
+            ok = conn.execute("PRAGMA quick_check").fetchone()[0]
+            if ok != "ok":
+                conn.close()
+                raise SessionError(path, f"session file is damaged ({ok})")
+            tables = {r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type='table'")}
+            if "meta" not in tables:
+                conn.close()
+                raise SessionError(path, "not a SonarDesk session (an SQLite file without a session table)")
+            meta = dict(conn.execute("SELECT key, value FROM meta").fetchall())
+        except sqlite3.DatabaseError as e:
+            raise SessionError(path, f"not a readable session ({e})") from None
+        if meta.get("app") != APP_ID:
+            conn.close()
+            raise SessionError(path, "not a SonarDesk session (an SQLite file of another program)")
+        try:
+            version = int(meta.get("schema_version", "0"))
+        except ValueError:
+            conn.close()
+            raise SessionError(path, "session has an unreadable schema version") from None
+        if version > SCHEMA_VERSION:
+            conn.close()
+            raise SessionError(path, f"written by a newer SonarDesk (schema {version}; this version reads up to {SCHEMA_VERSION})")
+        store = cls(path, conn)
+        if version < SCHEMA_VERSION and migrate:
+            store._migrate(version)
+        return store
+
+    @staticmethod
+    def _connect(path: Path) -> sqlite3.Connection:
+        conn = sqlite3.connect(str(path), isolation_level=None, check_same_thread=False, timeout=10.0)
+        conn.execute("PRAGMA journal_mode=WAL")
+        conn.execute("PRAGMA synchronous=NORMAL")
+        conn.execute("PRAGMA foreign_keys=ON")
+        return conn
+
+    def _migrate(self, from_version: int) -> None:
+        with self.transaction() as c:
+            for v in range(from_version + 1, SCHEMA_VERSION + 1):
+                _apply(c, MIGRATIONS[v])
+            self.conn.execute("UPDATE meta SET value=? WHERE key='schema_version'", (str(SCHEMA_VERSION),))
+            self.conn.execute("INSERT OR REPLACE INTO meta(key, value) VALUES ('migrated_from', ?)", (str(from_version),))
+
+    def close(self) -> None:
+        for c in self._readers:
+            try:
+                c.close()
+            except sqlite3.Error:
+                pass
+        try:
+            self.conn.execute("PRAGMA wal_checkpoint(PASSIVE)")
+        except sqlite3.Error:
+            pass
+        self.conn.close()
+
+    # --- helpers --------------------------------------------------------------------
+    @contextmanager
+    def transaction(self) -> Iterator[sqlite3.Connection]:
+        """One committed unit of work (an operator action, a batch of frames); nests as one."""
+        with self.lock:
+            depth = getattr(self._local, "depth", 0)
+            if depth:
+                self._local.depth = depth + 1
+                try:
+                    yield self.conn
+                finally:
+                    self._local.depth = depth
+                return
+            self.conn.execute("BEGIN IMMEDIATE")
+            self._local.depth = 1
+            try:
+                yield self.conn
+            except BaseException:
+                self.conn.execute("ROLLBACK")
+                raise
+            else:
+                self.conn.execute("COMMIT")
+            finally:
+                self._local.depth = 0
+
+    def reader(self) -> sqlite3.Connection:
+        """A read-only connection for the calling thread (WAL lets it read while others write)."""
+        if threading.current_thread() is threading.main_thread():
+            return self.conn
+        c = getattr(self._local, "reader", None)
+        if c is None:
+            c = sqlite3.connect(f"file:{self.path}?mode=ro", uri=True, isolation_level=None, check_same_thread=False)
+            self._local.reader = c
+            self._readers.append(c)
+        return c
+
+    @property
+    def schema_version(self) -> int:
+        return int(self.get_meta("schema_version", "0"))
+
+    def get_meta(self, key: str, default: str | None = None) -> str | None:
+        row = self.conn.execute("SELECT value FROM meta WHERE key=?", (key,)).fetchone()
+        return row[0] if row else default
+
+    def set_meta(self, key: str, value: str) -> None:
+        with self.transaction() as c:
+            c.execute("INSERT OR REPLACE INTO meta(key, value) VALUES (?, ?)", (key, value))
+
+    def get_json(self, key: str, default=None):
+        v = self.get_meta(key)
+        return default if v is None else json.loads(v)
+
+    def set_json(self, key: str, value) -> None:
+        self.set_meta(key, json.dumps(value))
+
+    def log_event(self, kind: str, payload: dict) -> None:
+        """Append to the event log (joins the caller's transaction if one is open)."""
+        with self.transaction() as c:
+            c.execute("INSERT INTO events(t_ns, kind, payload) VALUES (?, ?, ?)", (now_ns(), kind, json.dumps(payload)))
+
+    def count(self, table: str, where: str = "", args: tuple = ()) -> int:
+        return int(self.conn.execute(f"SELECT COUNT(*) FROM {table} {where}", args).fetchone()[0])

@@ -1,0 +1,92 @@
+"""Vehicle navigation: timestamped poses in local NED with covariance, as a DVL/INS reports them."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.spatial.transform import Rotation, Slerp
+
+from .rotation import matrix_to_rpy, rpy_to_matrix
+
+
+@dataclass(frozen=True)
+class Pose:
+    """Vehicle pose: position (m, NED) and roll/pitch/yaw (rad); covariance 6x6 over (x,y,z,r,p,y)."""
+
+    t_ns: int = 0
+    xyz: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    cov: np.ndarray | None = field(default=None, compare=False)
+
+    def matrix(self) -> np.ndarray:
+        """4x4 transform vehicle -> world."""
+        T = np.eye(4)
+        T[:3, :3] = rpy_to_matrix(*self.rpy)
+        T[:3, 3] = self.xyz
+        return T
+
+    @classmethod
+    def from_matrix(cls, T: np.ndarray, t_ns: int = 0) -> "Pose":
+        return cls(int(t_ns), tuple(map(float, T[:3, 3])), tuple(map(float, matrix_to_rpy(T[:3, :3]))))
+
+
+class NavTrack:
+    """A time-ordered series of poses; interpolates the pose at any frame time."""
+
+    def __init__(self, t_ns: np.ndarray, xyz: np.ndarray, rpy: np.ndarray, cov: np.ndarray | None = None):
+        t_ns = np.asarray(t_ns, dtype=np.int64)
+        order = np.argsort(t_ns, kind="stable")
+        self.t_ns = t_ns[order]
+        self.xyz = np.asarray(xyz, dtype=np.float64).reshape(-1, 3)[order]
+        self.rpy = np.asarray(rpy, dtype=np.float64).reshape(-1, 3)[order]
+        self.cov = None if cov is None else np.asarray(cov, dtype=np.float64).reshape(-1, 6, 6)[order]
+        if not (len(self.t_ns) == len(self.xyz) == len(self.rpy)):
+            raise ValueError("navigation arrays differ in length")
+        self._slerp = None
+
+    @classmethod
+    def empty(cls) -> "NavTrack":
+        return cls(np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros((0, 3)))
+
+    def __len__(self) -> int:
+        return int(self.t_ns.size)
+
+    @property
+    def span_ns(self) -> tuple[int, int] | None:
+        return (int(self.t_ns[0]), int(self.t_ns[-1])) if len(self) else None
+
+    def _rotations(self) -> Slerp:
+        if self._slerp is None:
+            rot = Rotation.from_euler("ZYX", self.rpy[:, ::-1])
+            self._slerp = Slerp(self.t_ns.astype(np.float64), rot)
+        return self._slerp
+
+    def interpolate(self, t_ns) -> tuple[np.ndarray, np.ndarray]:
+        """Positions (N, 3) and rpy (N, 3) at the given times; clamped at the ends of the track."""
+        if len(self) == 0:
+            raise ValueError("no navigation in this session")
+        t = np.atleast_1d(np.asarray(t_ns, dtype=np.float64))
+        tc = np.clip(t, self.t_ns[0], self.t_ns[-1])
+        tf = self.t_ns.astype(np.float64)
+        xyz = np.stack([np.interp(tc, tf, self.xyz[:, k]) for k in range(3)], axis=-1)
+        if len(self) == 1:
+            return xyz, np.repeat(self.rpy, len(t), axis=0)
+        rpy = self._rotations()(tc).as_euler("ZYX")[:, ::-1]
+        return xyz, rpy
+
+    def pose_at(self, t_ns: int) -> Pose:
+        xyz, rpy = self.interpolate(t_ns)
+        cov = None
+        if self.cov is not None and len(self):
+            i = int(np.clip(np.searchsorted(self.t_ns, t_ns), 0, len(self) - 1))
+            cov = self.cov[i]
+        return Pose(int(t_ns), tuple(xyz[0]), tuple(rpy[0]), cov)
+
+    def nearest_gap_ns(self, t_ns: int) -> int:
+        """Time from t to the nearest navigation sample (to warn when a frame has no nav near it)."""
+        if len(self) == 0:
+            return np.iinfo(np.int64).max
+        i = np.searchsorted(self.t_ns, t_ns)
+        cand = [abs(int(self.t_ns[j]) - int(t_ns)) for j in (i - 1, i) if 0 <= j < len(self)]
+        return min(cand)
