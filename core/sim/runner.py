@@ -1,0 +1,104 @@
+"""Simulate a scenario into a complete session: frames, navigation, and ground truth kept apart."""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+from typing import Callable
+
+import lz4.frame
+import numpy as np
+
+from ..session.session import Session
+from ..sonar.frame import PolarFrame
+from ..sonar.nav import NavTrack, Pose
+from .acoustics import SonarSimulator
+from .scenarios import scenario
+
+EPOCH_NS = 1_767_225_600_000_000_000   # 2026-01-01T00:00:00Z: simulated dives start here
+Progress = Callable[[int, int], bool | None]   # (done, total) -> False to cancel
+
+
+class Cancelled(Exception):
+    """The user cancelled a long run; nothing half-made is left behind."""
+
+
+def _npz_bytes(**arrays) -> bytes:
+    buf = io.BytesIO()
+    np.savez_compressed(buf, **arrays)
+    return buf.getvalue()
+
+
+def load_npz(blob: bytes) -> dict[str, np.ndarray]:
+    with np.load(io.BytesIO(blob), allow_pickle=False) as z:
+        return {k: z[k] for k in z.files}
+
+
+def simulate(name: str, out: str | os.PathLike, seed: int = 0, frames: int | None = None, beams: int | None = None,
+             bins: int | None = None, progress: Progress | None = None, batch: int = 20) -> Session:
+    """Render `frames` pings of scenario `name` into a new session at `out` and return it (open)."""
+    sc = scenario(name, beams, bins)
+    n = int(frames or sc.frames)
+    rng = np.random.default_rng(seed)
+    scene, traj = sc.build(rng)
+    sim = SonarSimulator(scene, sc.spec, sc.mounting, sc.params, seed=seed + 1)
+    t_s = np.arange(n) / sc.spec.frame_rate
+    t_ns = EPOCH_NS + np.rint(t_s * 1e9).astype(np.int64)
+    xyz, rpy = traj.sample(t_s)
+    nav_xyz, nav_rpy, nav_cov = sc.nav_noise.apply(t_s, xyz, rpy, np.random.default_rng(seed + 2))
+
+    tmp = f"{os.fspath(out)}.partial"
+    for p in (tmp, tmp + "-wal", tmp + "-shm"):
+        if os.path.exists(p):
+            os.remove(p)
+    session = Session.create(tmp, sc.spec, sc.mounting, name=f"{name} (simulated, seed {seed})")
+    try:
+        st = session.store
+        st.set_json("scenario", {"name": name, "seed": seed, "frames": n, "description": sc.description,
+                                 "simulated": True})
+        session.set_nav(NavTrack(t_ns, nav_xyz, nav_rpy, nav_cov))
+        session.set_nav(NavTrack(t_ns, xyz, rpy), table="nav_truth")
+        _write_scene(session, scene)
+        buf, gts = [], []
+        for i in range(n):
+            img, gt = sim.render(float(t_s[i]), Pose(int(t_ns[i]), tuple(xyz[i]), tuple(rpy[i])))
+            buf.append(PolarFrame(img, sim.bearings, sim.ranges, int(t_ns[i]), sc.spec, sc.mounting))
+            gts.append((i, json.dumps({"xyz": xyz[i].tolist(), "rpy": rpy[i].tolist()}), int(gt.informative),
+                        json.dumps(gt.features), json.dumps(gt.objects),
+                        lz4.frame.compress(gt.object_mask.astype(np.int16).tobytes())))
+            if len(buf) == batch or i == n - 1:
+                with st.transaction() as c:
+                    session.frames.append(buf)
+                    c.executemany("INSERT INTO gt_frames VALUES (?,?,?,?,?,?)", gts)
+                buf, gts = [], []
+                if progress is not None and progress(i + 1, n) is False:
+                    raise Cancelled(f"simulation of {name} cancelled at frame {i + 1} of {n}")
+        session.close()
+    except BaseException:
+        session.close()
+        for p in (tmp, tmp + "-wal", tmp + "-shm"):
+            if os.path.exists(p):
+                os.remove(p)
+        raise
+    os.replace(tmp, out)
+    return Session.open(out)
+
+
+def _write_scene(session: Session, scene) -> None:
+    """The true world (seabed grid, object meshes and classes) for the 3D pane and evaluation."""
+    gx, gy, depth = scene.seabed.grid()
+    objs = {}
+    meta = []
+    for k, o in enumerate(scene.objects):
+        R, p = o.pose_at(0.0)
+        m = o.mesh.transformed(R, p)
+        objs[f"v{k}"] = m.vertices.astype(np.float32)
+        objs[f"f{k}"] = m.faces.astype(np.int32)
+        meta.append({"index": k, "name": o.name, "class": o.class_name, "position": list(p), "yaw": o.yaw,
+                     "moving": o.motion is not None, "target": o.is_target,
+                     "features": o.world_features(0.0).tolist()})
+    with session.store.transaction() as c:
+        c.execute("INSERT OR REPLACE INTO gt_scene VALUES ('seabed', ?)", (_npz_bytes(x=gx, y=gy, depth=depth),))
+        c.execute("INSERT OR REPLACE INTO gt_scene VALUES ('meshes', ?)", (_npz_bytes(**objs),))
+        c.execute("INSERT OR REPLACE INTO gt_scene VALUES ('objects', ?)", (json.dumps(meta).encode(),))
