@@ -1,0 +1,52 @@
+"""Shared fixtures: small simulated sessions, a Qt-free Session, Qt settings in a temporary folder."""
+
+from __future__ import annotations
+
+import os
+import shutil
+from pathlib import Path
+
+import pytest
+
+os.environ.setdefault("QT_API", "pyside6")
+os.environ.setdefault("PYQTGRAPH_QT_LIB", "PySide6")
+
+REPO = Path(__file__).resolve().parent.parent
+SHARED = REPO.parent / "shared"
+DATA = SHARED / "data"
+ARTIFACTS = REPO / "tests" / "_artifacts"
+
+
+@pytest.fixture(scope="session")
+def artifacts() -> Path:
+    ARTIFACTS.mkdir(parents=True, exist_ok=True)
+    return ARTIFACTS
+
+
+@pytest.fixture(scope="session")
+def sim_pool_x(tmp_path_factory) -> Path:
+    """A small simulated pool-x dive (40 frames of 64 beams x 128 bins), written once per test run."""
+    from sonardesk.core.sim import simulate
+    p = tmp_path_factory.mktemp("sim") / "pool-x.sonardesk"
+    simulate("pool-x", p, seed=3, frames=40, beams=64, bins=128).close()
+    return p
+
+
+@pytest.fixture
+def pool_x_copy(sim_pool_x, tmp_path) -> Path:
+    """A private copy a test may modify."""
+    dst = tmp_path / "copy.sonardesk"
+    shutil.copy(sim_pool_x, dst)
+    return dst
+
+
+@pytest.fixture
+def empty_session(tmp_path):
+    from sonardesk.core.session import Session
+    s = Session.create(tmp_path / "empty.sonardesk")
+    yield s
+    s.close()
+
+
+def watertank_names(n: int, start: int = 0) -> list[str]:
+    return [f"marine-debris-aris3k-{i}" for i in range(start, start + n)]

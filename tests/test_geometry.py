@@ -1,0 +1,106 @@
+"""Geometry round trips (hypothesis), non-uniform bearings, fan remap placement, sonar -> world."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from sonardesk.core.sonar import FanGeometry, Mounting, Pose, polar_to_sonar, sonar_to_polar, sonar_to_world
+from sonardesk.core.sonar.geometry import world_to_sonar
+from sonardesk.core.sonar.rotation import matrix_to_rpy, rpy_to_matrix
+
+finite = dict(allow_nan=False, allow_infinity=False)
+
+
+@given(st.floats(0.1, 200, **finite), st.floats(-1.5, 1.5, **finite), st.floats(-1.2, 1.2, **finite))
+def test_polar_round_trip(r, theta, phi):
+    p = polar_to_sonar(r, theta, phi)
+    r2, th2, ph2 = sonar_to_polar(p)
+    assert np.allclose([r2, th2, ph2], [r, theta, phi], atol=1e-9)
+
+
+def test_elevation_is_lost_in_the_image():
+    """Points differing only in elevation image to the same (r, theta) (Fig. 3 of the paper)."""
+    pts = polar_to_sonar(10.0, 0.3, np.radians([-10, 0, 10]))
+    r, th, _ = sonar_to_polar(pts)
+    assert np.allclose(r, 10.0) and np.allclose(th, 0.3)
+
+
+@given(st.floats(-3, 3, **finite), st.floats(-1.4, 1.4, **finite), st.floats(-3, 3, **finite))
+def test_rpy_round_trip(r, p, y):
+    R = rpy_to_matrix(r, p, y)
+    assert np.allclose(R @ R.T, np.eye(3), atol=1e-12)
+    assert np.allclose(rpy_to_matrix(*matrix_to_rpy(R)), R, atol=1e-9)
+
+
+@given(st.lists(st.floats(-20, 20, **finite), min_size=3, max_size=3),
+       st.lists(st.floats(-0.5, 0.5, **finite), min_size=3, max_size=3),
+       st.lists(st.floats(-1, 1, **finite), min_size=3, max_size=3))
+def test_sonar_world_round_trip(xyz, rpy, mount_rpy):
+    pose = Pose(0, tuple(xyz), tuple(rpy))
+    m = Mounting((0.5, 0.0, 0.2), tuple(mount_rpy))
+    pts = np.array([[3.0, 1.0, 0.5], [10.0, -2.0, 1.0]])
+    assert np.allclose(world_to_sonar(sonar_to_world(pts, pose, m), pose, m), pts, atol=1e-9)
+
+
+def test_tilted_sonar_points_down():
+    """A sonar pitched down 20 deg sees its boresight go deeper (z down) in the world."""
+    m = Mounting((0, 0, 0), (0, np.radians(-20), 0))
+    w = sonar_to_world(np.array([10.0, 0, 0]), Pose(0), m)
+    assert w[2] == pytest.approx(10 * np.sin(np.radians(20)))
+    assert w[0] == pytest.approx(10 * np.cos(np.radians(20)))
+
+
+def _nonuniform_bearings(n=96, half=np.radians(60)):
+    u = np.linspace(-1, 1, n)
+    return half * np.sign(u) * np.abs(u) ** 1.3   # denser in the centre, like Oculus/ARIS lenses
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.floats(0, 1, **finite), st.floats(0, 1, **finite))
+def test_pixel_polar_round_trip(a, b):
+    bearings = _nonuniform_bearings()
+    ranges = np.linspace(1.0, 30.0, 200)
+    g = FanGeometry.fit(bearings, ranges, 200_000)
+    r = 1.0 + a * 29.0
+    th = bearings[0] + b * (bearings[-1] - bearings[0])
+    u, v = g.polar_to_pixel(r, th)
+    r2, th2 = g.pixel_to_polar(u, v)
+    assert r2 == pytest.approx(r, abs=1e-9) and th2 == pytest.approx(th, abs=1e-9)
+
+
+def test_remap_places_a_bright_cell_where_geometry_says():
+    """A single bright (bin, beam) lands at the fan pixel of its (r, theta), with non-uniform bearings."""
+    bearings = _nonuniform_bearings(128)
+    ranges = np.linspace(0.5, 20.0, 300)
+    g = FanGeometry.fit(bearings, ranges, 400_000)
+    for bi, be in [(150, 20), (250, 64), (60, 110)]:
+        img = np.zeros((300, 128), np.uint16)
+        img[bi - 1:bi + 2, be - 1:be + 2] = 60000
+        fan = g.remap(img)
+        vv, uu = np.nonzero(fan > 30000)
+        eu, ev = g.polar_to_pixel(ranges[bi], bearings[be])
+        assert abs(uu.mean() - eu) <= 1.0 and abs(vv.mean() - ev) <= 1.0
+        assert fan.dtype == np.uint16
+
+
+def test_remap_respects_pixel_budget_and_outside_is_zero():
+    b = np.linspace(-np.radians(65), np.radians(65), 512)
+    r = np.linspace(1, 40, 1500)
+    g = FanGeometry.fit(b, r, 1_500_000)
+    assert g.width * g.height <= 1_500_000
+    fan = g.remap(np.full((1500, 512), 200, np.uint8))
+    assert fan[~g.valid_mask].max() == 0
+    assert np.median(fan[g.valid_mask]) == 200
+    small = FanGeometry.fit(b, r, width=300, height=200)
+    assert small.width <= 300 and small.height <= 200
+
+
+def test_polar_to_index_uses_the_real_axes():
+    bearings = _nonuniform_bearings(64)
+    ranges = np.linspace(2.0, 12.0, 100)  # does not start at 0
+    g = FanGeometry.fit(bearings, ranges, 100_000)
+    bi, be = g.polar_to_index(ranges[37], bearings[11])
+    assert bi[0] == pytest.approx(37) and be[0] == pytest.approx(11)
+    out_bi, _ = g.polar_to_index(1.0, 0.0)
+    assert np.isnan(out_bi[0])
