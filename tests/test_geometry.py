@@ -104,3 +104,14 @@ def test_polar_to_index_uses_the_real_axes():
     assert bi[0] == pytest.approx(37) and be[0] == pytest.approx(11)
     out_bi, _ = g.polar_to_index(1.0, 0.0)
     assert np.isnan(out_bi[0])
+
+
+def test_banded_remap_equals_one_full_remap():
+    import cv2
+    b = np.linspace(-np.radians(65), np.radians(65), 200)
+    r = np.linspace(1, 30, 400)
+    g = FanGeometry.fit(b, r, 300_000)
+    m1, m2 = g.maps()
+    polar = np.random.default_rng(0).integers(0, 60000, (400, 200)).astype(np.uint16)
+    full = cv2.remap(polar, m1, m2, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+    assert np.array_equal(g.remap(polar), full)

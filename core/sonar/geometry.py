@@ -153,7 +153,17 @@ class FanGeometry:
             map_bin[outside] = -10.0
             map_beam[outside] = -10.0
             m1, m2 = cv2.convertMaps(map_beam.astype(np.float32), map_bin.astype(np.float32), cv2.CV_16SC2)
-            object.__setattr__(self, "_maps", (m1, m2, ~outside))
+            valid = ~outside
+            # horizontal bands cropped to the wedge: about a third of the bounding box is outside the fan
+            bands = []
+            edges = np.linspace(0, self.height, min(24, self.height) + 1).astype(int)
+            for v0, v1 in zip(edges[:-1], edges[1:]):
+                cols = np.flatnonzero(valid[v0:v1].any(0))
+                if cols.size:
+                    u0, u1 = int(cols[0]), int(cols[-1]) + 1
+                    bands.append((v0, v1, u0, u1, np.ascontiguousarray(m1[v0:v1, u0:u1]),
+                                  np.ascontiguousarray(m2[v0:v1, u0:u1])))
+            object.__setattr__(self, "_maps", (m1, m2, valid, bands))
         return self._maps[0], self._maps[1]
 
     @property
@@ -162,11 +172,18 @@ class FanGeometry:
         self.maps()
         return self._maps[2]
 
-    def remap(self, polar: np.ndarray, interpolation: int = cv2.INTER_LINEAR) -> np.ndarray:
-        """Polar (bins x beams) -> fan image (height x width), same dtype; 0 outside the wedge."""
-        m1, m2 = self.maps()
+    def remap(self, polar: np.ndarray, interpolation: int = cv2.INTER_LINEAR, out: np.ndarray | None = None) -> np.ndarray:
+        """Polar (bins x beams) -> fan image (height x width), same dtype; 0 outside the wedge.
+
+        Only the bands of the bounding box that hold the wedge are remapped (exactly the same
+        result as one full cv2.remap, about a third less work)."""
+        self.maps()
         src = polar if polar.dtype != np.float64 else polar.astype(np.float32)
-        return cv2.remap(src, m1, m2, interpolation, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+        if out is None:
+            out = np.zeros((self.height, self.width), src.dtype)
+        for v0, v1, u0, u1, a, b in self._maps[3]:
+            cv2.remap(src, a, b, interpolation, dst=out[v0:v1, u0:u1], borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+        return out
 
     def remap_labels(self, polar_labels: np.ndarray) -> np.ndarray:
         """Nearest-neighbour remap for integer label images (masks, segment ids)."""
