@@ -9,13 +9,16 @@ $(STAMP): pyproject.toml constraints.txt
 	$(VENV)/bin/python -m pip install -q --disable-pip-version-check -c constraints.txt -e '.[test]'
 	touch $(STAMP)
 
-.PHONY: setup demo test bench weights
+.PHONY: setup sysdeps demo test bench weights
 setup: $(STAMP)
 
-demo: $(STAMP)
+sysdeps:
+	bash tools/system-deps.sh
+
+demo: sysdeps $(STAMP)
 	$(VENV)/bin/sonardesk
 
-test: $(STAMP)
+test: sysdeps $(STAMP)
 	QT_QPA_PLATFORM=xcb $(XVFB) $(VENV)/bin/python -m pytest -q -p no:cacheprovider
 
 bench: $(STAMP)

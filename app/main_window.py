@@ -1,0 +1,298 @@
+"""The main window: composes the views and panels around the one Session; menus, shortcuts, settings."""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+from PySide6 import QtCore, QtGui, QtWidgets
+
+from sonardesk.core.errors import user_message
+from sonardesk.core.session import Session
+from sonardesk.widgets.help_overlay import HelpOverlay
+from sonardesk.widgets.info_panels import FrameInfoPanel, SessionInfoPanel
+from sonardesk.widgets.overlays import GroundTruthOverlay
+from sonardesk.widgets.sonar_view import SonarView
+from sonardesk.widgets.timeline import Timeline
+
+from . import settings as st
+from .dialogs import SimulateDialog
+from .workers import run_with_progress
+
+
+class MainWindow(QtWidgets.QMainWindow):
+    session_changed = QtCore.Signal(object)
+    number_key = QtCore.Signal(int)          # 1..9 for the labelling panels
+
+    def __init__(self, qsettings: QtCore.QSettings | None = None, with_3d: bool = True):
+        super().__init__()
+        self.setWindowTitle("SonarDesk")
+        self.setObjectName("SonarDeskMainWindow")
+        self.settings = qsettings or st.settings()
+        self.session: Session | None = None
+        self.workers = []
+        self.sonar_view = SonarView()
+        self.setCentralWidget(self.sonar_view)
+        self.gt_overlay = self.sonar_view.add_overlay(GroundTruthOverlay())
+        self.timeline = Timeline()
+        self.docks: dict[str, QtWidgets.QDockWidget] = {}
+        self.panels: dict[str, QtWidgets.QWidget] = {}
+        self._add_dock("Timeline", self.timeline, QtCore.Qt.BottomDockWidgetArea)
+        self.add_panel("Session", SessionInfoPanel())
+        self.add_panel("Frame", FrameInfoPanel())
+        self.scene3d = None
+        if with_3d:
+            from sonardesk.widgets.scene_3d import Scene3D
+            self.scene3d = Scene3D()
+            self._add_dock("3D", self.scene3d, QtCore.Qt.RightDockWidgetArea)
+        self.help = HelpOverlay(self)
+        self._build_menus()
+        self._build_shortcuts()
+        self.statusBar().showMessage("Ready")
+        self.resize(1500, 950)
+        self._default_state = self.saveState()
+        self.restore_layout()
+
+    # --- composition ---------------------------------------------------------------------
+    def _add_dock(self, title: str, widget: QtWidgets.QWidget, area) -> QtWidgets.QDockWidget:
+        d = QtWidgets.QDockWidget(title, self)
+        d.setObjectName(f"dock-{title}")
+        d.setWidget(widget)
+        self.addDockWidget(area, d)
+        self.docks[title] = d
+        return d
+
+    def add_panel(self, title: str, widget: QtWidgets.QWidget) -> QtWidgets.QDockWidget:
+        """A side panel, tabbed with the others on the right; it gets set_session() like every view."""
+        d = self._add_dock(title, widget, QtCore.Qt.RightDockWidgetArea)
+        first = next((x for name, x in self.docks.items() if name in self.panels and x is not d), None)
+        if first is not None:
+            self.tabifyDockWidget(first, d)
+        self.panels[title] = widget
+        if self.session is not None and hasattr(widget, "set_session"):
+            widget.set_session(self.session)
+        if hasattr(self, "view_menu"):
+            self.view_menu.insertAction(self._view_sep, d.toggleViewAction())
+        return d
+
+    def views(self) -> list:
+        v = [self.sonar_view, self.timeline, *self.panels.values()]
+        if self.scene3d is not None:
+            v.append(self.scene3d)
+        return v
+
+    # --- session ---------------------------------------------------------------------
+    def set_session(self, session: Session | None) -> None:
+        old = self.session
+        self.session = session
+        for w in self.views():
+            w.set_session(session)
+        if old is not None and old is not session:
+            old.close()
+        if session is not None:
+            session.commands.changed.connect(self._update_undo)
+            self.setWindowTitle(f"SonarDesk — {session.name} ({session.path.name})")
+            self._remember(str(session.path))
+            self.statusBar().showMessage(f"Opened {session.path} — {len(session)} frames")
+        else:
+            self.setWindowTitle("SonarDesk")
+        if old is not None and old is not session:
+            try:
+                old.commands.changed.disconnect(self._update_undo)
+            except (TypeError, ValueError, RuntimeError):
+                pass
+        self._update_undo()
+        self.session_changed.emit(session)
+
+    def open_path(self, path: str, background: bool = True) -> None:
+        """Open a session file; errors show as a dialog naming the file and the problem."""
+        if not background:
+            try:
+                self.set_session(Session.open(path))
+            except Exception as e:
+                self.show_error(e)
+            return
+        self.run_job(f"Opening {os.path.basename(path)}…", lambda progress: Session.open(path), self.set_session)
+
+    def run_job(self, title: str, fn, on_done=None):
+        w = run_with_progress(self, title, fn, on_done, self.show_error)
+        self.workers.append(w)
+        w.finished.connect(lambda: self.workers.remove(w) if w in self.workers else None)
+        return w
+
+    def show_error(self, e) -> None:
+        msg = e if isinstance(e, str) else (user_message(e) or f"{type(e).__name__}: {e}")
+        self.statusBar().showMessage(msg)
+        box = QtWidgets.QMessageBox(QtWidgets.QMessageBox.Critical, "SonarDesk", msg, QtWidgets.QMessageBox.Ok, self)
+        box.setObjectName("errorDialog")
+        box.open()
+        self._last_error = box
+
+    # --- menus -------------------------------------------------------------------------
+    def _build_menus(self) -> None:
+        mb = self.menuBar()
+        fm = mb.addMenu("&File")
+        self.act_new = fm.addAction("&New simulated session…", self.new_simulated, QtGui.QKeySequence.New)
+        self.act_open = fm.addAction("&Open…", self.open_dialog, QtGui.QKeySequence.Open)
+        self.recent_menu = fm.addMenu("Open &recent")
+        fm.addSeparator()
+        self.act_import = fm.addAction("&Import log…", self.import_dialog, QtGui.QKeySequence("Ctrl+I"))
+        self.act_export = fm.addAction("&Export to ROS 2 bag…", self.export_dialog, QtGui.QKeySequence("Ctrl+E"))
+        fm.addSeparator()
+        fm.addAction("Session &info", lambda: self.docks["Session"].raise_())
+        fm.addSeparator()
+        fm.addAction("&Quit", self.close, QtGui.QKeySequence.Quit)
+        em = mb.addMenu("&Edit")
+        self.act_undo = em.addAction("&Undo", self.undo, QtGui.QKeySequence("Ctrl+Z"))
+        self.act_redo = em.addAction("&Redo", self.redo, QtGui.QKeySequence("Ctrl+Shift+Z"))
+        self.view_menu = vm = mb.addMenu("&View")
+        for d in self.docks.values():
+            vm.addAction(d.toggleViewAction())
+        self._view_sep = vm.addSeparator()
+        self.act_polar = vm.addAction("&Polar view", lambda: self.sonar_view.set_polar_mode(not self.sonar_view.polar_mode),
+                                      QtGui.QKeySequence("P"))
+        self.act_log = vm.addAction("&Log intensity", lambda: self.sonar_view.log_box.toggle(), QtGui.QKeySequence("L"))
+        vm.addAction("&Ground truth overlay", lambda: self.gt_overlay.set_visible(not self.gt_overlay.visible))
+        vm.addAction("&Reset layout", self.reset_layout)
+        hm = mb.addMenu("&Help")
+        hm.addAction("&Keyboard shortcuts", self.help.toggle, QtGui.QKeySequence("F1"))
+        self._refresh_recent()
+
+    def _build_shortcuts(self) -> None:
+        def sc(key, fn):
+            s = QtGui.QShortcut(QtGui.QKeySequence(key), self)
+            s.setContext(QtCore.Qt.WindowShortcut)
+            s.activated.connect(fn)
+            return s
+        sc("Space", self.timeline.toggle_play)
+        sc("Right", lambda: self.timeline.step(1))
+        sc("Left", lambda: self.timeline.step(-1))
+        sc("Shift+Right", lambda: self.timeline.step(10))
+        sc("Shift+Left", lambda: self.timeline.step(-10))
+        sc("Home", lambda: self.session and setattr(self.session, "current_index", 0))
+        sc("End", lambda: self.session and setattr(self.session, "current_index", len(self.session) - 1))
+        sc("?", self.help.toggle)
+        for k in range(1, 10):
+            sc(str(k), lambda k=k: self.number_key.emit(k))
+
+    def _update_undo(self) -> None:
+        c = self.session.commands if self.session is not None else None
+        self.act_undo.setEnabled(bool(c and c.can_undo))
+        self.act_redo.setEnabled(bool(c and c.can_redo))
+        self.act_undo.setText(f"&Undo {c.undo_text}" if c and c.can_undo else "&Undo")
+        self.act_redo.setText(f"&Redo {c.redo_text}" if c and c.can_redo else "&Redo")
+
+    def undo(self) -> None:
+        if self.session is not None:
+            self._guard(self.session.commands.undo)
+
+    def redo(self) -> None:
+        if self.session is not None:
+            self._guard(self.session.commands.redo)
+
+    def _guard(self, fn, *a):
+        try:
+            return fn(*a)
+        except Exception as e:
+            if user_message(e) is None:
+                raise
+            self.show_error(e)
+
+    # --- file actions ------------------------------------------------------------------
+    def open_dialog(self) -> None:
+        p, _ = QtWidgets.QFileDialog.getOpenFileName(self, "Open session", "", "SonarDesk session (*.sonardesk);;All files (*)")
+        if p:
+            self.open_path(p)
+
+    def new_simulated(self) -> None:
+        dlg = SimulateDialog(self)
+        if dlg.exec() != QtWidgets.QDialog.Accepted:
+            return
+        v = dlg.values()
+        if not v["out"]:
+            return self.show_error("choose where to save the new session")
+        from sonardesk.core.sim import simulate
+        self.run_job(f"Simulating {v['name']}…", lambda progress: simulate(
+            v["name"], v["out"], seed=v["seed"], frames=v["frames"], beams=v["beams"], bins=v["bins"], progress=progress),
+            self.set_session)
+
+    def import_dialog(self) -> None:
+        try:
+            from .import_dialog import ImportDialog
+        except ModuleNotFoundError:
+            return self.show_error("importing logs is not available in this build")
+        ImportDialog(self).run()
+
+    def export_dialog(self) -> None:
+        if self.session is None:
+            return self.show_error("open a session to export")
+        try:
+            from .import_dialog import export_session_dialog
+        except ModuleNotFoundError:
+            return self.show_error("exporting is not available in this build")
+        export_session_dialog(self)
+
+    def _remember(self, path: str) -> None:
+        st.add_recent(self.settings, path)
+        self._refresh_recent()
+
+    def _refresh_recent(self) -> None:
+        self.recent_menu.clear()
+        files = st.recent_files(self.settings)
+        for p in files:
+            self.recent_menu.addAction(p, lambda p=p: self.open_path(p))
+        self.recent_menu.setEnabled(bool(files))
+
+    # --- layout -------------------------------------------------------------------------
+    def restore_layout(self) -> None:
+        g = self.settings.value("MainWindow/geometry")
+        s = self.settings.value("MainWindow/state")
+        if g is not None:
+            self.restoreGeometry(g)
+        if s is not None:
+            self.restoreState(s)
+
+    def save_layout(self) -> None:
+        self.settings.setValue("MainWindow/geometry", self.saveGeometry())
+        self.settings.setValue("MainWindow/state", self.saveState())
+        self.settings.sync()
+
+    def reset_layout(self) -> None:
+        self.restoreState(self._default_state)
+        for d in self.docks.values():
+            d.show()
+
+    def resizeEvent(self, ev) -> None:
+        super().resizeEvent(ev)
+        if self.help.isVisible():
+            self.help.setGeometry(self.rect())
+
+    def closeEvent(self, ev) -> None:
+        self.timeline.pause()
+        for w in list(self.workers):
+            w.cancel()
+            w.wait(5000)
+        self.save_layout()
+        self.set_session(None)   # views let go first, then the session file is closed
+        if self.scene3d is not None:
+            self.scene3d.plotter.close()
+        super().closeEvent(ev)
+
+
+def run_app(path: str | None) -> int:
+    app = QtWidgets.QApplication.instance() or QtWidgets.QApplication(sys.argv)
+    app.setOrganizationName(st.ORG)
+    app.setApplicationName(st.APP)
+    win = MainWindow()
+    win.show()
+    if path:
+        win.open_path(path)
+    else:
+        from .demo import demo_path, ensure_demo
+        if demo_path().exists():
+            win.open_path(str(demo_path()))
+        else:
+            win.run_job("Generating the demo dive (first run only)…", lambda progress: Session.open(ensure_demo(progress)),
+                        win.set_session)
+    return app.exec()

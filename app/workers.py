@@ -1,0 +1,71 @@
+"""Long work off the GUI thread: a worker thread with progress and cancel, and a dialog that shows it."""
+
+from __future__ import annotations
+
+import threading
+import traceback
+from typing import Callable
+
+from PySide6 import QtCore, QtWidgets
+
+from sonardesk.core.errors import user_message
+
+
+class Worker(QtCore.QThread):
+    """Runs fn(progress) where progress(done, total) returns False once the user cancelled."""
+
+    progressed = QtCore.Signal(int, int)
+    succeeded = QtCore.Signal(object)
+    failed = QtCore.Signal(str)
+
+    def __init__(self, fn: Callable, parent=None):
+        super().__init__(parent)
+        self.fn = fn
+        self.cancel_event = threading.Event()
+        self.result = None
+        self.error: str | None = None
+
+    def progress(self, done: int, total: int) -> bool:
+        self.progressed.emit(int(done), int(total))
+        return not self.cancel_event.is_set()
+
+    def cancel(self) -> None:
+        self.cancel_event.set()
+
+    def run(self) -> None:
+        try:
+            self.result = self.fn(self.progress)
+        except Exception as e:  # reported in the window, never a traceback
+            msg = user_message(e)
+            if msg is None:
+                traceback.print_exc()
+                msg = f"{type(e).__name__}: {e}"
+            self.error = msg
+            self.failed.emit(msg)
+        else:
+            self.succeeded.emit(self.result)
+
+
+def run_with_progress(parent: QtWidgets.QWidget, title: str, fn: Callable, on_done: Callable | None = None,
+                      on_error: Callable | None = None) -> Worker:
+    """Start fn in a worker with a modal-less progress dialog that has a Cancel button."""
+    dlg = QtWidgets.QProgressDialog(title, "Cancel", 0, 0, parent)
+    dlg.setWindowTitle("SonarDesk")
+    dlg.setMinimumDuration(300)
+    dlg.setWindowModality(QtCore.Qt.WindowModal)
+    w = Worker(fn, parent)
+
+    def _progress(done, total):
+        dlg.setMaximum(total)
+        dlg.setValue(done)
+
+    w.progressed.connect(_progress)
+    dlg.canceled.connect(w.cancel)
+    w.finished.connect(dlg.close)
+    w.finished.connect(dlg.deleteLater)
+    if on_done is not None:
+        w.succeeded.connect(on_done)
+    if on_error is not None:
+        w.failed.connect(on_error)
+    w.start()
+    return w

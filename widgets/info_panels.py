@@ -1,0 +1,118 @@
+"""Side panels: the session summary and the current frame's metadata."""
+
+from __future__ import annotations
+
+
+import numpy as np
+from PySide6 import QtCore, QtWidgets
+
+from sonardesk.core.session import Session
+
+
+class SessionInfoPanel(QtWidgets.QWidget):
+    def __init__(self, session: Session | None = None, parent=None):
+        super().__init__(parent)
+        self.session: Session | None = None
+        self.tree = QtWidgets.QTreeWidget()
+        self.tree.setHeaderLabels(["field", "value"])
+        self.tree.setColumnWidth(0, 170)
+        lay = QtWidgets.QVBoxLayout(self)
+        lay.setContentsMargins(2, 2, 2, 2)
+        lay.addWidget(self.tree)
+        self._refresh_timer = QtCore.QTimer(self, singleShot=True, interval=300, timeout=self.refresh)
+        self.set_session(session)
+
+    def set_session(self, session: Session | None) -> None:
+        if self.session is not None:
+            for sig in self._signals(self.session):
+                sig.disconnect(self._schedule)
+        self.session = session
+        self._refresh_timer.stop()
+        if session is not None:
+            for sig in self._signals(session):
+                sig.connect(self._schedule)
+        self.refresh()
+
+    @staticmethod
+    def _signals(s: Session):
+        ev = s.events
+        return (ev.frames_appended, ev.segment_labels_changed, ev.frame_labels_changed, ev.features_changed,
+                ev.classes_changed, ev.scores_changed, ev.models_changed)
+
+    def _schedule(self, *_) -> None:
+        self._refresh_timer.start()
+
+    def refresh(self) -> None:
+        self.tree.clear()
+        if self.session is None:
+            return
+        self._add(self.tree.invisibleRootItem(), self.session.summary())
+        self.tree.expandToDepth(0)
+
+    def _add(self, parent, obj) -> None:
+        items = obj.items() if isinstance(obj, dict) else enumerate(obj)
+        for k, v in items:
+            it = QtWidgets.QTreeWidgetItem(parent, [str(k), "" if isinstance(v, (dict, list)) else _fmt(k, v)])
+            if isinstance(v, (dict, list)):
+                self._add(it, v)
+
+
+def _fmt(k, v) -> str:
+    if isinstance(v, float) and str(k) in ("fov_h", "aperture_v"):
+        return f"{np.degrees(v):.1f}°"
+    if isinstance(v, float):
+        return f"{v:.6g}"
+    return str(v)
+
+
+class FrameInfoPanel(QtWidgets.QWidget):
+    """Time, pose and sonar settings of the current frame."""
+
+    FIELDS = ("frame", "time", "pose (N, E, D)", "roll/pitch/yaw", "nav σ", "size", "range", "bearings", "sonar",
+              "dtype", "ground truth")
+
+    def __init__(self, session: Session | None = None, parent=None):
+        super().__init__(parent)
+        self.session: Session | None = None
+        form = QtWidgets.QFormLayout(self)
+        self.values: dict[str, QtWidgets.QLabel] = {}
+        for f in self.FIELDS:
+            lab = QtWidgets.QLabel("—")
+            lab.setTextInteractionFlags(QtCore.Qt.TextSelectableByMouse)
+            lab.setWordWrap(True)
+            form.addRow(f, lab)
+            self.values[f] = lab
+        self.set_session(session)
+
+    def set_session(self, session: Session | None) -> None:
+        if self.session is not None:
+            self.session.events.current_frame.disconnect(self.show_frame)
+        self.session = session
+        if session is not None:
+            session.events.current_frame.connect(self.show_frame)
+            if len(session):
+                self.show_frame(session.current_index)
+
+    def show_frame(self, i: int) -> None:
+        s = self.session
+        f = s.frames[i]
+        t = s.frames.timestamps
+        v = self.values
+        v["frame"].setText(f"{i + 1} of {len(s)}")
+        v["time"].setText(f"{(t[i] - t[0]) * 1e-9:.3f} s  (t_ns {f.t_ns})")
+        pose = s.pose_of_frame(i)
+        if pose is not None:
+            v["pose (N, E, D)"].setText(", ".join(f"{x:.2f}" for x in pose.xyz) + " m")
+            v["roll/pitch/yaw"].setText(", ".join(f"{np.degrees(x):.1f}" for x in pose.rpy) + " °")
+            v["nav σ"].setText("—" if pose.cov is None else f"{np.sqrt(np.trace(pose.cov[:3, :3]) / 3):.3f} m")
+        v["size"].setText(f"{f.n_bins} bins × {f.n_beams} beams")
+        v["range"].setText(f"{f.ranges[0]:.2f} – {f.ranges[-1]:.2f} m")
+        d = np.diff(f.bearings)
+        uni = "uniform" if d.size and np.allclose(d, d.mean(), rtol=1e-3) else "non-uniform"
+        v["bearings"].setText(f"{np.degrees(f.bearings[0]):+.1f}° … {np.degrees(f.bearings[-1]):+.1f}° ({uni})")
+        sp = f.spec
+        v["sonar"].setText(f"{sp.model}, {sp.frequency_hz / 1e3:.0f} kHz, {np.degrees(sp.fov_h):.0f}°×"
+                           f"{np.degrees(sp.aperture_v):.0f}°, {sp.frame_rate:g} Hz")
+        v["dtype"].setText(str(f.intensity.dtype))
+        row = s.store.reader().execute("SELECT informative FROM gt_frames WHERE frame_idx=?", (i,)).fetchone()
+        v["ground truth"].setText("—" if row is None else ("informative" if row[0] else "not informative"))

@@ -1,0 +1,197 @@
+"""The 3D pane: seabed, trajectory, vehicle, the sonar fan at the current frame, true objects, and
+layers later methods add (landmarks, point clouds, fitted CAD models).
+
+Display axes are (east, north, up) = (y, x, -z) of NED so the view is right-handed with z up.
+Renders only on model events (auto_update=False), coalesced by a short timer.
+"""
+
+from __future__ import annotations
+
+
+import numpy as np
+import pyvista as pv
+from PySide6 import QtCore, QtWidgets
+from pyvistaqt import QtInteractor
+
+from sonardesk.core.session import Session
+from sonardesk.core.session.ground_truth import GroundTruth
+from sonardesk.core.sim.runner import load_npz
+from sonardesk.core.sonar.geometry import polar_to_sonar, sonar_to_world
+
+CLASS_COLORS = {"x": "orange", "square": "gold", "triangle": "tomato", "t": "violet", "cinder": "khaki",
+                "pole": "limegreen", "boat hull": "indianred", "stone": "lightseagreen", "fish": "yellow",
+                "swimmer": "deepskyblue", "wharf": "mediumpurple", "structure": "orange", "pipeline": "silver"}
+
+
+def to_display(p: np.ndarray) -> np.ndarray:
+    p = np.asarray(p, float)
+    return np.stack([p[..., 1], p[..., 0], -p[..., 2]], -1)
+
+
+class Scene3D(QtWidgets.QWidget):
+    CAMERAS = ("follow vehicle", "top", "free")
+
+    def __init__(self, session: Session | None = None, parent=None):
+        super().__init__(parent)
+        self.session: Session | None = None
+        self.plotter = QtInteractor(self, auto_update=False)
+        self.plotter.set_background("#1b1d23")
+        self.camera_box = QtWidgets.QComboBox()
+        self.camera_box.addItems(self.CAMERAS)
+        self.camera_box.setCurrentText("top")
+        self.camera_box.currentTextChanged.connect(lambda _: self._place_camera(reset=True))
+        bar = QtWidgets.QHBoxLayout()
+        bar.addWidget(QtWidgets.QLabel("Camera"))
+        bar.addWidget(self.camera_box)
+        bar.addStretch(1)
+        lay = QtWidgets.QVBoxLayout(self)
+        lay.setContentsMargins(0, 0, 0, 0)
+        lay.addLayout(bar)
+        lay.addWidget(self.plotter.interactor, 1)
+        self._render_timer = QtCore.QTimer(self, singleShot=True, interval=30, timeout=self._render_now)
+        self._vehicle_actor = None
+        self._fan_actor = None
+        self.layers: dict[str, object] = {}
+        self.set_session(session)
+
+    # --- session ---------------------------------------------------------------------
+    def set_session(self, session: Session | None) -> None:
+        if self.session is not None:
+            self.session.events.current_frame.disconnect(self._on_frame)
+            self.session.events.nav_changed.disconnect(self.rebuild)
+        self.session = session
+        if session is not None:
+            session.events.current_frame.connect(self._on_frame)
+            session.events.nav_changed.connect(self.rebuild)
+        self.rebuild()
+
+    def rebuild(self) -> None:
+        pl = self.plotter
+        pl.clear()
+        self.layers.clear()
+        self._vehicle_actor = self._fan_actor = None
+        s = self.session
+        if s is None:
+            self.request_render()
+            return
+        gt = GroundTruth(s)
+        sb = gt.scene("seabed") if gt else None
+        if sb is not None:
+            d = load_npz(sb)
+            X, Y = np.meshgrid(d["x"], d["y"], indexing="ij")
+            grid = pv.StructuredGrid(Y, X, -d["depth"])
+            grid["depth (m)"] = d["depth"].ravel(order="F")
+            self.layers["seabed"] = pl.add_mesh(grid, scalars="depth (m)", cmap="cividis", show_scalar_bar=False,
+                                                opacity=0.9, name="seabed")
+        meshes = gt.scene("meshes") if gt else None
+        if meshes is not None:
+            m = load_npz(meshes)
+            for o in gt.objects():
+                k = o["index"]
+                if o.get("moving"):
+                    continue
+                faces = np.hstack([np.full((len(m[f"f{k}"]), 1), 3), m[f"f{k}"]]).ravel()
+                mesh = pv.PolyData(to_display(m[f"v{k}"]), faces)
+                self.layers[f"object {k}"] = pl.add_mesh(mesh, color=CLASS_COLORS.get(o["class"], "white"),
+                                                         name=f"object {k}")
+        nav = s.nav
+        if len(nav) > 1:
+            pts = to_display(nav.xyz)
+            self.layers["trajectory"] = pl.add_mesh(pv.lines_from_points(pts), color="cyan", line_width=2,
+                                                    name="trajectory")
+        truth = s.nav_truth()
+        if len(truth) > 1:
+            self.layers["true trajectory"] = pl.add_mesh(pv.lines_from_points(to_display(truth.xyz)), color="white",
+                                                         line_width=1, opacity=0.5, name="true trajectory")
+        pl.add_axes()
+        self._update_vehicle()
+        self._place_camera(reset=True)
+        self.request_render()
+
+    def add_layer(self, name: str, mesh: pv.DataSet, **kw) -> None:
+        """For later panels: landmarks, point clouds, CAD fits (display coordinates: see to_display)."""
+        self.layers[name] = self.plotter.add_mesh(mesh, name=name, **kw)
+        self.request_render()
+
+    # --- per frame -------------------------------------------------------------------
+    def _on_frame(self, _idx: int) -> None:
+        self._update_vehicle()
+        if self.camera_box.currentText() == "follow vehicle":
+            self._place_camera()
+        self.request_render()
+
+    def fan_polygon(self) -> np.ndarray | None:
+        """World points (NED) of the imaging-plane fan at the current frame: apex, then the far arc."""
+        s = self.session
+        if s is None or not len(s) or not len(s.nav):
+            return None
+        f = s.frames[s.current_index]
+        pose = s.pose_of_frame(s.current_index)
+        th = np.linspace(f.bearings[0], f.bearings[-1], 25)
+        arc = polar_to_sonar(np.full_like(th, f.ranges[-1]), th, 0.0)
+        pts = np.vstack([[0.0, 0.0, 0.0], arc])
+        return sonar_to_world(pts, pose, f.mounting)
+
+    def _update_vehicle(self) -> None:
+        s = self.session
+        if s is None or not len(s) or not len(s.nav):
+            return
+        pose = s.pose_of_frame(s.current_index)
+        T = pose.matrix()
+        nose = T[:3, :3] @ np.array([1.0, 0, 0])
+        arrow = pv.Arrow(start=to_display(np.array(pose.xyz)), direction=to_display(nose), scale=1.2)
+        self._vehicle_actor = self.plotter.add_mesh(arrow, color="red", name="vehicle")
+        poly = self.fan_polygon()
+        if poly is not None:
+            n = len(poly)
+            faces = np.hstack([[n], np.arange(n)])
+            fan = pv.PolyData(to_display(poly), faces)
+            self._fan_actor = self.plotter.add_mesh(fan, color="deepskyblue", opacity=0.25, name="fan")
+
+    def _place_camera(self, reset: bool = False) -> None:
+        pl = self.plotter
+        mode = self.camera_box.currentText()
+        s = self.session
+        if mode == "top":
+            pl.view_xy()
+            if reset:
+                pl.reset_camera(bounds=self.focus_bounds())
+        elif mode == "follow vehicle" and s is not None and len(s) and len(s.nav):
+            pose = s.pose_of_frame(s.current_index)
+            T = pose.matrix()
+            fwd = T[:3, :3] @ np.array([1.0, 0, 0])
+            eye = np.array(pose.xyz) - 8 * fwd + np.array([0, 0, -5.0])
+            pl.camera_position = [tuple(to_display(eye)), tuple(to_display(np.array(pose.xyz) + 4 * fwd)), (0, 0, 1)]
+        elif reset:
+            pl.reset_camera()
+        self.request_render()
+
+    def focus_bounds(self) -> tuple | None:
+        """Bounds of the trajectory and objects (the seabed may be far larger than the dive)."""
+        s = self.session
+        pts = []
+        if s is not None and len(s.nav):
+            pts.append(to_display(s.nav.xyz))
+        if s is not None:
+            objs = GroundTruth(s).objects()
+            if objs:
+                pts.append(to_display(np.array([o["position"] for o in objs])))
+        if not pts:
+            return None
+        p = np.vstack(pts)
+        lo, hi = p.min(0) - 3.0, p.max(0) + 3.0
+        return (lo[0], hi[0], lo[1], hi[1], lo[2], hi[2])
+
+    def request_render(self) -> None:
+        self._render_timer.start()
+
+    def _render_now(self) -> None:
+        self.plotter.render()
+
+    def screenshot(self) -> np.ndarray:
+        self.plotter.render()
+        return self.plotter.screenshot(return_img=True)
+
+    def close(self) -> bool:
+        self.plotter.close()
+        return super().close()

@@ -1,0 +1,331 @@
+"""The sonar view: the current frame as a fan (or the raw polar image), gain/contrast and colormap,
+range rings and bearing lines, hover readout, and overlay layers that other panels add.
+
+View coordinates are metres in the sonar frame (starboard right, forward up) in fan mode, and
+(beam index, range m) in polar mode; overlays ask `to_view`/`from_view` and never care which.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pyqtgraph as pg
+from PySide6 import QtCore, QtGui, QtWidgets
+
+from sonardesk.core.session import Session
+from sonardesk.core.sonar import PolarFrame
+from sonardesk.core.sonar.geometry import FanGeometry, fan_geometry_for, polar_to_sonar, sonar_to_world
+
+from .display import auto_levels, display_values, nice_step, to_display_unit
+
+pg.setConfigOptions(imageAxisOrder="row-major", antialias=False)
+
+COLORMAPS = ["grey", "inferno", "viridis", "CET-L3"]   # CET-L3: the orange/copper "sonar" look
+MAX_FAN_PIXELS = 1_500_000
+
+
+class OverlayLayer:
+    """Something drawn over the frame. Subclasses add items to `view.plot` in attach() and redraw in update()."""
+
+    name = "overlay"
+
+    def __init__(self):
+        self.view: SonarView | None = None
+        self.visible = True
+
+    def attach(self, view: "SonarView") -> None:
+        self.view = view
+
+    def detach(self) -> None:
+        self.view = None
+
+    def update(self, frame: PolarFrame | None) -> None:
+        """Redraw for this frame (also called when the view mode or geometry changes)."""
+
+    def set_visible(self, on: bool) -> None:
+        self.visible = on
+        if self.view is not None:
+            self.update(self.view.frame)
+
+
+class SonarView(QtWidgets.QWidget):
+    """Shows `session.current_frame()`; follows session.events.current_frame."""
+
+    hovered = QtCore.Signal(float, float)        # r, theta under the mouse (NaN outside)
+    clicked = QtCore.Signal(float, float, object)  # r, theta, QMouseEvent modifiers
+
+    def __init__(self, session: Session | None = None, parent=None):
+        super().__init__(parent)
+        self.session: Session | None = None
+        self.frame: PolarFrame | None = None
+        self.geometry: FanGeometry | None = None
+        self.polar_mode = False
+        self.log_scale = True
+        self._levels_set = False
+        self._budget = 400_000
+        self.overlays: list[OverlayLayer] = []
+        self.frame_cost_ms = 0.0
+
+        self.glw = pg.GraphicsLayoutWidget()
+        self.plot = self.glw.addPlot(row=0, col=0)
+        self.plot.setAspectLocked(True)
+        self.plot.showGrid(False, False)
+        self.plot.setLabel("bottom", "starboard", units="m")
+        self.plot.setLabel("left", "forward", units="m")
+        self.image = pg.ImageItem(axisOrder="row-major")
+        self.plot.addItem(self.image)
+        self.hist = pg.HistogramLUTItem()
+        self.hist.setImageItem(self.image)
+        self.hist.gradient.loadPreset("grey")
+        self.glw.addItem(self.hist, row=0, col=1)
+        self._grid_items: list = []
+
+        self.readout = QtWidgets.QLabel("—")
+        self.readout.setObjectName("readout")
+        self.readout.setTextInteractionFlags(QtCore.Qt.TextSelectableByMouse)
+        self.mode_box = QtWidgets.QCheckBox("Polar (range × beam)")
+        self.log_box = QtWidgets.QCheckBox("Log (dB)")
+        self.log_box.setChecked(True)
+        self.grid_box = QtWidgets.QCheckBox("Rings")
+        self.grid_box.setChecked(True)
+        self.cmap_box = QtWidgets.QComboBox()
+        self.cmap_box.addItems(COLORMAPS)
+        self.auto_btn = QtWidgets.QPushButton("Auto levels")
+        bar = QtWidgets.QHBoxLayout()
+        for w in (self.mode_box, self.log_box, self.grid_box, QtWidgets.QLabel("Colormap"), self.cmap_box, self.auto_btn):
+            bar.addWidget(w)
+        bar.addStretch(1)
+        lay = QtWidgets.QVBoxLayout(self)
+        lay.setContentsMargins(0, 0, 0, 0)
+        lay.addLayout(bar)
+        lay.addWidget(self.glw, 1)
+        lay.addWidget(self.readout)
+
+        self.mode_box.toggled.connect(self.set_polar_mode)
+        self.log_box.toggled.connect(self.set_log_scale)
+        self.grid_box.toggled.connect(lambda _: self._draw_grid())
+        self.cmap_box.currentTextChanged.connect(self.set_colormap)
+        self.auto_btn.clicked.connect(self.auto_levels)
+        self._mouse_proxy = pg.SignalProxy(self.plot.scene().sigMouseMoved, rateLimit=60, slot=self._on_mouse_moved)
+        self.plot.scene().sigMouseClicked.connect(self._on_mouse_clicked)
+        self.plot.vb.sigRangeChanged.connect(self._on_range_changed)
+        self._resize_timer = QtCore.QTimer(self, singleShot=True, interval=150, timeout=self._refit_budget)
+        self.set_session(session)
+
+    # --- session -----------------------------------------------------------------------
+    def set_session(self, session: Session | None) -> None:
+        if self.session is not None:
+            self.session.events.current_frame.disconnect(self._on_current_frame)
+        self.session = session
+        self._levels_set = False
+        self.geometry = None
+        if session is not None:
+            session.events.current_frame.connect(self._on_current_frame)
+        self.show_frame(session.current_frame() if session is not None and len(session) else None, fit=True)
+
+    def _on_current_frame(self, idx: int) -> None:
+        if self.session is not None:
+            self.show_frame(self.session.frames[idx])
+
+    # --- overlays ---------------------------------------------------------------------
+    def add_overlay(self, layer: OverlayLayer) -> OverlayLayer:
+        self.overlays.append(layer)
+        layer.attach(self)
+        layer.update(self.frame)
+        return layer
+
+    def remove_overlay(self, layer: OverlayLayer) -> None:
+        if layer in self.overlays:
+            layer.detach()
+            self.overlays.remove(layer)
+
+    # --- coordinates ------------------------------------------------------------------
+    def to_view(self, r, theta) -> tuple[np.ndarray, np.ndarray]:
+        """(range m, bearing rad) -> view coordinates of the current mode."""
+        r, theta = np.asarray(r, float), np.asarray(theta, float)
+        if self.polar_mode and self.frame is not None:
+            beam = np.interp(theta, self.frame.bearings, np.arange(self.frame.n_beams))
+            return beam + 0.5, r
+        return r * np.sin(theta), r * np.cos(theta)
+
+    def from_view(self, x, y) -> tuple[np.ndarray, np.ndarray]:
+        x, y = np.asarray(x, float), np.asarray(y, float)
+        if self.polar_mode and self.frame is not None:
+            theta = np.interp(x - 0.5, np.arange(self.frame.n_beams), self.frame.bearings)
+            return y, theta
+        return np.hypot(x, y), np.arctan2(x, y)
+
+    def inside(self, r: float, theta: float) -> bool:
+        f = self.frame
+        if f is None:
+            return False
+        hb = (f.bearings[-1] - f.bearings[0]) / max(f.n_beams - 1, 1) / 2
+        hr = (f.ranges[-1] - f.ranges[0]) / max(f.n_bins - 1, 1) / 2
+        return bool(f.bearings[0] - hb <= theta <= f.bearings[-1] + hb and f.ranges[0] - hr <= r <= f.ranges[-1] + hr)
+
+    # --- drawing ----------------------------------------------------------------------
+    def show_frame(self, frame: PolarFrame | None, fit: bool = False) -> None:
+        t0 = QtCore.QElapsedTimer()
+        t0.start()
+        new_axes = (frame is not None and (self.frame is None or frame.n_beams != self.frame.n_beams
+                    or frame.n_bins != self.frame.n_bins or not np.array_equal(frame.ranges, self.frame.ranges)
+                    or not np.array_equal(frame.bearings, self.frame.bearings)))
+        self.frame = frame
+        if frame is None:
+            self.image.clear()
+            for ov in self.overlays:
+                ov.update(None)
+            return
+        vals = display_values(frame.intensity, self.log_scale)
+        if self.polar_mode:
+            img = vals
+            dr = (frame.ranges[-1] - frame.ranges[0]) / max(frame.n_bins - 1, 1)
+            self.image.setImage(img, autoLevels=False)
+            self.image.setRect(QtCore.QRectF(0, frame.ranges[0] - dr / 2, frame.n_beams, dr * frame.n_bins))
+        else:
+            if self.geometry is None or new_axes:
+                self.geometry = fan_geometry_for(frame.bearings, frame.ranges, self._budget)
+            g = self.geometry
+            img = g.remap(vals)
+            self.image.setImage(img, autoLevels=False)
+            self.image.setTransform(QtGui.QTransform(g.resolution, 0, 0, -g.resolution, g.y_min, g.x_max))
+        if not self._levels_set:
+            self.image.setLevels(auto_levels(vals, 35.0 if self.log_scale else 5.0, 99.9))
+            self.hist.setHistogramRange(*auto_levels(vals, 0.0, 100.0))
+            self._levels_set = True
+        if new_axes or fit:
+            self._draw_grid()
+            self.plot.autoRange(padding=0.02)
+        for ov in self.overlays:
+            ov.update(frame)
+        self.frame_cost_ms = t0.nsecsElapsed() / 1e6
+
+    def set_polar_mode(self, on: bool) -> None:
+        self.polar_mode = bool(on)
+        self.image.resetTransform()
+        self.plot.setAspectLocked(not on)
+        self.plot.setLabel("bottom", "beam" if on else "starboard", units=None if on else "m")
+        self.plot.setLabel("left", "range" if on else "forward", units="m")
+        self.mode_box.blockSignals(True)
+        self.mode_box.setChecked(self.polar_mode)
+        self.mode_box.blockSignals(False)
+        f = self.frame
+        self.frame = None
+        self.show_frame(f, fit=True)
+
+    def set_log_scale(self, on: bool) -> None:
+        self.log_scale = bool(on)
+        self._levels_set = False
+        self.show_frame(self.frame)
+
+    def set_colormap(self, name: str) -> None:
+        if name in ("grey", "inferno", "viridis"):
+            self.hist.gradient.loadPreset(name if name != "grey" else "grey")
+        else:
+            cmap = pg.colormap.get(name)
+            self.hist.gradient.setColorMap(cmap)
+
+    def auto_levels(self) -> None:
+        self._levels_set = False
+        self.show_frame(self.frame)
+
+    def _draw_grid(self) -> None:
+        for it in self._grid_items:
+            self.plot.removeItem(it)
+        self._grid_items = []
+        f = self.frame
+        if f is None or not self.grid_box.isChecked():
+            return
+        pen = pg.mkPen((80, 200, 255, 110), width=1, style=QtCore.Qt.DashLine)
+        r0, r1 = float(f.ranges[0]), float(f.ranges[-1])
+        b0, b1 = float(f.bearings[0]), float(f.bearings[-1])
+        step = nice_step(r1 - 0.0, 5)
+        th = np.linspace(b0, b1, 90)
+        for r in np.arange(step, r1 + 1e-9, step):
+            if r < r0:
+                continue
+            x, y = self.to_view(np.full_like(th, r), th)
+            self._add_grid(pg.PlotCurveItem(x, y, pen=pen))
+            tx, ty = self.to_view(r, b1)
+            self._add_grid(self._label(f"{r:g} m", tx, ty))
+        bstep = np.radians(15 if (b1 - b0) > np.radians(50) else 5)
+        for b in np.arange(np.ceil(b0 / bstep) * bstep, b1 + 1e-9, bstep):
+            rr = np.array([r0, r1])
+            x, y = self.to_view(rr, np.full(2, b))
+            self._add_grid(pg.PlotCurveItem(x, y, pen=pen))
+            tx, ty = self.to_view(r1 * 1.02, b)
+            deg = int(round(np.degrees(b)))
+            self._add_grid(self._label(f"{deg:+d}°" if deg else "0°", tx, ty))
+
+    def _label(self, text, x, y):
+        t = pg.TextItem(text, color=(120, 210, 255), anchor=(0.5, 1.0))
+        t.setPos(float(x), float(y))
+        return t
+
+    def _add_grid(self, item) -> None:
+        self.plot.addItem(item)
+        self._grid_items.append(item)
+
+    # --- display budget: never remap at more pixels than are shown -----------------------
+    def resizeEvent(self, ev) -> None:
+        super().resizeEvent(ev)
+        self._resize_timer.start()
+
+    def _on_range_changed(self, *_) -> None:
+        self._resize_timer.start()
+
+    def shown_pixels(self) -> int:
+        vb = self.plot.vb
+        rect = vb.sceneBoundingRect()
+        dpr = self.devicePixelRatioF()
+        screen = max(rect.width() * rect.height() * dpr * dpr, 1.0)
+        g = self.geometry
+        if g is None or self.polar_mode:
+            return int(screen)
+        (x0, x1), (y0, y1) = vb.viewRange()
+        fan_w, fan_h = g.width * g.resolution, g.height * g.resolution
+        visible = max((min(x1, g.y_min + fan_w) - max(x0, g.y_min)) * (min(y1, g.x_max) - max(y0, g.x_max - fan_h)), 1e-9)
+        zoom = max(fan_w * fan_h / visible, 1.0)
+        return int(screen * zoom)
+
+    def _refit_budget(self) -> None:
+        budget = int(min(MAX_FAN_PIXELS, max(self.shown_pixels(), 20_000)))
+        if abs(budget - self._budget) > 0.2 * self._budget:
+            self._budget = budget
+            if self.frame is not None and not self.polar_mode:
+                self.geometry = fan_geometry_for(self.frame.bearings, self.frame.ranges, budget)
+                self.show_frame(self.frame)
+
+    # --- mouse ------------------------------------------------------------------------
+    def _on_mouse_moved(self, evt) -> None:
+        pos = evt[0]
+        if self.frame is None or not self.plot.sceneBoundingRect().contains(pos):
+            return
+        p = self.plot.vb.mapSceneToView(pos)
+        r, th = (float(v) for v in self.from_view(p.x(), p.y()))
+        self.hovered.emit(r, th)
+        self.readout.setText(self.describe(r, th))
+
+    def describe(self, r: float, th: float) -> str:
+        f = self.frame
+        if f is None or not self.inside(r, th):
+            return "outside the fan"
+        bi = int(np.clip(np.rint(np.interp(r, f.ranges, np.arange(f.n_bins))), 0, f.n_bins - 1))
+        be = int(np.clip(np.rint(np.interp(th, f.bearings, np.arange(f.n_beams))), 0, f.n_beams - 1))
+        val = f.intensity[bi, be]
+        txt = f"r {r:6.2f} m   θ {np.degrees(th):+6.1f}°   bin {bi} beam {be}   I {val}"
+        if self.log_scale:
+            txt += f" ({to_display_unit(float(display_values(np.array([[val]]), True)[0, 0]), True):.1f} dB)"
+        s = self.session
+        if s is not None and f.index is not None and len(s.nav):
+            pose = s.pose_of_frame(f.index)
+            w = sonar_to_world(polar_to_sonar(r, th, 0.0), pose, f.mounting)
+            txt += f"   world N {w[0]:.2f} E {w[1]:.2f} m (φ=0)"
+        return txt
+
+    def _on_mouse_clicked(self, ev) -> None:
+        if self.frame is None or ev.button() != QtCore.Qt.LeftButton:
+            return
+        p = self.plot.vb.mapSceneToView(ev.scenePos())
+        r, th = (float(v) for v in self.from_view(p.x(), p.y()))
+        if self.inside(r, th):
+            self.clicked.emit(r, th, ev.modifiers())
