@@ -47,3 +47,42 @@ def nice_step(span: float, target: int = 5) -> float:
         if m * 10**k >= raw:
             return float(m * 10**k)
     return float(10 ** (k + 1))
+
+
+class DisplayMapper:
+    """Recorded intensity -> uint8 colour index in one table lookup (log/linear and levels folded in).
+
+    Done in the polar domain (fewer samples than the fan), so the fan remap and the upload run on
+    8-bit data: pyqtgraph's indexed fast path, no per-pixel float work on the GUI thread.
+    """
+
+    def __init__(self):
+        self.log = True
+        self.levels = (0.0, 1.0)      # in display values (counts or centi-dB)
+        self._tables: dict[int, np.ndarray] = {}
+
+    def set(self, log: bool | None = None, levels: tuple[float, float] | None = None) -> None:
+        if log is not None:
+            self.log = log
+        if levels is not None:
+            self.levels = (float(levels[0]), float(levels[1]))
+        self._tables.clear()
+
+    def _table(self, n: int) -> np.ndarray:
+        t = self._tables.get(n)
+        if t is None:
+            vals = display_values(np.arange(n, dtype=np.uint16 if n > 256 else np.uint8), self.log).astype(np.float64)
+            t = self._scale(vals)
+            self._tables[n] = t
+        return t
+
+    def _scale(self, vals: np.ndarray) -> np.ndarray:
+        lo, hi = self.levels
+        return np.clip((vals - lo) * (255.0 / max(hi - lo, 1e-9)), 0, 255).astype(np.uint8)
+
+    def __call__(self, intensity: np.ndarray) -> np.ndarray:
+        if intensity.dtype == np.uint8:
+            return self._table(256)[intensity]
+        if intensity.dtype == np.uint16:
+            return self._table(65536)[intensity]
+        return self._scale(display_values(intensity, self.log).astype(np.float64))

@@ -7,6 +7,8 @@ View coordinates are metres in the sonar frame (starboard right, forward up) in 
 
 from __future__ import annotations
 
+from concurrent.futures import Future, ThreadPoolExecutor
+
 import numpy as np
 import pyqtgraph as pg
 from PySide6 import QtCore, QtGui, QtWidgets
@@ -15,7 +17,7 @@ from sonardesk.core.session import Session
 from sonardesk.core.sonar import PolarFrame
 from sonardesk.core.sonar.geometry import FanGeometry, fan_geometry_for, polar_to_sonar, sonar_to_world
 
-from .display import auto_levels, display_values, nice_step, to_display_unit
+from .display import DisplayMapper, auto_levels, display_values, nice_step, to_display_unit
 
 pg.setConfigOptions(imageAxisOrder="row-major", antialias=False)
 
@@ -73,10 +75,23 @@ class SonarView(QtWidgets.QWidget):
         self.plot.setLabel("left", "forward", units="m")
         self.image = pg.ImageItem(axisOrder="row-major")
         self.plot.addItem(self.image)
+        # The histogram/levels widget works on a proxy holding the polar display values; the shown
+        # image is already mapped to 8-bit colour indices (see DisplayMapper).
+        self.mapper = DisplayMapper()
+        self._hist_proxy = pg.ImageItem(axisOrder="row-major")
         self.hist = pg.HistogramLUTItem()
-        self.hist.setImageItem(self.image)
+        self.hist.setImageItem(self._hist_proxy)
         self.hist.gradient.loadPreset("grey")
+        self.hist.sigLevelsChanged.connect(self._levels_changed)
+        self.hist.sigLookupTableChanged.connect(self._lut_changed)
         self.glw.addItem(self.hist, row=0, col=1)
+        self._lut_changed()
+        self._proxy_age = 0
+        # the next frame is fetched, mapped and remapped off the GUI thread while this one is shown
+        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="sonar-prefetch")
+        self._prefetch: tuple[tuple, Future] | None = None
+        self.prefetch_hits = 0
+        self.destroyed.connect(lambda *_: self._pool.shutdown(wait=False, cancel_futures=True))
         self._grid_items: list = []
 
         self.readout = QtWidgets.QLabel("—")
@@ -175,29 +190,74 @@ class SonarView(QtWidgets.QWidget):
             for ov in self.overlays:
                 ov.update(None)
             return
-        vals = display_values(frame.intensity, self.log_scale)
+        if not self._levels_set or self._proxy_age >= 10:
+            vals = display_values(frame.intensity[::2, ::2], self.log_scale)
+            if not self._levels_set:
+                lv = auto_levels(vals, 35.0 if self.log_scale else 5.0, 99.9)
+                self.mapper.set(log=self.log_scale, levels=lv)
+            self._hist_proxy.setImage(vals, autoLevels=False, levels=self.mapper.levels)
+            if not self._levels_set:
+                self.hist.setLevels(*self.mapper.levels)
+                self.hist.setHistogramRange(*auto_levels(vals, 0.0, 100.0))
+                self._levels_set = True
+            self._proxy_age = 0
+        self._proxy_age += 1
+        if not self.polar_mode and (self.geometry is None or new_axes):
+            self.geometry = fan_geometry_for(frame.bearings, frame.ranges, self._budget)
+        shown = self._take_prefetched(frame) if frame.index is not None else None
+        if shown is None:
+            shown = self._prepare(frame, self._render_key())
         if self.polar_mode:
-            img = vals
             dr = (frame.ranges[-1] - frame.ranges[0]) / max(frame.n_bins - 1, 1)
-            self.image.setImage(img, autoLevels=False)
+            self.image.setImage(shown, autoLevels=False, levels=(0, 255))
             self.image.setRect(QtCore.QRectF(0, frame.ranges[0] - dr / 2, frame.n_beams, dr * frame.n_bins))
         else:
-            if self.geometry is None or new_axes:
-                self.geometry = fan_geometry_for(frame.bearings, frame.ranges, self._budget)
             g = self.geometry
-            img = g.remap(vals)
-            self.image.setImage(img, autoLevels=False)
+            self.image.setImage(shown, autoLevels=False, levels=(0, 255))
             self.image.setTransform(QtGui.QTransform(g.resolution, 0, 0, -g.resolution, g.y_min, g.x_max))
-        if not self._levels_set:
-            self.image.setLevels(auto_levels(vals, 35.0 if self.log_scale else 5.0, 99.9))
-            self.hist.setHistogramRange(*auto_levels(vals, 0.0, 100.0))
-            self._levels_set = True
+        self._schedule_prefetch(frame)
         if new_axes or fit:
             self._draw_grid()
             self.plot.autoRange(padding=0.02)
         for ov in self.overlays:
             ov.update(frame)
         self.frame_cost_ms = t0.nsecsElapsed() / 1e6
+
+    # --- prefetch of the next frame ---------------------------------------------------------
+    def _render_key(self) -> tuple:
+        return (self.polar_mode, id(self.geometry), self.mapper.log, self.mapper.levels)
+
+    def _prepare(self, frame: PolarFrame, key: tuple) -> np.ndarray | None:
+        if key != self._render_key():
+            return None
+        idx8 = self.mapper(frame.intensity)
+        return idx8 if key[0] else self.geometry.remap(idx8)
+
+    def _take_prefetched(self, frame: PolarFrame) -> np.ndarray | None:
+        pf, self._prefetch = self._prefetch, None
+        if pf is None:
+            return None
+        (idx, key), fut = pf
+        if idx != frame.index or key != self._render_key():
+            fut.cancel()
+            return None
+        try:
+            out = fut.result(timeout=0.5)
+        except Exception:
+            return None
+        if out is not None:
+            self.prefetch_hits += 1
+        return out
+
+    def _schedule_prefetch(self, frame: PolarFrame) -> None:
+        s = self.session
+        if s is None or frame.index is None or frame.index + 1 >= len(s):
+            return
+        nxt, key = frame.index + 1, self._render_key()
+
+        def job():
+            return self._prepare(s.frames[nxt], key)
+        self._prefetch = ((nxt, key), self._pool.submit(job))
 
     def set_polar_mode(self, on: bool) -> None:
         self.polar_mode = bool(on)
@@ -211,6 +271,16 @@ class SonarView(QtWidgets.QWidget):
         f = self.frame
         self.frame = None
         self.show_frame(f, fit=True)
+
+    def _levels_changed(self, *_) -> None:
+        lo, hi = self.hist.getLevels()
+        if (lo, hi) != self.mapper.levels:
+            self.mapper.set(levels=(lo, hi))
+            if self.frame is not None:
+                self.show_frame(self.frame)
+
+    def _lut_changed(self, *_) -> None:
+        self.image.setLookupTable(self.hist.gradient.getLookupTable(256, alpha=False))
 
     def set_log_scale(self, on: bool) -> None:
         self.log_scale = bool(on)

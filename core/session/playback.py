@@ -28,6 +28,8 @@ class PlaybackClock:
         self._wall0 = time.monotonic() if now is None else now
         self._t0 = int(self.t[index]) if self.t.size else 0
         self._last = index
+        self.shown = 0
+        self.skipped = 0
 
     def stop(self) -> None:
         self.playing = False
