@@ -41,6 +41,12 @@ class MainWindow(QtWidgets.QMainWindow):
         self._add_dock("Timeline", self.timeline, QtCore.Qt.BottomDockWidgetArea)
         self.add_panel("Session", SessionInfoPanel())
         self.add_panel("Frame", FrameInfoPanel())
+        from sonardesk.widgets.segment_panel import SegmentPanel
+        self.segment_panel = SegmentPanel(sonar_view=self.sonar_view)
+        self.add_panel("Segments", self.segment_panel)
+        self.number_key.connect(self.segment_panel.assign_number)
+        from .segment_training import run_training
+        self.segment_panel.train_requested.connect(lambda: run_training(self))
         self.scene3d = None
         if with_3d:
             from sonardesk.widgets.scene_3d import Scene3D
@@ -173,6 +179,10 @@ class MainWindow(QtWidgets.QMainWindow):
         sc("Home", lambda: self.session and setattr(self.session, "current_index", 0))
         sc("End", lambda: self.session and setattr(self.session, "current_index", len(self.session) - 1))
         sc("?", self.help.toggle)
+        sc("Tab", lambda: self.segment_panel.select_next(1))
+        sc("Shift+Tab", lambda: self.segment_panel.select_next(-1))
+        sc("Return", self.segment_panel.accept_pending)
+        sc("Enter", self.segment_panel.accept_pending)
         for k in range(1, 10):
             sc(str(k), lambda k=k: self.number_key.emit(k))
 

@@ -59,10 +59,12 @@ class Scene3D(QtWidgets.QWidget):
         if self.session is not None:
             self.session.events.current_frame.disconnect(self._on_frame)
             self.session.events.nav_changed.disconnect(self.rebuild)
+            self.session.events.semantic_map_changed.disconnect(self._draw_semantic_map)
         self.session = session
         if session is not None:
             session.events.current_frame.connect(self._on_frame)
             session.events.nav_changed.connect(self.rebuild)
+            session.events.semantic_map_changed.connect(self._draw_semantic_map)
         self.rebuild()
 
     def rebuild(self) -> None:
@@ -104,8 +106,28 @@ class Scene3D(QtWidgets.QWidget):
             self.layers["true trajectory"] = pl.add_mesh(pv.lines_from_points(to_display(truth.xyz)), color="white",
                                                          line_width=1, opacity=0.5, name="true trajectory")
         pl.add_axes()
+        self._draw_semantic_map()
         self._update_vehicle()
         self._place_camera(reset=True)
+        self.request_render()
+
+    def _draw_semantic_map(self) -> None:
+        """Classified objects: static ones as spheres, dynamic sightings as small points."""
+        s = self.session
+        m = s.store.get_json("semantic_map") if s is not None else None
+        for name in [k for k in self.layers if k.startswith("map ")]:
+            self.plotter.remove_actor(self.layers.pop(name))
+        if not m:
+            return
+        for kind, size in (("static", 0.35), ("dynamic", 0.12)):
+            by_class: dict[str, list] = {}
+            for o in m.get(kind, []):
+                by_class.setdefault(o["class"], []).append(o["xyz"])
+            for cls, pts in by_class.items():
+                cloud = pv.PolyData(to_display(np.array(pts)))
+                glyphs = cloud.glyph(geom=pv.Sphere(radius=size), scale=False, orient=False)
+                self.layers[f"map {kind} {cls}"] = self.plotter.add_mesh(glyphs, color=CLASS_COLORS.get(cls, "white"),
+                                                                         name=f"map {kind} {cls}")
         self.request_render()
 
     def add_layer(self, name: str, mesh: pv.DataSet, **kw) -> None:

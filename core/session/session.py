@@ -46,6 +46,7 @@ class SessionEvents(SignalGroup):
     cad_changed = Signal()
     ground_truth_changed = Signal()
     insonification_changed = Signal()
+    semantic_map_changed = Signal()
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,108 @@
+"""`sonardesk segments extract|train|evaluate|classify`."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+from sonardesk.core.session import Session
+
+from .cli import print_json
+from .progress import TextProgress
+
+
+def register(sub) -> None:
+    p = sub.add_parser("segments", help="segment extraction, SVM training and evaluation (segmentation paper)")
+    ss = p.add_subparsers(dest="segments_cmd", metavar="SUBCOMMAND", required=True)
+    e = ss.add_parser("extract", help="segment and describe every frame of a session")
+    e.add_argument("session")
+    e.add_argument("--frames", metavar="A:B")
+    e.add_argument("--h-peak", type=float)
+    e.add_argument("--win-sz", type=int)
+    e.add_argument("--d-seg", type=int)
+    e.set_defaults(func=run_extract)
+    for name, fn, hlp in (("train", run_train, "train the RBF SVM"), ("evaluate", run_evaluate, "hit rates over random splits")):
+        t = ss.add_parser(name, help=hlp)
+        t.add_argument("session", nargs="?", help="a session with labelled segments")
+        t.add_argument("--aracati", metavar="DIR", help="the ARACATI 2014 segment CSVs instead of a session")
+        t.add_argument("--features", choices=["2d", "10d", "best"], default="best")
+        t.add_argument("--k", type=int, default=10, help="folds of the parameter search")
+        t.set_defaults(func=fn)
+        if name == "train":
+            t.add_argument("--out", required=True, help="model file (JSON, no code)")
+        else:
+            t.add_argument("--splits", type=int, default=10)
+            t.add_argument("--json", action="store_true", help="full JSON (default: a summary)")
+    c = ss.add_parser("classify", help="classify the segments of a session with a model file")
+    c.add_argument("session")
+    c.add_argument("--model", required=True)
+    c.set_defaults(func=run_classify)
+
+
+def _dataset(args, names):
+    if bool(args.session) == bool(args.aracati):
+        raise ValueError("give a SESSION or --aracati DIR")
+    if args.aracati:
+        from sonardesk.core.io.aracati import read_aracati
+        from sonardesk.core.segments.features import feature_matrix
+        a = read_aracati(args.aracati).labelled()
+        F = a.features()
+        return F, feature_matrix(F, names), a.class_names()
+    from sonardesk.core.segments.pipeline import labelled_training_set
+    with Session.open(args.session) as s:
+        X, y, _ = labelled_training_set(s, names)
+    if len(y) < 4:
+        raise ValueError(f"{args.session}: only {len(y)} labelled segments; label some first")
+    return {n: X[:, i] for i, n in enumerate(names)}, X, y
+
+
+def run_extract(args) -> int:
+    from dataclasses import replace
+    from sonardesk.core.io.export import parse_range
+    from sonardesk.core.segments.pipeline import extract, params_for_session
+    with Session.open(args.session) as s:
+        p = params_for_session(s)
+        kw = {k: v for k, v in (("h_peak", args.h_peak), ("win_sz", args.win_sz), ("d_seg", args.d_seg)) if v is not None}
+        p = replace(p, **kw) if kw else p
+        print_json(extract(s, parse_range(args.frames, len(s)), p, progress=TextProgress("segments")))
+    return 0
+
+
+def run_train(args) -> int:
+    from sonardesk.core.segments.classifier import ClassifierConfig, SegmentClassifier
+    cfg = ClassifierConfig.named(args.features, args.k)
+    _, X, y = _dataset(args, list(cfg.features))
+    m = SegmentClassifier.train(X, y, cfg, progress=TextProgress("train"))
+    m.save(args.out)
+    print_json({"model": args.out, "features": list(cfg.features), "gamma": m.gamma, "C": m.C, "cv_score": m.cv_score,
+                "classes": m.classes, "segments": int(len(y))})
+    return 0
+
+
+def run_evaluate(args) -> int:
+    from sonardesk.core.segments.classifier import ClassifierConfig
+    from sonardesk.core.segments.evaluate import evaluate
+    cfg = ClassifierConfig.named(args.features, args.k)
+    F, _, y = _dataset(args, list(cfg.features))
+    r = evaluate(F, y, cfg, splits=args.splits, progress=TextProgress("evaluate"))
+    if not args.json:
+        r = {"features": args.features, "splits": r["splits"], "hit_rate": r["hit_rate"],
+             "overfitting_test": r["overfitting_test"]}
+    print_json(r)
+    return 0
+
+
+def run_classify(args) -> int:
+    from sonardesk.core.segments.classifier import SegmentClassifier
+    from sonardesk.core.segments.features import feature_matrix
+    m = SegmentClassifier.load(args.model)
+    with Session.open(args.session) as s:
+        rows = s.store.reader().execute("SELECT id, frame_idx, features FROM segments").fetchall()
+        if not rows:
+            raise ValueError(f"{args.session}: no segments; run `sonardesk segments extract` first")
+        X = feature_matrix([json.loads(r[2]) for r in rows], list(m.config.features))
+        pred, conf = m.predict_with_confidence(X)
+    counts = {c: int(np.sum(pred == c)) for c in m.classes}
+    print_json({"segments": len(rows), "predicted": counts, "mean_confidence": float(np.mean(conf))})
+    return 0

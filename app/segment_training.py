@@ -1,0 +1,67 @@
+"""Training the segment classifier from the GUI: a worker with progress and cancel, then the results
+(per-class hit rates, confusion matrix, 2D decision regions)."""
+
+from __future__ import annotations
+
+import numpy as np
+from PySide6 import QtWidgets
+
+from sonardesk.core.segments.classifier import ClassifierConfig, SegmentClassifier
+from sonardesk.core.segments.evaluate import evaluate
+from sonardesk.core.segments.pipeline import labelled_training_set, save_model
+from sonardesk.core.segments.semantic_map import build_semantic_map
+from sonardesk.widgets.plots import ConfusionTable, DecisionRegions
+
+
+def train_job(session_path: str, feature_set: str = "best", splits: int = 3):
+    def job(progress):
+        from sonardesk.core.session import Session
+        with Session.open(session_path) as s:
+            cfg = ClassifierConfig.named(feature_set, 5)
+            X, y, _ = labelled_training_set(s, list(cfg.features))
+            if len(set(y)) < 2 or len(y) < 6:
+                raise ValueError(f"{session_path}: label at least 6 segments of 2 classes before training")
+            F = {n: X[:, i] for i, n in enumerate(cfg.features)}
+            ev = evaluate(F, y, cfg, splits=splits, progress=lambda a, b: progress(a, b + 1))
+            model = SegmentClassifier.train(X, y, cfg)
+            save_model(s, model, f"svm-{feature_set}", {"hit_rate": ev["hit_rate"]})
+            cfg2 = ClassifierConfig.named("2d", 5)
+            X2, y2, _ = labelled_training_set(s, list(cfg2.features))
+            m2 = SegmentClassifier.train(X2, y2, cfg2)
+            build_semantic_map(s, model)
+            progress(splits + 1, splits + 1)
+            return {"evaluation": ev, "model2d": m2, "X2": X2, "y2": y2}
+    return job
+
+
+class TrainingResults(QtWidgets.QDialog):
+    def __init__(self, result: dict, parent=None):
+        super().__init__(parent)
+        self.setWindowTitle("Segment classifier")
+        ev = result["evaluation"]
+        lay = QtWidgets.QVBoxLayout(self)
+        hr = ev["hit_rate"]
+        txt = "  ".join(f"{k}: {v['mean'] * 100:.1f}±{v['std'] * 100:.1f}%" for k, v in hr.items())
+        lay.addWidget(QtWidgets.QLabel(f"Validation hit rate over {ev['splits']} splits (65/35): {txt}"))
+        cm = ConfusionTable()
+        cm.set_matrix(ev["confusion"]["classes"], ev["confusion"]["matrix"])
+        lay.addWidget(cm)
+        plot = DecisionRegions()
+        plot.show_model(result["model2d"], result["X2"], result["y2"])
+        lay.addWidget(plot, 1)
+        self.resize(800, 700)
+
+
+def run_training(window) -> None:
+    s = window.session
+    if s is None:
+        return window.show_error("open a session first")
+
+    def done(result):
+        window.session.events.models_changed.emit()
+        window.session.events.semantic_map_changed.emit()
+        dlg = TrainingResults(result, window)
+        dlg.setObjectName("trainingResults")
+        dlg.show()
+        window._training_results = dlg
+    window.run_job("Training the segment classifier…", train_job(str(s.path)), done)

@@ -1,0 +1,5 @@
+"""Segment pipeline errors."""
+
+
+class TrainingCancelled(Exception):
+    """The user cancelled training."""

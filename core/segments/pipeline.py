@@ -1,0 +1,165 @@
+"""The segment pipeline on a session: enhancement, segmentation, description, storage, training, prediction.
+
+Segments are results (recomputable); labels on them are operator work (undoable commands). A frame
+whose segments carry labels is never re-segmented, so no label loses its segment.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass
+
+import lz4.frame
+import numpy as np
+
+from ..session.session import Session
+from .enhance import InsonificationPattern
+from .features import describe, feature_matrix
+from .params import PRESETS, SegmentationParams, params_for
+from .segmenter import PeakSegmenter, Segment
+
+
+@dataclass
+class StoredSegment:
+    id: int
+    frame_idx: int
+    bbox: tuple[int, int, int, int]
+    mask: np.ndarray          # bool patch over bbox
+    features: dict
+
+    def pixels(self) -> tuple[np.ndarray, np.ndarray]:
+        b, m = np.nonzero(self.mask)
+        return b + self.bbox[0], m + self.bbox[2]
+
+    def contains(self, bin_: int, beam: int) -> bool:
+        b0, b1, m0, m1 = self.bbox
+        return b0 <= bin_ < b1 and m0 <= beam < m1 and bool(self.mask[bin_ - b0, beam - m0])
+
+
+def params_for_session(session: Session) -> SegmentationParams:
+    saved = session.store.get_json("segmentation_params")
+    if saved:
+        return SegmentationParams.from_dict(saved)
+    sc = session.store.get_json("scenario") or {}
+    model = session.spec.model
+    if sc.get("simulated") and f"{model} (simulated)" in PRESETS:
+        model = f"{model} (simulated)"
+    bits = 8 if len(session) and session.frames[0].intensity.dtype == np.uint8 else 16
+    return params_for(model, bits)
+
+
+def set_params(session: Session, params: SegmentationParams) -> None:
+    session.store.set_json("segmentation_params", params.to_dict())
+
+
+def pattern_for(session: Session, idx: int, estimate: bool = True, max_frames: int = 200) -> InsonificationPattern | None:
+    gid = session.frames.geometry_id(idx)
+    p = InsonificationPattern.load(session, gid)
+    if p is None and estimate and len(session) >= 10:
+        same = [i for i in np.linspace(0, len(session) - 1, min(len(session), max_frames)).astype(int)
+                if session.frames.geometry_id(int(i)) == gid]
+        p = InsonificationPattern.estimate((session.frames[int(i)] for i in same), max_frames)
+        p.save(session, gid)
+    return p
+
+
+def segment_frame(session: Session, idx: int, params: SegmentationParams | None = None,
+                  pattern: InsonificationPattern | None = None) -> tuple[list[Segment], list[dict]]:
+    """Segments and their descriptions for one frame (nothing stored): the instant preview."""
+    f = session.frames[idx]
+    params = params or params_for_session(session)
+    img = pattern.apply(f.intensity) if pattern is not None else f.intensity
+    segs = PeakSegmenter(params)(img)
+    return segs, [describe(f, s) for s in segs]
+
+
+def _pack(seg: Segment) -> tuple[str, bytes]:
+    m = seg.mask_patch()
+    return json.dumps(list(seg.bbox)), lz4.frame.compress(np.packbits(m).tobytes())
+
+
+def _unpack(bbox: str, blob: bytes) -> tuple[tuple[int, int, int, int], np.ndarray]:
+    b = tuple(json.loads(bbox))
+    h, w = b[1] - b[0], b[3] - b[2]
+    bits = np.unpackbits(np.frombuffer(lz4.frame.decompress(blob), np.uint8))[: h * w]
+    return b, bits.reshape(h, w).astype(bool)
+
+
+def frame_segments(session: Session, idx: int) -> list[StoredSegment]:
+    rows = session.store.reader().execute("SELECT id, bbox, mask, features FROM segments WHERE frame_idx=? ORDER BY id",
+                                          (idx,)).fetchall()
+    out = []
+    for sid, bbox, mask, feats in rows:
+        b, m = _unpack(bbox, mask)
+        out.append(StoredSegment(sid, idx, b, m, json.loads(feats)))
+    return out
+
+
+def store_segments(session: Session, idx: int, segs: list[Segment], feats: list[dict], run_id: int = 1) -> list[int]:
+    with session.store.transaction() as c:
+        labelled = c.execute("SELECT COUNT(*) FROM segment_labels l JOIN segments s ON s.id=l.segment_id "
+                             "WHERE s.frame_idx=?", (idx,)).fetchone()[0]
+        if labelled:
+            return [r[0] for r in c.execute("SELECT id FROM segments WHERE frame_idx=?", (idx,))]
+        c.execute("DELETE FROM segments WHERE frame_idx=?", (idx,))
+        ids = []
+        for s, d in zip(segs, feats):
+            bbox, blob = _pack(s)
+            ids.append(c.execute("INSERT INTO segments(frame_idx, run_id, bbox, n_px, mask, features) VALUES (?,?,?,?,?,?)",
+                                 (idx, run_id, bbox, s.n_px, blob, json.dumps(d))).lastrowid)
+    session.events.segments_changed.emit(idx)
+    return ids
+
+
+def ensure_frame_segments(session: Session, idx: int) -> list[StoredSegment]:
+    segs = frame_segments(session, idx)
+    if segs or session.store.reader().execute("SELECT 1 FROM meta WHERE key=?", (f"segmented:{idx}",)).fetchone():
+        return segs
+    s, d = segment_frame(session, idx, pattern=pattern_for(session, idx))
+    store_segments(session, idx, s, d)
+    session.store.set_meta(f"segmented:{idx}", "1")
+    return frame_segments(session, idx)
+
+
+def extract(session: Session, frames=None, params: SegmentationParams | None = None, progress=None) -> dict:
+    """Segment every frame (or the given ones) and store segments + features."""
+    frames = list(range(len(session))) if frames is None else list(frames)
+    params = params or params_for_session(session)
+    set_params(session, params)
+    t0 = time.perf_counter()
+    n = 0
+    for k, i in enumerate(frames):
+        s, d = segment_frame(session, i, params, pattern_for(session, i))
+        n += len(store_segments(session, i, s, d))
+        session.store.set_meta(f"segmented:{i}", "1")
+        if progress is not None and progress(k + 1, len(frames)) is False:
+            break
+    return {"frames": len(frames), "segments": n, "seconds": round(time.perf_counter() - t0, 2),
+            "params": params.to_dict()}
+
+
+def labelled_training_set(session: Session, names: list[str]) -> tuple[np.ndarray, np.ndarray, list[int]]:
+    rows = session.store.reader().execute(
+        "SELECT s.id, s.features, c.name FROM segment_labels l JOIN segments s ON s.id=l.segment_id "
+        "JOIN classes c ON c.id=l.class_id WHERE l.source != 'suggested'").fetchall()
+    feats = [json.loads(r[1]) for r in rows]
+    return feature_matrix(feats, names), np.array([r[2] for r in rows]), [r[0] for r in rows]
+
+
+def save_model(session: Session, model, name: str, metrics: dict | None = None) -> int:
+    with session.store.transaction() as c:
+        mid = c.execute("INSERT INTO models(kind, name, created, params, data_hash, blob) VALUES (?,?,?,?,?,?)",
+                        ("segment-svm", name, time.time_ns(), json.dumps({"gamma": model.gamma, "C": model.C,
+                                                                          "features": list(model.config.features),
+                                                                          "metrics": metrics or {}}),
+                         json.loads(model.to_json())["data_hash"], model.to_json().encode())).lastrowid
+    session.events.models_changed.emit()
+    return mid
+
+
+def latest_model(session: Session):
+    from .classifier import SegmentClassifier
+    row = session.store.reader().execute(
+        "SELECT id, blob FROM models WHERE kind='segment-svm' ORDER BY id DESC LIMIT 1").fetchone()
+    return None if row is None else SegmentClassifier.from_json(row[1].decode(), f"{session.path} model {row[0]}")

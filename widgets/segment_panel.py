@@ -1,0 +1,334 @@
+"""The segment annotation panel: classes, the current frame's segments, keyboard labelling, propagation,
+suggestions, parameters with instant preview, and training in a worker with its results."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+from PySide6 import QtCore, QtWidgets
+
+from sonardesk.core.segments.features import feature_matrix
+from sonardesk.core.segments.params import SegmentationParams
+from sonardesk.core.segments.pipeline import (StoredSegment, ensure_frame_segments, latest_model, params_for_session,
+                                              pattern_for, segment_frame, set_params, store_segments)
+from sonardesk.core.segments.propagation import propagate
+from sonardesk.core.session import LabelSegments, Session
+from sonardesk.core.session.operator_commands import AddClass, RenameClass
+
+from .segment_overlay import SegmentOverlay
+
+
+class SegmentPanel(QtWidgets.QWidget):
+    train_requested = QtCore.Signal()       # the app runs training in a worker
+
+    def __init__(self, session: Session | None = None, sonar_view=None, parent=None):
+        super().__init__(parent)
+        self.session: Session | None = None
+        self.view = sonar_view
+        self.segments: list[StoredSegment] = []
+        self.selected: int | None = None
+        self.model = None
+        self.suggestions: dict[int, tuple[str, float]] = {}
+        self.overlay = SegmentOverlay()
+        if sonar_view is not None:
+            sonar_view.add_overlay(self.overlay)
+            sonar_view.clicked.connect(self.click_at)
+
+        self.class_list = QtWidgets.QListWidget()
+        self.class_list.setMaximumHeight(150)
+        self.class_list.itemDoubleClicked.connect(self._rename_class)
+        add = QtWidgets.QPushButton("Add class…")
+        add.clicked.connect(self._add_class)
+        self.filter_box = QtWidgets.QComboBox()
+        self.filter_box.currentIndexChanged.connect(lambda _: self._refresh_table())
+        self.table = QtWidgets.QTableWidget(0, 5)
+        self.table.setHorizontalHeaderLabels(["id", "class", "source", "conf.", "px"])
+        self.table.setSelectionBehavior(QtWidgets.QAbstractItemView.SelectRows)
+        self.table.setEditTriggers(QtWidgets.QAbstractItemView.NoEditTriggers)
+        self.table.itemSelectionChanged.connect(self._table_selected)
+        self.progress_label = QtWidgets.QLabel("")
+        self.auto_propagate = QtWidgets.QCheckBox("Propagate labels to the next frame")
+        self.auto_propagate.setChecked(True)
+        self.suggest_box = QtWidgets.QCheckBox("Suggest labels with the current model")
+        self.suggest_box.toggled.connect(lambda _: self._load_frame())
+        accept = QtWidgets.QPushButton("Accept (Enter)")
+        accept.clicked.connect(self.accept_pending)
+        clear = QtWidgets.QPushButton("Clear label")
+        clear.clicked.connect(lambda: self.assign(None))
+        self.train_btn = QtWidgets.QPushButton("Train classifier…")
+        self.train_btn.clicked.connect(self.train_requested.emit)
+        # parameters with instant preview
+        self.params_box = QtWidgets.QGroupBox("Segmentation parameters (preview on this frame)")
+        pf = QtWidgets.QFormLayout(self.params_box)
+        self.h_peak = QtWidgets.QDoubleSpinBox(maximum=1e6, decimals=1)
+        self.win_sz = QtWidgets.QSpinBox(minimum=2, maximum=5000)
+        self.d_seg = QtWidgets.QSpinBox(minimum=0, maximum=50)
+        self.min_seg = QtWidgets.QSpinBox(minimum=1, maximum=10**6)
+        self.max_seg = QtWidgets.QSpinBox(minimum=1, maximum=10**7)
+        self.grow = QtWidgets.QDoubleSpinBox(maximum=2.0, singleStep=0.05)
+        for label, w in (("H_peak", self.h_peak), ("win_sz", self.win_sz), ("D_seg", self.d_seg), ("MinSegSize", self.min_seg),
+                         ("MaxSegSize", self.max_seg), ("grow fraction", self.grow)):
+            pf.addRow(label, w)
+            w.valueChanged.connect(self._preview)
+        apply = QtWidgets.QPushButton("Apply to unlabelled frames")
+        apply.clicked.connect(self.apply_params)
+        pf.addRow(apply)
+
+        lay = QtWidgets.QVBoxLayout(self)
+        lay.addWidget(QtWidgets.QLabel("Classes (number keys assign, double-click renames)"))
+        lay.addWidget(self.class_list)
+        lay.addWidget(add)
+        row = QtWidgets.QHBoxLayout()
+        row.addWidget(QtWidgets.QLabel("Show"))
+        row.addWidget(self.filter_box, 1)
+        lay.addLayout(row)
+        lay.addWidget(self.table, 1)
+        lay.addWidget(self.progress_label)
+        lay.addWidget(self.auto_propagate)
+        lay.addWidget(self.suggest_box)
+        row2 = QtWidgets.QHBoxLayout()
+        for w in (accept, clear, self.train_btn):
+            row2.addWidget(w)
+        lay.addLayout(row2)
+        lay.addWidget(self.params_box)
+        self._previewing = False
+        self._last_frame: int | None = None
+        self.set_session(session)
+
+    # --- session ---------------------------------------------------------------------------------
+    def set_session(self, session: Session | None) -> None:
+        if self.session is not None:
+            ev = self.session.events
+            ev.current_frame.disconnect(self._on_frame)
+            ev.segment_labels_changed.disconnect(self._labels_changed)
+            ev.classes_changed.disconnect(self._refresh_classes)
+            ev.models_changed.disconnect(self._model_changed)
+        self.session = session
+        self.segments, self.selected, self.model, self._last_frame = [], None, None, None
+        if session is None:
+            self.overlay.set_segments([], {}, {}, None)
+            return
+        ev = session.events
+        ev.current_frame.connect(self._on_frame)
+        ev.segment_labels_changed.connect(self._labels_changed)
+        ev.classes_changed.connect(self._refresh_classes)
+        ev.models_changed.connect(self._model_changed)
+        self._show_params(params_for_session(session))
+        self._refresh_classes()
+        self._model_changed()
+        if self.isVisible():
+            self._load_frame()
+
+    def showEvent(self, ev) -> None:
+        super().showEvent(ev)
+        self._load_frame()
+
+    def _model_changed(self) -> None:
+        try:
+            self.model = latest_model(self.session) if self.session is not None else None
+        except ValueError:
+            self.model = None
+
+    # --- classes -----------------------------------------------------------------------------------
+    def _refresh_classes(self) -> None:
+        s = self.session
+        self.class_list.clear()
+        self.filter_box.blockSignals(True)
+        cur = self.filter_box.currentText()
+        self.filter_box.clear()
+        self.filter_box.addItems(["all segments", "unlabelled"])
+        if s is None:
+            return
+        counts = dict(s.store.reader().execute("SELECT class_id, COUNT(*) FROM segment_labels GROUP BY class_id").fetchall())
+        for k, c in enumerate(s.classes()):
+            it = QtWidgets.QListWidgetItem(f"{k + 1}  {c.name}  ({counts.get(c.id, 0)})")
+            it.setData(QtCore.Qt.UserRole, c.id)
+            it.setForeground(QtGui_color(c.color))
+            self.class_list.addItem(it)
+            self.filter_box.addItem(c.name)
+        i = self.filter_box.findText(cur)
+        self.filter_box.setCurrentIndex(max(i, 0))
+        self.filter_box.blockSignals(False)
+        total = s.store.count("segments")
+        lab = s.store.count("segment_labels")
+        self.progress_label.setText(f"{lab} labelled of {total} segments stored")
+
+    def _add_class(self) -> None:
+        name, ok = QtWidgets.QInputDialog.getText(self, "New class", "Class name")
+        if ok and name.strip() and self.session is not None:
+            self.session.commands.push(AddClass(name.strip(), "#%06x" % np.random.randint(0, 0xFFFFFF)))
+
+    def _rename_class(self, item) -> None:
+        cid = item.data(QtCore.Qt.UserRole)
+        name, ok = QtWidgets.QInputDialog.getText(self, "Rename class", "New name")
+        if ok and name.strip():
+            self.session.commands.push(RenameClass(cid, name.strip()))
+
+    # --- frames and segments -------------------------------------------------------------------------
+    def _on_frame(self, idx: int) -> None:
+        if self.isVisible():
+            self._load_frame()
+
+    def _load_frame(self) -> None:
+        s = self.session
+        if s is None or not len(s):
+            return
+        idx = s.current_index
+        prev = self._last_frame
+        self.segments = ensure_frame_segments(s, idx)
+        self._last_frame = idx
+        if self.auto_propagate.isChecked() and prev is not None and abs(idx - prev) == 1 and not s.segment_labels(idx):
+            for sid, cid, score in propagate(s, prev, idx):
+                s.commands.push(LabelSegments([sid], cid, source="propagated", confidence=score))
+        self.suggestions = {}
+        if self.suggest_box.isChecked() and self.model is not None and self.segments:
+            X = feature_matrix([g.features for g in self.segments], list(self.model.config.features))
+            pred, conf = self.model.predict_with_confidence(X)
+            self.suggestions = {g.id: (str(p), float(c)) for g, p, c in zip(self.segments, pred, conf)}
+        if self.selected not in {g.id for g in self.segments}:
+            self.selected = self.segments[0].id if self.segments else None
+        self._refresh()
+
+    def _labels_changed(self, frame: int) -> None:
+        if self.session is not None and frame == self.session.current_index:
+            self._refresh()
+        self._refresh_classes()
+
+    def _refresh(self) -> None:
+        s = self.session
+        labels = s.segment_labels(s.current_index)
+        classes = {c.id: c for c in s.classes()}
+        by_name = {c.name: c for c in classes.values()}
+        colors = {sid: classes[cid].color for sid, (cid, src, _) in labels.items() if cid in classes}
+        sugg = {sid: by_name[n].color for sid, (n, _) in self.suggestions.items() if n in by_name and sid not in labels}
+        pending = {sid for sid, (_, src, _) in labels.items() if src == "propagated"}
+        for sid in pending:
+            sugg[sid] = colors.pop(sid, "#ffffff")
+        self.overlay.set_segments(self.segments, colors, sugg, self.selected)
+        self._refresh_table()
+
+    def _refresh_table(self) -> None:
+        s = self.session
+        if s is None:
+            return
+        labels = s.segment_labels(s.current_index)
+        names = {c.id: c.name for c in s.classes()}
+        flt = self.filter_box.currentText()
+        rows = []
+        for g in self.segments:
+            cid, src, conf = labels.get(g.id, (None, "", None))
+            name = names.get(cid, "")
+            if g.id in self.suggestions and cid is None:
+                name, src, conf = self.suggestions[g.id][0], "suggested", self.suggestions[g.id][1]
+            if flt == "unlabelled" and cid is not None:
+                continue
+            if flt not in ("all segments", "unlabelled", "") and name != flt:
+                continue
+            rows.append((g, name, src, conf))
+        self.table.blockSignals(True)
+        self.table.setRowCount(len(rows))
+        for r, (g, name, src, conf) in enumerate(rows):
+            for c, v in enumerate((g.id, name, src, "" if conf is None else f"{conf:.2f}", int(g.mask.sum()))):
+                it = QtWidgets.QTableWidgetItem(str(v))
+                it.setData(QtCore.Qt.UserRole, g.id)
+                self.table.setItem(r, c, it)
+            if g.id == self.selected:
+                self.table.selectRow(r)
+        self.table.blockSignals(False)
+
+    def _table_selected(self) -> None:
+        items = self.table.selectedItems()
+        if items:
+            self.select(items[0].data(QtCore.Qt.UserRole))
+
+    # --- operator actions -------------------------------------------------------------------------
+    def select(self, sid: int | None) -> None:
+        self.selected = sid
+        self._refresh()
+
+    def select_next(self, step: int = 1) -> None:
+        if not self.segments:
+            return
+        ids = [g.id for g in self.segments]
+        i = ids.index(self.selected) if self.selected in ids else -1
+        self.select(ids[(i + step) % len(ids)])
+
+    def click_at(self, r: float, theta: float, modifiers=None) -> None:
+        f = self.view.frame if self.view is not None else None
+        if f is None or self.session is None:
+            return
+        b = int(np.clip(np.rint(np.interp(r, f.ranges, np.arange(f.n_bins))), 0, f.n_bins - 1))
+        m = int(np.clip(np.rint(np.interp(theta, f.bearings, np.arange(f.n_beams))), 0, f.n_beams - 1))
+        for g in self.segments:
+            if g.contains(b, m):
+                return self.select(g.id)
+
+    def assign_number(self, k: int) -> None:
+        """Number key k (1-based) gives the selected segment the k-th class."""
+        s = self.session
+        if s is None:
+            return
+        classes = s.classes()
+        if 1 <= k <= len(classes):
+            self.assign(classes[k - 1].id)
+
+    def assign(self, class_id: int | None) -> None:
+        if self.session is None or self.selected is None:
+            return
+        self.session.commands.push(LabelSegments([self.selected], class_id))
+        self.select_next()
+
+    def accept_pending(self) -> None:
+        """Enter: the propagated labels and the model's suggestions on this frame become the operator's."""
+        s = self.session
+        if s is None:
+            return
+        labels = s.segment_labels(s.current_index)
+        by_name = {c.name: c.id for c in s.classes()}
+        for sid, (cid, src, conf) in labels.items():
+            if src == "propagated":
+                s.commands.push(LabelSegments([sid], cid, source="operator-confirmed", confidence=conf))
+        for sid, (name, conf) in self.suggestions.items():
+            if sid not in labels and name in by_name:
+                s.commands.push(LabelSegments([sid], by_name[name], source="suggestion-accepted", confidence=conf))
+
+    # --- parameters -------------------------------------------------------------------------------
+    def _show_params(self, p: SegmentationParams) -> None:
+        self._previewing = True
+        self.h_peak.setValue(p.h_peak)
+        self.win_sz.setValue(p.win_sz)
+        self.d_seg.setValue(p.d_seg)
+        self.min_seg.setValue(p.min_seg)
+        self.max_seg.setValue(p.max_seg)
+        self.grow.setValue(p.grow_fraction)
+        self._previewing = False
+
+    def current_params(self) -> SegmentationParams:
+        base = params_for_session(self.session)
+        return replace(base, h_peak=self.h_peak.value(), win_sz=self.win_sz.value(), d_seg=self.d_seg.value(),
+                       min_seg=self.min_seg.value(), max_seg=self.max_seg.value(), grow_fraction=self.grow.value())
+
+    def _preview(self, *_) -> None:
+        s = self.session
+        if self._previewing or s is None or not len(s):
+            return
+        idx = s.current_index
+        segs, _ = segment_frame(s, idx, self.current_params(), pattern_for(s, idx))
+        preview = [StoredSegment(-(i + 1), idx, g.bbox, g.mask_patch(), {}) for i, g in enumerate(segs)]
+        self.overlay.set_segments(preview, {}, {}, None)
+        self.progress_label.setText(f"preview: {len(segs)} segments with these parameters")
+
+    def apply_params(self) -> None:
+        s = self.session
+        p = self.current_params()
+        set_params(s, p)
+        idx = s.current_index
+        segs, feats = segment_frame(s, idx, p, pattern_for(s, idx))
+        store_segments(s, idx, segs, feats)
+        self._load_frame()
+
+
+def QtGui_color(hex_color: str):
+    from PySide6 import QtGui
+    return QtGui.QBrush(QtGui.QColor(hex_color))
