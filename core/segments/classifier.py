@@ -189,5 +189,9 @@ class SegmentClassifier:
 
     @classmethod
     def load(cls, path) -> "SegmentClassifier":
-        with open(path) as f:
-            return cls.from_json(f.read(), str(path))
+        data = open(path, "rb").read()
+        try:
+            text = data.decode("utf-8")
+        except UnicodeDecodeError:
+            raise ValueError(f"{path}: not a SonarDesk model file (binary data)") from None
+        return cls.from_json(text, str(path))

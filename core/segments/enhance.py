@@ -30,7 +30,11 @@ class InsonificationPattern:
                 break
         if not stack:
             raise ValueError("no frames to estimate the insonification pattern from")
-        p = np.nanmedian(np.stack(stack), axis=0)
+        with np.errstate(all="ignore"):
+            import warnings
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)   # pixels strong in every frame: filled below
+                p = np.nanmedian(np.stack(stack), axis=0)
         p = np.where(np.isfinite(p), p, np.nanmean(p) if np.isfinite(np.nanmean(p)) else 1.0)
         from scipy.ndimage import uniform_filter
         p = uniform_filter(p, size=(5, 1))                 # a pattern is smooth along range

@@ -100,35 +100,49 @@ class PeakSegmenter:
         thr = mean[pb, pm] + p.grow_fraction * p.h_peak
         order = np.argsort(I[pb, pm], kind="stable")          # lowest peak first (section 3.2)
         r = max(p.d_seg // 2, 0)
-        D = cv2.dilate(I, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))) if r else I
+        kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1)) if r else None
         h, w = I.shape
-        mask = np.zeros((h + 2, w + 2), np.uint8)
         taken = np.zeros((h, w), bool)
-        flags = 8 | cv2.FLOODFILL_FIXED_RANGE | cv2.FLOODFILL_MASK_ONLY | (1 << 8)
+        done = np.zeros((h, w), bool)      # peaks inside a segment (or a discarded leak) are not seeds again
         segs: list[Segment] = []
-        big = float(np.inf)
         for k in order:
             b, m = int(pb[k]), int(pm[k])
-            if mask[b + 1, m + 1]:
+            if taken[b, m] or done[b, m]:
                 continue
-            t = float(thr[k])
-            seed_val = float(D[b, m])
-            _, _, _, rect = cv2.floodFill(D, mask, (m, b), 0, loDiff=max(seed_val - t, 0.0), upDiff=big, flags=flags)
-            x, y, ww, hh = rect
-            sub = mask[y + 1:y + 1 + hh, x + 1:x + 1 + ww].astype(bool)
-            region = sub & ~taken[y:y + hh, x:x + ww] & (I[y:y + hh, x:x + ww] > t)
+            region, (y, x) = self._grow(I, taken, b, m, float(thr[k]), kernel)
+            if region is None:                 # leaked past MaxSegSize: discard, brighter peaks may still seed
+                done[b, m] = True
+                continue
             n = int(region.sum())
-            if n > p.max_seg or (sub.sum() > 8 * p.max_seg):
-                # too big: undo so brighter peaks inside can still make their own (smaller) segments
-                keep = taken[y:y + hh, x:x + ww]
-                mask[y + 1:y + 1 + hh, x + 1:x + 1 + ww] = keep.astype(np.uint8)
-                mask[b + 1, m + 1] = 1   # this peak is done
-                continue
+            hh, ww = region.shape
             taken[y:y + hh, x:x + ww] |= region
             if n >= p.min_seg:
                 bb, mm = np.nonzero(region)
-                segs.append(Segment((bb + y).astype(np.int32), (mm + x).astype(np.int32), (b, m), t))
+                segs.append(Segment((bb + y).astype(np.int32), (mm + x).astype(np.int32), (b, m), float(thr[k])))
         return segs
+
+    def _grow(self, I, taken, b, m, t, kernel, start: int = 48):
+        """8-connected pixels above t reachable from (b, m) across gaps narrower than D_seg, in a window
+        that doubles until the segment does not touch its border. (None, _) if larger than MaxSegSize."""
+        h, w = I.shape
+        half = start
+        while True:
+            y0, y1 = max(b - half, 0), min(b + half + 1, h)
+            x0, x1 = max(m - half, 0), min(m + half + 1, w)
+            bright = (I[y0:y1, x0:x1] > t) & ~taken[y0:y1, x0:x1]
+            reach = cv2.dilate(bright.astype(np.uint8), kernel) if kernel is not None else bright.astype(np.uint8)
+            reach[taken[y0:y1, x0:x1]] = 0
+            mask = np.zeros((y1 - y0 + 2, x1 - x0 + 2), np.uint8)
+            cv2.floodFill(reach, mask, (m - x0, b - y0), 2, 0, 0, 8 | cv2.FLOODFILL_MASK_ONLY | (1 << 8))
+            filled = mask[1:-1, 1:-1].astype(bool)
+            region = filled & bright
+            if region.sum() > self.p.max_seg:
+                return None, (y0, x0)
+            edge = filled[0].any() and y0 > 0 or filled[-1].any() and y1 < h or filled[:, 0].any() and x0 > 0 \
+                or filled[:, -1].any() and x1 < w
+            if not edge:
+                return region, (y0, x0)
+            half *= 2
 
 
 def label_image(segments: list[Segment], shape: tuple[int, int]) -> np.ndarray:

@@ -1,0 +1,94 @@
+"""Labelling segments in the window: click/Tab selection, number keys, undo, propagation, training."""
+
+import pytest
+from PySide6 import QtCore, QtWidgets
+
+from sonardesk.core.session import Session
+
+
+@pytest.fixture(scope="module")
+def marina(tmp_path_factory):
+    from sonardesk.core.sim import simulate
+    p = tmp_path_factory.mktemp("mar") / "marina.sonardesk"
+    simulate("marina", p, seed=4, frames=8, beams=256, bins=400).close()
+    return p
+
+
+@pytest.fixture
+def win(qtbot, tmp_path, marina):
+    import shutil
+    from sonardesk.app.main_window import MainWindow
+    dst = tmp_path / "m.sonardesk"
+    shutil.copy(marina, dst)
+    w = MainWindow(QtCore.QSettings(str(tmp_path / "s.ini"), QtCore.QSettings.IniFormat), with_3d=False)
+    qtbot.addWidget(w)
+    w.show()
+    w.set_session(Session.open(dst))
+    w.docks["Segments"].show()
+    w.docks["Segments"].raise_()
+    qtbot.waitUntil(lambda: w.segment_panel.isVisible(), timeout=3000)
+    yield w
+    w.close()
+
+
+def test_label_by_keyboard_and_undo(win, qtbot, artifacts):
+    p, s = win.segment_panel, win.session
+    s.current_index = 3
+    qtbot.waitUntil(lambda: bool(p.segments), timeout=5000)
+    first = p.selected
+    assert first is not None and len(p.overlay._items) == len(p.segments)
+    win.activateWindow()
+    win.sonar_view.glw.setFocus()
+    qtbot.waitUntil(lambda: QtWidgets.QApplication.activeWindow() is win, timeout=2000)
+    qtbot.keyClick(win.sonar_view.glw, QtCore.Qt.Key_1)             # class 1 = pole
+    labels = s.segment_labels(3)
+    assert labels[first][0] == s.classes()[0].id and labels[first][1] == "operator"
+    assert p.selected != first or len(p.segments) == 1               # moves on to the next segment
+    p.select_next()
+    second = p.selected
+    p.assign_number(4)                                               # fish
+    assert s.segment_labels(3)[second][0] == s.classes()[3].id
+    win.act_undo.trigger()
+    assert second not in s.segment_labels(3) and first in s.segment_labels(3)
+    win.act_redo.trigger()
+    assert second in s.segment_labels(3)
+    assert "1  pole  (1)" in [p.class_list.item(i).text() for i in range(p.class_list.count())]
+    win.resize(1600, 1000)
+    qtbot.wait(200)
+    win.grab().save(str(artifacts / "segment_labelling.png"))
+
+
+def test_click_selects_the_segment_under_the_mouse(win, qtbot):
+    p, s = win.segment_panel, win.session
+    s.current_index = 2
+    qtbot.waitUntil(lambda: bool(p.segments), timeout=5000)
+    g = p.segments[-1]
+    b, m = g.pixels()
+    f = win.sonar_view.frame
+    p.click_at(float(f.ranges[b[0]]), float(f.bearings[m[0]]))
+    assert p.selected == g.id
+
+
+def test_propagation_to_the_next_frame_and_accept(win, qtbot):
+    p, s = win.segment_panel, win.session
+    s.current_index = 4
+    qtbot.waitUntil(lambda: bool(p.segments), timeout=5000)
+    big = max(p.segments, key=lambda g: g.mask.sum())
+    p.select(big.id)
+    p.assign_number(2)
+    s.current_index = 5
+    qtbot.waitUntil(lambda: s.current_index == 5 and p._last_frame == 5, timeout=5000)
+    props = {sid: v for sid, v in s.segment_labels(5).items() if v[1] == "propagated"}
+    assert props, "the labelled hull should follow into the next frame"
+    p.accept_pending()
+    assert all(v[1] == "operator-confirmed" for sid, v in s.segment_labels(5).items() if sid in props)
+
+
+def test_parameter_preview_does_not_store(win, qtbot):
+    p, s = win.segment_panel, win.session
+    s.current_index = 1
+    qtbot.waitUntil(lambda: bool(p.segments), timeout=5000)
+    n_stored = s.store.count("segments")
+    p.h_peak.setValue(p.h_peak.value() * 3)
+    assert "preview" in p.progress_label.text()
+    assert s.store.count("segments") == n_stored
