@@ -47,6 +47,13 @@ class MainWindow(QtWidgets.QMainWindow):
         self.number_key.connect(self.segment_panel.assign_number)
         from .segment_training import run_training
         self.segment_panel.train_requested.connect(lambda: run_training(self))
+        from sonardesk.widgets.feature_annotator import FeatureAnnotator
+        from sonardesk.widgets.proposal_panel import ProposalPanel
+        self.annotator = FeatureAnnotator()
+        self.sonar_view.add_overlay(self.annotator)
+        self.proposal_panel = ProposalPanel(annotator=self.annotator)
+        self.add_panel("Proposals", self.proposal_panel)
+        self.proposal_panel.score_requested.connect(self.score_session)
         self.scene3d = None
         if with_3d:
             from sonardesk.widgets.scene_3d import Scene3D
@@ -181,10 +188,36 @@ class MainWindow(QtWidgets.QMainWindow):
         sc("?", self.help.toggle)
         sc("Tab", lambda: self.segment_panel.select_next(1))
         sc("Shift+Tab", lambda: self.segment_panel.select_next(-1))
-        sc("Return", self.segment_panel.accept_pending)
-        sc("Enter", self.segment_panel.accept_pending)
+        sc("Return", self.enter_pressed)
+        sc("Enter", self.enter_pressed)
+        sc("Escape", self.escape_pressed)
         for k in range(1, 10):
             sc(str(k), lambda k=k: self.number_key.emit(k))
+
+    def enter_pressed(self) -> None:
+        """Enter accepts the features being clicked, otherwise the pending segment labels."""
+        if self.annotator.active_frame is not None:
+            if not self.annotator.accept():
+                self.statusBar().showMessage("click at least 3 features before accepting")
+        else:
+            self.segment_panel.accept_pending()
+
+    def escape_pressed(self) -> None:
+        if self.help.isVisible():
+            self.help.hide()
+        elif self.annotator.active_frame is not None:
+            self.annotator.skip()
+
+    def score_session(self) -> None:
+        if self.session is None:
+            return self.show_error("open a session first")
+        path = str(self.session.path)
+
+        def job(progress):
+            from sonardesk.core.informative.scoring import FrameScorer
+            with Session.open(path) as s:
+                return FrameScorer.load().score_session(s, progress=progress)
+        self.run_job("Scoring frames…", job, lambda _: self.session.events.scores_changed.emit("atrous"))
 
     def _update_undo(self) -> None:
         c = self.session.commands if self.session is not None else None

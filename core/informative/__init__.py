@@ -1,1 +1,1 @@
-"""informative"""
+"""Informative-frame networks, DCT baseline, training, scoring, the Table II experiment."""

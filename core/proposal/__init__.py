@@ -1,1 +1,1 @@
-"""proposal"""
+"""Frame proposal: policies and the scripted operator."""

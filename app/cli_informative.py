@@ -1,0 +1,123 @@
+"""`sonardesk informative train|score|experiment` and `sonardesk propose`."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from sonardesk.core.session import Session
+
+from .cli import print_json
+from .progress import TextProgress
+
+
+def register(sub) -> None:
+    p = sub.add_parser("informative", help="informative-frame networks (active-labelling paper)")
+    ss = p.add_subparsers(dest="informative_cmd", metavar="SUBCOMMAND", required=True)
+    t = ss.add_parser("train", help="train a frame scorer on sessions with informative labels")
+    t.add_argument("sessions", nargs="+")
+    t.add_argument("--out", required=True, help="weights file (.safetensors)")
+    t.add_argument("--arch", default="atrous", choices=["atrous", "combined", "multirate", "kim2", "cnn3"])
+    t.add_argument("--epochs", type=int, default=12)
+    t.add_argument("--seed", type=int, default=0)
+    t.set_defaults(func=run_train)
+    s = ss.add_parser("score", help="store n_info for every frame (and print AP when there is ground truth)")
+    s.add_argument("session")
+    s.add_argument("--weights", help="default: the bundled atrous weights")
+    s.add_argument("--json", action="store_true", help="print one score per frame")
+    s.set_defaults(func=run_score)
+    e = ss.add_parser("experiment", help="Table II on simulated pool data")
+    e.add_argument("--runs", type=int, default=3)
+    e.add_argument("--x-frames", type=int, default=600)
+    e.add_argument("--seed-frames", type=int, default=300)
+    e.add_argument("--test-frames", type=int, default=400)
+    e.add_argument("--epochs", type=int, default=10)
+    e.add_argument("--json", action="store_true")
+    e.set_defaults(func=run_experiment)
+    q = sub.add_parser("propose", help="run the proposal queue over a recorded session as if live")
+    q.add_argument("session")
+    q.add_argument("--policy", default="atrous", choices=["atrous", "every", "informative", "subsample", "random"])
+    q.add_argument("--operator", default="scripted", choices=["scripted"])
+    q.add_argument("--t-info", type=float, default=0.99)
+    q.add_argument("--t-motion", type=float, default=2.0)
+    q.add_argument("--n-thresh", type=int, default=5)
+    q.add_argument("--weights")
+    q.add_argument("--json", action="store_true")
+    q.set_defaults(func=run_propose)
+
+
+def _labels(s: Session) -> np.ndarray:
+    from sonardesk.core.session.ground_truth import GroundTruth
+    y = np.full(len(s), -1)
+    gt = GroundTruth(s).informative() if GroundTruth(s) else None
+    if gt is not None:
+        y = gt.astype(int)
+    for f, v in s.frame_labels().items():   # the operator's labels win over ground truth
+        y[f] = int(v)
+    return y
+
+
+def run_train(args) -> int:
+    from sonardesk.core.informative.data import prepare_many
+    from sonardesk.core.informative.networks import build
+    from sonardesk.core.informative.scoring import save_weights
+    from sonardesk.core.informative.training import train
+    xs, ys = [], []
+    for path in args.sessions:
+        with Session.open(path) as s:
+            y = _labels(s)
+            keep = np.flatnonzero(y >= 0)
+            if keep.size == 0:
+                raise ValueError(f"{path}: no informative labels or ground truth")
+            xs.append(prepare_many(s.frames[int(i)] for i in keep))
+            ys.append(y[keep])
+    x, y = np.concatenate(xs), np.concatenate(ys)
+    model = build(args.arch)
+    r = train(model, x, y, epochs=args.epochs, seed=args.seed, progress=TextProgress("train"))
+    save_weights(model, args.arch, {}, args.out, {"frames": int(len(y)), "informative": float(y.mean()),
+                                                  "sessions": [str(p) for p in args.sessions], "epochs": args.epochs})
+    print_json({"weights": args.out, "arch": args.arch, "frames": int(len(y)), "loss": r.losses})
+    return 0
+
+
+def run_score(args) -> int:
+    from sklearn.metrics import average_precision_score
+    from sonardesk.core.informative.scoring import FrameScorer
+    sc = FrameScorer.load(args.weights)
+    with Session.open(args.session) as s:
+        n_info = sc.score_session(s, progress=TextProgress("score"))
+        y = _labels(s)
+        out = {"session": args.session, "model": sc.name, "frames": len(n_info), "mean_n_info": float(n_info.mean())}
+        if (y >= 0).any() and len(set(y[y >= 0])) > 1:
+            out["average_precision"] = float(average_precision_score(y[y >= 0], n_info[y >= 0]))
+        if args.json:
+            out["n_info"] = [round(float(v), 5) for v in n_info]
+    print_json(out)
+    return 0
+
+
+def run_experiment(args) -> int:
+    from sonardesk.core.informative.experiment import run_experiment as run
+    r = run(runs=args.runs, x_frames=args.x_frames, seed_frames=args.seed_frames, test_frames=args.test_frames,
+            epochs=args.epochs, progress=TextProgress("experiment"))
+    if not args.json:
+        r = {m: {k: f"{v['mean']:.2f} ± {v['std']:.2f}" for k, v in d.items()} for m, d in r["table"].items()}
+    print_json(r)
+    return 0
+
+
+def run_propose(args) -> int:
+    from sonardesk.core.informative.scoring import FrameScorer
+    from sonardesk.core.proposal.policy import make_policy
+    from sonardesk.core.proposal.scripted_operator import ScriptedOperator, run_queue
+    with Session.open(args.session) as s:
+        scores = s.scores("atrous") if args.policy in ("atrous", "informative") else np.zeros(len(s))
+        if args.policy in ("atrous", "informative") and np.isnan(scores).any():
+            scores = FrameScorer.load(args.weights).score_session(s)
+        n = len(s)
+        pol = make_policy(args.policy, t_info=args.t_info, t_motion_s=args.t_motion, n_thresh=args.n_thresh,
+                          every=max(n // max(args.n_thresh, 1), 1))
+        r = run_queue(s, pol, ScriptedOperator(), np.nan_to_num(scores))
+    if not args.json:
+        r = {k: v for k, v in r.items() if k != "proposals"} | {"frames": [p["frame"] for p in r["proposals"]]}
+    print_json(r)
+    return 0

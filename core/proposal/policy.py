@@ -1,0 +1,126 @@
+"""Frame proposal policies (section IV-C): information-greedy single-shot selection and the baselines.
+
+InformationGreedy (Eq. 3): a frame joins the candidate set N when n_info >= T_info and at least T_motion
+has passed since the last proposal; when the operator is ready the best candidate is proposed and N is
+cleared; proposing stops after N_thresh annotated frames or at the end of the stream.
+Defaults T_info = 0.99, T_motion = 2 s, N_thresh = 5 (section IV-D).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass
+class Candidate:
+    frame: int
+    t_ns: int
+    score: float
+
+
+@dataclass
+class ProposalPolicy:
+    n_thresh: int = 5
+    candidates: list[Candidate] = field(default_factory=list)
+    proposed: list[Candidate] = field(default_factory=list)
+    annotated: int = 0
+    stopped: str | None = None
+    name: str = "base"
+
+    def offer(self, frame: int, t_ns: int, score: float) -> None: ...
+
+    def propose(self) -> Candidate | None:
+        """The operator is ready: the frame to annotate now, or None."""
+        if self.stopped or not self.candidates:
+            return None
+        c = self._pick()
+        self.candidates.clear()
+        self.proposed.append(c)
+        return c
+
+    def _pick(self) -> Candidate:
+        return max(self.candidates, key=lambda c: c.score)
+
+    def result(self, accepted: bool) -> None:
+        """The operator annotated (True) or rejected/skipped (False) the last proposal."""
+        if accepted:
+            self.annotated += 1
+            if self.annotated >= self.n_thresh:
+                self.stopped = f"N_thresh reached ({self.annotated} annotated frames)"
+
+    def end_of_stream(self) -> None:
+        if not self.stopped:
+            self.stopped = "end of the stream"
+
+
+@dataclass
+class InformationGreedy(ProposalPolicy):
+    t_info: float = 0.99
+    t_motion_s: float = 2.0
+    name: str = "atrous"
+
+    def offer(self, frame, t_ns, score):
+        last = self.proposed[-1].t_ns if self.proposed else None
+        if score >= self.t_info and (last is None or (t_ns - last) * 1e-9 >= self.t_motion_s):
+            self.candidates.append(Candidate(frame, t_ns, score))
+
+
+@dataclass
+class EveryFrame(ProposalPolicy):
+    name: str = "every"
+    n_thresh: int = 10**9
+
+    def offer(self, frame, t_ns, score):
+        self.candidates = [Candidate(frame, t_ns, score)]
+
+
+@dataclass
+class EveryInformative(ProposalPolicy):
+    t_info: float = 0.99
+    name: str = "informative"
+    n_thresh: int = 10**9
+
+    def offer(self, frame, t_ns, score):
+        if score >= self.t_info:
+            self.candidates = [Candidate(frame, t_ns, score)]
+
+
+@dataclass
+class Subsample(ProposalPolicy):
+    """Naive even subsampling to the same count: every k-th frame."""
+
+    every: int = 40
+    name: str = "subsample"
+
+    def offer(self, frame, t_ns, score):
+        if frame % self.every == 0:
+            self.candidates = [Candidate(frame, t_ns, score)]
+
+
+@dataclass
+class RandomProposal(ProposalPolicy):
+    """Huang and Kaess: random frames, rejected when the annotated points cannot be associated."""
+
+    rate: float = 0.05
+    seed: int = 0
+    name: str = "random"
+
+    def __post_init__(self):
+        self._rng = np.random.default_rng(self.seed)
+
+    def offer(self, frame, t_ns, score):
+        if self._rng.random() < self.rate:
+            self.candidates = [Candidate(frame, t_ns, score)]
+
+
+def make_policy(name: str, **kw) -> ProposalPolicy:
+    table = {"atrous": InformationGreedy, "every": EveryFrame, "informative": EveryInformative,
+             "subsample": Subsample, "random": RandomProposal}
+    try:
+        cls = table[name]
+    except KeyError:
+        raise KeyError(f"unknown policy {name!r}; known: {', '.join(table)}") from None
+    fields = cls.__dataclass_fields__
+    return cls(**{k: v for k, v in kw.items() if k in fields})

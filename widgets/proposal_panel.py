@@ -1,0 +1,179 @@
+"""The proposal queue panel: policy and thresholds, candidates with thumbnails and scores, the frame
+proposed now, progress towards N_thresh, why proposing stopped, and the precision-recall curve (Fig. 5)."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pyqtgraph as pg
+from PySide6 import QtCore, QtGui, QtWidgets
+
+from sonardesk.core.proposal.policy import make_policy
+from sonardesk.core.session import Session
+from sonardesk.core.session.ground_truth import GroundTruth
+
+
+def thumbnail(intensity: np.ndarray, size: int = 64) -> QtGui.QPixmap:
+    a = np.log1p(intensity.astype(np.float32))
+    a = cv2.resize(a, (size, size), interpolation=cv2.INTER_AREA)
+    a = np.clip((a - a.min()) / (np.ptp(a) + 1e-6) * 255, 0, 255).astype(np.uint8)[::-1].copy()
+    img = QtGui.QImage(a.data, size, size, size, QtGui.QImage.Format_Grayscale8).copy()
+    return QtGui.QPixmap.fromImage(img)
+
+
+class ProposalPanel(QtWidgets.QWidget):
+    score_requested = QtCore.Signal()
+
+    def __init__(self, session: Session | None = None, annotator=None, parent=None):
+        super().__init__(parent)
+        self.session: Session | None = None
+        self.annotator = annotator
+        self.policy = None
+        self.current = None
+        self.policy_box = QtWidgets.QComboBox()
+        self.policy_box.addItems(["atrous", "informative", "subsample", "random", "every"])
+        self.t_info = QtWidgets.QDoubleSpinBox(minimum=0.0, maximum=1.0, decimals=3, singleStep=0.01, value=0.99)
+        self.t_motion = QtWidgets.QDoubleSpinBox(minimum=0.0, maximum=60.0, suffix=" s", value=2.0)
+        self.n_thresh = QtWidgets.QSpinBox(minimum=1, maximum=100, value=5)
+        form = QtWidgets.QFormLayout()
+        form.addRow("Policy", self.policy_box)
+        form.addRow("T_info", self.t_info)
+        form.addRow("T_motion", self.t_motion)
+        form.addRow("N_thresh", self.n_thresh)
+        self.reset_btn = QtWidgets.QPushButton("Start queue")
+        self.reset_btn.clicked.connect(self.reset)
+        self.ready_btn = QtWidgets.QPushButton("Ready: propose a frame")
+        self.ready_btn.clicked.connect(self.ready)
+        self.score_btn = QtWidgets.QPushButton("Score session")
+        self.score_btn.clicked.connect(self.score_requested.emit)
+        self.candidates = QtWidgets.QListWidget()
+        self.candidates.setIconSize(QtCore.QSize(48, 48))
+        self.current_label = QtWidgets.QLabel("no proposal")
+        self.progress = QtWidgets.QProgressBar()
+        self.stop_label = QtWidgets.QLabel("")
+        self.pr = pg.PlotWidget()
+        self.pr.setLabel("bottom", "recall")
+        self.pr.setLabel("left", "precision")
+        self.pr.setMaximumHeight(200)
+        lay = QtWidgets.QVBoxLayout(self)
+        lay.addLayout(form)
+        row = QtWidgets.QHBoxLayout()
+        for w in (self.reset_btn, self.ready_btn, self.score_btn):
+            row.addWidget(w)
+        lay.addLayout(row)
+        lay.addWidget(QtWidgets.QLabel("Candidates"))
+        lay.addWidget(self.candidates, 1)
+        lay.addWidget(self.current_label)
+        lay.addWidget(self.progress)
+        lay.addWidget(self.stop_label)
+        lay.addWidget(QtWidgets.QLabel("Precision-recall on labelled frames (pick T_info)"))
+        lay.addWidget(self.pr)
+        if annotator is not None:
+            annotator.accepted.connect(lambda f, n: self._done(True))
+            annotator.skipped.connect(lambda f: self._done(False))
+        self.set_session(session)
+
+    def set_session(self, session: Session | None) -> None:
+        if self.session is not None:
+            self.session.events.current_frame.disconnect(self._on_frame)
+            self.session.events.scores_changed.disconnect(self._scores_changed)
+        self.session = session
+        if self.annotator is not None:
+            self.annotator.set_session(session)
+        if session is not None:
+            session.events.current_frame.connect(self._on_frame)
+            session.events.scores_changed.connect(self._scores_changed)
+        self.reset()
+        self.draw_pr()
+
+    def _scores_changed(self, _model: str) -> None:
+        self.draw_pr()
+
+    def scores(self) -> np.ndarray:
+        s = self.session
+        if s is None:
+            return np.zeros(0)
+        models = s.score_models()
+        return s.scores("atrous" if "atrous" in models else (models[0] if models else "atrous"))
+
+    def reset(self) -> None:
+        n = len(self.session) if self.session is not None else 0
+        self.policy = make_policy(self.policy_box.currentText(), t_info=self.t_info.value(), t_motion_s=self.t_motion.value(),
+                                  n_thresh=self.n_thresh.value(), every=max(n // max(self.n_thresh.value(), 1), 1))
+        self.current = None
+        self.candidates.clear()
+        self.progress.setRange(0, self.n_thresh.value())
+        self.progress.setValue(0)
+        self.stop_label.setText("")
+        self.current_label.setText("no proposal")
+
+    def _on_frame(self, idx: int) -> None:
+        """As frames arrive (playback or live), offer them to the policy."""
+        s = self.session
+        if self.policy is None or self.policy.stopped or s is None:
+            return
+        sc = self.scores()
+        score = float(sc[idx]) if idx < sc.size and np.isfinite(sc[idx]) else 0.0
+        before = len(self.policy.candidates)
+        self.policy.offer(idx, int(s.frames.timestamps[idx]), score)
+        if len(self.policy.candidates) != before or (self.policy.candidates and self.policy.candidates[-1].frame == idx):
+            self._refresh_candidates()
+
+    def _refresh_candidates(self) -> None:
+        s = self.session
+        self.candidates.clear()
+        t0 = s.frames.timestamps[0] if len(s) else 0
+        for c in self.policy.candidates[-30:]:
+            it = QtWidgets.QListWidgetItem(f"frame {c.frame}  t {(c.t_ns - t0) * 1e-9:.1f} s  n_info {c.score:.3f}")
+            it.setIcon(QtGui.QIcon(thumbnail(s.frames[c.frame].intensity)))
+            self.candidates.addItem(it)
+
+    def ready(self) -> None:
+        """The operator is ready: propose the best candidate and hand it to the annotator."""
+        if self.policy is None or self.current is not None:
+            return
+        c = self.policy.propose()
+        self.candidates.clear()
+        if c is None:
+            self.current_label.setText("no candidate yet" if not self.policy.stopped else "stopped")
+            return
+        self.current = c
+        self.current_label.setText(f"annotate frame {c.frame} (n_info {c.score:.3f}): click 3-6 features, Enter")
+        with self.session.store.transaction() as cx:
+            cx.execute("INSERT INTO proposals(frame_idx, t_proposed, score, policy, status) VALUES (?,?,?,?,?)",
+                       (c.frame, c.t_ns, c.score, self.policy.name, "proposed"))
+        self.session.events.proposals_changed.emit()
+        if self.annotator is not None:
+            self.annotator.start(c.frame)
+
+    def _done(self, accepted: bool) -> None:
+        if self.current is None:
+            return
+        with self.session.store.transaction() as cx:
+            cx.execute("UPDATE proposals SET status=? WHERE frame_idx=? AND status='proposed'",
+                       ("annotated" if accepted else "skipped", self.current.frame))
+        self.policy.result(accepted)
+        self.current = None
+        self.progress.setValue(self.policy.annotated)
+        self.current_label.setText("no proposal")
+        if self.policy.stopped:
+            self.stop_label.setText(f"stopped: {self.policy.stopped}")
+        self.session.events.proposals_changed.emit()
+
+    def draw_pr(self) -> None:
+        from sklearn.metrics import precision_recall_curve
+        self.pr.clear()
+        s = self.session
+        if s is None:
+            return
+        sc = self.scores()
+        y = GroundTruth(s).informative() if GroundTruth(s) else np.full(len(s), -1)
+        for f, v in s.frame_labels().items():
+            y[f] = int(v)
+        ok = (y >= 0) & np.isfinite(sc)
+        if ok.sum() < 2 or len(set(y[ok])) < 2:
+            return
+        p, r, th = precision_recall_curve(y[ok], sc[ok])
+        self.pr.plot(r, p, pen=pg.mkPen("#4aa3ff", width=2))
+        k = int(np.argmin(np.abs(th - self.t_info.value()))) if th.size else 0
+        self.pr.plot([r[k]], [p[k]], pen=None, symbol="o", symbolBrush="#ffb000")
