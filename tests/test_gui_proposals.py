@@ -1,0 +1,82 @@
+"""The proposal queue panel and the feature annotator, driven by qtbot clicks."""
+
+import numpy as np
+import pytest
+from PySide6 import QtCore, QtWidgets
+
+from sonardesk.core.session import Session
+from sonardesk.core.session.ground_truth import GroundTruth
+
+
+@pytest.fixture
+def win(qtbot, tmp_path, pool_x_copy):
+    from sonardesk.app.main_window import MainWindow
+    w = MainWindow(QtCore.QSettings(str(tmp_path / "s.ini"), QtCore.QSettings.IniFormat), with_3d=False)
+    qtbot.addWidget(w)
+    w.show()
+    w.resize(1500, 950)
+    s = Session.open(pool_x_copy)
+    s.set_scores("atrous", np.arange(len(s)), GroundTruth(s).informative().astype(float) * 0.995)
+    w.set_session(s)
+    qtbot.wait(200)
+    yield w
+    w.close()
+
+
+def _click_polar(qtbot, view, r, th, button=QtCore.Qt.LeftButton):
+    x, y = view.to_view(r, th)
+    scene_pt = view.plot.vb.mapViewToScene(QtCore.QPointF(float(x), float(y)))
+    widget_pt = view.glw.mapFromScene(scene_pt)
+    qtbot.mouseClick(view.glw.viewport(), button, QtCore.Qt.NoModifier, widget_pt)
+
+
+def test_queue_proposes_and_annotator_takes_clicks(win, qtbot, artifacts):
+    p, s, ann = win.proposal_panel, win.session, win.annotator
+    p.t_motion.setValue(0.5)
+    p.reset()
+    for i in range(len(s)):
+        s.current_index = i          # frames arrive (as in playback)
+    assert p.policy.candidates, "informative frames above T_info become candidates"
+    p.ready()
+    assert p.current is not None and ann.active_frame == p.current.frame
+    assert s.current_index == p.current.frame
+    qtbot.wait(100)
+    f = win.sonar_view.frame
+    pts = [(f.ranges[int(f.n_bins * a)], f.bearings[int(f.n_beams * b)]) for a, b in ((0.3, 0.3), (0.5, 0.5), (0.6, 0.7), (0.4, 0.6))]
+    for r, th in pts:
+        _click_polar(qtbot, win.sonar_view, r, th)
+    assert len(ann.points) == 4
+    for (r, th), (r2, th2) in zip(pts, ann.points):
+        assert r2 == pytest.approx(r, abs=0.1) and th2 == pytest.approx(th, abs=0.02)   # sub-pixel, from the click
+    ann.delete_nearest(*pts[-1])
+    assert len(ann.points) == 3
+    win.resize(1600, 1000)
+    qtbot.wait(100)
+    win.grab().save(str(artifacts / "feature_annotation.png"))
+    frame = p.current.frame
+    win.enter_pressed()
+    feats = s.features(frame)
+    assert len(feats) == 3
+    ms = s.store.conn.execute("SELECT annotate_ms FROM features WHERE frame_idx=?", (frame,)).fetchone()[0]
+    assert ms > 0
+    assert p.policy.annotated == 1 and p.current is None and p.progress.value() == 1
+    status = s.store.conn.execute("SELECT status FROM proposals WHERE frame_idx=?", (frame,)).fetchone()[0]
+    assert status == "annotated"
+    win.act_undo.trigger()
+    assert s.features(frame) == []
+
+
+def test_escape_skips_and_too_few_features_are_refused(win, qtbot):
+    p, s, ann = win.proposal_panel, win.session, win.annotator
+    p.t_motion.setValue(0.0)
+    p.reset()
+    for i in range(len(s)):
+        s.current_index = i
+    p.ready()
+    frame = p.current.frame
+    f = win.sonar_view.frame
+    _click_polar(qtbot, win.sonar_view, f.ranges[50], f.bearings[30])
+    assert not ann.accept()              # fewer than 3 features
+    win.escape_pressed()
+    assert ann.active_frame is None and p.policy.annotated == 0
+    assert s.store.conn.execute("SELECT status FROM proposals WHERE frame_idx=?", (frame,)).fetchone()[0] == "skipped"
