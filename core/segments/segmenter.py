@@ -48,41 +48,55 @@ class Segment:
         return bool(np.any((self.bins == bin_) & (self.beams == beam)))
 
 
-def running_mean_excluding_peaks(I: np.ndarray, h_peak: float, win: int, max_iter: int = 4) -> tuple[np.ndarray, np.ndarray]:
-    """(I_mean, peak mask) along axis 0 (bins) for every beam; window = bins b-win+1..b (Eq. 1)."""
-    I = np.ascontiguousarray(I, dtype=np.float32)
-    nonpeak = np.ones(I.shape, np.float32)
-    peak = np.zeros(I.shape, bool)
-    k = dict(ddepth=-1, ksize=(1, win), anchor=(0, win - 1), normalize=False, borderType=cv2.BORDER_CONSTANT)
-    mean = I
-    for _ in range(max_iter):
-        s = cv2.boxFilter(I * nonpeak, **k)
-        c = cv2.boxFilter(nonpeak, **k)
-        mean = np.where(c > 0.5, s / np.maximum(c, 1.0), I)
-        new = I > mean + h_peak
-        if np.array_equal(new, peak):
+def _mean_excluding_peaks_beam_major(A: np.ndarray, h_peak: float, win: int, max_iter: int = 6):
+    """A: beams x bins (contiguous). Only beams that hold peaks are iterated after the first pass."""
+    n = A.shape[1]
+    k = dict(ddepth=-1, ksize=(win, 1), anchor=(win - 1, 0), normalize=False, borderType=cv2.BORDER_CONSTANT)
+    count = np.minimum(np.arange(1, n + 1), win).astype(np.float32)
+    mean = cv2.boxFilter(A, **k) / count
+    peak = A > mean + h_peak
+    rows = np.flatnonzero(peak.any(1))
+    for _ in range(max_iter - 1):
+        if rows.size == 0:
             break
-        peak = new
-        nonpeak = (~peak).astype(np.float32)
+        sub = A[rows]
+        keep = (~peak[rows]).astype(np.float32)
+        s = cv2.boxFilter(sub * keep, **k)
+        c = cv2.boxFilter(keep, **k)
+        m = np.where(c > 0.5, s / np.maximum(c, 1.0), sub)
+        new = sub > m + h_peak
+        changed = (new != peak[rows]).any(1)
+        mean[rows] = m
+        peak[rows] = new
+        rows = rows[changed]
     return mean, peak
+
+
+def running_mean_excluding_peaks(I: np.ndarray, h_peak: float, win: int, max_iter: int = 6) -> tuple[np.ndarray, np.ndarray]:
+    """(I_mean, peak mask) along axis 0 (bins) for every beam; window = bins b-win+1..b (Eq. 1)."""
+    A = np.ascontiguousarray(np.asarray(I, np.float32).T)
+    mean, peak = _mean_excluding_peaks_beam_major(A, h_peak, win, max_iter)
+    return mean.T, peak.T
 
 
 def peak_points(I: np.ndarray, peak: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The brightest bin of every run of peak bins along each beam: (bins, beams)."""
-    P = peak.T                         # beams x bins, runs along the last axis
-    V = I.T
-    start = P & ~np.concatenate([np.zeros((P.shape[0], 1), bool), P[:, :-1]], axis=1)
-    run = np.cumsum(start.ravel()).reshape(P.shape) * P
-    idx = np.flatnonzero(P.ravel())
+    return _peak_points_beam_major(np.ascontiguousarray(I.T), np.ascontiguousarray(peak.T))
+
+
+def _peak_points_beam_major(V: np.ndarray, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    idx = np.flatnonzero(P.ravel())             # peak pixels only (few): runs are consecutive indices
     if idx.size == 0:
         return np.zeros(0, np.int64), np.zeros(0, np.int64)
-    r = run.ravel()[idx]
+    n = P.shape[1]
+    brk = np.r_[True, (np.diff(idx) != 1) | (idx[1:] % n == 0)]
+    r = np.cumsum(brk)
     v = V.ravel()[idx]
     order = np.lexsort((v, r))
     last = np.r_[r[order][1:] != r[order][:-1], True]
     best = idx[order][last]
-    beam, bin_ = np.divmod(best, P.shape[1])
-    return bin_, beam
+    row, bin_ = np.divmod(best, n)
+    return bin_, row
 
 
 class PeakSegmenter:
@@ -92,12 +106,13 @@ class PeakSegmenter:
     def __call__(self, intensity: np.ndarray) -> list[Segment]:
         p = self.p
         I = intensity.astype(np.float32, copy=False)
-        mean, peak = running_mean_excluding_peaks(I, p.h_peak, p.win_sz)
-        pb, pm = peak_points(I, peak)
-        self.last_mean, self.last_peaks = mean, (pb, pm)
+        A = np.ascontiguousarray(I.T)                          # beams x bins: runs along the last axis
+        meanT, peakT = _mean_excluding_peaks_beam_major(A, p.h_peak, p.win_sz)
+        pb, pm = _peak_points_beam_major(A, peakT)
+        self.last_mean, self.last_peaks = meanT.T, (pb, pm)
         if pb.size == 0:
             return []
-        thr = mean[pb, pm] + p.grow_fraction * p.h_peak
+        thr = meanT[pm, pb] + p.grow_fraction * p.h_peak
         order = np.argsort(I[pb, pm], kind="stable")          # lowest peak first (section 3.2)
         r = max(p.d_seg // 2, 0)
         kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1)) if r else None
