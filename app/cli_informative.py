@@ -33,6 +33,14 @@ def register(sub) -> None:
     e.add_argument("--epochs", type=int, default=10)
     e.add_argument("--json", action="store_true")
     e.set_defaults(func=run_experiment)
+    w = ss.add_parser("sweep", help="architecture sweep scored by AP over repeated runs")
+    w.add_argument("train_session")
+    w.add_argument("val_session")
+    w.add_argument("--families", nargs="+", default=["atrous", "combined", "multirate"])
+    w.add_argument("--runs", type=int, default=3)
+    w.add_argument("--epochs", type=int, default=8)
+    w.add_argument("--limit", type=int, help="at most this many configurations per family")
+    w.set_defaults(func=run_sweep)
     q = sub.add_parser("propose", help="run the proposal queue over a recorded session as if live")
     q.add_argument("session")
     q.add_argument("--policy", default="atrous", choices=["atrous", "every", "informative", "subsample", "random"])
@@ -102,6 +110,20 @@ def run_experiment(args) -> int:
     if not args.json:
         r = {m: {k: f"{v['mean']:.2f} ± {v['std']:.2f}" for k, v in d.items()} for m, d in r["table"].items()}
     print_json(r)
+    return 0
+
+
+def run_sweep(args) -> int:
+    from sonardesk.core.informative.data import prepare_many
+    from sonardesk.core.informative.sweep import sweep
+    data = []
+    for path in (args.train_session, args.val_session):
+        with Session.open(path) as s:
+            y = _labels(s)
+            keep = np.flatnonzero(y >= 0)
+            data += [prepare_many(s.frames[int(i)] for i in keep), y[keep]]
+    print_json(sweep(*data, families=args.families, runs=args.runs, epochs=args.epochs, limit=args.limit,
+                     progress=TextProgress("sweep")))
     return 0
 
 

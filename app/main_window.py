@@ -317,6 +317,7 @@ class MainWindow(QtWidgets.QMainWindow):
             w.cancel()
             w.wait(5000)
         self.save_layout()
+        self.proposal_panel.close_live()
         self.set_session(None)   # views let go first, then the session file is closed
         if self.scene3d is not None:
             self.scene3d.plotter.close()

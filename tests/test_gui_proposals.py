@@ -80,3 +80,24 @@ def test_escape_skips_and_too_few_features_are_refused(win, qtbot):
     win.escape_pressed()
     assert ann.active_frame is None and p.policy.annotated == 0
     assert s.store.conn.execute("SELECT status FROM proposals WHERE frame_idx=?", (frame,)).fetchone()[0] == "skipped"
+
+
+def test_live_scoring_while_frames_arrive(qtbot, tmp_path, pool_x_copy):
+    """Unscored frames are scored off the GUI thread; scores arrive and candidates follow."""
+    from sonardesk.app.main_window import MainWindow
+    w = MainWindow(QtCore.QSettings(str(tmp_path / "s.ini"), QtCore.QSettings.IniFormat), with_3d=False)
+    qtbot.addWidget(w)
+    w.show()
+    w.set_session(Session.open(pool_x_copy))
+    p = w.proposal_panel
+    p.t_info.setValue(0.0)
+    p.t_motion.setValue(0.0)
+    p.reset()
+    for i in range(10):
+        w.session.current_index = i
+        qtbot.wait(60)           # about 20 Hz
+    qtbot.waitUntil(lambda: p.live is not None and p.live.scored + p.live.dropped >= 9, timeout=10000)
+    qtbot.waitUntil(lambda: np.isfinite(w.session.scores("atrous")).sum() >= 1, timeout=5000)
+    assert p.policy.candidates
+    assert p.live.scored + p.live.dropped == 9     # frame 0 was shown before the panel had a session offer
+    w.close()

@@ -23,6 +23,7 @@ def thumbnail(intensity: np.ndarray, size: int = 64) -> QtGui.QPixmap:
 
 class ProposalPanel(QtWidgets.QWidget):
     score_requested = QtCore.Signal()
+    _scored = QtCore.Signal(int, float)      # from the live scorer's thread, delivered on the GUI thread
 
     def __init__(self, session: Session | None = None, annotator=None, parent=None):
         super().__init__(parent)
@@ -68,12 +69,19 @@ class ProposalPanel(QtWidgets.QWidget):
         lay.addWidget(self.stop_label)
         lay.addWidget(QtWidgets.QLabel("Precision-recall on labelled frames (pick T_info)"))
         lay.addWidget(self.pr)
+        self.live = None                  # LiveScorer, made when unscored frames arrive
+        self.live_box = QtWidgets.QCheckBox("Score unscored frames live (drops frames if behind)")
+        self.live_box.setChecked(True)
+        lay.insertWidget(2, self.live_box)
+        self._scored.connect(self._on_live_score)
+        self._pr_timer = QtCore.QTimer(self, singleShot=True, interval=500, timeout=self.draw_pr)
         if annotator is not None:
             annotator.accepted.connect(lambda f, n: self._done(True))
             annotator.skipped.connect(lambda f: self._done(False))
         self.set_session(session)
 
     def set_session(self, session: Session | None) -> None:
+        self.close_live()
         if self.session is not None:
             self.session.events.current_frame.disconnect(self._on_frame)
             self.session.events.scores_changed.disconnect(self._scores_changed)
@@ -87,7 +95,7 @@ class ProposalPanel(QtWidgets.QWidget):
         self.draw_pr()
 
     def _scores_changed(self, _model: str) -> None:
-        self.draw_pr()
+        self._pr_timer.start()          # coalesce: live scoring changes scores 20 times a second
 
     def scores(self) -> np.ndarray:
         s = self.session
@@ -108,12 +116,40 @@ class ProposalPanel(QtWidgets.QWidget):
         self.current_label.setText("no proposal")
 
     def _on_frame(self, idx: int) -> None:
-        """As frames arrive (playback or live), offer them to the policy."""
+        """As frames arrive (playback or live), offer them to the policy; unscored ones go to the live scorer."""
         s = self.session
         if self.policy is None or self.policy.stopped or s is None:
             return
         sc = self.scores()
-        score = float(sc[idx]) if idx < sc.size and np.isfinite(sc[idx]) else 0.0
+        if not (idx < sc.size and np.isfinite(sc[idx])):
+            if self.live_box.isChecked():
+                self._live().offer(idx, s.frames[idx].intensity)
+            return
+        self._offer(idx, float(sc[idx]))
+
+    def _live(self):
+        if self.live is None:
+            from sonardesk.core.informative.live import LiveScorer
+            from sonardesk.core.informative.scoring import FrameScorer
+            scorer = FrameScorer.load()
+            self.live = LiveScorer(scorer.score_one, lambda i, v, lat: self._scored.emit(i, v))
+        return self.live
+
+    def _on_live_score(self, idx: int, value: float) -> None:
+        s = self.session
+        if s is None or idx >= len(s):
+            return
+        s.set_scores("atrous", np.array([idx]), np.array([value]))
+        if self.policy is not None and not self.policy.stopped:
+            self._offer(idx, value)
+
+    def close_live(self) -> None:
+        if self.live is not None:
+            self.live.stop()
+            self.live = None
+
+    def _offer(self, idx: int, score: float) -> None:
+        s = self.session
         before = len(self.policy.candidates)
         self.policy.offer(idx, int(s.frames.timestamps[idx]), score)
         if len(self.policy.candidates) != before or (self.policy.candidates and self.policy.candidates[-1].frame == idx):

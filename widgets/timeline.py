@@ -115,6 +115,7 @@ class Timeline(QtWidgets.QWidget):
         self.jump_box.valueChanged.connect(self.jump_to_time)
         self.marks.jump.connect(lambda i: self._set_index(i))
         self._apply = QtCore.QTimer(self, singleShot=True, interval=0, timeout=self._apply_pending)
+        self._marks_timer = QtCore.QTimer(self, singleShot=True, interval=400, timeout=self.refresh_marks)
         self.set_session(session)
 
     # --- session ---------------------------------------------------------------------
@@ -125,7 +126,7 @@ class Timeline(QtWidgets.QWidget):
             ev.current_frame.disconnect(self._on_frame)
             for sig in (ev.frame_labels_changed, ev.features_changed, ev.proposals_changed, ev.segment_labels_changed):
                 sig.disconnect(self.refresh_marks)
-            ev.scores_changed.disconnect(self.refresh_marks)
+            ev.scores_changed.disconnect(self._marks_later)
             ev.frames_appended.disconnect(self._on_appended)
         self.session = session
         enabled = session is not None and len(session) > 0
@@ -139,7 +140,7 @@ class Timeline(QtWidgets.QWidget):
         ev.current_frame.connect(self._on_frame)
         for sig in (ev.frame_labels_changed, ev.features_changed, ev.proposals_changed, ev.segment_labels_changed):
             sig.connect(self.refresh_marks)
-        ev.scores_changed.connect(self.refresh_marks)
+        ev.scores_changed.connect(self._marks_later)
         ev.frames_appended.connect(self._on_appended)
         self.clock = PlaybackClock(session.frames.timestamps, self.speed)
         self._on_appended(len(session))
@@ -154,6 +155,9 @@ class Timeline(QtWidgets.QWidget):
             self.clock.t = self.session.frames.timestamps
         t = self.session.frames.timestamps if self.session is not None else np.zeros(0)
         self.jump_box.setRange(0.0, float((t[-1] - t[0]) * 1e-9) if t.size > 1 else 0.0)
+
+    def _marks_later(self, *_) -> None:
+        self._marks_timer.start()
 
     def refresh_marks(self, *_) -> None:
         s = self.session
