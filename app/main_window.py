@@ -54,6 +54,9 @@ class MainWindow(QtWidgets.QMainWindow):
         self.proposal_panel = ProposalPanel(annotator=self.annotator)
         self.add_panel("Proposals", self.proposal_panel)
         self.proposal_panel.score_requested.connect(self.score_session)
+        self.proposal_panel.train_requested.connect(self.train_network)
+        from sonardesk.widgets.semantic_map import SemanticMapView
+        self.add_panel("Map", SemanticMapView())
         self.scene3d = None
         if with_3d:
             from sonardesk.widgets.scene_3d import Scene3D
@@ -218,6 +221,36 @@ class MainWindow(QtWidgets.QMainWindow):
             with Session.open(path) as s:
                 return FrameScorer.load().score_session(s, progress=progress)
         self.run_job("Scoring frames…", job, lambda _: self.session.events.scores_changed.emit("atrous"))
+
+    def train_network(self) -> None:
+        """Retrain the informative-frame network on this session's labels (operator labels win over
+        ground truth); the weights are saved beside the session and used for scoring it."""
+        if self.session is None:
+            return self.show_error("open a session first")
+        path = str(self.session.path)
+        out = os.path.splitext(path)[0] + ".atrous.safetensors"
+
+        def job(progress):
+            import numpy as np
+            from sonardesk.core.informative.data import prepare_many
+            from sonardesk.core.informative.networks import build
+            from sonardesk.core.informative.scoring import FrameScorer, save_weights
+            from sonardesk.core.informative.training import train
+            from sonardesk.core.session.ground_truth import GroundTruth
+            with Session.open(path) as s:
+                y = GroundTruth(s).informative().astype(int) if GroundTruth(s) else np.full(len(s), -1)
+                for f, v in s.frame_labels().items():
+                    y[f] = int(v)
+                keep = np.flatnonzero(y >= 0)
+                if keep.size < 10 or len(set(y[keep])) < 2:
+                    raise ValueError(f"{path}: label at least 10 frames, informative and not, before training")
+                model = build("atrous")
+                train(model, prepare_many(s.frames[int(i)] for i in keep), y[keep], epochs=10, progress=progress)
+                save_weights(model, "atrous", {}, out, {"session": path, "frames": int(keep.size)})
+                FrameScorer(model).score_session(s)
+            return out
+        self.run_job("Training the informative-frame network…", job, lambda p: (
+            self.session.events.scores_changed.emit("atrous"), self.statusBar().showMessage(f"weights saved to {p}")))
 
     def _update_undo(self) -> None:
         c = self.session.commands if self.session is not None else None

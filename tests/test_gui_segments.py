@@ -92,3 +92,35 @@ def test_parameter_preview_does_not_store(win, qtbot):
     p.h_peak.setValue(p.h_peak.value() * 3)
     assert "preview" in p.progress_label.text()
     assert s.store.count("segments") == n_stored
+
+
+def test_training_builds_model_results_and_semantic_map(win, qtbot):
+    """Train from the panel (worker): results dialog with the confusion matrix, a model, a semantic map."""
+    import numpy as np
+    p, s = win.segment_panel, win.session
+    from sonardesk.core.segments.pipeline import ensure_frame_segments
+    from sonardesk.core.session import LabelSegments
+    from sonardesk.core.session.ground_truth import GroundTruth
+    gt = GroundTruth(s)
+    for i in range(len(s)):
+        mask = gt.frame(i)["mask"]
+        objs = gt.frame(i)["objects"]
+        for g in ensure_frame_segments(s, i):
+            b, m = g.pixels()
+            ids = mask[b, m]
+            ids = ids[ids > 0]
+            if ids.size:
+                c = s.class_by_name(objs[int(np.bincount(ids).argmax()) - 1]["class"])
+                if c:
+                    s.commands.push(LabelSegments([g.id], c.id))
+    p.train_requested.emit()
+    qtbot.waitUntil(lambda: getattr(win, "_training_results", None) is not None, timeout=120000)
+    assert win._training_results.isVisible()
+    assert s.store.count("models", "WHERE kind='segment-svm'") == 1
+    m = s.store.get_json("semantic_map")
+    assert m["static"] or m["dynamic"]
+    win.docks["Map"].show()
+    win.docks["Map"].raise_()
+    qtbot.wait(100)
+    assert "static objects" in win.panels["Map"].info.text()
+    win._training_results.close()

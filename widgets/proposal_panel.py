@@ -23,6 +23,7 @@ def thumbnail(intensity: np.ndarray, size: int = 64) -> QtGui.QPixmap:
 
 class ProposalPanel(QtWidgets.QWidget):
     score_requested = QtCore.Signal()
+    train_requested = QtCore.Signal()
     _scored = QtCore.Signal(int, float)      # from the live scorer's thread, delivered on the GUI thread
 
     def __init__(self, session: Session | None = None, annotator=None, parent=None):
@@ -47,6 +48,8 @@ class ProposalPanel(QtWidgets.QWidget):
         self.ready_btn.clicked.connect(self.ready)
         self.score_btn = QtWidgets.QPushButton("Score session")
         self.score_btn.clicked.connect(self.score_requested.emit)
+        self.train_btn = QtWidgets.QPushButton("Train network…")
+        self.train_btn.clicked.connect(self.train_requested.emit)
         self.candidates = QtWidgets.QListWidget()
         self.candidates.setIconSize(QtCore.QSize(48, 48))
         self.current_label = QtWidgets.QLabel("no proposal")
@@ -59,7 +62,7 @@ class ProposalPanel(QtWidgets.QWidget):
         lay = QtWidgets.QVBoxLayout(self)
         lay.addLayout(form)
         row = QtWidgets.QHBoxLayout()
-        for w in (self.reset_btn, self.ready_btn, self.score_btn):
+        for w in (self.reset_btn, self.ready_btn, self.score_btn, self.train_btn):
             row.addWidget(w)
         lay.addLayout(row)
         lay.addWidget(QtWidgets.QLabel("Candidates"))

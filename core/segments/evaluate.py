@@ -24,6 +24,13 @@ def evaluate(features: dict[str, np.ndarray], y, config: ClassifierConfig, split
     """Mean and std of hit rates over random stratified splits; the confusion matrix summed over splits."""
     y = np.asarray(y).astype(str)
     X = feature_matrix(features, list(config.features))
+    names, counts = np.unique(y, return_counts=True)
+    excluded = sorted(names[counts < 3].tolist())      # too few to split 65/35 and cross-validate
+    if excluded:
+        keep = ~np.isin(y, excluded)
+        X, y = X[keep], y[keep]
+    if len(set(y)) < 2:
+        raise ValueError(f"need segments of at least 2 classes with 3+ labels each (have {dict(zip(names, counts))})")
     classes = sorted(set(y), key=list(y).index)
     sss = StratifiedShuffleSplit(n_splits=splits, test_size=test_size, random_state=seed)
     runs, params = [], []
@@ -41,7 +48,7 @@ def evaluate(features: dict[str, np.ndarray], y, config: ClassifierConfig, split
                for c in keys}
     full = SegmentClassifier.train(X, y, config, seed=seed)
     over = hit_rates(y, full.predict(X), classes)
-    return {"config": {"features": list(config.features), "log_heavy_tails": config.log_heavy_tails,
+    return {"excluded_classes": excluded, "config": {"features": list(config.features), "log_heavy_tails": config.log_heavy_tails,
                        "class_weight": config.class_weight, "k": config.k, "scoring": config.scoring},
             "splits": len(runs), "test_size": test_size, "hit_rate": summary, "per_split": runs, "params": params,
             "confusion": {"classes": classes, "matrix": cm.tolist()},

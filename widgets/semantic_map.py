@@ -1,0 +1,72 @@
+"""Top-down semantic map: the vehicle track and the classified objects placed in the world
+(static objects merged across frames as large markers, dynamic sightings as small dots)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pyqtgraph as pg
+from PySide6 import QtWidgets
+
+from sonardesk.core.session import Session
+
+COLORS = {"pole": "#2ecc71", "boat hull": "#e74c3c", "stone": "#1abc9c", "fish": "#f1c40f", "swimmer": "#3498db",
+          "wharf": "#9b59b6"}
+
+
+class SemanticMapView(QtWidgets.QWidget):
+    def __init__(self, session: Session | None = None, parent=None):
+        super().__init__(parent)
+        self.session: Session | None = None
+        self.plot = pg.PlotWidget()
+        self.plot.setAspectLocked(True)
+        self.plot.setLabel("bottom", "east", units="m")
+        self.plot.setLabel("left", "north", units="m")
+        self.plot.addLegend()
+        self.info = QtWidgets.QLabel("train the segment classifier to build the map")
+        lay = QtWidgets.QVBoxLayout(self)
+        lay.addWidget(self.plot, 1)
+        lay.addWidget(self.info)
+        self._vehicle = None
+        self.set_session(session)
+
+    def set_session(self, session: Session | None) -> None:
+        if self.session is not None:
+            self.session.events.semantic_map_changed.disconnect(self.redraw)
+            self.session.events.current_frame.disconnect(self._on_frame)
+        self.session = session
+        if session is not None:
+            session.events.semantic_map_changed.connect(self.redraw)
+            session.events.current_frame.connect(self._on_frame)
+        self.redraw()
+
+    def redraw(self) -> None:
+        self.plot.clear()
+        self._vehicle = None
+        s = self.session
+        if s is None:
+            return
+        if len(s.nav):
+            self.plot.plot(s.nav.xyz[:, 1], s.nav.xyz[:, 0], pen=pg.mkPen("#00d0ff", width=1), name="track")
+        m = s.store.get_json("semantic_map") or {}
+        n_static = len(m.get("static", []))
+        for kind, size in (("static", 14), ("dynamic", 5)):
+            by: dict[str, list] = {}
+            for o in m.get(kind, []):
+                by.setdefault(o["class"], []).append(o["xyz"])
+            for cls, pts in by.items():
+                p = np.array(pts)
+                self.plot.plot(p[:, 1], p[:, 0], pen=None, symbol="o" if kind == "static" else "t", symbolSize=size,
+                               symbolBrush=COLORS.get(cls, "#cccccc"), name=f"{cls} ({kind}, {len(p)})")
+        if m:
+            self.info.setText(f"{n_static} static objects, {len(m.get('dynamic', []))} dynamic sightings")
+        self._on_frame(s.current_index if len(s) else 0)
+
+    def _on_frame(self, idx: int) -> None:
+        s = self.session
+        if s is None or not len(s.nav) or not len(s):
+            return
+        p = s.pose_of_frame(idx)
+        if self._vehicle is None:
+            self._vehicle = pg.ScatterPlotItem(size=12, symbol="s", brush="r")
+            self.plot.addItem(self._vehicle)
+        self._vehicle.setData([p.xyz[1]], [p.xyz[0]])
