@@ -82,5 +82,24 @@ with tempfile.TemporaryDirectory() as d:
                                  "shown_per_s": round(clock.shown / wall, 1)}
     result["playback"] = speeds
     result["max_speed_without_skips"] = max([float(k[:-1]) for k, x in speeds.items() if x["skipped"] == 0], default=0)
+    # scrubbing a 100,000-frame dive (made by bench_open_session.py): random slider jumps
+    big = "/tmp/sonardesk-bench-100000.sonardesk"
+    if os.path.exists(big):
+        import resource
+        rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+        w.set_session(Session.open(big))
+        app.processEvents()
+        r = np.random.default_rng(1)
+        times = []
+        for _ in range(200):
+            t0 = time.perf_counter()
+            w.timeline.slider.setValue(int(r.integers(0, 100_000)))
+            app.processEvents()
+            app.processEvents()
+            times.append((time.perf_counter() - t0) * 1e3)
+        times.sort()
+        result["scrub_100k"] = {"jumps": 200, "ms_median": round(times[100], 2), "ms_p90": round(times[180], 2),
+                                "peak_rss_mb_before": round(rss0, 1),
+                                "peak_rss_mb_after": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1)}
     w.close()
 emit("playback", result)
