@@ -31,9 +31,10 @@ def augment(x: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     range breaks the geometry; one in bearing is allowed only with symmetric sonars, so not by default."""
     x = x.copy()
     n = len(x)
-    x *= rng.uniform(0.8, 1.25, (n, 1, 1, 1)).astype(np.float32)
-    x += rng.normal(0, 0.2, (n, 1, 1, 1)).astype(np.float32)
-    x += 0.15 * np.log(rng.gamma(4.0, 0.25, x.shape)).astype(np.float32)
+    x *= rng.uniform(0.9, 1.1, (n, 1, 1, 1)).astype(np.float32)
+    x += rng.normal(0, 0.1, (n, 1, 1, 1)).astype(np.float32)
+    # mild extra speckle: strong noise here drowned the few-pixel features and stalled training
+    x += 0.03 * np.log(rng.gamma(4.0, 0.25, x.shape)).astype(np.float32)
     for i in range(n):
-        x[i] = np.roll(x[i], (int(rng.integers(-3, 4)), int(rng.integers(-3, 4))), axis=(1, 2))
+        x[i] = np.roll(x[i], (int(rng.integers(-2, 3)), int(rng.integers(-2, 3))), axis=(1, 2))
     return x

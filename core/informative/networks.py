@@ -29,7 +29,7 @@ class AtrousNet(nn.Module):
         for i in range(layers - 1):
             mods += [_conv(c, c * 2, kernel, dilation if i == 0 else max(dilation // 2, 1)), nn.MaxPool2d(2)]
             c *= 2
-        self.features = nn.Sequential(*mods, nn.AdaptiveAvgPool2d(4), nn.Flatten())
+        self.features = nn.Sequential(*mods, nn.AdaptiveMaxPool2d(4), nn.Flatten())
         self.head = nn.Sequential(nn.Linear(c * 16, dense), nn.ReLU(), nn.Dropout(0.3), nn.Linear(dense, 1))
 
     def forward(self, x):
@@ -45,7 +45,7 @@ class PlainCNN(nn.Module):
         for i in range(layers):
             mods += [_conv(c, filters * 2**i, kernel), nn.MaxPool2d(2)]
             c = filters * 2**i
-        self.features = nn.Sequential(*mods, nn.AdaptiveAvgPool2d(4), nn.Flatten())
+        self.features = nn.Sequential(*mods, nn.AdaptiveMaxPool2d(4), nn.Flatten())
         self.head = nn.Sequential(nn.Linear(c * 16, dense), nn.ReLU(), nn.Dropout(0.3), nn.Linear(dense, 1))
 
     def forward(self, x):
@@ -78,7 +78,7 @@ class MultiRateNet(nn.Module):
         super().__init__()
         self.features = nn.Sequential(_conv(1, filters), nn.MaxPool2d(2), MultiRate(filters, filters * 2, rates),
                                       nn.MaxPool2d(2), MultiRate(filters * 2, filters * 4, rates), nn.MaxPool2d(2),
-                                      nn.AdaptiveAvgPool2d(4), nn.Flatten())
+                                      nn.AdaptiveMaxPool2d(4), nn.Flatten())
         self.head = nn.Sequential(nn.Linear(filters * 4 * 16, dense), nn.ReLU(), nn.Dropout(0.3), nn.Linear(dense, 1))
 
     def forward(self, x):

@@ -21,7 +21,7 @@ class TrainResult:
     losses: list[float] = field(default_factory=list)
 
 
-def train(model: nn.Module, x: np.ndarray, y: np.ndarray, epochs: int = 12, batch: int = 32, lr: float = 2e-3,
+def train(model: nn.Module, x: np.ndarray, y: np.ndarray, epochs: int = 12, batch: int = 32, lr: float = 3e-3,
           seed: int = 0, augment_data: bool = True, progress=None) -> TrainResult:
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
@@ -29,8 +29,10 @@ def train(model: nn.Module, x: np.ndarray, y: np.ndarray, epochs: int = 12, batc
     pos = max(float(y.mean()), 1e-3)
     loss_fn = nn.BCEWithLogitsLoss(pos_weight=torch.tensor((1 - pos) / pos))   # class balancing
     opt = torch.optim.Adam(model.parameters(), lr=lr, weight_decay=1e-4)
-    res = TrainResult(model)
     n = len(x)
+    steps = epochs * ((n + batch - 1) // batch)
+    sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=lr, total_steps=max(steps, 1), pct_start=0.2)
+    res = TrainResult(model)
     for ep in range(epochs):
         model.train()
         order = rng.permutation(n)
@@ -42,6 +44,7 @@ def train(model: nn.Module, x: np.ndarray, y: np.ndarray, epochs: int = 12, batc
             loss = loss_fn(model(torch.from_numpy(xb)), torch.from_numpy(y[idx]))
             loss.backward()
             opt.step()
+            sched.step()
             total += float(loss.detach()) * len(idx)
         res.losses.append(total / n)
         if progress is not None and progress(ep + 1, epochs) is False:
