@@ -26,9 +26,10 @@ FEATURE_SETS = {"2d": FEATURES_2D, "10d": FEATURES_10D, "best": FEATURES_10D, "1
 
 
 def _to_xy(frame: PolarFrame, bins: np.ndarray, beams: np.ndarray, unit: float) -> np.ndarray:
-    r = np.interp(bins, np.arange(frame.n_bins), frame.ranges)
-    th = np.interp(beams, np.arange(frame.n_beams), frame.bearings)
-    return np.stack([r * np.sin(th), -r * np.cos(th)], 1) / unit   # image-like axes: x right, y down
+    """Integer (bin, beam) -> Cartesian position in range-bin units (image-like axes: x right, y down)."""
+    r = frame.ranges[bins] / unit
+    th = frame.bearings[beams]
+    return np.stack([r * np.sin(th), -r * np.cos(th)], 1)
 
 
 def describe(frame: PolarFrame, seg: Segment) -> dict[str, float]:
@@ -46,14 +47,13 @@ def describe(frame: PolarFrame, seg: Segment) -> dict[str, float]:
     cxy = _to_xy(frame, cnt[:, 1] - 1 + b0, cnt[:, 0] - 1 + m0, unit).astype(np.float32)
     area = float(cv2.contourArea(cxy))
     perim = float(cv2.arcLength(cxy, True)) if len(cxy) > 1 else 0.0
-    hull = float(cv2.contourArea(cv2.convexHull(pts.astype(np.float32)))) if len(pts) >= 3 else 0.0
+    hull = float(cv2.contourArea(cv2.convexHull(cxy))) if len(cxy) >= 3 else 0.0   # hull(contour) = hull(region)
     hu = cv2.HuMoments(cv2.moments(cxy)).ravel() if len(cxy) >= 3 else np.zeros(7)
     d = {"width": width, "height": height, "inertia_ratio": width / height if height > 0 else 0.0,
          "std_intensity": float(vals.std(ddof=1)) if vals.size > 1 else 0.0, "mean_intensity": float(vals.mean()),
          "area": area, "hull_area": hull, "convexity": area / hull if hull > 0 else 0.0, "perimeter": perim,
          "pixel_count": float(seg.n_px),
-         "range": float(np.interp(seg.bins.mean(), np.arange(frame.n_bins), frame.ranges)),
-         "bearing": float(np.interp(seg.beams.mean(), np.arange(frame.n_beams), frame.bearings))}
+         "range": float(frame.ranges[seg.bins].mean()), "bearing": float(frame.bearings[seg.beams].mean())}
     for i, v in enumerate(hu):
         d[f"hu{i + 1}"] = float(v)
     return d
