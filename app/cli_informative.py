@@ -79,10 +79,16 @@ def run_train(args) -> int:
             xs.append(prepare_many(s.frames[int(i)] for i in keep))
             ys.append(y[keep])
     x, y = np.concatenate(xs), np.concatenate(ys)
+    val = np.random.default_rng(args.seed).random(len(y)) < 0.2     # held out to calibrate n_info
+    if len(set(y[val])) < 2:
+        val[:] = False
     model = build(args.arch)
-    r = train(model, x, y, epochs=args.epochs, seed=args.seed, progress=TextProgress("train"))
+    r = train(model, x[~val], y[~val], epochs=args.epochs, seed=args.seed, progress=TextProgress("train"))
+    from sonardesk.core.informative.scoring import calibrate
+    cal = calibrate(model, x[val], y[val]) if val.any() else (1.0, 0.0)
     save_weights(model, args.arch, {}, args.out, {"frames": int(len(y)), "informative": float(y.mean()),
-                                                  "sessions": [str(p) for p in args.sessions], "epochs": args.epochs})
+                                                  "sessions": [str(p) for p in args.sessions], "epochs": args.epochs,
+                                                  "calibration": cal})
     print_json({"weights": args.out, "arch": args.arch, "frames": int(len(y)), "loss": r.losses})
     return 0
 

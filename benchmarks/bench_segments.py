@@ -49,14 +49,14 @@ if not args.no_aracati:
     here = os.path.dirname(os.path.abspath(__file__))
     a = read_aracati(os.path.join(here, "..", "..", "shared", "data", "aracati2014-segments")).labelled()
     F, y = a.features(), a.class_names()
-    cfg = ClassifierConfig.named("best", 5)
+    cfg = ClassifierConfig.named("best", 10)
     m = SegmentClassifier.train(feature_matrix(F, list(cfg.features)), y, cfg)
     X = feature_matrix(feats, list(cfg.features))
     res["classify_segments_of_frame_ms"] = median_ms(lambda: m.predict(X), repeat=50)
     res["classify_with_confidence_ms"] = median_ms(lambda: m.predict_with_confidence(X), repeat=50)
     tables = {}
     for name in ("2d", "10d", "best"):
-        for k in ((2, 5, 10) if name != "best" else (5,)):
+        for k in ((2, 5, 10) if name != "best" else (10,)):
             t0 = time.perf_counter()
             r = evaluate(F, y, ClassifierConfig.named(name, k), splits=args.splits)
             tables[f"{name}_k{k}"] = {"hit_rate": {c: [round(v["mean"] * 100, 1), round(v["std"] * 100, 1)]

@@ -12,7 +12,7 @@ import numpy as np
 from sonardesk.core.informative.data import prepare_many
 from sonardesk.core.informative.experiment import load_dataset
 from sonardesk.core.informative.networks import build
-from sonardesk.core.informative.scoring import save_weights
+from sonardesk.core.informative.scoring import calibrate, save_weights
 from sonardesk.core.informative.training import train
 from sonardesk.core.sim import simulate
 from sonardesk.resources import path
@@ -26,11 +26,15 @@ if __name__ == "__main__":
                 xs.append(x)
                 ys.append(y)
     x, y = np.concatenate(xs), np.concatenate(ys)
+    rng = np.random.default_rng(0)
+    val = rng.random(len(y)) < 0.2          # held out for calibration (Platt scaling)
     model = build("atrous")
-    r = train(model, x, y, epochs=15, seed=0)
+    r = train(model, x[~val], y[~val], epochs=15, seed=0)
+    cal = calibrate(model, x[val], y[val])
     out = path("weights", "atrous.safetensors")
     out.parent.mkdir(exist_ok=True)
     save_weights(model, "atrous", {}, out, {"frames": int(len(y)), "informative": float(y.mean()),
                                             "scenarios": ["pool-x", "pool-multi", "bay-cinder"], "epochs": 15,
-                                            "frame_size": [200, 128], "command": "tools/make_default_weights.py"})
+                                            "frame_size": [200, 128], "command": "tools/make_default_weights.py",
+                                            "calibration": cal})
     print(out, "final loss", r.losses[-1], "frames", len(y), "informative", y.mean())

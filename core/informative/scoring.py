@@ -12,7 +12,6 @@ from safetensors.torch import load_file, save_file
 from ..session.session import Session
 from .data import prepare, prepare_many
 from .networks import build
-from .training import predict
 
 DEFAULT_WEIGHTS = "weights/atrous.safetensors"
 
@@ -20,6 +19,16 @@ DEFAULT_WEIGHTS = "weights/atrous.safetensors"
 def save_weights(model, arch: str, hparams: dict, path, meta: dict | None = None) -> None:
     save_file(model.state_dict(), str(path), metadata={"arch": arch, "hparams": json.dumps(hparams),
                                                        "meta": json.dumps(meta or {})})
+
+
+def calibrate(model, x_val: np.ndarray, y_val: np.ndarray) -> tuple[float, float]:
+    """Platt scaling on held-out frames: n_info = sigmoid(a * logit + b), so that thresholds such as the
+    paper's T_info = 0.99 mean a calibrated confidence rather than whatever the class weighting left."""
+    from sklearn.linear_model import LogisticRegression
+    with torch.no_grad():
+        logits = torch.cat([model(torch.from_numpy(x_val[s:s + 256])) for s in range(0, len(x_val), 256)]).numpy()
+    lr = LogisticRegression(C=100.0).fit(logits[:, None], y_val.astype(int))
+    return float(lr.coef_[0, 0]), float(lr.intercept_[0])
 
 
 def load_weights(path):
@@ -48,23 +57,29 @@ def default_weights_path() -> Path:
 
 
 class FrameScorer:
-    def __init__(self, model, name: str = "atrous"):
+    def __init__(self, model, name: str = "atrous", calibration: tuple[float, float] = (1.0, 0.0)):
         self.model = model
         self.name = name
+        self.a, self.b = calibration
         torch.set_num_threads(2)
 
     @classmethod
     def load(cls, path=None) -> "FrameScorer":
-        model, arch, _ = load_weights(path or default_weights_path())
-        return cls(model, arch)
+        model, arch, meta = load_weights(path or default_weights_path())
+        return cls(model, arch, tuple(meta.get("calibration", (1.0, 0.0))))
 
     @torch.no_grad()
     def score_one(self, intensity: np.ndarray) -> float:
         x = torch.from_numpy(prepare(intensity)[None, None])
-        return float(torch.sigmoid(self.model(x))[0])
+        return float(torch.sigmoid(self.a * self.model(x) + self.b)[0])
 
+    @torch.no_grad()
     def score_frames(self, frames) -> np.ndarray:
-        return predict(self.model, prepare_many(frames))
+        x = prepare_many(frames)
+        self.model.eval()
+        out = [torch.sigmoid(self.a * self.model(torch.from_numpy(x[s:s + 256])) + self.b).numpy()
+               for s in range(0, len(x), 256)]
+        return np.concatenate(out) if out else np.zeros(0)
 
     def score_session(self, session: Session, batch: int = 64, progress=None) -> np.ndarray:
         n = len(session)

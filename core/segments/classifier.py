@@ -33,8 +33,8 @@ class ClassifierConfig:
     class_weight: str | None = None    # None (the paper) or "balanced"
     k: int = 10                        # folds of the parameter search
     scoring: str = "accuracy"          # or "balanced_accuracy"
-    coarse_gamma: tuple[float, ...] = tuple(np.logspace(-2, 3, 8))
-    coarse_c: tuple[float, ...] = tuple(np.logspace(-1, 4, 8))
+    coarse_gamma: tuple[float, ...] = tuple(np.logspace(-3, 3, 9))
+    coarse_c: tuple[float, ...] = tuple(np.logspace(-1, 5, 9))
     refine_steps: int = 5              # per axis, over one coarse cell either side
 
     @classmethod
