@@ -169,13 +169,11 @@ def test_new_simulated_session_runs_in_a_worker(window, qtbot, tmp_path):
 def test_cancel_leaves_nothing_behind(window, qtbot, tmp_path):
     from sonardesk.core.sim import simulate
     out = tmp_path / "cancelled.sonardesk"
-    errors = []
     w = window.run_job("sim", lambda progress: simulate("pool-x", out, frames=400, beams=32, bins=64, batch=2,
                                                         progress=progress))
-    w.failed.connect(errors.append)
     w.cancel()
     qtbot.waitUntil(lambda: w.isFinished(), timeout=30000)
-    assert errors and "cancelled" in errors[0]
+    assert w.error and "cancelled" in w.error       # (the signal may fire before a late connect)
     assert not out.exists() and not (tmp_path / "cancelled.sonardesk.partial").exists()
     if getattr(window, "_last_error", None):
         window._last_error.close()
