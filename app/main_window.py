@@ -57,6 +57,7 @@ class MainWindow(QtWidgets.QMainWindow):
         self.proposal_panel.train_requested.connect(self.train_network)
         from sonardesk.widgets.semantic_map import SemanticMapView
         self.add_panel("Map", SemanticMapView())
+        self.docks["Frame"].raise_()          # the light panel in front; the heavy ones work when shown
         self.scene3d = None
         if with_3d:
             from sonardesk.widgets.scene_3d import Scene3D

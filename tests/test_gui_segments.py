@@ -34,7 +34,7 @@ def win(qtbot, tmp_path, marina):
 def test_label_by_keyboard_and_undo(win, qtbot, artifacts):
     p, s = win.segment_panel, win.session
     s.current_index = 3
-    qtbot.waitUntil(lambda: bool(p.segments), timeout=5000)
+    qtbot.waitUntil(lambda: p._last_frame == s.current_index and bool(p.segments), timeout=5000)
     first = p.selected
     assert first is not None and len(p.overlay._items) == len(p.segments)
     win.activateWindow()
@@ -61,7 +61,7 @@ def test_label_by_keyboard_and_undo(win, qtbot, artifacts):
 def test_click_selects_the_segment_under_the_mouse(win, qtbot):
     p, s = win.segment_panel, win.session
     s.current_index = 2
-    qtbot.waitUntil(lambda: bool(p.segments), timeout=5000)
+    qtbot.waitUntil(lambda: p._last_frame == s.current_index and bool(p.segments), timeout=5000)
     g = p.segments[-1]
     b, m = g.pixels()
     f = win.sonar_view.frame
@@ -72,7 +72,7 @@ def test_click_selects_the_segment_under_the_mouse(win, qtbot):
 def test_propagation_to_the_next_frame_and_accept(win, qtbot):
     p, s = win.segment_panel, win.session
     s.current_index = 4
-    qtbot.waitUntil(lambda: bool(p.segments), timeout=5000)
+    qtbot.waitUntil(lambda: p._last_frame == s.current_index and bool(p.segments), timeout=5000)
     big = max(p.segments, key=lambda g: g.mask.sum())
     p.select(big.id)
     p.assign_number(2)
@@ -87,7 +87,7 @@ def test_propagation_to_the_next_frame_and_accept(win, qtbot):
 def test_parameter_preview_does_not_store(win, qtbot):
     p, s = win.segment_panel, win.session
     s.current_index = 1
-    qtbot.waitUntil(lambda: bool(p.segments), timeout=5000)
+    qtbot.waitUntil(lambda: p._last_frame == s.current_index and bool(p.segments), timeout=5000)
     n_stored = s.store.count("segments")
     p.h_peak.setValue(p.h_peak.value() * 3)
     assert "preview" in p.progress_label.text()

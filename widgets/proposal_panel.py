@@ -95,6 +95,8 @@ class ProposalPanel(QtWidgets.QWidget):
             session.events.current_frame.connect(self._on_frame)
             session.events.scores_changed.connect(self._scores_changed)
         self.reset()
+        self.policy = None          # the queue (and live scoring) runs once the operator starts it
+        self.current_label.setText("press Start queue to follow the incoming frames")
         self.draw_pr()
 
     def _scores_changed(self, _model: str) -> None:

@@ -94,6 +94,7 @@ class SegmentPanel(QtWidgets.QWidget):
         lay.addWidget(self.params_box)
         self._previewing = False
         self._last_frame: int | None = None
+        self._frame_timer = QtCore.QTimer(self, singleShot=True, interval=120, timeout=self._load_frame)
         self.set_session(session)
 
     # --- session ---------------------------------------------------------------------------------
@@ -167,8 +168,9 @@ class SegmentPanel(QtWidgets.QWidget):
 
     # --- frames and segments -------------------------------------------------------------------------
     def _on_frame(self, idx: int) -> None:
+        # segment when the frame stays (paused, stepping); during playback the debounce keeps the GUI free
         if self.isVisible():
-            self._load_frame()
+            self._frame_timer.start()
 
     def _load_frame(self) -> None:
         s = self.session

@@ -53,7 +53,7 @@ def set_params(session: Session, params: SegmentationParams) -> None:
     session.store.set_json("segmentation_params", params.to_dict())
 
 
-def pattern_for(session: Session, idx: int, estimate: bool = True, max_frames: int = 200) -> InsonificationPattern | None:
+def pattern_for(session: Session, idx: int, estimate: bool = True, max_frames: int = 48) -> InsonificationPattern | None:
     gid = session.frames.geometry_id(idx)
     p = InsonificationPattern.load(session, gid)
     if p is None and estimate and len(session) >= 10:
