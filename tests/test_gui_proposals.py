@@ -48,7 +48,7 @@ def test_queue_proposes_and_annotator_takes_clicks(win, qtbot, artifacts):
     assert len(ann.points) == 4
     for (r, th), (r2, th2) in zip(pts, ann.points):
         assert r2 == pytest.approx(r, abs=0.1) and th2 == pytest.approx(th, abs=0.02)   # sub-pixel, from the click
-    ann.delete_nearest(*pts[-1])
+    _click_polar(qtbot, win.sonar_view, *pts[-1], button=QtCore.Qt.RightButton)   # right-click deletes
     assert len(ann.points) == 3
     win.resize(1600, 1000)
     qtbot.wait(100)

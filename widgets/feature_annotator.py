@@ -33,6 +33,7 @@ class FeatureAnnotator(QtCore.QObject, OverlayLayer):
     def attach(self, view) -> None:
         OverlayLayer.attach(self, view)
         view.clicked.connect(self._clicked)
+        view.right_clicked.connect(self._right_clicked)
 
     def set_session(self, session) -> None:
         self.session = session
@@ -59,6 +60,10 @@ class FeatureAnnotator(QtCore.QObject, OverlayLayer):
             return
         self.points.append([r, theta])
         self._redraw()
+
+    def _right_clicked(self, r: float, theta: float) -> None:
+        if self.active_frame is not None:
+            self.delete_nearest(r, theta)
 
     def delete_nearest(self, r: float, theta: float) -> None:
         if not self.points:

@@ -54,6 +54,7 @@ class SonarView(QtWidgets.QWidget):
 
     hovered = QtCore.Signal(float, float)        # r, theta under the mouse (NaN outside)
     clicked = QtCore.Signal(float, float, object)  # r, theta, QMouseEvent modifiers
+    right_clicked = QtCore.Signal(float, float)
 
     def __init__(self, session: Session | None = None, parent=None):
         super().__init__(parent)
@@ -393,9 +394,13 @@ class SonarView(QtWidgets.QWidget):
         return txt
 
     def _on_mouse_clicked(self, ev) -> None:
-        if self.frame is None or ev.button() != QtCore.Qt.LeftButton:
+        if self.frame is None or ev.button() not in (QtCore.Qt.LeftButton, QtCore.Qt.RightButton):
             return
         p = self.plot.vb.mapSceneToView(ev.scenePos())
         r, th = (float(v) for v in self.from_view(p.x(), p.y()))
-        if self.inside(r, th):
+        if not self.inside(r, th):
+            return
+        if ev.button() == QtCore.Qt.RightButton:
+            self.right_clicked.emit(r, th)
+        else:
             self.clicked.emit(r, th, ev.modifiers())
