@@ -31,10 +31,16 @@ if __name__ == "__main__":
     model = build("atrous")
     r = train(model, x[~val], y[~val], epochs=15, seed=0)
     cal = calibrate(model, x[val], y[val])
+    from sonardesk.core.informative.scoring import FrameScorer, suggest_t_info
+    scorer = FrameScorer(model, "atrous", cal)
+    import torch
+    with torch.no_grad():
+        sv = torch.sigmoid(cal[0] * model(torch.from_numpy(x[val])) + cal[1]).numpy()
+    t_info = suggest_t_info(sv, y[val])
     out = path("weights", "atrous.safetensors")
     out.parent.mkdir(exist_ok=True)
     save_weights(model, "atrous", {}, out, {"frames": int(len(y)), "informative": float(y.mean()),
                                             "scenarios": ["pool-x", "pool-multi", "bay-cinder"], "epochs": 15,
                                             "frame_size": [200, 128], "command": "tools/make_default_weights.py",
-                                            "calibration": cal})
+                                            "calibration": cal, "suggested_t_info": t_info})
     print(out, "final loss", r.losses[-1], "frames", len(y), "informative", y.mean())

@@ -21,6 +21,14 @@ def thumbnail(intensity: np.ndarray, size: int = 64) -> QtGui.QPixmap:
     return QtGui.QPixmap.fromImage(img)
 
 
+def _suggested_t_info() -> float:
+    try:
+        from sonardesk.core.informative.scoring import default_weights_path, load_weights
+        return float(load_weights(default_weights_path())[2].get("suggested_t_info", 0.99))
+    except (OSError, ValueError):
+        return 0.99
+
+
 class ProposalPanel(QtWidgets.QWidget):
     score_requested = QtCore.Signal()
     train_requested = QtCore.Signal()
@@ -34,7 +42,10 @@ class ProposalPanel(QtWidgets.QWidget):
         self.current = None
         self.policy_box = QtWidgets.QComboBox()
         self.policy_box.addItems(["atrous", "informative", "subsample", "random", "every"])
-        self.t_info = QtWidgets.QDoubleSpinBox(minimum=0.0, maximum=1.0, decimals=3, singleStep=0.01, value=0.99)
+        self.t_info = QtWidgets.QDoubleSpinBox(minimum=0.0, maximum=1.0, decimals=3, singleStep=0.01,
+                                               value=_suggested_t_info())
+        self.t_info.setToolTip("the paper uses 0.99; the default here is the bundled network's threshold for 90% "
+                               "precision on its held-out frames")
         self.t_motion = QtWidgets.QDoubleSpinBox(minimum=0.0, maximum=60.0, suffix=" s", value=2.0)
         self.n_thresh = QtWidgets.QSpinBox(minimum=1, maximum=100, value=5)
         form = QtWidgets.QFormLayout()

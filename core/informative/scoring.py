@@ -31,6 +31,14 @@ def calibrate(model, x_val: np.ndarray, y_val: np.ndarray) -> tuple[float, float
     return float(lr.coef_[0, 0]), float(lr.intercept_[0])
 
 
+def suggest_t_info(scores: np.ndarray, y: np.ndarray, precision: float = 0.9) -> float:
+    """The lowest threshold whose precision on labelled frames reaches `precision` (for the queue's T_info)."""
+    from sklearn.metrics import precision_recall_curve
+    p, r, th = precision_recall_curve(y.astype(int), scores)
+    ok = np.flatnonzero(p[:-1] >= precision)
+    return float(th[ok[0]]) if ok.size else float(th[-1]) if th.size else 0.99
+
+
 def load_weights(path):
     """(model, arch, meta). safetensors holds tensors and strings only: loading cannot run code."""
     from safetensors import safe_open
