@@ -36,7 +36,7 @@ class GroundTruthOverlay(OverlayLayer):
         v = self.view
         if frame is None or not self.visible or v is None or v.session is None or frame.index is None:
             return
-        gt = GroundTruth(v.session).frame(frame.index)
+        gt = GroundTruth(v.session).frame(frame.index, with_mask=False)
         if not gt:
             return
         for pts, item in ((True, self.visible_pts), (False, self.lost_pts)):

@@ -26,15 +26,16 @@ class GroundTruth:
                 out[f] = v
         return out
 
-    def frame(self, idx: int) -> dict | None:
-        row = self.store.reader().execute(
-            "SELECT pose, informative, features, objects, mask FROM gt_frames WHERE frame_idx=?", (idx,)).fetchone()
+    def frame(self, idx: int, with_mask: bool = True) -> dict | None:
+        """Truth of one frame; with_mask=False skips decompressing the mask (overlays during playback)."""
+        cols = "pose, informative, features, objects, " + ("mask" if with_mask else "NULL")
+        row = self.store.reader().execute(f"SELECT {cols} FROM gt_frames WHERE frame_idx=?", (idx,)).fetchone()
         if row is None:
             return None
         pose, inf, feats, objs, mask = row
-        f = self.session.frames[idx]
         m = None
         if mask is not None:
+            f = self.session.frames[idx]
             m = np.frombuffer(lz4.frame.decompress(mask), np.int16).reshape(f.n_bins, f.n_beams)
         return {"pose": json.loads(pose), "informative": None if inf is None else bool(inf),
                 "features": json.loads(feats), "objects": json.loads(objs), "mask": m}
