@@ -15,7 +15,7 @@ import numpy as np  # noqa: E402
 from _util import emit, median_ms  # noqa: E402
 
 from sonardesk.core.segments.classifier import ClassifierConfig, SegmentClassifier  # noqa: E402
-from sonardesk.core.segments.features import describe, feature_matrix  # noqa: E402
+from sonardesk.core.segments.features import describe_all, feature_matrix  # noqa: E402
 from sonardesk.core.segments.params import PRESETS  # noqa: E402
 from sonardesk.core.segments.segmenter import PeakSegmenter  # noqa: E402
 from sonardesk.core.sim.acoustics import SonarSimulator  # noqa: E402
@@ -27,6 +27,7 @@ from sonardesk.core.sonar.presets import preset  # noqa: E402
 ap = argparse.ArgumentParser()
 ap.add_argument("--splits", type=int, default=10)
 ap.add_argument("--no-aracati", action="store_true")
+ap.add_argument("--times", type=float, nargs="+", default=[2.0, 8.0, 14.0, 20.0, 26.0])
 args = ap.parse_args()
 cv2.setNumThreads(1)
 
@@ -34,15 +35,24 @@ sc = scenario("marina")
 spec = preset("p900-130", max_range=30.0)          # native 768 x 1500
 scene, traj = sc.build(np.random.default_rng(0))
 sim = SonarSimulator(scene, spec, sc.mounting, sc.params, seed=1)
-xyz, rpy = traj.sample(np.array([8.0]))
-img, _ = sim.render(8.0, Pose(0, tuple(xyz[0]), tuple(rpy[0])))
-frame = PolarFrame(img, sim.bearings, sim.ranges, 0, spec)
 seg = PeakSegmenter(PRESETS["BlueView P900-130 (simulated)"])
-segs = seg(img)
-res = {"frame": list(img.shape), "segments": len(segs)}
-res["segment_ms"] = median_ms(lambda: seg(img), repeat=15)
-res["segment_and_describe_ms"] = median_ms(lambda: [describe(frame, s) for s in seg(img)], repeat=15)
-feats = [describe(frame, s) for s in segs]
+per_frame = []
+for t in args.times:                                 # several pings of the dive: the cost depends on the scene
+    xyz, rpy = traj.sample(np.array([t]))
+    img, _ = sim.render(t, Pose(0, tuple(xyz[0]), tuple(rpy[0])))
+    frame = PolarFrame(img, sim.bearings, sim.ranges, 0, spec)
+    segs = seg(img)
+    per_frame.append({"t": t, "segments": len(segs), "peaks": int(seg.last_field.peak_points().size),
+                      "peak_rounds": seg.last_field.rounds,
+                      "segment_ms": median_ms(lambda: seg(img), repeat=25),
+                      "describe_ms": median_ms(lambda: describe_all(frame, segs), repeat=25),
+                      "segment_and_describe_ms": median_ms(lambda: describe_all(frame, seg(img)), repeat=25)})
+    print(t, per_frame[-1]["segments"], per_frame[-1]["segment_and_describe_ms"]["median_ms"], file=sys.stderr, flush=True)
+res = {"frame": list(img.shape), "target_segment_and_describe_ms": 20.0, "frames": per_frame,
+       "segment_and_describe_median_ms_over_frames": float(np.median(
+           [f["segment_and_describe_ms"]["median_ms"] for f in per_frame])),
+       "segment_and_describe_worst_frame_ms": max(f["segment_and_describe_ms"]["median_ms"] for f in per_frame)}
+feats = describe_all(frame, segs)
 if not args.no_aracati:
     from sonardesk.core.io.aracati import read_aracati
     from sonardesk.core.segments.evaluate import evaluate

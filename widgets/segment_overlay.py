@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-import cv2
 import numpy as np
 import pyqtgraph as pg
 from PySide6 import QtGui
 
+from sonardesk.core.segments.outline import outline
 from sonardesk.core.segments.pipeline import StoredSegment
 from sonardesk.core.sonar import PolarFrame
 
@@ -47,13 +47,11 @@ class SegmentOverlay(OverlayLayer):
         for s in self.segments:
             if s.frame_idx != frame.index:
                 continue
-            patch = np.pad(s.mask.astype(np.uint8), 1)
-            cs, _ = cv2.findContours(patch, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
-            if not cs:
+            c = outline(s.mask, int(s.features.get("bridge", 0)))
+            if len(c) == 0:
                 continue
-            c = max(cs, key=len)[:, 0, :]
-            bins = c[:, 1] - 1 + s.bbox[0]
-            beams = c[:, 0] - 1 + s.bbox[2]
+            bins = c[:, 0] + s.bbox[0]
+            beams = c[:, 1] + s.bbox[2]
             r = np.interp(bins, np.arange(frame.n_bins), frame.ranges)
             th = np.interp(beams, np.arange(frame.n_beams), frame.bearings)
             x, y = self.view.to_view(np.append(r, r[0]), np.append(th, th[0]))

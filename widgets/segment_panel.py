@@ -316,8 +316,8 @@ class SegmentPanel(QtWidgets.QWidget):
         if self._previewing or s is None or not len(s):
             return
         idx = s.current_index
-        segs, _ = segment_frame(s, idx, self.current_params(), pattern_for(s, idx))
-        preview = [StoredSegment(-(i + 1), idx, g.bbox, g.mask_patch(), {}) for i, g in enumerate(segs)]
+        segs, feats = segment_frame(s, idx, self.current_params(), pattern_for(s, idx))
+        preview = [StoredSegment(-(i + 1), idx, g.bbox, g.mask_patch(), d) for i, (g, d) in enumerate(zip(segs, feats))]
         self.overlay.set_segments(preview, {}, {}, None)
         self.progress_label.setText(f"preview: {len(segs)} segments with these parameters")
 

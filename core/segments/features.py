@@ -13,6 +13,7 @@ import cv2
 import numpy as np
 
 from ..sonar.frame import PolarFrame
+from .outline import outline
 from .segmenter import Segment
 
 FEATURES_10D = ["width", "height", "inertia_ratio", "std_intensity", "mean_intensity", "area", "hull_area",
@@ -25,38 +26,69 @@ HU = [f"hu{i}" for i in range(1, 8)]
 FEATURE_SETS = {"2d": FEATURES_2D, "10d": FEATURES_10D, "best": FEATURES_10D, "10d+hu": FEATURES_10D + HU}
 
 
-def _to_xy(frame: PolarFrame, bins: np.ndarray, beams: np.ndarray, unit: float) -> np.ndarray:
-    """Integer (bin, beam) -> Cartesian position in range-bin units (image-like axes: x right, y down)."""
+def _range_unit(frame: PolarFrame) -> float:
+    return float(np.mean(np.diff(frame.ranges))) if frame.n_bins > 1 else 1.0
+
+
+def _contour_features(frame: PolarFrame, seg: Segment, unit: float, sin_t, cos_t) -> tuple[float, ...]:
+    """(area, perimeter, hull area, 7 Hu moments) of the segment's outline (outline.py), measured in the fan."""
+    b0, _, m0, _ = seg.bbox
+    cnt = outline(seg.mask_patch(), seg.bridge)
+    rb = frame.ranges[cnt[:, 0] + b0] / unit
+    mb = cnt[:, 1] + m0
+    cxy = np.stack([rb * sin_t[mb], -rb * cos_t[mb]], 1).astype(np.float32)
+    if len(cxy) < 3:
+        return (0.0, float(cv2.arcLength(cxy, True)) if len(cxy) > 1 else 0.0, 0.0) + (0.0,) * 7
+    area = float(cv2.contourArea(cxy))
+    hull = float(cv2.contourArea(cv2.convexHull(cxy)))   # hull(contour) = hull(region)
+    hu = cv2.HuMoments(cv2.moments(cxy)).ravel()
+    return (area, float(cv2.arcLength(cxy, True)), hull) + tuple(float(v) for v in hu)
+
+
+def describe_all(frame: PolarFrame, segs: list[Segment]) -> list[dict[str, float]]:
+    """Features of every segment of one frame; the pixel statistics for all segments at once."""
+    if not segs:
+        return []
+    unit = _range_unit(frame)
+    sin_t, cos_t = np.sin(frame.bearings), np.cos(frame.bearings)
+    n = np.array([s.n_px for s in segs])
+    sid = np.repeat(np.arange(len(segs)), n)
+    bins = np.concatenate([s.bins for s in segs])
+    beams = np.concatenate([s.beams for s in segs])
     r = frame.ranges[bins] / unit
-    th = frame.bearings[beams]
-    return np.stack([r * np.sin(th), -r * np.cos(th)], 1)
+    x, y = r * sin_t[beams], -r * cos_t[beams]
+    v = frame.intensity[bins, beams].astype(np.float64)
+    K = len(segs)
+
+    def total(w):
+        return np.bincount(sid, w, K)
+
+    mx, my = total(x) / n, total(y) / n
+    dx, dy = x - mx[sid], y - my[sid]                   # centred first: no cancellation in the covariance
+    dof = np.maximum(n - 1, 1)
+    a, b, c = total(dx * dx) / dof, total(dx * dy) / dof, total(dy * dy) / dof
+    half_tr, disc = (a + c) / 2, np.sqrt(((a - c) / 2) ** 2 + b * b)
+    height, width = half_tr + disc, np.maximum(half_tr - disc, 0.0)   # eigenvalues (= singular values)
+    mean_v = total(v) / n
+    dv = v - mean_v[sid]
+    std_v = np.where(n > 1, np.sqrt(total(dv * dv) / dof), 0.0)
+    mean_r = total(frame.ranges[bins]) / n
+    mean_t = total(frame.bearings[beams]) / n
+    out = []
+    for k, seg in enumerate(segs):
+        area, perim, hull, *hu = _contour_features(frame, seg, unit, sin_t, cos_t)
+        h, w = float(height[k]), float(width[k])
+        d = {"width": w, "height": h, "inertia_ratio": w / h if h > 0 else 0.0,
+             "std_intensity": float(std_v[k]), "mean_intensity": float(mean_v[k]),
+             "area": area, "hull_area": hull, "convexity": area / hull if hull > 0 else 0.0, "perimeter": perim,
+             "pixel_count": float(n[k]), "bridge": float(seg.bridge), "range": float(mean_r[k]), "bearing": float(mean_t[k])}
+        d.update({f"hu{i + 1}": hv for i, hv in enumerate(hu)})
+        out.append(d)
+    return out
 
 
 def describe(frame: PolarFrame, seg: Segment) -> dict[str, float]:
-    unit = float(np.mean(np.diff(frame.ranges))) if frame.n_bins > 1 else 1.0
-    pts = _to_xy(frame, seg.bins, seg.beams, unit)
-    vals = frame.intensity[seg.bins, seg.beams].astype(np.float64)
-    c = pts - pts.mean(0)
-    cov = c.T @ c / max(len(pts) - 1, 1)
-    ev = np.linalg.svd(cov, compute_uv=False)            # descending
-    height, width = float(ev[0]), float(ev[1])
-    b0, _, m0, _ = seg.bbox
-    patch = np.pad(seg.mask_patch().astype(np.uint8), 1)
-    contours, _ = cv2.findContours(patch, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
-    cnt = max(contours, key=len)[:, 0, :]                # (K, 2) as (col, row) of the padded patch
-    cxy = _to_xy(frame, cnt[:, 1] - 1 + b0, cnt[:, 0] - 1 + m0, unit).astype(np.float32)
-    area = float(cv2.contourArea(cxy))
-    perim = float(cv2.arcLength(cxy, True)) if len(cxy) > 1 else 0.0
-    hull = float(cv2.contourArea(cv2.convexHull(cxy))) if len(cxy) >= 3 else 0.0   # hull(contour) = hull(region)
-    hu = cv2.HuMoments(cv2.moments(cxy)).ravel() if len(cxy) >= 3 else np.zeros(7)
-    d = {"width": width, "height": height, "inertia_ratio": width / height if height > 0 else 0.0,
-         "std_intensity": float(vals.std(ddof=1)) if vals.size > 1 else 0.0, "mean_intensity": float(vals.mean()),
-         "area": area, "hull_area": hull, "convexity": area / hull if hull > 0 else 0.0, "perimeter": perim,
-         "pixel_count": float(seg.n_px),
-         "range": float(frame.ranges[seg.bins].mean()), "bearing": float(frame.bearings[seg.beams].mean())}
-    for i, v in enumerate(hu):
-        d[f"hu{i + 1}"] = float(v)
-    return d
+    return describe_all(frame, [seg])[0]
 
 
 def feature_matrix(rows: list[dict] | dict[str, np.ndarray], names: list[str]) -> np.ndarray:

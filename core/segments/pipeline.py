@@ -15,7 +15,7 @@ import numpy as np
 
 from ..session.session import Session
 from .enhance import InsonificationPattern
-from .features import describe, feature_matrix
+from .features import describe_all, feature_matrix
 from .params import PRESETS, SegmentationParams, params_for
 from .segmenter import PeakSegmenter, Segment
 
@@ -71,7 +71,7 @@ def segment_frame(session: Session, idx: int, params: SegmentationParams | None 
     params = params or params_for_session(session)
     img = pattern.apply(f.intensity) if pattern is not None else f.intensity
     segs = PeakSegmenter(params)(img)
-    return segs, [describe(f, s) for s in segs]
+    return segs, describe_all(f, segs)
 
 
 def _pack(seg: Segment) -> tuple[str, bytes]:

@@ -2,9 +2,7 @@
 
 Per beam, I_mean(b) is the mean of the previous win_sz bins that are not inside a peak (Eq. 1) and
 I_peak = I_mean + h_peak (Eq. 2); a run of bins above I_peak is a peak, represented by its brightest
-bin. The 'excluding peak bins' rule makes Eq. 1 recursive; we compute it as the fixed point of
-(mean -> peaks -> mean without those peaks), iterated until the peak set stops changing (2-4 passes
-over the whole frame instead of a Python loop over bins).
+bin. peaks.py solves that recursion exactly (sparse, a few ms per frame).
 
 Segments grow from the peaks, lowest peak first: 8-connected pixels brighter than I_mean at the peak,
 bridging dim gaps narrower than D_seg (the distance criterion). The fill runs in OpenCV (floodFill on
@@ -19,7 +17,9 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from .outline import bridge_kernel
 from .params import SegmentationParams
+from .peaks import PeakField
 
 
 @dataclass
@@ -28,6 +28,7 @@ class Segment:
     beams: np.ndarray         # (N,) int32 columns
     peak: tuple[int, int]     # (bin, beam) of the seed peak
     threshold: float          # I_mean at the peak
+    bridge: int = 0           # D_seg // 2: the gaps it was grown across (outline.py closes them)
 
     @property
     def n_px(self) -> int:
@@ -38,126 +39,95 @@ class Segment:
         """(bin0, bin1, beam0, beam1), end-exclusive."""
         return int(self.bins.min()), int(self.bins.max()) + 1, int(self.beams.min()), int(self.beams.max()) + 1
 
-    def mask_patch(self) -> np.ndarray:
+    def mask_patch(self, pad: int = 0) -> np.ndarray:
+        """The segment's pixels in its bounding box (with `pad` empty pixels around)."""
         b0, b1, m0, m1 = self.bbox
-        m = np.zeros((b1 - b0, m1 - m0), bool)
-        m[self.bins - b0, self.beams - m0] = True
+        m = np.zeros((b1 - b0 + 2 * pad, m1 - m0 + 2 * pad), bool)
+        m[self.bins - b0 + pad, self.beams - m0 + pad] = True
         return m
 
     def contains(self, bin_: int, beam: int) -> bool:
         return bool(np.any((self.bins == bin_) & (self.beams == beam)))
 
 
-def _mean_excluding_peaks_beam_major(A: np.ndarray, h_peak: float, win: int, max_iter: int = 6):
-    """A: beams x bins (contiguous). Only beams that hold peaks are iterated after the first pass."""
-    n = A.shape[1]
-    k = dict(ddepth=-1, ksize=(win, 1), anchor=(win - 1, 0), normalize=False, borderType=cv2.BORDER_CONSTANT)
-    count = np.minimum(np.arange(1, n + 1), win).astype(np.float32)
-    mean = cv2.boxFilter(A, **k) / count
-    peak = A > mean + h_peak
-    rows = np.flatnonzero(peak.any(1))
-    for _ in range(max_iter - 1):
-        if rows.size == 0:
-            break
-        sub = A[rows]
-        keep = (~peak[rows]).astype(np.float32)
-        s = cv2.boxFilter(sub * keep, **k)
-        c = cv2.boxFilter(keep, **k)
-        m = np.where(c > 0.5, s / np.maximum(c, 1.0), sub)
-        new = sub > m + h_peak
-        changed = (new != peak[rows]).any(1)
-        mean[rows] = m
-        peak[rows] = new
-        rows = rows[changed]
-    return mean, peak
-
-
-def running_mean_excluding_peaks(I: np.ndarray, h_peak: float, win: int, max_iter: int = 6) -> tuple[np.ndarray, np.ndarray]:
-    """(I_mean, peak mask) along axis 0 (bins) for every beam; window = bins b-win+1..b (Eq. 1)."""
-    A = np.ascontiguousarray(np.asarray(I, np.float32).T)
-    mean, peak = _mean_excluding_peaks_beam_major(A, h_peak, win, max_iter)
-    return mean.T, peak.T
-
-
-def peak_points(I: np.ndarray, peak: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The brightest bin of every run of peak bins along each beam: (bins, beams)."""
-    return _peak_points_beam_major(np.ascontiguousarray(I.T), np.ascontiguousarray(peak.T))
-
-
-def _peak_points_beam_major(V: np.ndarray, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    idx = np.flatnonzero(P.ravel())             # peak pixels only (few): runs are consecutive indices
-    if idx.size == 0:
-        return np.zeros(0, np.int64), np.zeros(0, np.int64)
-    n = P.shape[1]
-    brk = np.r_[True, (np.diff(idx) != 1) | (idx[1:] % n == 0)]
-    r = np.cumsum(brk)
-    v = V.ravel()[idx]
-    order = np.lexsort((v, r))
-    last = np.r_[r[order][1:] != r[order][:-1], True]
-    best = idx[order][last]
-    row, bin_ = np.divmod(best, n)
-    return bin_, row
+def running_mean_excluding_peaks(I: np.ndarray, h_peak: float, win: int) -> tuple[np.ndarray, np.ndarray]:
+    """(I_mean, peak mask), bins x beams, for every beam (Eq. 1-2; window = bins b-win..b-1; nan at bin 0)."""
+    field = PeakField(cv2.transpose(np.ascontiguousarray(I)), h_peak, win)
+    return field.mean_image().T, field.peak_mask().T
 
 
 class PeakSegmenter:
-    def __init__(self, params: SegmentationParams | None = None):
+    """Section 3.2 on one polar frame (bins x beams). Works beam-major internally (see peaks.py)."""
+
+    def __init__(self, params: SegmentationParams | None = None, start_window: int = 16):
         self.p = params or SegmentationParams()
+        self.start_window = start_window
 
     def __call__(self, intensity: np.ndarray) -> list[Segment]:
         p = self.p
-        I = intensity.astype(np.float32, copy=False)
-        A = np.ascontiguousarray(I.T)                          # beams x bins: runs along the last axis
-        meanT, peakT = _mean_excluding_peaks_beam_major(A, p.h_peak, p.win_sz)
-        pb, pm = _peak_points_beam_major(A, peakT)
-        self.last_mean, self.last_peaks = meanT.T, (pb, pm)
-        if pb.size == 0:
+        field = PeakField(cv2.transpose(np.ascontiguousarray(intensity)), p.h_peak, p.win_sz)
+        A = field.A                                           # beams x bins
+        pts = field.peak_points()
+        self.last_field = field
+        if pts.size == 0:
             return []
-        thr = meanT[pm, pb] + p.grow_fraction * p.h_peak
-        order = np.argsort(I[pb, pm], kind="stable")          # lowest peak first (section 3.2)
+        thr = field.mean_at(pts) + p.grow_fraction * p.h_peak
+        pm, pb = np.divmod(pts, field.n)
+        order = np.argsort(A.ravel()[pts], kind="stable")     # lowest peak first (section 3.2)
+        order = order[~np.isnan(thr[order])]                  # no mean at bin 0: not a seed
+        seeds = pts[order]
         r = max(p.d_seg // 2, 0)
-        kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1)) if r else None
-        h, w = I.shape
-        taken = np.zeros((h, w), bool)
-        done = np.zeros((h, w), bool)      # peaks inside a segment (or a discarded leak) are not seeds again
+        kernel = bridge_kernel(r)
+        taken = np.zeros(A.shape, bool)
+        flat_taken = taken.ravel()
         segs: list[Segment] = []
-        for k in order:
-            b, m = int(pb[k]), int(pm[k])
-            if taken[b, m] or done[b, m]:
-                continue
-            region, (y, x) = self._grow(I, taken, b, m, float(thr[k]), kernel)
+        i = 0
+        while i < seeds.size:
+            # the next seed not inside an earlier segment; a leaked seed (region None) is simply passed
+            free = np.flatnonzero(~flat_taken[seeds[i:]])
+            if free.size == 0:
+                break
+            i += int(free[0])
+            k = order[i]
+            i += 1
+            m, b, t = int(pm[k]), int(pb[k]), float(thr[k])
+            region, (y, x) = self._grow(A, taken, m, b, t, kernel)
             if region is None:                 # leaked past MaxSegSize: discard, brighter peaks may still seed
-                done[b, m] = True
                 continue
-            n = int(region.sum())
             hh, ww = region.shape
             taken[y:y + hh, x:x + ww] |= region
-            if n >= p.min_seg:
-                bb, mm = np.nonzero(region)
-                segs.append(Segment((bb + y).astype(np.int32), (mm + x).astype(np.int32), (b, m), float(thr[k])))
+            mm, bb = np.nonzero(region)
+            if mm.size >= p.min_seg:
+                segs.append(Segment((bb + x).astype(np.int32), (mm + y).astype(np.int32), (b, m), t, r))
         return segs
 
-    def _grow(self, I, taken, b, m, t, kernel, start: int = 48):
-        """8-connected pixels above t reachable from (b, m) across gaps narrower than D_seg, in a window
-        that doubles until the segment does not touch its border. (None, _) if larger than MaxSegSize."""
-        h, w = I.shape
-        half = start
+    def _grow(self, A, taken, m, b, t, kernel):
+        """8-connected pixels above t reachable from (m, b) across gaps narrower than D_seg, in a window
+        that widens on each side the fill touches. (None, _) if larger than MaxSegSize."""
+        h, w = A.shape
+        s = self.start_window
+        y0, y1, x0, x1 = max(m - s, 0), min(m + s + 1, h), max(b - s, 0), min(b + s + 1, w)
         while True:
-            y0, y1 = max(b - half, 0), min(b + half + 1, h)
-            x0, x1 = max(m - half, 0), min(m + half + 1, w)
-            bright = (I[y0:y1, x0:x1] > t) & ~taken[y0:y1, x0:x1]
-            reach = cv2.dilate(bright.astype(np.uint8), kernel) if kernel is not None else bright.astype(np.uint8)
-            reach[taken[y0:y1, x0:x1]] = 0
+            free = ~taken[y0:y1, x0:x1]
+            bright = (A[y0:y1, x0:x1] > t) & free
+            reach = bright.view(np.uint8)
+            if kernel is not None:
+                reach = cv2.dilate(reach, kernel)
+                reach &= free.view(np.uint8)
             mask = np.zeros((y1 - y0 + 2, x1 - x0 + 2), np.uint8)
-            cv2.floodFill(reach, mask, (m - x0, b - y0), 2, 0, 0, 8 | cv2.FLOODFILL_MASK_ONLY | (1 << 8))
-            filled = mask[1:-1, 1:-1].astype(bool)
+            cv2.floodFill(reach, mask, (b - x0, m - y0), 2, 0, 0, 8 | cv2.FLOODFILL_MASK_ONLY | (1 << 8))
+            filled = mask[1:-1, 1:-1].view(bool)
             region = filled & bright
-            if region.sum() > self.p.max_seg:
+            if np.count_nonzero(region) > self.p.max_seg:
                 return None, (y0, x0)
-            edge = filled[0].any() and y0 > 0 or filled[-1].any() and y1 < h or filled[:, 0].any() and x0 > 0 \
-                or filled[:, -1].any() and x1 < w
-            if not edge:
+            grow_y, grow_x = max(y1 - y0, 2 * s), max(x1 - x0, 2 * s)
+            n0 = max(y0 - grow_y, 0) if y0 > 0 and filled[0].any() else y0
+            n1 = min(y1 + grow_y, h) if y1 < h and filled[-1].any() else y1
+            n2 = max(x0 - grow_x, 0) if x0 > 0 and filled[:, 0].any() else x0
+            n3 = min(x1 + grow_x, w) if x1 < w and filled[:, -1].any() else x1
+            if (n0, n1, n2, n3) == (y0, y1, x0, x1):
                 return region, (y0, x0)
-            half *= 2
+            y0, y1, x0, x1 = n0, n1, n2, n3
 
 
 def label_image(segments: list[Segment], shape: tuple[int, int]) -> np.ndarray:
