@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import os
 import sys
 from pathlib import Path
@@ -121,6 +122,8 @@ class MainWindow(QtWidgets.QMainWindow):
                 pass
         self._update_undo()
         self.session_changed.emit(session)
+        if session is not None:
+            settle_heap()
 
     def open_path(self, path: str, background: bool = True) -> None:
         """Open a session file; errors show as a dialog naming the file and the problem."""
@@ -352,6 +355,7 @@ class MainWindow(QtWidgets.QMainWindow):
             w.wait(5000)
         self.save_layout()
         self.proposal_panel.close_live()
+        self.segment_panel.close_live()
         self.set_session(None)   # views let go first, then the session file is closed
         if self.scene3d is not None:
             self.scene3d.plotter.close()
@@ -374,3 +378,12 @@ def run_app(path: str | None) -> int:
             win.run_job("Generating the demo dive (first run only)…", lambda progress: Session.open(ensure_demo(progress)),
                         win.set_session)
     return app.exec()
+
+
+def settle_heap() -> None:
+    """Collect once, then move everything alive into the permanent generation (gc.freeze). The window,
+    Qt wrappers and a session's indexes are a few hundred thousand long-lived objects; without this a
+    full collection walks them all every few seconds of playback and stalls display and live work for
+    100-170 ms (measured with benchmarks/bench_live_segments.py on this 2-core machine)."""
+    gc.collect()
+    gc.freeze()

@@ -36,7 +36,7 @@ def test_label_by_keyboard_and_undo(win, qtbot, artifacts):
     s.current_index = 3
     qtbot.waitUntil(lambda: p._last_frame == s.current_index and bool(p.segments), timeout=5000)
     first = p.selected
-    assert first is not None and len(p.overlay._items) == len(p.segments)
+    assert first is not None and p.overlay.n_drawn == len(p.segments)
     win.activateWindow()
     win.sonar_view.glw.setFocus()
     qtbot.waitUntil(lambda: QtWidgets.QApplication.activeWindow() is win, timeout=2000)

@@ -48,7 +48,9 @@ def _toy(n=160, seed=0):
 
 
 def test_training_decreases_loss_and_learns():
+    import torch
     x, y = _toy()
+    torch.manual_seed(0)                  # the initial weights: not whatever earlier tests left in torch's RNG
     m = build("atrous", filters=8, dense=16)
     r = train(m, x, y, epochs=6, batch=16, seed=0)
     assert r.losses[-1] < r.losses[0] * 0.8

@@ -1,10 +1,13 @@
-"""Segments of the current frame drawn as contours on the sonar view, coloured by class."""
+"""Segments of the current frame drawn as contours on the sonar view, coloured by class, with an
+optional text label (the live classifier's class and confidence).
+
+Curves and labels are pooled and only their data change from frame to frame, so redrawing at 20 Hz
+creates no Qt items."""
 
 from __future__ import annotations
 
 import numpy as np
 import pyqtgraph as pg
-from PySide6 import QtGui
 
 from sonardesk.core.segments.outline import outline
 from sonardesk.core.segments.pipeline import StoredSegment
@@ -21,45 +24,86 @@ class SegmentOverlay(OverlayLayer):
         self.segments: list[StoredSegment] = []
         self.colors: dict[int, str] = {}          # segment id -> colour
         self.suggested: dict[int, str] = {}       # segment id -> colour (dashed: not confirmed)
+        self.texts: dict[int, str] = {}           # segment id -> label drawn beside it
         self.selected: int | None = None
-        self._items: list = []
+        self.any_frame = False                    # live results: drawn over whichever frame is shown
+        self._curves: list[pg.PlotCurveItem] = []
+        self._labels: list[pg.TextItem] = []
+        self._outlines: dict[int, tuple[int, np.ndarray]] = {}   # id(segment) -> (segment id, outline)
+        self.n_drawn = self.n_texts = 0
 
-    def set_segments(self, segments, colors, suggested, selected) -> None:
+    def set_segments(self, segments, colors, suggested, selected, texts=None, any_frame: bool = False) -> None:
         self.segments, self.colors, self.suggested, self.selected = segments, colors, suggested, selected
+        self.texts, self.any_frame = texts or {}, any_frame
         if self.view is not None:
             self.update(self.view.frame)
 
     def detach(self) -> None:
-        self._clear()
+        if self.view is not None:
+            for it in self._curves + self._labels:
+                self.view.plot.removeItem(it)
+        self._curves, self._labels = [], []
         super().detach()
 
-    def _clear(self) -> None:
-        for it in self._items:
-            self.view.plot.removeItem(it)
-        self._items = []
+    def _outline(self, s: StoredSegment) -> np.ndarray:
+        if s.outline is not None:
+            return s.outline
+        key = id(s.mask)
+        hit = self._outlines.get(key)
+        if hit is None or hit[0] != s.id:
+            hit = (s.id, outline(s.mask, int(s.features.get("bridge", 0))))
+            if len(self._outlines) > 512:
+                self._outlines.clear()
+            self._outlines[key] = hit
+        return hit[1]
+
+    def _curve(self, k: int) -> pg.PlotCurveItem:
+        while len(self._curves) <= k:
+            item = pg.PlotCurveItem()
+            item.setZValue(15)
+            self.view.plot.addItem(item)
+            self._curves.append(item)
+        return self._curves[k]
+
+    def _label(self, k: int) -> pg.TextItem:
+        while len(self._labels) <= k:
+            item = pg.TextItem(anchor=(0, 1))
+            item.setZValue(16)
+            self.view.plot.addItem(item)
+            self._labels.append(item)
+        return self._labels[k]
 
     def update(self, frame: PolarFrame | None) -> None:
         if self.view is None:
             return
-        self._clear()
-        if frame is None or not self.visible:
-            return
-        for s in self.segments:
-            if s.frame_idx != frame.index:
-                continue
-            c = outline(s.mask, int(s.features.get("bridge", 0)))
-            if len(c) == 0:
-                continue
-            bins = c[:, 0] + s.bbox[0]
-            beams = c[:, 1] + s.bbox[2]
-            r = np.interp(bins, np.arange(frame.n_bins), frame.ranges)
-            th = np.interp(beams, np.arange(frame.n_beams), frame.bearings)
-            x, y = self.view.to_view(np.append(r, r[0]), np.append(th, th[0]))
-            col = self.colors.get(s.id) or self.suggested.get(s.id) or "#ff5050"
-            style = pg.QtCore.Qt.DashLine if s.id in self.suggested and s.id not in self.colors else pg.QtCore.Qt.SolidLine
-            width = 3 if s.id == self.selected else 1.5
-            pen = pg.mkPen("w" if s.id == self.selected else col, width=width, style=style)
-            item = pg.PlotCurveItem(x, y, pen=pen)
-            item.setZValue(15)
-            self.view.plot.addItem(item)
-            self._items.append(item)
+        n_curves = n_labels = 0
+        if frame is not None and self.visible:
+            for s in self.segments:
+                if s.frame_idx != frame.index and not self.any_frame:
+                    continue
+                c = self._outline(s)
+                if len(c) == 0:
+                    continue
+                r = np.interp(c[:, 0] + s.bbox[0], np.arange(frame.n_bins), frame.ranges)
+                th = np.interp(c[:, 1] + s.bbox[2], np.arange(frame.n_beams), frame.bearings)
+                x, y = self.view.to_view(np.append(r, r[0]), np.append(th, th[0]))
+                col = self.colors.get(s.id) or self.suggested.get(s.id) or "#ff5050"
+                dashed = s.id in self.suggested and s.id not in self.colors
+                style = pg.QtCore.Qt.DashLine if dashed else pg.QtCore.Qt.SolidLine
+                sel = s.id == self.selected
+                item = self._curve(n_curves)
+                item.setData(x, y, pen=pg.mkPen("w" if sel else col, width=3 if sel else 1.5, style=style))
+                item.setVisible(True)
+                n_curves += 1
+                text = self.texts.get(s.id)
+                if text:
+                    lab = self._label(n_labels)
+                    lab.setText(text, color=col)
+                    lab.setPos(float(x.max()), float(y[np.argmax(x)]))
+                    lab.setVisible(True)
+                    n_labels += 1
+        self.n_drawn, self.n_texts = n_curves, n_labels
+        for item in self._curves[n_curves:]:
+            item.setVisible(False)
+        for item in self._labels[n_labels:]:
+            item.setVisible(False)

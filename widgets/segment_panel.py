@@ -3,6 +3,7 @@ suggestions, parameters with instant preview, and training in a worker with its 
 
 from __future__ import annotations
 
+import time
 from dataclasses import replace
 
 import numpy as np
@@ -21,6 +22,7 @@ from .segment_overlay import SegmentOverlay
 
 class SegmentPanel(QtWidgets.QWidget):
     train_requested = QtCore.Signal()       # the app runs training in a worker
+    _live_ready = QtCore.Signal(object)     # LiveSegments from the live worker's thread, handled on the GUI thread
 
     def __init__(self, session: Session | None = None, sonar_view=None, parent=None):
         super().__init__(parent)
@@ -52,6 +54,15 @@ class SegmentPanel(QtWidgets.QWidget):
         self.auto_propagate.setChecked(True)
         self.suggest_box = QtWidgets.QCheckBox("Suggest labels with the current model")
         self.suggest_box.toggled.connect(lambda _: self._load_frame())
+        self.live_box = QtWidgets.QCheckBox("Live: segment and classify every frame shown")
+        self.live_box.setToolTip("While the dive plays, each frame is segmented and its segments named by the "
+                                 "current model off the GUI thread; stop on a frame to label it.")
+        self.live_box.setChecked(True)
+        self.live_box.toggled.connect(lambda on: None if on else self.close_live())
+        self.live_label = QtWidgets.QLabel("")
+        self.live = None                  # LiveClassifier, made when the first frame is offered
+        self.live_result = None
+        self._live_ready.connect(self._on_live)
         accept = QtWidgets.QPushButton("Accept (Enter)")
         accept.clicked.connect(self.accept_pending)
         clear = QtWidgets.QPushButton("Clear label")
@@ -87,6 +98,8 @@ class SegmentPanel(QtWidgets.QWidget):
         lay.addWidget(self.progress_label)
         lay.addWidget(self.auto_propagate)
         lay.addWidget(self.suggest_box)
+        lay.addWidget(self.live_box)
+        lay.addWidget(self.live_label)
         row2 = QtWidgets.QHBoxLayout()
         for w in (accept, clear, self.train_btn):
             row2.addWidget(w)
@@ -99,6 +112,7 @@ class SegmentPanel(QtWidgets.QWidget):
 
     # --- session ---------------------------------------------------------------------------------
     def set_session(self, session: Session | None) -> None:
+        self.close_live()
         if self.session is not None:
             ev = self.session.events
             ev.current_frame.disconnect(self._on_frame)
@@ -130,6 +144,42 @@ class SegmentPanel(QtWidgets.QWidget):
             self.model = latest_model(self.session) if self.session is not None else None
         except ValueError:
             self.model = None
+        if self.live is not None:
+            self.live.model = self.model
+
+    # --- live: every shown frame segmented and classified off the GUI thread ----------------------
+    def _live_classifier(self):
+        if self.live is None:
+            from sonardesk.core.segments.live import LiveClassifier
+            self.live = LiveClassifier(self.session, model=self.model)
+            self.live.start(self._live_ready.emit)
+        return self.live
+
+    def close_live(self) -> None:
+        if self.live is not None:
+            self.live.stop()
+            self.live = None
+
+    def _on_live(self, res) -> None:
+        s = self.session
+        # a frame the operator stopped on is shown from the store (labelling); stale results are dropped
+        if s is None or res.frame_idx == self._last_frame or abs(res.frame_idx - s.current_index) > 2:
+            return
+        t0 = time.perf_counter()
+        self.live_result = res
+        by_name = {c.name: c for c in s.classes()}
+        colors = {g.id: by_name[c].color for g, c in zip(res.segments, res.classes) if c in by_name}
+        neutral = {g.id: "#c8c8c8" for g in res.segments if g.id not in colors}
+        texts = {g.id: f"{c} {p:.2f}" for g, c, p in zip(res.segments, res.classes, res.confidence) if c is not None}
+        self.overlay.set_segments(res.segments, {}, {**neutral, **colors}, None, texts, any_frame=True)
+        counts: dict[str, int] = {}
+        for c in res.classes:
+            if c is not None:
+                counts[c] = counts.get(c, 0) + 1
+        named = ", ".join(f"{n} {k}" for k, n in sorted(counts.items(), key=lambda kv: -kv[1])) or "no model yet"
+        self.live_label.setText(f"live: frame {res.frame_idx}, {len(res.segments)} segments ({named}), "
+                                f"{res.compute_ms:.0f} ms")
+        res.extra["gui_ms"] = (time.perf_counter() - t0) * 1e3     # what drawing it cost the GUI thread
 
     # --- classes -----------------------------------------------------------------------------------
     def _refresh_classes(self) -> None:
@@ -168,9 +218,13 @@ class SegmentPanel(QtWidgets.QWidget):
 
     # --- frames and segments -------------------------------------------------------------------------
     def _on_frame(self, idx: int) -> None:
-        # segment when the frame stays (paused, stepping); during playback the debounce keeps the GUI free
-        if self.isVisible():
-            self._frame_timer.start()
+        # every shown frame goes to the live classifier (its own thread); the frame is loaded for labelling
+        # from the store when it stays (paused, stepping): during playback the debounce keeps the GUI free
+        if not self.isVisible() or self.session is None:
+            return
+        if self.live_box.isChecked() and len(self.session):
+            self._live_classifier().offer(idx)
+        self._frame_timer.start()
 
     def _load_frame(self) -> None:
         s = self.session
@@ -191,6 +245,8 @@ class SegmentPanel(QtWidgets.QWidget):
         if self.selected not in {g.id for g in self.segments}:
             self.selected = self.segments[0].id if self.segments else None
         self._refresh()
+        if self.live_box.isChecked():
+            self._live_classifier()           # ready before playback starts (the pattern is stored by now)
 
     def _labels_changed(self, frame: int) -> None:
         if self.session is not None and frame == self.session.current_index:
@@ -325,6 +381,7 @@ class SegmentPanel(QtWidgets.QWidget):
         s = self.session
         p = self.current_params()
         set_params(s, p)
+        self.close_live()                       # the next shown frame starts one with these parameters
         idx = s.current_index
         segs, feats = segment_frame(s, idx, p, pattern_for(s, idx))
         store_segments(s, idx, segs, feats)

@@ -44,7 +44,10 @@ class InsonificationPattern:
         """Normalised frame, float32 (same scale as the input on average)."""
         if intensity.shape != self.pattern.shape:
             raise ValueError(f"frame {intensity.shape} and insonification pattern {self.pattern.shape} differ")
-        return intensity.astype(np.float32) * (float(self.pattern.mean()) / self.pattern)
+        gain = self.__dict__.get("_gain")
+        if gain is None:                       # computed once: applying is one multiply per frame
+            gain = self.__dict__["_gain"] = (float(self.pattern.mean()) / self.pattern).astype(np.float32)
+        return np.multiply(intensity, gain, dtype=np.float32)
 
     # --- storage in the session ------------------------------------------------------------
     def save(self, session, geom_id: int) -> None:

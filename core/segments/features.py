@@ -30,10 +30,12 @@ def _range_unit(frame: PolarFrame) -> float:
     return float(np.mean(np.diff(frame.ranges))) if frame.n_bins > 1 else 1.0
 
 
-def _contour_features(frame: PolarFrame, seg: Segment, unit: float, sin_t, cos_t) -> tuple[float, ...]:
+def _contour_features(frame: PolarFrame, seg: Segment, unit: float, sin_t, cos_t, keep=None) -> tuple[float, ...]:
     """(area, perimeter, hull area, 7 Hu moments) of the segment's outline (outline.py), measured in the fan."""
     b0, _, m0, _ = seg.bbox
     cnt = outline(seg.mask_patch(), seg.bridge)
+    if keep is not None:
+        keep.append(cnt)
     rb = frame.ranges[cnt[:, 0] + b0] / unit
     mb = cnt[:, 1] + m0
     cxy = np.stack([rb * sin_t[mb], -rb * cos_t[mb]], 1).astype(np.float32)
@@ -45,8 +47,9 @@ def _contour_features(frame: PolarFrame, seg: Segment, unit: float, sin_t, cos_t
     return (area, float(cv2.arcLength(cxy, True)), hull) + tuple(float(v) for v in hu)
 
 
-def describe_all(frame: PolarFrame, segs: list[Segment]) -> list[dict[str, float]]:
-    """Features of every segment of one frame; the pixel statistics for all segments at once."""
+def describe_all(frame: PolarFrame, segs: list[Segment], outlines: list | None = None) -> list[dict[str, float]]:
+    """Features of every segment of one frame; the pixel statistics for all segments at once. The outlines
+    (outline.py, patch coordinates) are appended to `outlines` when given, for drawing."""
     if not segs:
         return []
     unit = _range_unit(frame)
@@ -76,7 +79,7 @@ def describe_all(frame: PolarFrame, segs: list[Segment]) -> list[dict[str, float
     mean_t = total(frame.bearings[beams]) / n
     out = []
     for k, seg in enumerate(segs):
-        area, perim, hull, *hu = _contour_features(frame, seg, unit, sin_t, cos_t)
+        area, perim, hull, *hu = _contour_features(frame, seg, unit, sin_t, cos_t, outlines)
         h, w = float(height[k]), float(width[k])
         d = {"width": w, "height": h, "inertia_ratio": w / h if h > 0 else 0.0,
              "std_intensity": float(std_v[k]), "mean_intensity": float(mean_v[k]),

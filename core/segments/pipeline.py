@@ -27,6 +27,7 @@ class StoredSegment:
     bbox: tuple[int, int, int, int]
     mask: np.ndarray          # bool patch over bbox
     features: dict
+    outline: np.ndarray | None = None     # (K, 2) rows/cols in the patch, when already known (outline.py)
 
     def pixels(self) -> tuple[np.ndarray, np.ndarray]:
         b, m = np.nonzero(self.mask)

@@ -1,0 +1,138 @@
+"""Objects named on the live view: the live classifier (core), its bounded worker, and the overlay while
+a dive plays at the sonar's rate in the window."""
+
+import threading
+import time
+
+import numpy as np
+import pytest
+from PySide6 import QtCore
+
+from sonardesk.core.live import LiveWorker
+from sonardesk.core.segments.classifier import ClassifierConfig, SegmentClassifier
+from sonardesk.core.segments.live import LiveClassifier
+from sonardesk.core.segments.pipeline import ensure_frame_segments, labelled_training_set, save_model, segment_frame, \
+    pattern_for
+from sonardesk.core.session import LabelSegments, Session
+from sonardesk.core.session.ground_truth import GroundTruth
+
+
+def label_from_truth(s: Session, frames) -> int:
+    """Label stored segments with the class of the simulated object most of their pixels lie on."""
+    gt, n = GroundTruth(s), 0
+    for i in frames:
+        g = gt.frame(i)
+        for seg in ensure_frame_segments(s, i):
+            b, m = seg.pixels()
+            ids = g["mask"][b, m]
+            ids = ids[ids > 0]
+            if ids.size:
+                c = s.class_by_name(g["objects"][int(np.bincount(ids).argmax()) - 1]["class"])
+                if c:
+                    s.commands.push(LabelSegments([seg.id], c.id))
+                    n += 1
+    return n
+
+
+@pytest.fixture(scope="module")
+def marina_live(tmp_path_factory):
+    from sonardesk.core.sim import simulate
+    p = tmp_path_factory.mktemp("live") / "marina.sonardesk"
+    s = simulate("marina", p, seed=5, frames=40, beams=192, bins=300)
+    assert label_from_truth(s, range(0, 40, 4)) >= 10
+    cfg = ClassifierConfig.named("best", 3)
+    X, y, _ = labelled_training_set(s, list(cfg.features))
+    save_model(s, SegmentClassifier.train(X, y, cfg), "test")
+    s.close()
+    return p
+
+
+def test_live_classifier_names_the_segments_the_store_would_hold(marina_live):
+    s = Session.open(marina_live)
+    try:
+        live = LiveClassifier(s)
+        r = live.classify(17)
+        segs, feats = segment_frame(s, 17, pattern=pattern_for(s, 17))
+        assert [g.n_px for g in segs] == [int(g.mask.sum()) for g in r.segments]       # same segmentation
+        assert set(r.classes) <= set(live.model.classes) and len(r.classes) == len(r.segments)
+        assert np.all((r.confidence >= 0) & (r.confidence <= 1)) and r.compute_ms > 0
+        # mostly right against the simulator's truth (the model saw other frames)
+        g = GroundTruth(s).frame(17)
+        right = total = 0
+        for seg, c in zip(r.segments, r.classes):
+            b, m = seg.pixels()
+            ids = g["mask"][b, m]
+            ids = ids[ids > 0]
+            if ids.size:
+                total += 1
+                right += c == g["objects"][int(np.bincount(ids).argmax()) - 1]["class"]
+        assert total >= 3 and right / total >= 0.5
+    finally:
+        s.close()
+
+
+def test_live_worker_keeps_the_newest_frame_when_behind():
+    got = []
+    gate = threading.Event()
+
+    def slow(x):
+        gate.wait(2)
+        return x * 10
+
+    w = LiveWorker(slow, lambda i, r, lat: got.append((i, r)), maxsize=1, keep="newest")
+    try:
+        for i in range(6):                       # the first is taken at once; the rest replace each other
+            w.offer(i, i)
+            time.sleep(0.02)
+        gate.set()
+        deadline = time.time() + 3
+        while (w.done < 2) and time.time() < deadline:
+            time.sleep(0.01)
+        assert got[0] == (0, 0) and got[-1] == (5, 50) and len(got) == 2
+        assert w.dropped == 4 and w.stats()["done"] == 2
+    finally:
+        w.stop()
+    bad = LiveWorker(lambda x: 1 / x, lambda *a: None)
+    bad.offer(3, 0)
+    deadline = time.time() + 2
+    while not bad.errors and time.time() < deadline:
+        time.sleep(0.01)
+    bad.stop()
+    assert bad.errors and "frame 3" in bad.errors[0]            # reported, and the worker lived on
+
+
+def test_live_overlay_names_objects_while_the_dive_plays(qtbot, tmp_path, marina_live, artifacts):
+    import shutil
+    from sonardesk.app.main_window import MainWindow
+    dst = tmp_path / "m.sonardesk"
+    shutil.copy(marina_live, dst)
+    w = MainWindow(QtCore.QSettings(str(tmp_path / "s.ini"), QtCore.QSettings.IniFormat), with_3d=False)
+    qtbot.addWidget(w)
+    w.resize(1600, 1000)
+    w.show()
+    w.set_session(Session.open(dst))
+    w.docks["Segments"].show()
+    w.docks["Segments"].raise_()
+    p = w.segment_panel
+    qtbot.waitUntil(lambda: p.isVisible() and p._last_frame is not None, timeout=5000)
+    results = []
+    p._live_ready.connect(results.append)
+    shots = []
+
+    def maybe_shoot(res):
+        if not shots and p.overlay.any_frame and p.overlay.n_texts >= 2:
+            shots.append(w.grab())
+    p._live_ready.connect(maybe_shoot, QtCore.Qt.QueuedConnection)
+    w.timeline.play()
+    qtbot.waitUntil(lambda: not w.timeline.clock.playing, timeout=20000)
+    shown = len(w.session) - 1
+    assert p.live is not None and p.live.worker.errors == []
+    assert len(results) >= 0.8 * shown, f"{len(results)} live results for {shown} frames played"
+    assert [r.frame_idx for r in results] == sorted(r.frame_idx for r in results)
+    assert np.median([r.latency_ms for r in results]) < 50        # within one ping at 20 Hz
+    assert shots, "class names were drawn on the live view"
+    shots[0].save(str(artifacts / "segments_live.png"))
+    # stopping on a frame hands it to labelling (stored segments, not the live view)
+    qtbot.waitUntil(lambda: p._last_frame == w.session.current_index, timeout=5000)
+    assert not p.overlay.any_frame
+    w.close()
