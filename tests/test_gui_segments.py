@@ -82,6 +82,12 @@ def test_propagation_to_the_next_frame_and_accept(win, qtbot):
     assert props, "the labelled hull should follow into the next frame"
     p.accept_pending()
     assert all(v[1] == "operator-confirmed" for sid, v in s.segment_labels(5).items() if sid in props)
+    s.current_index = 7                                  # skipping frame 6: labels still follow (by position)
+    qtbot.waitUntil(lambda: p._last_frame == 7, timeout=5000)
+    assert any(v[1] == "propagated" for v in s.segment_labels(7).values())
+    from sonardesk.core.segments.pipeline import labelled_training_set
+    _, _, ids = labelled_training_set(s, ["width"])
+    assert not set(ids) & set(s.segment_labels(7))        # unconfirmed: not training data
 
 
 def test_parameter_preview_does_not_store(win, qtbot):

@@ -13,7 +13,7 @@ from sonardesk.core.segments.features import feature_matrix
 from sonardesk.core.segments.params import SegmentationParams
 from sonardesk.core.segments.pipeline import (StoredSegment, ensure_frame_segments, latest_model, params_for_session,
                                               pattern_for, segment_frame, set_params, store_segments)
-from sonardesk.core.segments.propagation import propagate
+from sonardesk.core.segments.propagation import nearest_labelled_frame, propagate
 from sonardesk.core.session import LabelSegments, Session
 from sonardesk.core.session.operator_commands import AddClass, RenameClass
 
@@ -50,16 +50,17 @@ class SegmentPanel(QtWidgets.QWidget):
         self.table.setEditTriggers(QtWidgets.QAbstractItemView.NoEditTriggers)
         self.table.itemSelectionChanged.connect(self._table_selected)
         self.progress_label = QtWidgets.QLabel("")
-        self.auto_propagate = QtWidgets.QCheckBox("Propagate labels to the next frame")
+        self.auto_propagate = QtWidgets.QCheckBox("Propagate labels to the next frames")
         self.auto_propagate.setChecked(True)
         self.suggest_box = QtWidgets.QCheckBox("Suggest labels with the current model")
         self.suggest_box.toggled.connect(lambda _: self._load_frame())
-        self.live_box = QtWidgets.QCheckBox("Live: segment and classify every frame shown")
+        self.live_box = QtWidgets.QCheckBox("Live")
         self.live_box.setToolTip("While the dive plays, each frame is segmented and its segments named by the "
                                  "current model off the GUI thread; stop on a frame to label it.")
         self.live_box.setChecked(True)
         self.live_box.toggled.connect(lambda on: None if on else self.close_live())
-        self.live_label = QtWidgets.QLabel("")
+        self.live_label = QtWidgets.QLabel("segment and classify every frame shown")
+        self.live_label.setMinimumWidth(10)
         self.live = None                  # LiveClassifier, made when the first frame is offered
         self.live_result = None
         self._live_ready.connect(self._on_live)
@@ -98,8 +99,10 @@ class SegmentPanel(QtWidgets.QWidget):
         lay.addWidget(self.progress_label)
         lay.addWidget(self.auto_propagate)
         lay.addWidget(self.suggest_box)
-        lay.addWidget(self.live_box)
-        lay.addWidget(self.live_label)
+        live_row = QtWidgets.QHBoxLayout()
+        live_row.addWidget(self.live_box)
+        live_row.addWidget(self.live_label, 1)
+        lay.addLayout(live_row)
         row2 = QtWidgets.QHBoxLayout()
         for w in (accept, clear, self.train_btn):
             row2.addWidget(w)
@@ -234,9 +237,11 @@ class SegmentPanel(QtWidgets.QWidget):
         prev = self._last_frame
         self.segments = ensure_frame_segments(s, idx)
         self._last_frame = idx
-        if self.auto_propagate.isChecked() and prev is not None and abs(idx - prev) == 1 and not s.segment_labels(idx):
-            for sid, cid, score in propagate(s, prev, idx):
-                s.commands.push(LabelSegments([sid], cid, source="propagated", confidence=score))
+        if self.auto_propagate.isChecked() and prev is not None and prev != idx and not s.segment_labels(idx):
+            src = nearest_labelled_frame(s, idx, 1 if idx > prev else -1)
+            if src is not None:
+                for sid, cid, score in propagate(s, src, idx):
+                    s.commands.push(LabelSegments([sid], cid, source="propagated", confidence=score))
         self.suggestions = {}
         if self.suggest_box.isChecked() and self.model is not None and self.segments:
             X = feature_matrix([g.features for g in self.segments], list(self.model.config.features))
@@ -247,6 +252,7 @@ class SegmentPanel(QtWidgets.QWidget):
         self._refresh()
         if self.live_box.isChecked():
             self._live_classifier()           # ready before playback starts (the pattern is stored by now)
+            self.live_label.setText(f"labelling frame {idx}; plays live")
 
     def _labels_changed(self, frame: int) -> None:
         if self.session is not None and frame == self.session.current_index:

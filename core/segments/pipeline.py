@@ -141,9 +141,11 @@ def extract(session: Session, frames=None, params: SegmentationParams | None = N
 
 
 def labelled_training_set(session: Session, names: list[str]) -> tuple[np.ndarray, np.ndarray, list[int]]:
+    """Features and classes of what the operator labelled, confirmed or accepted; propagated labels and
+    suggestions that nobody confirmed are not training data."""
     rows = session.store.reader().execute(
         "SELECT s.id, s.features, c.name FROM segment_labels l JOIN segments s ON s.id=l.segment_id "
-        "JOIN classes c ON c.id=l.class_id WHERE l.source != 'suggested'").fetchall()
+        "JOIN classes c ON c.id=l.class_id WHERE l.source NOT IN ('suggested', 'propagated')").fetchall()
     feats = [json.loads(r[1]) for r in rows]
     return feature_matrix(feats, names), np.array([r[2] for r in rows]), [r[0] for r in rows]
 

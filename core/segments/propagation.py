@@ -1,5 +1,9 @@
-"""Label propagation: a label given once follows the same object into the next frame, by overlap in the
-polar image and agreement of world positions (navigation + mounting), for the operator to confirm."""
+"""Label propagation: a label given once follows the same object into the next frames, by overlap in the
+polar image and agreement of world positions (navigation + mounting), for the operator to confirm.
+
+Labels come from the nearest labelled frame behind the operator (in the direction they move, up to
+max_gap frames back), so skipping a frame or two while stepping, or a playback stop a few pings on,
+still carries them; across gaps the world positions carry the match where the pixels no longer overlap."""
 
 from __future__ import annotations
 
@@ -55,3 +59,17 @@ def propagate(session: Session, src: int, dst: int, max_dist_m: float = 1.0, min
         if best is not None:
             out.append((best.id, cid, round(best_score, 3)))
     return out
+
+
+def nearest_labelled_frame(session: Session, idx: int, direction: int, max_gap: int = 5) -> int | None:
+    """The closest frame to idx, on the side it was reached from (direction +1: coming from lower
+    indices), within max_gap frames, that holds labels to propagate."""
+    if direction == 0:
+        return None
+    lo, hi = (idx - max_gap, idx - 1) if direction > 0 else (idx + 1, idx + max_gap)
+    rows = session.store.reader().execute(
+        "SELECT DISTINCT s.frame_idx FROM segment_labels l JOIN segments s ON s.id=l.segment_id "
+        "WHERE s.frame_idx BETWEEN ? AND ? AND l.source != 'suggested'", (lo, hi)).fetchall()
+    if not rows:
+        return None
+    return min((r[0] for r in rows), key=lambda f: abs(f - idx))
