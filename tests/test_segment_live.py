@@ -67,6 +67,8 @@ def test_live_classifier_names_the_segments_the_store_would_hold(marina_live):
                 total += 1
                 right += c == g["objects"][int(np.bincount(ids).argmax()) - 1]["class"]
         assert total >= 3 and right / total >= 0.5
+        live.min_confidence = 1.01                   # nothing is that sure: drawn unnamed
+        assert all(c is None for c in live.classify(17).classes)
     finally:
         s.close()
 

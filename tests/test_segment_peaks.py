@@ -36,6 +36,8 @@ def sonar_columns(draw):
     for _ in range(draw(st.integers(0, 5))):            # strong returns of a few bins
         b, m, ln = draw(st.integers(0, n - 1)), draw(st.integers(0, w - 1)), draw(st.integers(1, 15))
         base[b:b + ln, m] += np.uint16(draw(st.integers(200, 3000)))
+    if draw(st.booleans()):                             # float frames (after the insonification gain), any sign
+        base = base.astype(np.float32) * np.float32(draw(st.floats(0.5, 2.0))) - np.float32(draw(st.integers(0, 100)))
     return base, float(draw(st.integers(20, 500))), draw(st.integers(1, 40))
 
 
@@ -48,7 +50,7 @@ def test_sparse_solution_equals_the_literal_recursion(case):
     got_peak, got_mean = f.peak_mask().T, f.mean_image().T
     # window sums are float32 (relative error ~1e-7): a bin within a hair of I_mean + h may go either way,
     # and the recursion differs from there on; compare each beam up to its first such tie
-    eps = 1e-5 * (float(I.max()) + 1.0) * win
+    eps = 1e-5 * (float(np.abs(I).max()) + 1.0) * win
     tie = np.abs(I - (ref_mean + h)) < eps
     for m in range(I.shape[1]):
         end = int(np.argmax(tie[:, m])) if tie[:, m].any() else I.shape[0]

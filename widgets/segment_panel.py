@@ -61,6 +61,11 @@ class SegmentPanel(QtWidgets.QWidget):
         self.live_box.toggled.connect(lambda on: None if on else self.close_live())
         self.live_label = QtWidgets.QLabel("segment and classify every frame shown")
         self.live_label.setMinimumWidth(10)
+        self.live_conf = QtWidgets.QDoubleSpinBox(minimum=0.0, maximum=1.0, singleStep=0.05, decimals=2, value=0.5)
+        self.live_conf.setPrefix("name ≥ ")
+        self.live_conf.setToolTip("Live: segments whose predicted class is less certain than this are drawn "
+                                  "grey, without a name")
+        self.live_conf.valueChanged.connect(self._live_conf_changed)
         self.live = None                  # LiveClassifier, made when the first frame is offered
         self.live_result = None
         self._live_ready.connect(self._on_live)
@@ -101,6 +106,7 @@ class SegmentPanel(QtWidgets.QWidget):
         lay.addWidget(self.suggest_box)
         live_row = QtWidgets.QHBoxLayout()
         live_row.addWidget(self.live_box)
+        live_row.addWidget(self.live_conf)
         live_row.addWidget(self.live_label, 1)
         lay.addLayout(live_row)
         row2 = QtWidgets.QHBoxLayout()
@@ -154,9 +160,13 @@ class SegmentPanel(QtWidgets.QWidget):
     def _live_classifier(self):
         if self.live is None:
             from sonardesk.core.segments.live import LiveClassifier
-            self.live = LiveClassifier(self.session, model=self.model)
+            self.live = LiveClassifier(self.session, model=self.model, min_confidence=self.live_conf.value())
             self.live.start(self._live_ready.emit)
         return self.live
+
+    def _live_conf_changed(self, v: float) -> None:
+        if self.live is not None:
+            self.live.min_confidence = v
 
     def close_live(self) -> None:
         if self.live is not None:
@@ -179,7 +189,12 @@ class SegmentPanel(QtWidgets.QWidget):
         for c in res.classes:
             if c is not None:
                 counts[c] = counts.get(c, 0) + 1
-        named = ", ".join(f"{n} {k}" for k, n in sorted(counts.items(), key=lambda kv: -kv[1])) or "no model yet"
+        named = ", ".join(f"{n} {k}" for k, n in sorted(counts.items(), key=lambda kv: -kv[1]))
+        unsure = sum(c is None for c in res.classes)
+        if self.live is not None and self.live.model is None:
+            named = "no model yet"
+        elif unsure:
+            named = f"{named}, {unsure} unsure" if named else f"{unsure} unsure"
         self.live_label.setText(f"live: frame {res.frame_idx}, {len(res.segments)} segments ({named}), "
                                 f"{res.compute_ms:.0f} ms")
         res.extra["gui_ms"] = (time.perf_counter() - t0) * 1e3     # what drawing it cost the GUI thread

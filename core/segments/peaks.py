@@ -6,8 +6,9 @@ bins before it), so it has one solution; a per-bin loop in Python would take sec
 
 Peaks are rare (0.1-1 % of the bins of a sonar frame), so:
 1. one box filter gives the plain running mean of the whole frame, and the peaks under it;
-2. only the bins that have a peak among their previous win_sz bins ("affected") can differ; they are
-   evaluated from sums over the sparse peak set, with a difference array over the affected bins;
+2. only the bins that have a peak among their previous win_sz bins ("affected") can differ, and of those
+   only the ones brighter than the frame's minimum + h_peak can be peaks; they are evaluated from sums
+   over the sparse peak set, with a difference array over them;
 3. step 2 repeats only where the peak set changed in the last round (Jacobi iteration on a causal
    system ends at the exact solution after as many rounds as the longest chain of peaks that change
    each other's means; 3-6 on real and simulated frames).
@@ -57,6 +58,7 @@ class PeakField:
         self.win = max(int(win), 1)
         self.n_beams, self.n = self.A.shape
         self._flatA = self.A.ravel()
+        self._floor = 0.0 if self.A.dtype.kind == "u" else float(self.A.min())
         M = cv2.boxFilter(self.A, cv2.CV_32F, (self.win, 1), anchor=(self.win - 1, 0), normalize=True,
                           borderType=cv2.BORDER_CONSTANT)
         k = min(self.win - 1, self.n)
@@ -74,8 +76,10 @@ class PeakField:
             if changed.size == 0:
                 break
             E = self.affected(changed)
-            is_peak = self._flatA[E] > self.mean_at(E, keys) + self.h          # nan (empty window) -> False
-            prev, keys = keys, np.sort(np.concatenate([keys[~_member(keys, E)], E[is_peak]]))
+            # any mean is >= the frame's minimum, so a bin below floor + h is no peak whatever is left out
+            cand = E[self._flatA[E] > self._floor + self.h]
+            is_peak = self._flatA[cand] > self.mean_at(cand, keys) + self.h    # nan (empty window) -> False
+            prev, keys = keys, np.sort(np.concatenate([keys[~_member(keys, E)], cand[is_peak]]))
             self.rounds += 1
         self.keys = keys
 
