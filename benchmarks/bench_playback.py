@@ -74,8 +74,12 @@ with tempfile.TemporaryDirectory() as d:
         w.timeline.play()
         clock = w.timeline.clock
         t0 = time.perf_counter()
-        while w.timeline.playing and time.perf_counter() - t0 < 6.0:
-            app.processEvents(QtCore.QEventLoop.AllEvents, 5)
+        loop = QtCore.QEventLoop()             # sleeps between events as the app's loop does (no busy polling)
+        check = QtCore.QTimer(interval=50)
+        check.timeout.connect(lambda: None if w.timeline.playing and time.perf_counter() - t0 < 6.0 else loop.quit())
+        check.start()
+        loop.exec()
+        check.stop()
         wall = time.perf_counter() - t0
         w.timeline.pause()
         speeds[f"{speed:g}x"] = {"shown": clock.shown, "skipped": clock.skipped, "wall_s": round(wall, 2),
