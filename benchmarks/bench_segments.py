@@ -27,6 +27,7 @@ from sonardesk.core.sonar.presets import preset  # noqa: E402
 ap = argparse.ArgumentParser()
 ap.add_argument("--splits", type=int, default=10)
 ap.add_argument("--no-aracati", action="store_true")
+ap.add_argument("--no-tables", action="store_true", help="time classification only (skip the Tables 6-7 runs)")
 ap.add_argument("--times", type=float, nargs="+", default=[2.0, 8.0, 14.0, 20.0, 26.0])
 args = ap.parse_args()
 cv2.setNumThreads(1)
@@ -65,7 +66,7 @@ if not args.no_aracati:
     res["classify_segments_of_frame_ms"] = median_ms(lambda: m.predict(X), repeat=50)
     res["classify_with_confidence_ms"] = median_ms(lambda: m.predict_with_confidence(X), repeat=50)
     tables = {}
-    for name in ("2d", "10d", "best"):
+    for name in () if args.no_tables else ("2d", "10d", "best"):
         for k in ((2, 5, 10) if name != "best" else (10,)):
             t0 = time.perf_counter()
             r = evaluate(F, y, ClassifierConfig.named(name, k), splits=args.splits)

@@ -139,7 +139,9 @@ class SegmentClassifier:
         return self._svm.predict(self._prep(X))
 
     def predict_proba(self, X) -> np.ndarray:
-        Xs = self._prep(X)
+        return self._proba(self._prep(X))
+
+    def _proba(self, Xs: np.ndarray) -> np.ndarray:
         if self._cal is None:
             P = np.zeros((len(Xs), len(self.classes)))
             P[np.arange(len(Xs)), np.searchsorted(self.classes, self._svm.predict(Xs))] = 1.0
@@ -150,7 +152,7 @@ class SegmentClassifier:
         """The SVM's class and the calibrated probability of that class."""
         Xs = self._prep(X)
         pred = self._svm.predict(Xs)
-        P = self.predict_proba(X)
+        P = self._proba(Xs)
         idx = np.searchsorted(self.classes, pred)
         return pred, P[np.arange(len(pred)), idx]
 
