@@ -1,7 +1,9 @@
 """Playback in the window: per-frame cost (fetch + remap + upload + overlays + paint) at 1.5 megapixels,
 frames shown per second at 1x, and the highest speed at which no frame is skipped.
 
-    xvfb-run -a -s "-screen 0 1920x1200x24" .venv/bin/python benchmarks/bench_playback.py
+    xvfb-run -a -s "-screen 0 1920x1200x24" .venv/bin/python benchmarks/bench_playback.py [--live]
+
+The Segments panel's live overlay is off unless --live (its own cost: bench_live_segments.py).
 """
 
 import os
@@ -19,7 +21,8 @@ from sonardesk.core.session import Session  # noqa: E402
 from sonardesk.core.sonar import PolarFrame  # noqa: E402
 from sonardesk.core.sonar.presets import preset  # noqa: E402
 
-app = QtWidgets.QApplication(sys.argv)
+LIVE = "--live" in sys.argv
+app = QtWidgets.QApplication([a for a in sys.argv if a != "--live"])
 import cv2  # noqa: E402
 if os.environ.get("CV_THREADS"):
     cv2.setNumThreads(int(os.environ["CV_THREADS"]))
@@ -37,6 +40,7 @@ with tempfile.TemporaryDirectory() as d:
     qs = QtCore.QSettings(os.path.join(d, "s.ini"), QtCore.QSettings.IniFormat)
     w = MainWindow(qs, with_3d=False)
     w.resize(1900, 1150)
+    w.segment_panel.live_box.setChecked(LIVE)
     w.show()
     w.set_session(Session.open(os.path.join(d, "play.sonardesk")))
     for _ in range(20):
@@ -64,7 +68,7 @@ with tempfile.TemporaryDirectory() as d:
     hits = v.prefetch_hits - hits0
     cold = frame_costs(0.0, 110)         # back to back: the prefetch rarely finishes, all work inline
     med = lambda c: round(c[len(c) // 2], 2)
-    result = {"fan_pixels": g.width * g.height, "frame": [spec.n_bins, spec.n_beams],
+    result = {"segments_live_overlay": LIVE, "fan_pixels": g.width * g.height, "frame": [spec.n_bins, spec.n_beams],
               "per_frame_ms_median_20hz": med(warm), "per_frame_ms_p90_20hz": round(warm[int(0.9 * len(warm))], 2),
               "prefetch_hits_20hz": hits, "per_frame_ms_median_back_to_back": med(cold)}
     speeds = {}

@@ -73,6 +73,33 @@ def test_live_classifier_names_the_segments_the_store_would_hold(marina_live):
         s.close()
 
 
+def test_live_process_classifies_in_a_child_and_reports_bad_frames(marina_live):
+    from sonardesk.core.segments.live import start_live_classifier
+    s = Session.open(marina_live)
+    got = []
+    try:
+        live = start_live_classifier(s, None, 0.0, got.append)
+        assert live.ready.wait(30) and live.failed is None
+        live.offer(3, 3)
+        live.offer(4, 4)                      # waits for 3; a newer one would replace it
+        live.offer(5, 5)
+        deadline = time.time() + 20
+        while len(got) < 2 and time.time() < deadline:
+            time.sleep(0.02)
+        assert [r.frame_idx for r in got] == [3, 5] and live.dropped == 1
+        assert got[0].segments and all(c is None for c in got[0].classes)          # no model: unnamed
+        assert [int(g.mask.sum()) for g in got[0].segments] == [g.n_px for g in segment_frame(s, 3, pattern=pattern_for(s, 3))[0]]
+        live.offer(10_000, 10_000)            # no such frame: reported, and the child lives on
+        deadline = time.time() + 10
+        while not live.errors and time.time() < deadline:
+            time.sleep(0.02)
+        assert live.errors and "frame 10000" in live.errors[0] and live.alive
+        live.stop()
+        assert not live.alive
+    finally:
+        s.close()
+
+
 def test_live_worker_keeps_the_newest_frame_when_behind():
     got = []
     gate = threading.Event()
@@ -117,6 +144,8 @@ def test_live_overlay_names_objects_while_the_dive_plays(qtbot, tmp_path, marina
     w.docks["Segments"].raise_()
     p = w.segment_panel
     qtbot.waitUntil(lambda: p.isVisible() and p._last_frame is not None, timeout=5000)
+    qtbot.waitUntil(lambda: p.live is not None and p.live.ready.is_set(), timeout=30000)   # the child started
+    assert p.live.failed is None
     results = []
     p._live_ready.connect(results.append)
     shots = []
@@ -128,7 +157,7 @@ def test_live_overlay_names_objects_while_the_dive_plays(qtbot, tmp_path, marina
     w.timeline.play()
     qtbot.waitUntil(lambda: not w.timeline.clock.playing, timeout=20000)
     shown = len(w.session) - 1
-    assert p.live is not None and p.live.worker.errors == []
+    assert p.live is not None and p.live.errors == [] and p.live.alive
     assert len(results) >= 0.8 * shown, f"{len(results)} live results for {shown} frames played"
     assert [r.frame_idx for r in results] == sorted(r.frame_idx for r in results)
     assert np.median([r.latency_ms for r in results]) < 50        # within one ping at 20 Hz
@@ -137,4 +166,6 @@ def test_live_overlay_names_objects_while_the_dive_plays(qtbot, tmp_path, marina
     # stopping on a frame hands it to labelling (stored segments, not the live view)
     qtbot.waitUntil(lambda: p._last_frame == w.session.current_index, timeout=5000)
     assert not p.overlay.any_frame
+    child = p.live
     w.close()
+    assert not child.alive                                     # closing the window ends the live process

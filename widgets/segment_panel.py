@@ -20,6 +20,11 @@ from sonardesk.core.session.operator_commands import AddClass, RenameClass
 from .segment_overlay import SegmentOverlay
 
 
+# the live overlay follows at most the sonar's real-time rate: at 1x every ping of a 20 Hz sonar, when
+# playing faster or scrubbing about every fourth or tenth frame, so it never takes more than it needs live
+LIVE_MIN_INTERVAL_S = 1 / 22
+
+
 class SegmentPanel(QtWidgets.QWidget):
     train_requested = QtCore.Signal()       # the app runs training in a worker
     _live_ready = QtCore.Signal(object)     # LiveSegments from the live worker's thread, handled on the GUI thread
@@ -66,8 +71,9 @@ class SegmentPanel(QtWidgets.QWidget):
         self.live_conf.setToolTip("Live: segments whose predicted class is less certain than this are drawn "
                                   "grey, without a name")
         self.live_conf.valueChanged.connect(self._live_conf_changed)
-        self.live = None                  # LiveClassifier, made when the first frame is offered
+        self.live = None                  # LiveProcess running the live classifier, made on the first frame
         self.live_result = None
+        self._live_offered_at = 0.0
         self._live_ready.connect(self._on_live)
         accept = QtWidgets.QPushButton("Accept (Enter)")
         accept.clicked.connect(self.accept_pending)
@@ -154,19 +160,19 @@ class SegmentPanel(QtWidgets.QWidget):
         except ValueError:
             self.model = None
         if self.live is not None:
-            self.live.model = self.model
+            self.live.control("model", self.model.to_json() if self.model is not None else None)
 
     # --- live: every shown frame segmented and classified off the GUI thread ----------------------
     def _live_classifier(self):
+        """The live classifier's child process (started once per session and parameter set)."""
         if self.live is None:
-            from sonardesk.core.segments.live import LiveClassifier
-            self.live = LiveClassifier(self.session, model=self.model, min_confidence=self.live_conf.value())
-            self.live.start(self._live_ready.emit)
+            from sonardesk.core.segments.live import start_live_classifier
+            self.live = start_live_classifier(self.session, self.model, self.live_conf.value(), self._live_ready.emit)
         return self.live
 
     def _live_conf_changed(self, v: float) -> None:
         if self.live is not None:
-            self.live.min_confidence = v
+            self.live.control("min_confidence", v)
 
     def close_live(self) -> None:
         if self.live is not None:
@@ -191,7 +197,7 @@ class SegmentPanel(QtWidgets.QWidget):
                 counts[c] = counts.get(c, 0) + 1
         named = ", ".join(f"{n} {k}" for k, n in sorted(counts.items(), key=lambda kv: -kv[1]))
         unsure = sum(c is None for c in res.classes)
-        if self.live is not None and self.live.model is None:
+        if self.model is None:
             named = "no model yet"
         elif unsure:
             named = f"{named}, {unsure} unsure" if named else f"{unsure} unsure"
@@ -240,8 +246,10 @@ class SegmentPanel(QtWidgets.QWidget):
         # from the store when it stays (paused, stepping): during playback the debounce keeps the GUI free
         if not self.isVisible() or self.session is None:
             return
-        if self.live_box.isChecked() and len(self.session):
-            self._live_classifier().offer(idx)
+        now = time.perf_counter()
+        if self.live_box.isChecked() and len(self.session) and now - self._live_offered_at >= LIVE_MIN_INTERVAL_S:
+            self._live_offered_at = now
+            self._live_classifier().offer(idx, idx)
         self._frame_timer.start()
 
     def _load_frame(self) -> None:

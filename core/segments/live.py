@@ -1,10 +1,11 @@
 """Objects named on the live view: each frame as it is shown (playback or a live sonar) is segmented,
-described and classified off the display thread, and the result is handed back for the overlay.
+described and classified away from the display, and the result is handed back for the overlay.
 
 Nothing is stored: live results are a view. The frame the operator stops on is segmented into the
 session as usual (pipeline.ensure_frame_segments), with the same parameters, so what is labelled is
-what was shown. The worker keeps the newest frame when it falls behind (core/live.py), so the overlay
-is never more than one frame old and never queues up lag.
+what was shown. `start_live_classifier` runs it in a child process (core/live_process.py) that keeps
+at most one frame in flight and the newest one waiting, so the overlay is never more than a frame
+behind and never queues up lag.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from typing import Callable
 
 import numpy as np
 
-from ..live import LiveWorker
+from ..live_process import LiveProcess
 from ..session.session import Session
 from .enhance import InsonificationPattern
 from .features import describe_all, feature_matrix
@@ -27,36 +28,30 @@ from .segmenter import PeakSegmenter
 class LiveSegments:
     frame_idx: int
     segments: list[StoredSegment]           # ids -1, -2, ... (not stored)
-    classes: list[str | None]               # None: no model yet
+    classes: list[str | None]               # None: no model, or less sure than min_confidence
     confidence: np.ndarray
     compute_ms: float                       # wall time of the work
-    cpu_ms: float = 0.0                     # of which this thread ran (the rest: waiting for a core or the GIL)
+    cpu_ms: float = 0.0                     # of which the worker ran (the rest: waiting for a core)
     latency_ms: float = 0.0                 # from offered to done
     extra: dict = field(default_factory=dict)
 
 
 class LiveClassifier:
-    """Segment + describe + classify one frame of a session; `start()` runs it on a LiveWorker."""
+    """Segment + describe + classify one frame of a session."""
 
-    def __init__(self, session: Session, model=None, min_confidence: float = 0.0):
+    def __init__(self, session: Session, model=None, min_confidence: float = 0.0, estimate_pattern: bool = True):
         self.session = session
         self.params = params_for_session(session)
         self.segmenter = PeakSegmenter(self.params)
         self.model = model if model is not None else latest_model(session)
         self.min_confidence = min_confidence
+        self.estimate_pattern = estimate_pattern      # False where another process owns writing the session
         self._patterns: dict[int, InsonificationPattern | None] = {}
-        self.worker: LiveWorker | None = None
-        self.warm: LiveSegments | None = None
-        if len(session):                        # estimate (and store) on the calling thread, not the worker's,
-            self._pattern(session.current_index, estimate=True)
-            # and run once: first calls import and cache (sklearn, OpenCV) while holding the GIL, which
-            # would stall the display for a frame or two at the start of playback
-            self.warm = self.classify(session.current_index)
 
-    def _pattern(self, idx: int, estimate: bool = False) -> InsonificationPattern | None:
+    def _pattern(self, idx: int) -> InsonificationPattern | None:
         gid = self.session.frames.geometry_id(idx)
-        if gid not in self._patterns or (self._patterns[gid] is None and estimate):
-            self._patterns[gid] = pattern_for(self.session, idx, estimate=estimate)
+        if gid not in self._patterns:
+            self._patterns[gid] = pattern_for(self.session, idx, estimate=self.estimate_pattern)
         return self._patterns[gid]
 
     def classify(self, idx: int) -> LiveSegments:
@@ -78,19 +73,40 @@ class LiveClassifier:
         return LiveSegments(idx, stored, classes, np.asarray(conf, float), (time.perf_counter() - t0) * 1e3,
                             cpu_ms=(time.thread_time() - c0) * 1e3)
 
-    def start(self, on_result: Callable[[LiveSegments], None]) -> LiveWorker:
-        def done(idx: int, res: LiveSegments, lat: float) -> None:
-            res.latency_ms = lat * 1e3
-            on_result(res)
-        self.worker = LiveWorker(self.classify, done, maxsize=1, keep="newest", name="live-segments", nice=5)
-        return self.worker
+    __call__ = classify
 
-    def offer(self, idx: int) -> bool:
-        if self.worker is None:
-            raise RuntimeError("LiveClassifier.start() first")
-        return self.worker.offer(idx, idx)
+    def control(self, key: str, value) -> None:
+        """Settings from the display process: 'model' (JSON text or None), 'min_confidence'."""
+        if key == "model":
+            from .classifier import SegmentClassifier
+            self.model = None if value is None else SegmentClassifier.from_json(value, f"{self.session.path} live model")
+        elif key == "min_confidence":
+            self.min_confidence = float(value)
+        else:
+            raise KeyError(key)
 
-    def stop(self) -> None:
-        if self.worker is not None:
-            self.worker.stop()
-            self.worker = None
+
+def open_live_classifier(path: str, model_json: str | None, min_confidence: float, warm_frame: int) -> LiveClassifier:
+    """The child process's worker: its own read connection to the session file and its own copy of the model."""
+    import cv2
+    from .. import io  # noqa: F401  (frames referenced in bags and folders resolve here too)
+    from .classifier import SegmentClassifier
+    cv2.setNumThreads(1)
+    s = Session.open(path)
+    model = SegmentClassifier.from_json(model_json, f"{path} live model") if model_json else None
+    live = LiveClassifier(s, model=model, min_confidence=min_confidence, estimate_pattern=False)
+    if len(s):
+        live.classify(min(max(warm_frame, 0), len(s) - 1))   # first calls import and cache: not on a live frame
+    live.model = model
+    return live
+
+
+def start_live_classifier(session: Session, model, min_confidence: float,
+                          on_result: Callable[[LiveSegments], None]) -> LiveProcess:
+    """A child process classifying the frames offered to it (offer(idx, idx)); results to on_result."""
+    def done(idx: int, res: LiveSegments, lat: float) -> None:
+        res.latency_ms = lat * 1e3
+        on_result(res)
+    return LiveProcess("sonardesk.core.segments.live:open_live_classifier",
+                       (str(session.path), model.to_json() if model is not None else None, float(min_confidence),
+                        int(session.current_index)), done, name="live-segments")

@@ -1,0 +1,46 @@
+"""The child side of core/live_process.py: `python -m sonardesk.core.live_child MODULE:BUILDER`."""
+
+from __future__ import annotations
+
+import importlib
+import os
+import sys
+import traceback
+
+
+def main() -> int:
+    from sonardesk.core.live_process import read_message, write_message
+    out = os.fdopen(os.dup(1), "wb", buffering=0)   # the channel; stray prints go to stderr instead
+    sys.stdout = sys.stderr
+    inp = sys.stdin.buffer
+    try:
+        os.nice(5)                                   # the display process wins when the cores are busy
+    except (AttributeError, OSError):
+        pass
+    msg = read_message(inp)
+    if msg is None or msg[0] != "build":
+        return 2
+    try:
+        module, fn = sys.argv[1].split(":")
+        worker = getattr(importlib.import_module(module), fn)(*msg[1])
+    except Exception as e:
+        write_message(out, ("fatal", f"{type(e).__name__}: {e}"))
+        traceback.print_exc()
+        return 1
+    write_message(out, ("ready",))
+    while True:
+        msg = read_message(inp)
+        if msg is None or msg[0] == "stop":
+            return 0
+        if msg[0] == "control":
+            worker.control(*msg[1:])
+            continue
+        _, idx, item = msg
+        try:
+            write_message(out, ("done", idx, worker(item)))
+        except Exception as e:                       # a bad frame is reported, the worker lives on
+            write_message(out, ("error", idx, f"{type(e).__name__}: {e}"))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

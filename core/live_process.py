@@ -1,0 +1,147 @@
+"""Live work in a child process, for work that is mostly Python and would otherwise share the GIL with
+the display: the live segment classifier runs 15-30 ms of segmentation per frame, much of it in small
+numpy calls that hold the GIL; in a thread that took the display from 9 to 17-20 ms a frame played
+back to back (benchmarks/bench_playback.py). In its own process it only competes for a core.
+
+The child is `python -m sonardesk.core.live_child MODULE:BUILDER` (a clean interpreter: nothing of the
+parent's __main__ is re-run). It builds its worker once from picklable arguments, says it is ready, and
+then answers ("work", idx, item) messages one at a time. This side keeps at most one frame in flight and
+one waiting: a newer offer replaces the waiting one (counted as dropped), so results are never more
+than one frame stale and lag never queues up. Messages are length-prefixed pickles over the child's
+stdin/stdout pipes: both ends are this program, nothing is read from files.
+"""
+
+from __future__ import annotations
+
+import pickle
+import struct
+import subprocess
+import sys
+import threading
+import time
+from typing import Any, Callable, BinaryIO
+
+import numpy as np
+
+_LEN = struct.Struct("<Q")
+
+
+def write_message(stream: BinaryIO, msg: Any) -> None:
+    data = pickle.dumps(msg, protocol=pickle.HIGHEST_PROTOCOL)
+    stream.write(_LEN.pack(len(data)) + data)
+    stream.flush()
+
+
+def read_message(stream: BinaryIO) -> Any | None:
+    head = stream.read(_LEN.size)
+    if len(head) < _LEN.size:
+        return None
+    n = _LEN.unpack(head)[0]
+    data = stream.read(n)
+    return None if len(data) < n else pickle.loads(data)
+
+
+class LiveProcess:
+    def __init__(self, builder: str, args: tuple, on_result: Callable[[int, Any, float], None], name: str = "live"):
+        self.name = name
+        self.on_result = on_result              # (frame index, result, latency s), on this side's reader thread
+        self.ready = threading.Event()
+        self.failed: str | None = None
+        self.done = 0
+        self.dropped = 0
+        self.latencies: list[float] = []
+        self.errors: list[str] = []
+        self._lock = threading.Lock()
+        self._busy = False
+        self._pending: tuple[int, Any] | None = None
+        self._sent_at: dict[int, float] = {}
+        self._p = subprocess.Popen([sys.executable, "-m", "sonardesk.core.live_child", builder],
+                                   stdin=subprocess.PIPE, stdout=subprocess.PIPE, bufsize=0)
+        self._send(("build", args))
+        self._reader = threading.Thread(target=self._read, name=f"{name}-reader", daemon=True)
+        self._reader.start()
+
+    def _send(self, msg) -> bool:
+        try:
+            write_message(self._p.stdin, msg)
+            return True
+        except (BrokenPipeError, OSError, ValueError):
+            return False
+
+    def offer(self, frame_idx: int, item: Any) -> bool:
+        """Send now if the child is idle, else wait in the one slot (replacing an older waiting frame)."""
+        with self._lock:
+            if self._busy or not self.ready.is_set():
+                if self._pending is not None:
+                    self.dropped += 1
+                self._pending = (frame_idx, item)
+                return False
+            self._busy = True
+            self._sent_at[frame_idx] = time.perf_counter()
+        return self._send(("work", frame_idx, item))
+
+    def control(self, *msg) -> None:
+        """A setting for the worker (for example a new model); applied before the next frame."""
+        self._send(("control",) + msg)
+
+    def _next(self) -> None:
+        with self._lock:
+            nxt, self._pending = self._pending, None
+            self._busy = nxt is not None
+            if nxt is not None:
+                self._sent_at[nxt[0]] = time.perf_counter()
+        if nxt is not None:
+            self._send(("work",) + nxt)
+
+    def _read(self) -> None:
+        while True:
+            try:
+                msg = read_message(self._p.stdout)
+            except (OSError, ValueError, pickle.UnpicklingError, EOFError):
+                msg = None
+            if msg is None:
+                break
+            kind = msg[0]
+            if kind == "ready":
+                self.ready.set()
+                self._next()
+            elif kind == "fatal":
+                self.failed = msg[1]
+                self.ready.set()
+                break
+            elif kind in ("done", "error"):
+                idx = msg[1]
+                lat = time.perf_counter() - self._sent_at.pop(idx, time.perf_counter())
+                if kind == "done":
+                    self.done += 1
+                    self.latencies.append(lat)
+                    try:
+                        self.on_result(idx, msg[2], lat)
+                    except Exception as e:          # the receiver went away (window closing): stop quietly
+                        self.errors.append(f"frame {idx}: delivering the result: {e}")
+                else:
+                    self.errors.append(f"frame {idx}: {msg[2]}")
+                self._next()
+
+    def stop(self) -> None:
+        self._send(("stop",))
+        try:
+            self._p.stdin.close()
+        except OSError:
+            pass
+        try:
+            self._p.wait(timeout=3)
+        except subprocess.TimeoutExpired:
+            self._p.kill()
+            self._p.wait(timeout=3)
+        self._reader.join(timeout=2)
+
+    @property
+    def alive(self) -> bool:
+        return self._p.poll() is None
+
+    def stats(self) -> dict:
+        lat = np.array(self.latencies) * 1e3
+        return {"done": self.done, "dropped": self.dropped, "errors": len(self.errors),
+                "latency_ms_p50": float(np.percentile(lat, 50)) if lat.size else None,
+                "latency_ms_p99": float(np.percentile(lat, 99)) if lat.size else None}
