@@ -76,8 +76,10 @@ def play(w, label):
                     "gui_thread_ms_per_result_p50": round(float(np.median([r.extra.get("gui_ms", 0) for r in results])), 2),
                     "gui_thread_ms_per_result_p99": round(float(np.percentile([r.extra.get("gui_ms", 0) for r in results], 99)), 2),
                     "segments_per_frame_median": float(np.median([len(r.segments) for r in results])),
-                    "dropped_by_worker": p.live.worker.dropped if p.live else None})
+                    "dropped_by_worker": p.live.dropped if p.live else None})
     print(label, out, file=sys.stderr, flush=True)
+    if p.live is not None:
+        print("live process", p.live.ready.is_set(), p.live.failed, p.live.errors[:3], p.live.alive, p.live.stats(), file=sys.stderr)
     return out
 
 
@@ -112,11 +114,18 @@ with tempfile.TemporaryDirectory() as d:
     for _ in range(50):
         app.processEvents()
     p = w.segment_panel
+    t_ready = time.perf_counter()
+    while p.live is None or not p.live.ready.is_set():      # the live child process has started
+        app.processEvents(QtCore.QEventLoop.AllEvents, 50)
+        time.sleep(0.01)
+        if time.perf_counter() - t_ready > 60:
+            raise SystemExit("the live classifier process did not start")
+    child_start_s = time.perf_counter() - t_ready
+    with_live = play(w, "with live overlay")
     p.live_box.setChecked(False)
     without = play(w, "without live overlay")
-    p.live_box.setChecked(True)
-    with_live = play(w, "with live overlay")
     w.close()
 emit("live_segments", {"frame": [1500, 768], "ping_rate_hz": round(1e9 / period, 1), "simulated_pings": args.sim,
-                       "simulate_s": round(sim_s, 1), "training_labels": n_labels, "playback_without_live": without,
+                       "simulate_s": round(sim_s, 1), "training_labels": n_labels,
+                       "live_process_start_s": round(child_start_s, 2), "playback_without_live": without,
                        "playback_with_live": with_live})

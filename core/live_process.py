@@ -32,13 +32,24 @@ def write_message(stream: BinaryIO, msg: Any) -> None:
     stream.flush()
 
 
+def _read_exact(stream: BinaryIO, n: int) -> bytes | None:
+    """n bytes, or None at end of stream (a pipe hands out what it holds: read until there are n)."""
+    buf = bytearray(n)
+    view, got = memoryview(buf), 0
+    while got < n:
+        k = stream.readinto(view[got:])
+        if not k:
+            return None
+        got += k
+    return bytes(buf)
+
+
 def read_message(stream: BinaryIO) -> Any | None:
-    head = stream.read(_LEN.size)
-    if len(head) < _LEN.size:
+    head = _read_exact(stream, _LEN.size)
+    if head is None:
         return None
-    n = _LEN.unpack(head)[0]
-    data = stream.read(n)
-    return None if len(data) < n else pickle.loads(data)
+    data = _read_exact(stream, _LEN.unpack(head)[0])
+    return None if data is None else pickle.loads(data)
 
 
 class LiveProcess:

@@ -100,6 +100,21 @@ def test_live_process_classifies_in_a_child_and_reports_bad_frames(marina_live):
         s.close()
 
 
+def test_messages_larger_than_a_pipe_arrive_whole():
+    """A pipe hands out at most what it holds (64 kB): a live result of a big frame is read until complete."""
+    import os
+    from sonardesk.core.live_process import read_message, write_message
+    r, w = os.pipe()
+    big = {"mask": np.arange(3_000_000, dtype=np.int16), "n": 7}
+    with os.fdopen(r, "rb", buffering=0) as rf, os.fdopen(w, "wb", buffering=0) as wf:
+        t = threading.Thread(target=lambda: (write_message(wf, big), write_message(wf, ("small",))))
+        t.start()
+        got = read_message(rf)
+        assert got["n"] == 7 and np.array_equal(got["mask"], big["mask"])
+        assert read_message(rf) == ("small",)
+        t.join()
+
+
 def test_live_worker_keeps_the_newest_frame_when_behind():
     got = []
     gate = threading.Event()
