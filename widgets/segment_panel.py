@@ -20,9 +20,9 @@ from sonardesk.core.session.operator_commands import AddClass, RenameClass
 from .segment_overlay import SegmentOverlay
 
 
-# the live overlay follows at most the sonar's real-time rate: at 1x every ping of a 20 Hz sonar, when
-# playing faster or scrubbing about every fourth or tenth frame, so it never takes more than it needs live
-LIVE_MIN_INTERVAL_S = 1 / 22
+# the live overlay follows at most 30 frames a second: at 1x every ping of a 20 Hz sonar (with room for
+# timer jitter), when playing faster or scrubbing a subset, so it never takes more than live work needs
+LIVE_MIN_INTERVAL_S = 1 / 30
 
 
 class SegmentPanel(QtWidgets.QWidget):
