@@ -181,6 +181,12 @@ def test_live_overlay_names_objects_while_the_dive_plays(qtbot, tmp_path, marina
     # stopping on a frame hands it to labelling (stored segments, not the live view)
     qtbot.waitUntil(lambda: p._last_frame == w.session.current_index, timeout=5000)
     assert not p.overlay.any_frame
+    p.live._p.kill()                                           # the live process dies: the panel starts another
+    p.live._p.wait()
+    w.session.current_index = 3
+    qtbot.waitUntil(lambda: "restarting" in p.live_label.text(), timeout=3000)
+    w.session.current_index = 4
+    qtbot.waitUntil(lambda: p.live is not None and p.live.alive and p.live.ready.is_set(), timeout=30000)
     child = p.live
     w.close()
     assert not child.alive                                     # closing the window ends the live process

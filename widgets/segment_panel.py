@@ -247,7 +247,10 @@ class SegmentPanel(QtWidgets.QWidget):
         if not self.isVisible() or self.session is None:
             return
         now = time.perf_counter()
-        if self.live_box.isChecked() and len(self.session) and now - self._live_offered_at >= LIVE_MIN_INTERVAL_S:
+        if self.live is not None and (self.live.failed or not self.live.alive):
+            self.live_label.setText(f"live classifier stopped ({self.live.failed or 'process ended'}); restarting")
+            self.close_live()                 # the next frame starts a fresh one
+        elif self.live_box.isChecked() and len(self.session) and now - self._live_offered_at >= LIVE_MIN_INTERVAL_S:
             self._live_offered_at = now
             self._live_classifier().offer(idx, idx)
         self._frame_timer.start()
