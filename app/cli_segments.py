@@ -1,4 +1,4 @@
-"""`sonardesk segments extract|train|evaluate|classify`."""
+"""`sonardesk segments extract|train|evaluate|classify|live`."""
 
 from __future__ import annotations
 
@@ -38,6 +38,13 @@ def register(sub) -> None:
     c.add_argument("session")
     c.add_argument("--model", required=True)
     c.set_defaults(func=run_classify)
+    v = ss.add_parser("live", help="what the live overlay names, frame by frame (headless; nothing is stored)")
+    v.add_argument("session")
+    v.add_argument("--model", help="model file (default: the session's latest model)")
+    v.add_argument("--frames", metavar="A:B")
+    v.add_argument("--min-confidence", type=float, default=0.5, help="name a segment only if at least this sure")
+    v.add_argument("--json", action="store_true", help="every frame (default: a summary)")
+    v.set_defaults(func=run_live)
 
 
 def _dataset(args, names):
@@ -105,4 +112,32 @@ def run_classify(args) -> int:
         pred, conf = m.predict_with_confidence(X)
     counts = {c: int(np.sum(pred == c)) for c in m.classes}
     print_json({"segments": len(rows), "predicted": counts, "mean_confidence": float(np.mean(conf))})
+    return 0
+
+
+def run_live(args) -> int:
+    from sonardesk.core.io.export import parse_range
+    from sonardesk.core.segments.classifier import SegmentClassifier
+    from sonardesk.core.segments.live import LiveClassifier
+    with Session.open(args.session) as s:
+        model = SegmentClassifier.load(args.model) if args.model else None
+        live = LiveClassifier(s, model=model, min_confidence=args.min_confidence)
+        if live.model is None:
+            raise ValueError(f"{args.session}: no segment model in the session; train one or give --model")
+        frames, ms, counts = [], [], {}
+        for i in parse_range(args.frames, len(s)):
+            r = live.classify(int(i))
+            ms.append(r.compute_ms)
+            named = [c for c in r.classes if c is not None]
+            for c in named:
+                counts[c] = counts.get(c, 0) + 1
+            frames.append({"frame": int(i), "segments": len(r.segments),
+                           "objects": [{"class": c, "confidence": round(float(p), 3), "range_m": round(g.features["range"], 2),
+                                        "bearing_deg": round(float(np.degrees(g.features["bearing"])), 2)}
+                                       for g, c, p in zip(r.segments, r.classes, r.confidence) if c is not None]})
+    out = {"frames": len(frames), "named": counts, "ms_per_frame_median": round(float(np.median(ms)), 2) if ms else None,
+           "ms_per_frame_p99": round(float(np.percentile(ms, 99)), 2) if ms else None}
+    if args.json:
+        out["per_frame"] = frames
+    print_json(out)
     return 0

@@ -190,3 +190,23 @@ def test_live_overlay_names_objects_while_the_dive_plays(qtbot, tmp_path, marina
     child = p.live
     w.close()
     assert not child.alive                                     # closing the window ends the live process
+
+
+def test_cli_live_names_objects_frame_by_frame(marina_live, tmp_path):
+    import json
+    import shutil
+    import subprocess
+    import sys
+    dst = tmp_path / "m.sonardesk"
+    shutil.copy(marina_live, dst)
+    r = subprocess.run([sys.executable, "-m", "sonardesk.app", "segments", "live", str(dst), "--frames", "10:14", "--json"],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    d = json.loads(r.stdout)
+    assert d["frames"] == 4 and [f["frame"] for f in d["per_frame"]] == [10, 11, 12, 13]
+    assert sum(d["named"].values()) >= 4 and set(d["named"]) <= {"pole", "boat hull", "stone", "fish", "swimmer", "wharf"}
+    assert all(0.5 <= o["confidence"] <= 1 for f in d["per_frame"] for o in f["objects"])
+    empty = tmp_path / "e.sonardesk"
+    Session.create(empty).close()
+    r = subprocess.run([sys.executable, "-m", "sonardesk.app", "segments", "live", str(empty)], capture_output=True, text=True)
+    assert r.returncode == 2 and "no segment model" in r.stderr and len(r.stderr.strip().splitlines()) == 1
