@@ -92,7 +92,7 @@ def open_live_classifier(path: str, model_json: str | None, min_confidence: floa
     from .. import io  # noqa: F401  (frames referenced in bags and folders resolve here too)
     from .classifier import SegmentClassifier
     cv2.setNumThreads(1)
-    s = Session.open(path)
+    s = Session.open(path, check=False)        # the window has just opened (and checked) this file
     model = SegmentClassifier.from_json(model_json, f"{path} live model") if model_json else None
     live = LiveClassifier(s, model=model, min_confidence=min_confidence, estimate_pattern=False)
     if len(s):

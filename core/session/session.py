@@ -79,8 +79,8 @@ class Session:
         return s
 
     @classmethod
-    def open(cls, path: str | os.PathLike) -> "Session":
-        return cls(SessionStore.open(path))
+    def open(cls, path: str | os.PathLike, check: bool = True) -> "Session":
+        return cls(SessionStore.open(path, check=check))
 
     def close(self) -> None:
         self.store.close()

@@ -140,7 +140,8 @@ class SessionStore:
         return store
 
     @classmethod
-    def open(cls, path: str | os.PathLike, migrate: bool = True) -> "SessionStore":
+    def open(cls, path: str | os.PathLike, migrate: bool = True, check: bool = True) -> "SessionStore":
+        """check=False skips the integrity scan (a helper process reading a file the window just opened)."""
         path = Path(path)
         if not path.exists():
             raise SessionError(path, "no such file")
@@ -149,7 +150,7 @@ class SessionStore:
         _check_header(path)
         try:
             conn = cls._connect(path)
-            ok = conn.execute("PRAGMA quick_check").fetchone()[0]
+            ok = conn.execute("PRAGMA quick_check").fetchone()[0] if check else "ok"
             if ok != "ok":
                 conn.close()
                 raise SessionError(path, f"session file is damaged ({ok})")
