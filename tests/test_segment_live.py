@@ -178,6 +178,18 @@ def test_live_overlay_names_objects_while_the_dive_plays(qtbot, tmp_path, marina
     assert np.median([r.latency_ms for r in results]) < 50        # within one ping at 20 Hz
     assert shots, "class names were drawn on the live view"
     shots[0].save(str(artifacts / "segments_live.png"))
+    # the named objects are placed in the world as the dive plays: live poles lie near true poles
+    p.live_map.publish(w.session)
+    live_poles = [o["xyz"] for o in w.session.live_map["static"] if o["class"] == "pole"]
+    true_poles = np.array([o["position"] for o in GroundTruth(w.session).frame(0)["objects"] if o["class"] == "pole"])
+    assert live_poles, "no live pole on the map"
+    near = [np.min(np.linalg.norm(true_poles[:, :2] - np.array(q[:2]), axis=1)) for q in live_poles]
+    assert np.median(near) < 1.5, near
+    w.docks["Map"].show()
+    w.docks["Map"].raise_()
+    qtbot.waitUntil(lambda: "live:" in w.panels["Map"].info.text(), timeout=3000)
+    qtbot.wait(100)
+    w.panels["Map"].grab().save(str(artifacts / "live_map.png"))
     # stopping on a frame hands it to labelling (stored segments, not the live view)
     qtbot.waitUntil(lambda: p._last_frame == w.session.current_index, timeout=5000)
     assert not p.overlay.any_frame

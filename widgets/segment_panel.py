@@ -14,6 +14,7 @@ from sonardesk.core.segments.params import SegmentationParams
 from sonardesk.core.segments.pipeline import (StoredSegment, ensure_frame_segments, latest_model, params_for_session,
                                               pattern_for, segment_frame, set_params, store_segments)
 from sonardesk.core.segments.propagation import nearest_labelled_frame, propagate
+from sonardesk.core.segments.semantic_map import LiveSemanticMap
 from sonardesk.core.session import LabelSegments, Session
 from sonardesk.core.session.operator_commands import AddClass, RenameClass
 
@@ -74,6 +75,8 @@ class SegmentPanel(QtWidgets.QWidget):
         self.live = None                  # LiveProcess running the live classifier, made on the first frame
         self.live_result = None
         self._live_offered_at = 0.0
+        self.live_map = LiveSemanticMap()
+        self._live_map_published = 0.0
         self._live_ready.connect(self._on_live)
         accept = QtWidgets.QPushButton("Accept (Enter)")
         accept.clicked.connect(self.accept_pending)
@@ -128,6 +131,7 @@ class SegmentPanel(QtWidgets.QWidget):
     # --- session ---------------------------------------------------------------------------------
     def set_session(self, session: Session | None) -> None:
         self.close_live()
+        self.live_map = LiveSemanticMap()
         if self.session is not None:
             ev = self.session.events
             ev.current_frame.disconnect(self._on_frame)
@@ -203,6 +207,10 @@ class SegmentPanel(QtWidgets.QWidget):
             named = f"{named}, {unsure} unsure" if named else f"{unsure} unsure"
         self.live_label.setText(f"live: frame {res.frame_idx}, {len(res.segments)} segments ({named}), "
                                 f"{res.compute_ms:.0f} ms")
+        if self.live_map.add(s, res.frame_idx, res.segments, res.classes, res.confidence) and \
+                time.perf_counter() - self._live_map_published > 0.25:    # the map follows at 4 Hz
+            self.live_map.publish(s)
+            self._live_map_published = time.perf_counter()
         res.extra["gui_ms"] = (time.perf_counter() - t0) * 1e3     # what drawing it cost the GUI thread
 
     # --- classes -----------------------------------------------------------------------------------

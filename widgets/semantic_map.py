@@ -26,22 +26,45 @@ class SemanticMapView(QtWidgets.QWidget):
         lay = QtWidgets.QVBoxLayout(self)
         lay.addWidget(self.plot, 1)
         lay.addWidget(self.info)
-        self._vehicle = None
+        self._vehicle = self._live = None
+        self._stored_info = ""
         self.set_session(session)
 
     def set_session(self, session: Session | None) -> None:
         if self.session is not None:
             self.session.events.semantic_map_changed.disconnect(self.redraw)
             self.session.events.current_frame.disconnect(self._on_frame)
+            self.session.events.live_map_changed.disconnect(self._draw_live)
         self.session = session
         if session is not None:
             session.events.semantic_map_changed.connect(self.redraw)
             session.events.current_frame.connect(self._on_frame)
+            session.events.live_map_changed.connect(self._draw_live)
         self.redraw()
+
+    def _draw_live(self) -> None:
+        """Objects named on the live view, over the stored map: hollow circles (static), crosses (dynamic)."""
+        s = self.session
+        if s is None:
+            return
+        if self._live is None:
+            self._live = pg.ScatterPlotItem(pxMode=True)
+            self._live.setZValue(20)
+            self.plot.addItem(self._live)
+        m = s.live_map
+        spots = [{"pos": (o["xyz"][1], o["xyz"][0]), "size": 16, "symbol": "o", "brush": None,
+                  "pen": pg.mkPen(COLORS.get(o["class"], "#cccccc"), width=2)} for o in m["static"]]
+        spots += [{"pos": (o["xyz"][1], o["xyz"][0]), "size": 7, "symbol": "x", "pen": None,
+                   "brush": COLORS.get(o["class"], "#cccccc")} for o in m["dynamic"][-100:]]
+        self._live.setData(spots)
+        self.live_info = f"live: {len(m['static'])} static objects, {len(m['dynamic'])} dynamic sightings"
+        self.info.setText(self.live_info if not (s.store.get_json("semantic_map") or {}) else
+                          f"{self._stored_info}; {self.live_info}")
 
     def redraw(self) -> None:
         self.plot.clear()
-        self._vehicle = None
+        self._vehicle = self._live = None
+        self._stored_info = ""
         s = self.session
         if s is None:
             return
@@ -58,8 +81,11 @@ class SemanticMapView(QtWidgets.QWidget):
                 self.plot.plot(p[:, 1], p[:, 0], pen=None, symbol="o" if kind == "static" else "t", symbolSize=size,
                                symbolBrush=COLORS.get(cls, "#cccccc"), name=f"{cls} ({kind}, {len(p)})")
         if m:
-            self.info.setText(f"{n_static} static objects, {len(m.get('dynamic', []))} dynamic sightings")
+            self._stored_info = f"{n_static} static objects, {len(m.get('dynamic', []))} dynamic sightings"
+            self.info.setText(self._stored_info)
         self._on_frame(s.current_index if len(s) else 0)
+        if s.live_map["static"] or s.live_map["dynamic"]:
+            self._draw_live()
 
     def _on_frame(self, idx: int) -> None:
         s = self.session

@@ -15,6 +15,63 @@ STATIC = {"pole", "stone", "wharf", "structure", "pipeline"}
 DYNAMIC = {"fish", "swimmer", "boat hull"}
 
 
+def place(session: Session, frame_idx: int, features: dict) -> list[float] | None:
+    """World position of a segment (its mean range and bearing, elevation taken as 0); None without nav."""
+    if len(session.nav) == 0:
+        return None
+    pose = session.pose_of_frame(frame_idx)
+    return sonar_to_world(polar_to_sonar(features["range"], features["bearing"], 0.0), pose, session.mounting).tolist()
+
+
+def merge_static(static: list[dict], s: dict, merge_m: float) -> None:
+    """Fold one static sighting into the map objects: the same class within merge_m is the same object."""
+    for m in static:
+        if m["class"] == s["class"] and np.linalg.norm(np.subtract(m["xyz"][:2], s["xyz"][:2])) < merge_m:
+            n = m["sightings"]
+            m["xyz"] = ((np.array(m["xyz"]) * n + np.array(s["xyz"])) / (n + 1)).tolist()
+            m["sightings"] = n + 1
+            m["confidence"] = max(m["confidence"], s["confidence"])
+            return
+    static.append({"class": s["class"], "xyz": s["xyz"], "sightings": 1, "confidence": s["confidence"]})
+
+
+class LiveSemanticMap:
+    """Objects named on the live view placed in the world as the dive plays: static classes merged into
+    objects, the latest dynamic sightings kept. In memory only (session.live_map); the stored map is
+    built from stored classifications (build_semantic_map)."""
+
+    def __init__(self, merge_m: float = 1.0, keep_dynamic: int = 300):
+        self.merge_m, self.keep_dynamic = merge_m, keep_dynamic
+        self.static: list[dict] = []
+        self.dynamic: list[dict] = []
+        self.frames: set[int] = set()
+
+    def add(self, session: Session, frame_idx: int, segments, classes, confidence) -> int:
+        """Place the named segments of one live result (each frame once); returns how many were placed."""
+        if frame_idx in self.frames:
+            return 0
+        self.frames.add(frame_idx)
+        n = 0
+        for g, c, p in zip(segments, classes, confidence):
+            if c is None:
+                continue
+            xyz = place(session, frame_idx, g.features)
+            if xyz is None:
+                return 0
+            s = {"class": str(c), "xyz": xyz, "frame": int(frame_idx), "confidence": float(p)}
+            if s["class"] in STATIC:
+                merge_static(self.static, s, self.merge_m)
+            else:
+                self.dynamic.append(s)
+            n += 1
+        del self.dynamic[:-self.keep_dynamic]
+        return n
+
+    def publish(self, session: Session) -> None:
+        session.live_map = {"static": [dict(m) for m in self.static], "dynamic": list(self.dynamic)}
+        session.events.live_map_changed.emit()
+
+
 def build_semantic_map(session: Session, model, min_confidence: float = 0.5, merge_m: float = 1.0) -> dict:
     rows = session.store.reader().execute("SELECT id, frame_idx, features FROM segments").fetchall()
     if not rows or len(session.nav) == 0:
@@ -29,22 +86,11 @@ def build_semantic_map(session: Session, model, min_confidence: float = 0.5, mer
             c, p = names.get(labels[sid][0], c), 1.0
         if p < min_confidence:
             continue
-        pose = session.pose_of_frame(fidx)
-        w = sonar_to_world(polar_to_sonar(f["range"], f["bearing"], 0.0), pose, session.mounting)
-        sightings.append({"class": str(c), "xyz": w.tolist(), "frame": int(fidx), "confidence": float(p)})
+        sightings.append({"class": str(c), "xyz": place(session, fidx, f), "frame": int(fidx), "confidence": float(p)})
     static: list[dict] = []
     for s in sightings:
-        if s["class"] not in STATIC:
-            continue
-        for m in static:
-            if m["class"] == s["class"] and np.linalg.norm(np.subtract(m["xyz"][:2], s["xyz"][:2])) < merge_m:
-                n = m["sightings"]
-                m["xyz"] = ((np.array(m["xyz"]) * n + np.array(s["xyz"])) / (n + 1)).tolist()
-                m["sightings"] = n + 1
-                m["confidence"] = max(m["confidence"], s["confidence"])
-                break
-        else:
-            static.append({"class": s["class"], "xyz": s["xyz"], "sightings": 1, "confidence": s["confidence"]})
+        if s["class"] in STATIC:
+            merge_static(static, s, merge_m)
     dynamic = [s for s in sightings if s["class"] not in STATIC]
     result = {"static": static, "dynamic": dynamic}
     session.store.set_json("semantic_map", result)

@@ -47,6 +47,7 @@ class SessionEvents(SignalGroup):
     ground_truth_changed = Signal()
     insonification_changed = Signal()
     semantic_map_changed = Signal()
+    live_map_changed = Signal()            # session.live_map: objects named on the live view (not stored)
 
 
 @dataclass(frozen=True)
@@ -66,6 +67,7 @@ class Session:
         self.frames = FrameStore(store)
         self._nav: NavTrack | None = None
         self._current = 0
+        self.live_map: dict = {"static": [], "dynamic": []}   # a view of the live overlay, never written
 
     # --- lifecycle ------------------------------------------------------------------
     @classmethod
