@@ -118,9 +118,9 @@ def run_classify(args) -> int:
 def run_live(args) -> int:
     from sonardesk.core.io.export import parse_range
     from sonardesk.core.segments.classifier import SegmentClassifier
-    from sonardesk.core.segments.live import LiveClassifier
+    from sonardesk.core.segments.live import LATEST, LiveClassifier
     with Session.open(args.session) as s:
-        model = SegmentClassifier.load(args.model) if args.model else None
+        model = SegmentClassifier.load(args.model) if args.model else LATEST
         live = LiveClassifier(s, model=model, min_confidence=args.min_confidence)
         if live.model is None:
             raise ValueError(f"{args.session}: no segment model in the session; train one or give --model")

@@ -24,3 +24,18 @@ def median_ms(fn, repeat: int = 50, warmup: int = 3) -> dict:
 def emit(name: str, result: dict) -> None:
     json.dump({"benchmark": name, **result}, sys.stdout, indent=2)
     sys.stdout.write("\n")
+
+
+def wait_while(playing, timeout_s: float, poll_ms: int = 50) -> None:
+    """Run the Qt event loop while playing() is true (at most timeout_s). The loop sleeps between events as
+    the app's does; polling processEvents instead keeps a core busy and skews every figure."""
+    import time
+
+    from PySide6 import QtCore
+    t0 = time.perf_counter()
+    loop = QtCore.QEventLoop()
+    check = QtCore.QTimer(interval=poll_ms)
+    check.timeout.connect(lambda: None if playing() and time.perf_counter() - t0 < timeout_s else loop.quit())
+    check.start()
+    loop.exec()
+    check.stop()

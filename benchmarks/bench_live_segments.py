@@ -17,7 +17,7 @@ os.environ.setdefault("QT_API", "pyside6")
 sys.path.insert(0, os.path.dirname(__file__))
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "tests"))
 import numpy as np  # noqa: E402
-from _util import emit  # noqa: E402
+from _util import emit, wait_while  # noqa: E402
 from PySide6 import QtCore, QtWidgets  # noqa: E402
 
 ap = argparse.ArgumentParser()
@@ -49,12 +49,7 @@ def play(w, label):
     clock = w.timeline.clock
     r0 = resource.getrusage(resource.RUSAGE_SELF)
     t0 = time.perf_counter()
-    loop = QtCore.QEventLoop()                 # the event loop sleeps between events, as in the app
-    check = QtCore.QTimer(interval=100)
-    check.timeout.connect(lambda: None if w.timeline.playing and time.perf_counter() - t0 < 60 else loop.quit())
-    check.start()
-    loop.exec()
-    check.stop()
+    wait_while(lambda: w.timeline.playing, 60)
     wall = time.perf_counter() - t0
     r1 = resource.getrusage(resource.RUSAGE_SELF)
     w.timeline.pause()

@@ -14,7 +14,7 @@ import time
 os.environ.setdefault("QT_API", "pyside6")
 sys.path.insert(0, os.path.dirname(__file__))
 import numpy as np  # noqa: E402
-from _util import emit  # noqa: E402
+from _util import emit, wait_while  # noqa: E402
 from PySide6 import QtCore, QtWidgets  # noqa: E402
 
 from sonardesk.core.session import Session  # noqa: E402
@@ -78,12 +78,7 @@ with tempfile.TemporaryDirectory() as d:
         w.timeline.play()
         clock = w.timeline.clock
         t0 = time.perf_counter()
-        loop = QtCore.QEventLoop()             # sleeps between events as the app's loop does (no busy polling)
-        check = QtCore.QTimer(interval=50)
-        check.timeout.connect(lambda: None if w.timeline.playing and time.perf_counter() - t0 < 6.0 else loop.quit())
-        check.start()
-        loop.exec()
-        check.stop()
+        wait_while(lambda: w.timeline.playing, 6.0)
         wall = time.perf_counter() - t0
         w.timeline.pause()
         speeds[f"{speed:g}x"] = {"shown": clock.shown, "skipped": clock.skipped, "wall_s": round(wall, 2),

@@ -6,7 +6,6 @@ what the operator sees next is as fresh as possible)."""
 
 from __future__ import annotations
 
-import os
 import queue
 import threading
 import time
@@ -17,13 +16,12 @@ import numpy as np
 
 class LiveWorker:
     def __init__(self, work: Callable[[Any], Any], on_result: Callable[[int, Any, float], None],
-                 maxsize: int = 2, keep: str = "oldest", name: str = "live-worker", nice: int = 0):
+                 maxsize: int = 2, keep: str = "oldest", name: str = "live-worker"):
         if keep not in ("oldest", "newest"):
             raise ValueError(f"keep must be 'oldest' or 'newest', not {keep!r}")
         self.work = work
         self.on_result = on_result           # (frame index, result, latency s), called on the worker thread
         self.keep = keep
-        self.nice = nice                     # > 0: the display thread wins when the cores are busy (Linux)
         self.q: queue.Queue = queue.Queue(maxsize=maxsize)
         self.dropped = 0
         self.done = 0
@@ -54,11 +52,6 @@ class LiveWorker:
             return False
 
     def _run(self) -> None:
-        if self.nice > 0 and hasattr(os, "setpriority"):
-            try:                             # per-thread niceness on Linux; elsewhere a no-op
-                os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), min(os.getpriority(os.PRIO_PROCESS, 0) + self.nice, 19))
-            except OSError:
-                pass
         while not self._stop.is_set():
             try:
                 idx, item, t0 = self.q.get(timeout=0.1)

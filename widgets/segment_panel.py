@@ -284,6 +284,8 @@ class SegmentPanel(QtWidgets.QWidget):
         if self.selected not in {g.id for g in self.segments}:
             self.selected = self.segments[0].id if self.segments else None
         self._refresh()
+        if self.live_map.frames:
+            self.live_map.publish(s)          # what the last pings of the playback added (publishing is throttled)
         if self.live_box.isChecked():
             self._live_classifier()           # ready before playback starts (the pattern is stored by now)
             self.live_label.setText(f"labelling frame {idx}; plays live")

@@ -33,9 +33,10 @@ def _range_unit(frame: PolarFrame) -> float:
 def _contour_features(frame: PolarFrame, seg: Segment, unit: float, sin_t, cos_t, keep=None) -> tuple[float, ...]:
     """(area, perimeter, hull area, 7 Hu moments) of the segment's outline (outline.py), measured in the fan."""
     b0, _, m0, _ = seg.bbox
-    cnt = outline(seg.mask_patch(), seg.bridge)
+    mask = seg.mask_patch()
+    cnt = outline(mask, seg.bridge)
     if keep is not None:
-        keep.append(cnt)
+        keep.append((mask, cnt))
     rb = frame.ranges[cnt[:, 0] + b0] / unit
     mb = cnt[:, 1] + m0
     cxy = np.stack([rb * sin_t[mb], -rb * cos_t[mb]], 1).astype(np.float32)
@@ -47,9 +48,9 @@ def _contour_features(frame: PolarFrame, seg: Segment, unit: float, sin_t, cos_t
     return (area, float(cv2.arcLength(cxy, True)), hull) + tuple(float(v) for v in hu)
 
 
-def describe_all(frame: PolarFrame, segs: list[Segment], outlines: list | None = None) -> list[dict[str, float]]:
-    """Features of every segment of one frame; the pixel statistics for all segments at once. The outlines
-    (outline.py, patch coordinates) are appended to `outlines` when given, for drawing."""
+def describe_all(frame: PolarFrame, segs: list[Segment], shapes: list | None = None) -> list[dict[str, float]]:
+    """Features of every segment of one frame; the pixel statistics for all segments at once. Each segment's
+    (mask patch, outline in patch coordinates) is appended to `shapes` when given, for drawing."""
     if not segs:
         return []
     unit = _range_unit(frame)
@@ -79,7 +80,7 @@ def describe_all(frame: PolarFrame, segs: list[Segment], outlines: list | None =
     mean_t = total(frame.bearings[beams]) / n
     out = []
     for k, seg in enumerate(segs):
-        area, perim, hull, *hu = _contour_features(frame, seg, unit, sin_t, cos_t, outlines)
+        area, perim, hull, *hu = _contour_features(frame, seg, unit, sin_t, cos_t, shapes)
         h, w = float(height[k]), float(width[k])
         d = {"width": w, "height": h, "inertia_ratio": w / h if h > 0 else 0.0,
              "std_intensity": float(std_v[k]), "mean_intensity": float(mean_v[k]),

@@ -36,14 +36,17 @@ class LiveSegments:
     extra: dict = field(default_factory=dict)
 
 
-class LiveClassifier:
-    """Segment + describe + classify one frame of a session."""
+LATEST = object()          # LiveClassifier's default model: the session's latest
 
-    def __init__(self, session: Session, model=None, min_confidence: float = 0.0, estimate_pattern: bool = True):
+
+class LiveClassifier:
+    """Segment + describe + classify one frame of a session (model None: segments only, unnamed)."""
+
+    def __init__(self, session: Session, model=LATEST, min_confidence: float = 0.0, estimate_pattern: bool = True):
         self.session = session
         self.params = params_for_session(session)
         self.segmenter = PeakSegmenter(self.params)
-        self.model = model if model is not None else latest_model(session)
+        self.model = latest_model(session) if model is LATEST else model
         self.min_confidence = min_confidence
         self.estimate_pattern = estimate_pattern      # False where another process owns writing the session
         self._patterns: dict[int, InsonificationPattern | None] = {}
@@ -60,10 +63,10 @@ class LiveClassifier:
         pattern = self._pattern(idx)
         img = pattern.apply(f.intensity) if pattern is not None else f.intensity
         segs = self.segmenter(img)
-        outlines: list = []
-        feats = describe_all(f, segs, outlines)
-        stored = [StoredSegment(-(i + 1), idx, g.bbox, g.mask_patch(), d, c)
-                  for i, (g, d, c) in enumerate(zip(segs, feats, outlines))]
+        shapes: list = []                       # (mask patch, outline) of each, made once by describe_all
+        feats = describe_all(f, segs, shapes)
+        stored = [StoredSegment(-(i + 1), idx, g.bbox, mask, d, c)
+                  for i, (g, d, (mask, c)) in enumerate(zip(segs, feats, shapes))]
         classes: list[str | None] = [None] * len(stored)
         conf = np.zeros(len(stored))
         if self.model is not None and stored:
@@ -97,7 +100,6 @@ def open_live_classifier(path: str, model_json: str | None, min_confidence: floa
     live = LiveClassifier(s, model=model, min_confidence=min_confidence, estimate_pattern=False)
     if len(s):
         live.classify(min(max(warm_frame, 0), len(s) - 1))   # first calls import and cache: not on a live frame
-    live.model = model
     return live
 
 

@@ -39,11 +39,10 @@ class Segment:
         """(bin0, bin1, beam0, beam1), end-exclusive."""
         return int(self.bins.min()), int(self.bins.max()) + 1, int(self.beams.min()), int(self.beams.max()) + 1
 
-    def mask_patch(self, pad: int = 0) -> np.ndarray:
-        """The segment's pixels in its bounding box (with `pad` empty pixels around)."""
+    def mask_patch(self) -> np.ndarray:
         b0, b1, m0, m1 = self.bbox
-        m = np.zeros((b1 - b0 + 2 * pad, m1 - m0 + 2 * pad), bool)
-        m[self.bins - b0 + pad, self.beams - m0 + pad] = True
+        m = np.zeros((b1 - b0, m1 - m0), bool)
+        m[self.bins - b0, self.beams - m0] = True
         return m
 
     def contains(self, bin_: int, beam: int) -> bool:
