@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from sonardesk.core.errors import InputError
+
 import numpy as np
 
 from sonardesk.core.session import Session
@@ -75,7 +77,7 @@ def run_train(args) -> int:
             y = _labels(s)
             keep = np.flatnonzero(y >= 0)
             if keep.size == 0:
-                raise ValueError(f"{path}: no informative labels or ground truth")
+                raise InputError(f"{path}: no informative labels or ground truth")
             xs.append(prepare_many(s.frames[int(i)] for i in keep))
             ys.append(y[keep])
     x, y = np.concatenate(xs), np.concatenate(ys)

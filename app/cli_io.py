@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from sonardesk.core.errors import InputError
+
 from sonardesk.core.io import export_bag, import_source, list_topics
 from sonardesk.core.session import Session
 
@@ -34,10 +36,13 @@ def run_import(args) -> int:
         print_json(list_topics(args.source))
         return 0
     if not args.out:
-        raise ValueError("import: --out SESSION is required (or --list)")
+        raise InputError("import: --out SESSION is required (or --list)")
     r = import_source(args.source, args.out, topic=args.topic, nav_topic=args.nav_topic, fan_fov_deg=args.fan_fov,
                       fan_range_m=args.fan_range, n_beams=args.beams, reference=args.reference,
                       progress=TextProgress("import"))
+    import sys
+    for w in r.get("warnings", []):
+        print(f"sonardesk: warning: {w}", file=sys.stderr)
     print_json({"session": args.out, **r})
     return 0
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from sonardesk.core.errors import InputError
+
 import json
 
 import numpy as np
@@ -49,7 +51,7 @@ def register(sub) -> None:
 
 def _dataset(args, names):
     if bool(args.session) == bool(args.aracati):
-        raise ValueError("give a SESSION or --aracati DIR")
+        raise InputError("give a SESSION or --aracati DIR")
     if args.aracati:
         from sonardesk.core.io.aracati import read_aracati
         from sonardesk.core.segments.features import feature_matrix
@@ -60,7 +62,7 @@ def _dataset(args, names):
     with Session.open(args.session) as s:
         X, y, _ = labelled_training_set(s, names)
     if len(y) < 4:
-        raise ValueError(f"{args.session}: only {len(y)} labelled segments; label some first")
+        raise InputError(f"{args.session}: only {len(y)} labelled segments; label some first")
     return {n: X[:, i] for i, n in enumerate(names)}, X, y
 
 
@@ -107,7 +109,7 @@ def run_classify(args) -> int:
     with Session.open(args.session) as s:
         rows = s.store.reader().execute("SELECT id, frame_idx, features FROM segments").fetchall()
         if not rows:
-            raise ValueError(f"{args.session}: no segments; run `sonardesk segments extract` first")
+            raise InputError(f"{args.session}: no segments; run `sonardesk segments extract` first")
         X = feature_matrix([json.loads(r[2]) for r in rows], list(m.config.features))
         pred, conf = m.predict_with_confidence(X)
     counts = {c: int(np.sum(pred == c)) for c in m.classes}
@@ -123,7 +125,7 @@ def run_live(args) -> int:
         model = SegmentClassifier.load(args.model) if args.model else LATEST
         live = LiveClassifier(s, model=model, min_confidence=args.min_confidence)
         if live.model is None:
-            raise ValueError(f"{args.session}: no segment model in the session; train one or give --model")
+            raise InputError(f"{args.session}: no segment model in the session; train one or give --model")
         frames, ms, counts = [], [], {}
         for i in parse_range(args.frames, len(s)):
             r = live.classify(int(i))

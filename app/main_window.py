@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from sonardesk.core.errors import InputError
+
 import gc
 import os
 import sys
@@ -247,7 +249,7 @@ class MainWindow(QtWidgets.QMainWindow):
                     y[f] = int(v)
                 keep = np.flatnonzero(y >= 0)
                 if keep.size < 10 or len(set(y[keep])) < 2:
-                    raise ValueError(f"{path}: label at least 10 frames, informative and not, before training")
+                    raise InputError(f"{path}: label at least 10 frames, informative and not, before training")
                 model = build("atrous")
                 train(model, prepare_many(s.frames[int(i)] for i in keep), y[keep], epochs=10, progress=progress)
                 save_weights(model, "atrous", {}, out, {"session": path, "frames": int(keep.size)})

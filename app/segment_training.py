@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+from sonardesk.core.errors import InputError
+
 import numpy as np
 from PySide6 import QtWidgets
 
@@ -20,7 +22,7 @@ def train_job(session_path: str, feature_set: str = "best", splits: int = 3):
             cfg = ClassifierConfig.named(feature_set, 5)
             X, y, _ = labelled_training_set(s, list(cfg.features))
             if len(set(y)) < 2 or len(y) < 6:
-                raise ValueError(f"{session_path}: label at least 6 segments of 2 classes before training")
+                raise InputError(f"{session_path}: label at least 6 segments of 2 classes before training")
             F = {n: X[:, i] for i, n in enumerate(cfg.features)}
             ev = evaluate(F, y, cfg, splits=splits, progress=lambda a, b: progress(a, b + 1))
             model = SegmentClassifier.train(X, y, cfg)

@@ -11,6 +11,8 @@ Baselines: "kim2" (the two-layer CNN of Kim et al.) and "cnn3" (three layers).
 
 from __future__ import annotations
 
+from ..errors import NotFound
+
 import torch
 from torch import nn
 
@@ -98,4 +100,4 @@ def build(name: str, **hparams) -> nn.Module:
     try:
         return ARCHITECTURES[name](**hparams)
     except KeyError:
-        raise KeyError(f"unknown network {name!r}; known: {', '.join(ARCHITECTURES)}") from None
+        raise NotFound(f"unknown network {name!r}; known: {', '.join(ARCHITECTURES)}") from None

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from ..errors import InputError
+
 import json
 from pathlib import Path
 
@@ -50,9 +52,9 @@ def load_weights(path):
             md = f.metadata() or {}
         sd = load_file(str(path))
     except Exception as e:
-        raise ValueError(f"{path}: not a SonarDesk weights file ({type(e).__name__})") from None
+        raise InputError(f"{path}: not a SonarDesk weights file ({type(e).__name__})") from None
     if "arch" not in md:
-        raise ValueError(f"{path}: weights carry no architecture")
+        raise InputError(f"{path}: weights carry no architecture")
     model = build(md["arch"], **json.loads(md.get("hparams", "{}")))
     model.load_state_dict(sd)
     model.eval()

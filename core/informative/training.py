@@ -8,10 +8,11 @@ import numpy as np
 import torch
 from torch import nn
 
+from ..errors import Cancelled
 from .data import augment
 
 
-class TrainingCancelled(Exception):
+class TrainingCancelled(Cancelled):
     """The user cancelled training."""
 
 

@@ -3,6 +3,8 @@ geometry_msgs/PoseStamped, readable by rosbags and by ROS tools (definitions emb
 
 from __future__ import annotations
 
+from ..errors import InputError
+
 import os
 import shutil
 from pathlib import Path
@@ -14,7 +16,7 @@ from scipy.spatial.transform import Rotation
 from ..session.session import Session
 from .importer import Progress, tick
 from .ros_types import DTYPE_CODES, PSI, typestore
-from .rosbag import _ENU_NED, _FLU_FRD
+from .ros_decode import _ENU_NED, _FLU_FRD
 
 SONAR_TOPIC = "/sonar/image"
 POSE_TOPIC = "/nav/pose"
@@ -28,10 +30,10 @@ def parse_range(spec: str | None, n: int) -> range:
         a, b = (spec.split(":") + [""])[:2]
         sl = slice(int(a) if a else None, int(b) if b else None)
     except ValueError:
-        raise ValueError(f"--frames {spec!r}: expected A:B") from None
+        raise InputError(f"--frames {spec!r}: expected A:B") from None
     r = range(n)[sl]
     if len(r) == 0:
-        raise ValueError(f"--frames {spec!r}: no frames in 0..{n - 1}")
+        raise InputError(f"--frames {spec!r}: no frames in 0..{n - 1}")
     return r
 
 

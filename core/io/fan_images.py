@@ -9,11 +9,19 @@ pipeline sees one kind of frame.
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from pathlib import Path
 
 import cv2
 import numpy as np
 
 from .errors import FrameSkip
+
+
+# A fan image carries no scale. Without the user's range, 1 cm a pixel keeps the pipelines running, and
+# every report and view says the range is assumed (FanSpec.range_known, SonarSpec range_assumed).
+ASSUMED_METRES_PER_PX = 0.01
+ASSUMED_RANGE_WARNING = ("no range given: 1 cm per pixel assumed, so ranges and sizes are not real metres; "
+                         "re-import with --fan-range M (or set the range in the Frame panel)")
 
 
 @dataclass(frozen=True)
@@ -26,8 +34,9 @@ class FanSpec:
     r_max_px: float
     theta_min: float
     theta_max: float
-    metres_per_px: float = 0.01
+    metres_per_px: float = ASSUMED_METRES_PER_PX
     aspect: float = 1.0        # horizontal / vertical pixel scale (datasets often resize fans unevenly)
+    range_known: bool = False  # False: no range was given and metres_per_px is the assumed 1 cm a pixel
 
     @property
     def span(self) -> float:
@@ -38,6 +47,8 @@ class FanSpec:
 
     @classmethod
     def from_dict(cls, d: dict) -> "FanSpec":
+        d = dict(d)
+        d.setdefault("range_known", "metres_per_px" in d and d["metres_per_px"] != ASSUMED_METRES_PER_PX)
         return cls(**d)
 
 
@@ -114,6 +125,7 @@ def with_user_geometry(fan: FanSpec, fov_deg: float | None, range_m: float | Non
         d["theta_min"], d["theta_max"] = c - half, c + half
     if range_m:
         d["metres_per_px"] = float(range_m) / fan.r_max_px
+        d["range_known"] = True
     return FanSpec(**d)
 
 
@@ -137,3 +149,14 @@ class FanResampler:
             image = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
         interp = cv2.INTER_NEAREST if nearest else cv2.INTER_LINEAR
         return cv2.remap(image, self.map_u, self.map_v, interp, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+
+
+def read_image(path: Path) -> np.ndarray:
+    a = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    if a is None:
+        raise FrameSkip(f"{path}: not a readable image")
+    if a.ndim == 3:
+        a = cv2.cvtColor(a, cv2.COLOR_BGR2GRAY)
+    if a.dtype not in (np.uint8, np.uint16):
+        raise FrameSkip(f"{path}: unsupported pixel type {a.dtype}")
+    return a

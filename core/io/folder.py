@@ -12,10 +12,10 @@ import cv2
 import lz4.frame
 import numpy as np
 
-from ..session.frames import register_source_kind
+from ..sources import fan_file
 from ..sonar.frame import PolarFrame, SonarSpec
 from .errors import FrameSkip, ImportProblem, SkipReport
-from .fan_images import FanResampler, FanSpec, detect_fan, with_user_geometry
+from .fan_images import ASSUMED_RANGE_WARNING, FanResampler, FanSpec, detect_fan, read_image, with_user_geometry
 from .importer import Progress, new_session, tick
 
 IMAGE_EXT = {".png", ".tif", ".tiff"}
@@ -41,17 +41,6 @@ def read_boxes(path: Path) -> list[dict]:
         vals = {k: float(bb.findtext(k)) for k in ("x", "y", "w", "h")} if bb is not None else {}
         out.append({"name": o.findtext("name", ""), **vals})
     return out
-
-
-def read_image(path: Path) -> np.ndarray:
-    a = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
-    if a is None:
-        raise FrameSkip(f"{path}: not a readable image")
-    if a.ndim == 3:
-        a = cv2.cvtColor(a, cv2.COLOR_BGR2GRAY)
-    if a.dtype not in (np.uint8, np.uint16):
-        raise FrameSkip(f"{path}: unsupported pixel type {a.dtype}")
-    return a
 
 
 class _FanCache:
@@ -90,7 +79,7 @@ def import_folder(source, out, fan_fov_deg: float | None = None, fan_range_m: fl
     n = 0
     t0 = 0
     with new_session(out, SonarSpec(model="fan images"), _mounting(), name=source.name) as s:
-        src_id = s.frames.add_source("fan-image-file", str(source.resolve()), {}) if reference else None
+        src_id = s.frames.add_source(fan_file.KIND, str(source.resolve()), {}) if reference else None
         spec_set = False
         for k, p in enumerate(files):
             try:
@@ -122,33 +111,25 @@ def import_folder(source, out, fan_fov_deg: float | None = None, fan_range_m: fl
                     objects = read_boxes(bp)
                 except ET.ParseError:
                     report.add(bp.name, "box XML is not well formed")
-            with s.store.transaction() as c:
-                kw = {"source_id": src_id, "refs": [json.dumps({"file": str(p.resolve()), "fan": rs.fan.to_dict(),
-                                                                "n_beams": n_beams, "n_bins": f.n_bins})]} if reference else {}
-                s.append_frames([f], **kw)
-                if gt_mask is not None or objects:
-                    c.execute("INSERT INTO gt_frames VALUES (?,?,?,?,?,?)", (
-                        len(s) - 1, json.dumps({"file": p.name}), None, "[]", json.dumps(objects),
-                        None if gt_mask is None else lz4.frame.compress(gt_mask.tobytes())))
+            kw = {"source_id": src_id, "refs": [fan_file.reference(p, rs.fan, n_beams, f.n_bins)]} if reference else {}
+            s.append_frames([f], **kw)
+            if gt_mask is not None or objects:
+                s.add_ground_truth([(len(s) - 1, json.dumps({"file": p.name}), None, "[]", json.dumps(objects),
+                                     None if gt_mask is None else lz4.frame.compress(gt_mask.tobytes()))])
             n += 1
             if n % 20 == 0 or k == len(files) - 1:
                 tick(progress, k + 1, len(files))
         if n == 0:
             raise ImportProblem(source, f"no usable fan images ({'; '.join(report.examples[:3])})")
+        if not fan_range_m:
+            report.warn(ASSUMED_RANGE_WARNING)
         s.store.set_json("class_map", WATERTANK_CLASSES if mask_dir.is_dir() else {})
-        s.store.set_json("import", {"source": str(source), "skipped": report.to_dict(), "reference": reference})
-    return {"frames": n, "reference_in_place": reference, "geometries": len(fans.known), **report.to_dict()}
+        s.store.set_json("import", {"source": str(source), "skipped": report.to_dict(), "reference": reference,
+                                    "warnings": report.warnings, "range_assumed": not fan_range_m})
+    return {"frames": n, "reference_in_place": reference, "geometries": len(fans.known),
+            "range_assumed": not fan_range_m, **report.to_dict()}
 
 
 def _mounting():
     from ..sonar.frame import Mounting
     return Mounting()
-
-
-def _resolve_fan_file(uri: str, ref: str, meta: dict) -> np.ndarray:
-    d = json.loads(ref)
-    rs = FanResampler(FanSpec.from_dict(d["fan"]), d["n_beams"], d["n_bins"])
-    return rs(read_image(Path(d["file"])))
-
-
-register_source_kind("fan-image-file", _resolve_fan_file)

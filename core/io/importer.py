@@ -7,13 +7,14 @@ import os
 from contextlib import contextmanager
 from typing import Callable, Iterator
 
+from ..errors import Cancelled
 from ..session.session import Session
 from ..sonar.frame import Mounting, SonarSpec
 
 Progress = Callable[[int, int], bool | None]
 
 
-class ImportCancelled(Exception):
+class ImportCancelled(Cancelled):
     """The user cancelled; nothing was written."""
 
 

@@ -8,6 +8,8 @@ Defaults T_info = 0.99, T_motion = 2 s, N_thresh = 5 (section IV-D).
 
 from __future__ import annotations
 
+from ..errors import NotFound
+
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -121,6 +123,6 @@ def make_policy(name: str, **kw) -> ProposalPolicy:
     try:
         cls = table[name]
     except KeyError:
-        raise KeyError(f"unknown policy {name!r}; known: {', '.join(table)}") from None
+        raise NotFound(f"unknown policy {name!r}; known: {', '.join(table)}") from None
     fields = cls.__dataclass_fields__
     return cls(**{k: v for k, v in kw.items() if k in fields})

@@ -10,6 +10,8 @@ checks the hash, so a model file can never run code when opened (no pickle).
 
 from __future__ import annotations
 
+from ..errors import InputError, NotFound
+
 import hashlib
 import json
 from dataclasses import asdict, dataclass, field
@@ -47,7 +49,7 @@ class ClassifierConfig:
         if name == "best":
             return cls(features=tuple(FEATURE_SETS["best"]), log_heavy_tails=True, class_weight="balanced", k=k,
                        scoring="accuracy")
-        raise KeyError(f"unknown feature set {name!r} (2d, 10d, best)")
+        raise NotFound(f"unknown feature set {name!r} (2d, 10d, best)")
 
 
 def _transform(X: np.ndarray, names: tuple[str, ...], log: bool) -> np.ndarray:
@@ -172,15 +174,15 @@ class SegmentClassifier:
         try:
             d = json.loads(text)
         except json.JSONDecodeError as e:
-            raise ValueError(f"{where}: not a SonarDesk model file ({e.msg})") from None
+            raise InputError(f"{where}: not a SonarDesk model file ({e.msg})") from None
         if not isinstance(d, dict) or d.get("format") != FORMAT:
-            raise ValueError(f"{where}: not a SonarDesk segment model (format {d.get('format') if isinstance(d, dict) else '?'})")
+            raise InputError(f"{where}: not a SonarDesk segment model (format {d.get('format') if isinstance(d, dict) else '?'})")
         cfg = d["config"]
         cfg = ClassifierConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in cfg.items()})
         X = np.asarray(d["train_X"], float)
         y = np.asarray(d["train_y"]).astype(str)
         if data_hash(X, y) != d["data_hash"]:
-            raise ValueError(f"{where}: training data does not match its hash (file damaged or edited)")
+            raise InputError(f"{where}: training data does not match its hash (file damaged or edited)")
         m = cls(cfg, float(d["gamma"]), float(d["C"]), cv_score=d.get("cv_score"))
         m._fit(X, y)
         return m
@@ -195,5 +197,5 @@ class SegmentClassifier:
         try:
             text = data.decode("utf-8")
         except UnicodeDecodeError:
-            raise ValueError(f"{path}: not a SonarDesk model file (binary data)") from None
+            raise InputError(f"{path}: not a SonarDesk model file (binary data)") from None
         return cls.from_json(text, str(path))

@@ -1,5 +1,7 @@
 """Segment pipeline errors."""
 
+from ..errors import Cancelled
 
-class TrainingCancelled(Exception):
+
+class TrainingCancelled(Cancelled):
     """The user cancelled training."""

@@ -3,6 +3,8 @@ and the 'overfitting test' (train and test on all segments)."""
 
 from __future__ import annotations
 
+from ..errors import InputError
+
 import numpy as np
 from sklearn.metrics import confusion_matrix
 from sklearn.model_selection import StratifiedShuffleSplit
@@ -30,7 +32,7 @@ def evaluate(features: dict[str, np.ndarray], y, config: ClassifierConfig, split
         keep = ~np.isin(y, excluded)
         X, y = X[keep], y[keep]
     if len(set(y)) < 2:
-        raise ValueError(f"need segments of at least 2 classes with 3+ labels each (have {dict(zip(names, counts))})")
+        raise InputError(f"need segments of at least 2 classes with 3+ labels each (have {dict(zip(names, counts))})")
     classes = sorted(set(y), key=list(y).index)
     sss = StratifiedShuffleSplit(n_splits=splits, test_size=test_size, random_state=seed)
     runs, params = [], []

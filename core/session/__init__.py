@@ -2,12 +2,16 @@
 
 from .commands import Command, CommandStack
 from .frames import FrameStore, register_source_kind
-from .operator_commands import AddClass, LabelSegments, RenameClass, SetFrameFeatures, SetFrameInformative
+from .commands import Compound
+from .operator_commands import (AddClass, DeleteClass, EditClass, LabelSegments, ProposeFrame, RenameClass,
+                                ResolveProposal, SetFrameFeatures, SetFrameInformative)
+from .provenance import TRAINING_SOURCES, LabelSource, WeightsId
 from .session import ClassDef, Session, SessionEvents
 from .store import SCHEMA_VERSION, SessionError, SessionStore
 
 __all__ = [
-    "AddClass", "ClassDef", "Command", "CommandStack", "FrameStore", "LabelSegments", "RenameClass",
+    "AddClass", "ClassDef", "Command", "CommandStack", "Compound", "DeleteClass", "EditClass", "FrameStore",
+    "LabelSegments", "LabelSource", "ProposeFrame", "RenameClass", "ResolveProposal", "TRAINING_SOURCES", "WeightsId",
     "SCHEMA_VERSION", "Session", "SessionError", "SessionEvents", "SessionStore", "SetFrameFeatures",
     "SetFrameInformative", "register_source_kind",
 ]

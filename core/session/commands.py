@@ -28,6 +28,23 @@ class Command(ABC):
     def undo(self, session: "Session") -> None: ...
 
 
+class Compound(Command):
+    """Several commands as one operator action: one undo step (accepting a frame's propagated labels,
+    deleting a class with its labels). Undone in reverse order."""
+
+    def __init__(self, text: str, commands: list[Command]):
+        self.text = text
+        self.commands = list(commands)
+
+    def do(self, session: "Session") -> None:
+        for c in self.commands:
+            c.do(session)
+
+    def undo(self, session: "Session") -> None:
+        for c in reversed(self.commands):
+            c.undo(session)
+
+
 class CommandStack:
     """Undo/redo history. `changed` fires after every push, undo, redo or clear."""
 
@@ -39,9 +56,14 @@ class CommandStack:
         self._redo: list[Command] = []
         self._limit = limit
 
+    def _run(self, fn) -> None:
+        """One operator action is one durable transaction (synchronous=FULL): all of it or none."""
+        with self._session.store.transaction(durable=True):
+            fn(self._session)
+
     def push(self, cmd: Command) -> Command:
-        """Run the command and record it; an exception leaves the history untouched."""
-        cmd.do(self._session)
+        """Run the command and record it; an exception leaves the history (and the file) untouched."""
+        self._run(cmd.do)
         self._undo.append(cmd)
         del self._undo[:-self._limit]
         self._redo.clear()
@@ -51,8 +73,9 @@ class CommandStack:
     def undo(self) -> Command | None:
         if not self._undo:
             return None
-        cmd = self._undo.pop()
-        cmd.undo(self._session)
+        cmd = self._undo[-1]
+        self._run(cmd.undo)
+        self._undo.pop()
         self._redo.append(cmd)
         self.changed.emit()
         return cmd
@@ -60,8 +83,9 @@ class CommandStack:
     def redo(self) -> Command | None:
         if not self._redo:
             return None
-        cmd = self._redo.pop()
-        cmd.do(self._session)
+        cmd = self._redo[-1]
+        self._run(cmd.do)
+        self._redo.pop()
         self._undo.append(cmd)
         self.changed.emit()
         return cmd

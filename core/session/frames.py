@@ -18,17 +18,8 @@ import numpy as np
 import zlib
 
 from ..sonar.frame import Mounting, PolarFrame, SonarSpec
+from ..sources import register_source_kind, resolve  # noqa: F401  (re-exported for callers of old)
 from .store import SessionStore
-
-# kind -> resolver(uri, ref, meta) -> intensity array. Registered by core.io readers.
-SourceResolver = Callable[[str, str, dict], np.ndarray]
-_RESOLVERS: dict[str, SourceResolver] = {}
-
-
-def register_source_kind(kind: str, resolver: SourceResolver) -> None:
-    """Let frames stored by reference to an external log of this kind be read back."""
-    _RESOLVERS[kind] = resolver
-
 
 def _encode(a: np.ndarray) -> bytes:
     return lz4.frame.compress(np.ascontiguousarray(a).tobytes(), compression_level=0)
@@ -163,9 +154,7 @@ class FrameStore:
         t_ns, gid, dtype, nb, nm, codec, data, sid, ref = row
         if codec == "ref":
             kind, uri, meta = self._source(sid)
-            if kind not in _RESOLVERS:
-                from .. import io as _io  # noqa: F401  (readers register their source kinds)
-            a = _RESOLVERS[kind](uri, ref, meta)
+            a = resolve(kind, uri, ref, meta)
         else:
             a = np.frombuffer(_decode(codec, data), dtype=np.dtype(dtype)).reshape(nb, nm)
         b, r = self._geometry(gid)

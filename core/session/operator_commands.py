@@ -1,4 +1,7 @@
-"""The concrete operator edits: class vocabulary, segment labels, frame labels, features."""
+"""The concrete operator edits: class vocabulary, segment labels, frame labels, features, the proposal queue.
+
+The stack runs each command in one durable transaction (commands.py); a command's own transactions
+nest into it, so the file holds all of an action or none of it."""
 
 from __future__ import annotations
 
@@ -6,6 +9,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 from .commands import Command
+from .provenance import LabelSource
 from .store import now_ns
 
 if TYPE_CHECKING:
@@ -17,6 +21,7 @@ class AddClass(Command):
     name: str
     color: str = "#ffcc00"
     class_id: int | None = None
+    dynamic: bool = False            # moving objects (fish, divers) are tracked, static ones merged on the map
 
     @property
     def text(self) -> str:
@@ -26,11 +31,11 @@ class AddClass(Command):
         with s.store.transaction() as c:
             ord_ = c.execute("SELECT COALESCE(MAX(ord), -1) + 1 FROM classes").fetchone()[0]
             if self.class_id is None:
-                self.class_id = c.execute("INSERT INTO classes(name, color, ord) VALUES (?,?,?)",
-                                          (self.name, self.color, ord_)).lastrowid
+                self.class_id = c.execute("INSERT INTO classes(name, color, ord, dynamic) VALUES (?,?,?,?)",
+                                          (self.name, self.color, ord_, int(self.dynamic))).lastrowid
             else:
-                c.execute("INSERT INTO classes(id, name, color, ord) VALUES (?,?,?,?)",
-                          (self.class_id, self.name, self.color, ord_))
+                c.execute("INSERT INTO classes(id, name, color, ord, dynamic) VALUES (?,?,?,?,?)",
+                          (self.class_id, self.name, self.color, ord_, int(self.dynamic)))
             s.store.log_event("add_class", {"id": self.class_id, "name": self.name})
         s.events.classes_changed.emit()
 
@@ -63,14 +68,86 @@ class RenameClass(Command):
 
 
 @dataclass
+class EditClass(Command):
+    """Change a class's colour and whether it is dynamic (what the map and 3D pane do with it)."""
+
+    class_id: int
+    color: str | None = None
+    dynamic: bool | None = None
+    _before: tuple | None = field(default=None, repr=False)
+    text: str = "edit class"
+
+    def _set(self, s: "Session", color: str, dynamic: int) -> None:
+        with s.store.transaction() as c:
+            c.execute("UPDATE classes SET color=?, dynamic=? WHERE id=?", (color, dynamic, self.class_id))
+            s.store.log_event("edit_class", {"id": self.class_id, "color": color, "dynamic": dynamic})
+        s.events.classes_changed.emit()
+
+    def do(self, s: "Session") -> None:
+        row = s.store.conn.execute("SELECT color, dynamic FROM classes WHERE id=?", (self.class_id,)).fetchone()
+        if row is None:
+            from ..errors import NotFound
+            raise NotFound(f"no class {self.class_id}")
+        self._before = row
+        self._set(s, self.color if self.color is not None else row[0],
+                  int(self.dynamic) if self.dynamic is not None else row[1])
+
+    def undo(self, s: "Session") -> None:
+        self._set(s, *self._before)
+
+
+@dataclass
+class DeleteClass(Command):
+    """Remove a class and every label of it; undo restores both exactly."""
+
+    class_id: int
+    _row: tuple | None = field(default=None, repr=False)
+    _labels: list = field(default_factory=list, repr=False)
+    _frames: set = field(default_factory=set, repr=False)
+    text: str = "delete class"
+
+    def do(self, s: "Session") -> None:
+        with s.store.transaction() as c:
+            self._row = c.execute("SELECT id, name, color, ord, dynamic FROM classes WHERE id=?",
+                                  (self.class_id,)).fetchone()
+            if self._row is None:
+                from ..errors import NotFound
+                raise NotFound(f"no class {self.class_id}")
+            self._labels = c.execute("SELECT * FROM segment_labels WHERE class_id=?", (self.class_id,)).fetchall()
+            self._frames = {r[0] for r in c.execute(
+                "SELECT DISTINCT s.frame_idx FROM segment_labels l JOIN segments s ON s.id=l.segment_id "
+                "WHERE l.class_id=?", (self.class_id,))}
+            c.execute("DELETE FROM segment_labels WHERE class_id=?", (self.class_id,))
+            c.execute("DELETE FROM classes WHERE id=?", (self.class_id,))
+            s.store.log_event("delete_class", {"id": self.class_id, "name": self._row[1], "labels": len(self._labels)})
+        self._emit(s)
+
+    def undo(self, s: "Session") -> None:
+        with s.store.transaction() as c:
+            c.execute("INSERT INTO classes(id, name, color, ord, dynamic) VALUES (?,?,?,?,?)", self._row)
+            if self._labels:
+                c.executemany("INSERT INTO segment_labels VALUES (?,?,?,?,?)", self._labels)
+            s.store.log_event("undelete_class", {"id": self.class_id})
+        self._emit(s)
+
+    def _emit(self, s: "Session") -> None:
+        s.events.classes_changed.emit()
+        for f in sorted(self._frames):
+            s.events.segment_labels_changed.emit(f)
+
+
+@dataclass
 class LabelSegments(Command):
-    """Give segments a class (or None to clear). source: operator | propagated | suggested-accepted."""
+    """Give segments a class (or None to clear), with its provenance (LabelSource)."""
 
     segment_ids: list[int]
     class_id: int | None
-    source: str = "operator"
+    source: LabelSource = LabelSource.OPERATOR
     confidence: float | None = None
     _before: dict = field(default_factory=dict, repr=False)
+
+    def __post_init__(self) -> None:
+        self.source = LabelSource.parse(self.source)
 
     @property
     def text(self) -> str:
@@ -90,8 +167,9 @@ class LabelSegments(Command):
                     c.execute("DELETE FROM segment_labels WHERE segment_id=?", (sid,))
                 else:
                     c.execute("INSERT OR REPLACE INTO segment_labels VALUES (?,?,?,?,?)",
-                              (sid, self.class_id, self.source, self.confidence, now_ns()))
-            s.store.log_event("label_segments", {"ids": self.segment_ids, "class_id": self.class_id, "source": self.source})
+                              (sid, self.class_id, self.source.value, self.confidence, now_ns()))
+            s.store.log_event("label_segments", {"ids": self.segment_ids, "class_id": self.class_id,
+                                                 "source": self.source.value})
             frames = self._frames(c)
         for f in sorted(frames):
             s.events.segment_labels_changed.emit(f)
@@ -114,14 +192,18 @@ class SetFrameInformative(Command):
 
     frame_idx: int
     informative: bool | None
-    source: str = "operator"
+    source: LabelSource = LabelSource.OPERATOR
     _before: tuple | None = field(default=None, repr=False)
     text: str = "label frame"
+
+    def __post_init__(self) -> None:
+        self.source = LabelSource.parse(self.source)
 
     def _write(self, c, value, source) -> None:
         c.execute("DELETE FROM frame_labels WHERE frame_idx=?", (self.frame_idx,))
         if value is not None:
-            c.execute("INSERT INTO frame_labels VALUES (?,?,?,?)", (self.frame_idx, int(value), source, now_ns()))
+            c.execute("INSERT INTO frame_labels VALUES (?,?,?,?)", (self.frame_idx, int(value), LabelSource(source).value,
+                                                                    now_ns()))
 
     def do(self, s: "Session") -> None:
         with s.store.transaction() as c:
@@ -169,3 +251,56 @@ class SetFrameFeatures(Command):
             self._write(c, [(b[0], b[1], b[2]) for b in self._before], ms)
             s.store.log_event("features_undo", {"frame": self.frame_idx})
         s.events.features_changed.emit(self.frame_idx)
+
+
+@dataclass
+class ProposeFrame(Command):
+    """The queue handed this frame to the operator (status 'proposed' until resolved)."""
+
+    frame_idx: int
+    t_ns: int
+    score: float | None
+    policy: str
+    proposal_id: int | None = None
+    text: str = "propose frame"
+
+    def do(self, s: "Session") -> None:
+        with s.store.transaction() as c:
+            self.proposal_id = c.execute(
+                "INSERT INTO proposals(id, frame_idx, t_proposed, score, policy, status) VALUES (?,?,?,?,?,?)",
+                (self.proposal_id, self.frame_idx, self.t_ns, self.score, self.policy, "proposed")).lastrowid
+            s.store.log_event("propose", {"frame": self.frame_idx, "policy": self.policy})
+        s.events.proposals_changed.emit()
+
+    def undo(self, s: "Session") -> None:
+        with s.store.transaction() as c:
+            c.execute("DELETE FROM proposals WHERE id=?", (self.proposal_id,))
+            s.store.log_event("unpropose", {"frame": self.frame_idx})
+        s.events.proposals_changed.emit()
+
+
+@dataclass
+class ResolveProposal(Command):
+    """A proposed frame was annotated or skipped."""
+
+    frame_idx: int
+    status: str                      # annotated | skipped
+    _ids: list = field(default_factory=list, repr=False)
+    text: str = "resolve proposal"
+
+    def __post_init__(self) -> None:
+        if self.status not in ("annotated", "skipped"):
+            raise ValueError(f"proposal status {self.status!r}")
+
+    def do(self, s: "Session") -> None:
+        with s.store.transaction() as c:
+            self._ids = [r[0] for r in c.execute("SELECT id FROM proposals WHERE frame_idx=? AND status='proposed'",
+                                                 (self.frame_idx,))]
+            c.executemany("UPDATE proposals SET status=? WHERE id=?", [(self.status, i) for i in self._ids])
+            s.store.log_event("resolve_proposal", {"frame": self.frame_idx, "status": self.status})
+        s.events.proposals_changed.emit()
+
+    def undo(self, s: "Session") -> None:
+        with s.store.transaction() as c:
+            c.executemany("UPDATE proposals SET status='proposed' WHERE id=?", [(i,) for i in self._ids])
+        s.events.proposals_changed.emit()

@@ -20,11 +20,15 @@ from ..sonar.nav import NavTrack, Pose
 from .commands import CommandStack
 from .frames import FrameStore
 from .operator_commands import AddClass
+from .provenance import LabelSource, WeightsId
+from .results import ResultsMixin
 from .store import SessionError, SessionStore, now_ns
 
+# (name, colour, dynamic): the marina vocabulary of the segmentation paper. Colours from a palette made
+# to be told apart (Okabe-Ito, colour-blind safe), none of them the grey of unlabelled segments.
 DEFAULT_CLASSES = [
-    ("pole", "#2ecc71"), ("boat hull", "#e74c3c"), ("stone", "#1abc9c"),
-    ("fish", "#f1c40f"), ("swimmer", "#3498db"), ("wharf", "#9b59b6"),
+    ("pole", "#009e73", False), ("boat hull", "#d55e00", True), ("stone", "#56b4e9", False),
+    ("fish", "#f0e442", True), ("swimmer", "#cc79a7", True), ("wharf", "#e69f00", False),
 ]
 
 
@@ -55,9 +59,10 @@ class ClassDef:
     id: int
     name: str
     color: str
+    dynamic: bool = False        # moving objects: sightings tracked, never merged into map objects
 
 
-class Session:
+class Session(ResultsMixin):
     """A session file opened for work."""
 
     def __init__(self, store: SessionStore):
@@ -76,8 +81,8 @@ class Session:
         s = cls(SessionStore.create(path, name=name))
         s.frames.set_sonar(spec or SonarSpec(), mounting or Mounting())
         with s.store.transaction():
-            for n, col in classes:
-                AddClass(n, col).do(s)
+            for n, col, *dyn in classes:
+                AddClass(n, col, dynamic=bool(dyn and dyn[0])).do(s)
         return s
 
     @classmethod
@@ -86,6 +91,14 @@ class Session:
 
     def close(self) -> None:
         self.store.close()
+
+    def save_copy(self, dest: str | os.PathLike) -> Path:
+        """File > Save a copy: one complete, consistent file (SQLite's backup API), safe while this
+        session or another process writes to it."""
+        dest = Path(dest)
+        if dest.resolve() == self.path.resolve():
+            raise SessionError(dest, "is the open session itself; choose another file")
+        return self.store.backup_to(dest)
 
     def __enter__(self) -> "Session":
         return self
@@ -179,8 +192,8 @@ class Session:
 
     # --- class vocabulary -------------------------------------------------------------
     def classes(self) -> list[ClassDef]:
-        rows = self.store.reader().execute("SELECT id, name, color FROM classes ORDER BY ord, id").fetchall()
-        return [ClassDef(*r) for r in rows]
+        rows = self.store.reader().execute("SELECT id, name, color, dynamic FROM classes ORDER BY ord, id").fetchall()
+        return [ClassDef(r[0], r[1], r[2], bool(r[3])) for r in rows]
 
     def class_by_name(self, name: str) -> ClassDef | None:
         return next((c for c in self.classes() if c.name == name), None)
@@ -189,14 +202,14 @@ class Session:
     def frame_labels(self) -> dict[int, bool]:
         return {int(f): bool(v) for f, v in self.store.reader().execute("SELECT frame_idx, informative FROM frame_labels")}
 
-    def segment_labels(self, frame_idx: int | None = None) -> dict[int, tuple[int, str, float | None]]:
+    def segment_labels(self, frame_idx: int | None = None) -> dict[int, tuple[int, LabelSource, float | None]]:
         q = ("SELECT l.segment_id, l.class_id, l.source, l.confidence FROM segment_labels l"
              " JOIN segments s ON s.id = l.segment_id")
         args: tuple = ()
         if frame_idx is not None:
             q += " WHERE s.frame_idx=?"
             args = (frame_idx,)
-        return {r[0]: (r[1], r[2], r[3]) for r in self.store.reader().execute(q, args)}
+        return {r[0]: (r[1], LabelSource(r[2]), r[3]) for r in self.store.reader().execute(q, args)}
 
     def features(self, frame_idx: int) -> list[tuple[int | None, float, float]]:
         return [tuple(r) for r in self.store.reader().execute(
@@ -204,23 +217,6 @@ class Session:
 
     def annotated_frames(self) -> list[int]:
         return [r[0] for r in self.store.reader().execute("SELECT DISTINCT frame_idx FROM features ORDER BY frame_idx")]
-
-    def scores(self, model: str = "default") -> np.ndarray:
-        """n_info per frame (NaN where not scored)."""
-        out = np.full(len(self.frames), np.nan)
-        for f, v in self.store.reader().execute("SELECT frame_idx, n_info FROM scores WHERE model=?", (model,)):
-            if 0 <= f < out.size:
-                out[f] = v
-        return out
-
-    def set_scores(self, model: str, frame_idx: np.ndarray, n_info: np.ndarray) -> None:
-        with self.store.transaction() as c:
-            c.executemany("INSERT OR REPLACE INTO scores VALUES (?,?,?)",
-                          [(int(i), model, float(v)) for i, v in zip(frame_idx, n_info)])
-        self.events.scores_changed.emit(model)
-
-    def score_models(self) -> list[str]:
-        return [r[0] for r in self.store.reader().execute("SELECT DISTINCT model FROM scores")]
 
     # --- summary ----------------------------------------------------------------------
     def summary(self) -> dict:
@@ -257,4 +253,4 @@ class Session:
         }
 
 
-__all__ = ["ClassDef", "Session", "SessionError", "SessionEvents", "now_ns"]
+__all__ = ["ClassDef", "LabelSource", "Session", "SessionError", "SessionEvents", "WeightsId", "now_ns"]

@@ -16,12 +16,14 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Iterator
 
+from ..errors import UserError
+
 APP_ID = "sonardesk-session"
-SCHEMA_VERSION = 3
+SCHEMA_VERSION = 4
 SQLITE_MAGIC = b"SQLite format 3\x00"
 
 
-class SessionError(Exception):
+class SessionError(UserError):
     """A session file that cannot be used; str() is one line naming the file and the problem."""
 
     def __init__(self, path: str | os.PathLike, problem: str):
@@ -77,12 +79,47 @@ CREATE TABLE insonification (geom_id INTEGER PRIMARY KEY, n_frames INTEGER NOT N
 CREATE TABLE nav_truth (t_ns INTEGER PRIMARY KEY, x REAL, y REAL, z REAL, roll REAL, pitch REAL, yaw REAL);
 """
 
-MIGRATIONS: dict[int, str] = {1: _V1, 2: _V2, 3: _V3}
+# v4: provenance as closed types. Label sources are an Enum the file enforces (triggers); the spellings
+# of v3 ('operator-confirmed', 'suggested-accepted') are mapped, anything else becomes 'propagated'
+# (kept, shown, never training data). Scores are keyed by the weights that made them (score_models).
+# Classes carry static/dynamic with them instead of in name lists in the code.
+def _v4() -> str:
+    from .provenance import LabelSource, sql_list
+    known = sql_list(LabelSource)
+    checks = "".join(f"""
+CREATE TRIGGER {t}_source_{op.lower()} BEFORE {op} ON {t} WHEN NEW.source NOT IN ({known})
+BEGIN SELECT RAISE(ABORT, 'unknown label source'); END;""" for t in ("segment_labels", "frame_labels")
+                     for op in ("INSERT", "UPDATE"))
+    return f"""
+UPDATE segment_labels SET source='propagation-confirmed' WHERE source='operator-confirmed';
+UPDATE segment_labels SET source='suggestion-accepted' WHERE source='suggested-accepted';
+UPDATE segment_labels SET source='propagated' WHERE source NOT IN ({known});
+UPDATE frame_labels SET source='operator' WHERE source NOT IN ({known});
+{checks}
+CREATE TABLE score_models (key TEXT PRIMARY KEY, name TEXT NOT NULL, sha256 TEXT NOT NULL, origin TEXT NOT NULL,
+    created INTEGER NOT NULL);
+INSERT INTO score_models SELECT DISTINCT model, model, '', '', 0 FROM scores;
+ALTER TABLE classes ADD COLUMN dynamic INTEGER NOT NULL DEFAULT 0;
+UPDATE classes SET dynamic=1 WHERE name IN ('fish', 'swimmer', 'boat hull', 'diver');
+"""
 
 
-def _apply(conn: sqlite3.Connection, script: str) -> None:
-    for stmt in filter(str.strip, script.split(";")):
-        conn.execute(stmt)
+MIGRATIONS: dict[int, object] = {1: _V1, 2: _V2, 3: _V3, 4: _v4}
+
+
+def _apply(conn: sqlite3.Connection, script) -> None:
+    script = script() if callable(script) else script
+    buf = ""
+    for line in script.splitlines(keepends=True):      # statements end with ';' (triggers hold inner ones)
+        buf += line
+        if buf.strip() and sqlite3.complete_statement(buf):
+            conn.execute(buf)
+            buf = ""
+
+
+def backup_path(path: Path, version: int) -> Path:
+    """Where the copy taken before migrating a schema-`version` file goes."""
+    return path.with_name(f"{path.name}.schema{version}.bak")
 
 
 def now_ns() -> int:
@@ -174,6 +211,7 @@ class SessionStore:
             raise SessionError(path, f"written by a newer SonarDesk (schema {version}; this version reads up to {SCHEMA_VERSION})")
         store = cls(path, conn)
         if version < SCHEMA_VERSION and migrate:
+            store.backup_to(backup_path(path, version))       # a migration must never cost the only copy
             store._migrate(version)
         return store
 
@@ -193,21 +231,47 @@ class SessionStore:
             self.conn.execute("INSERT OR REPLACE INTO meta(key, value) VALUES ('migrated_from', ?)", (str(from_version),))
 
     def close(self) -> None:
+        """Close with a full checkpoint: the `.sonardesk` file alone then holds everything (a copy of it
+        made after close is complete, with no `-wal` beside it to forget)."""
         for c in self._readers:
             try:
                 c.close()
             except sqlite3.Error:
                 pass
+        self._readers.clear()
         try:
-            self.conn.execute("PRAGMA wal_checkpoint(PASSIVE)")
+            busy = self.conn.execute("PRAGMA wal_checkpoint(TRUNCATE)").fetchone()[0]
+            if busy:        # another process still reads: the WAL stays, SQLite replays it on next open
+                import logging
+                logging.getLogger(__name__).warning("%s: checkpoint incomplete (another reader is open)", self.path)
         except sqlite3.Error:
             pass
         self.conn.close()
 
+    def backup_to(self, dest: str | os.PathLike) -> Path:
+        """A complete, consistent copy of the session with SQLite's online backup API: safe while this
+        or another process writes (the copy is one snapshot). Written beside dest, then renamed."""
+        dest = Path(dest)
+        tmp = dest.with_name(dest.name + ".partial")
+        for p in (tmp, Path(str(tmp) + "-wal"), Path(str(tmp) + "-shm")):
+            p.unlink(missing_ok=True)
+        out = sqlite3.connect(str(tmp))
+        try:
+            with self.lock:
+                self.conn.backup(out)
+            out.execute("PRAGMA journal_mode=DELETE")     # the copy is one self-contained file
+        finally:
+            out.close()
+        os.replace(tmp, dest)
+        return dest
+
     # --- helpers --------------------------------------------------------------------
     @contextmanager
-    def transaction(self) -> Iterator[sqlite3.Connection]:
-        """One committed unit of work (an operator action, a batch of frames); nests as one."""
+    def transaction(self, durable: bool = False) -> Iterator[sqlite3.Connection]:
+        """One committed unit of work (an operator action, a batch of frames); nests as one.
+
+        durable=True (operator commands) commits with synchronous=FULL: the action survives a power
+        cut, not only a crash. Frames and results keep NORMAL, which a crash cannot corrupt either."""
         with self.lock:
             depth = getattr(self._local, "depth", 0)
             if depth:
@@ -217,17 +281,24 @@ class SessionStore:
                 finally:
                     self._local.depth = depth
                 return
+            if durable:
+                self.conn.execute("PRAGMA synchronous=FULL")
             self.conn.execute("BEGIN IMMEDIATE")
             self._local.depth = 1
             try:
                 yield self.conn
             except BaseException:
-                self.conn.execute("ROLLBACK")
+                try:
+                    self.conn.execute("ROLLBACK")
+                except sqlite3.Error:     # SQLite may have rolled back already: the first error is the real one
+                    pass
                 raise
             else:
                 self.conn.execute("COMMIT")
             finally:
                 self._local.depth = 0
+                if durable:
+                    self.conn.execute("PRAGMA synchronous=NORMAL")
 
     def reader(self) -> sqlite3.Connection:
         """A read-only connection for the calling thread (WAL lets it read while others write)."""

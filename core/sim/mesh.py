@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from ..errors import InputError
+
 from dataclasses import dataclass
 
 import numpy as np
@@ -114,10 +116,10 @@ def read_stl(path) -> Mesh:
     """Binary STL -> Mesh (vertices deduplicated)."""
     data = open(path, "rb").read()
     if len(data) < 84:
-        raise ValueError(f"{path}: too short for a binary STL")
+        raise InputError(f"{path}: too short for a binary STL")
     n = int(np.frombuffer(data[80:84], "<u4")[0])
     if len(data) < 84 + 50 * n:
-        raise ValueError(f"{path}: truncated STL ({n} triangles announced)")
+        raise InputError(f"{path}: truncated STL ({n} triangles announced)")
     rec = np.frombuffer(data[84:84 + 50 * n], dtype=[("n", "<f4", 3), ("v", "<f4", (3, 3)), ("attr", "<u2")])
     v = rec["v"].reshape(-1, 3).astype(np.float64)
     uniq, inv = np.unique(np.round(v, 6), axis=0, return_inverse=True)

@@ -20,8 +20,7 @@ EPOCH_NS = 1_767_225_600_000_000_000   # 2026-01-01T00:00:00Z: simulated dives s
 Progress = Callable[[int, int], bool | None]   # (done, total) -> False to cancel
 
 
-class Cancelled(Exception):
-    """The user cancelled a long run; nothing half-made is left behind."""
+from ..errors import Cancelled  # noqa: E402  (re-exported: the simulator's cancel is the common one)
 
 
 def _npz_bytes(**arrays) -> bytes:

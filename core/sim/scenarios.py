@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from ..errors import NotFound
+
 from dataclasses import dataclass, field, replace
 from typing import Callable
 
@@ -156,7 +158,7 @@ def scenario(name: str, n_beams: int | None = None, n_bins: int | None = None) -
     try:
         sc = SCENARIOS[name]
     except KeyError:
-        raise KeyError(f"unknown scenario {name!r}; known: {', '.join(SCENARIOS)}") from None
+        raise NotFound(f"unknown scenario {name!r}; known: {', '.join(SCENARIOS)}") from None
     if n_beams or n_bins:
         sc = replace(sc, spec=replace(sc.spec, n_beams=int(n_beams or sc.spec.n_beams), n_bins=int(n_bins or sc.spec.n_bins)))
     return sc

@@ -12,12 +12,13 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from ..errors import InputError
 from .rotation import rpy_to_matrix
 
 SUPPORTED_DTYPES = (np.uint8, np.uint16, np.float32)
 
 
-class FrameError(ValueError):
+class FrameError(InputError):
     """A frame whose arrays are inconsistent (shapes, monotonic axes, NaNs)."""
 
 

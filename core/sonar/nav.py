@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from ..errors import InputError
+
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -65,7 +67,7 @@ class NavTrack:
     def interpolate(self, t_ns) -> tuple[np.ndarray, np.ndarray]:
         """Positions (N, 3) and rpy (N, 3) at the given times; clamped at the ends of the track."""
         if len(self) == 0:
-            raise ValueError("no navigation in this session")
+            raise InputError("no navigation in this session")
         t = np.atleast_1d(np.asarray(t_ns, dtype=np.float64))
         tc = np.clip(t, self.t_ns[0], self.t_ns[-1])
         tf = self.t_ns.astype(np.float64)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from ..errors import NotFound
+
 import math
 from dataclasses import replace
 
@@ -35,7 +37,7 @@ def preset(name: str, n_beams: int | None = None, n_bins: int | None = None, max
     try:
         s = PRESETS[name]
     except KeyError:
-        raise KeyError(f"unknown sonar preset {name!r}; known: {', '.join(PRESETS)}") from None
+        raise NotFound(f"unknown sonar preset {name!r}; known: {', '.join(PRESETS)}") from None
     kw = {}
     if n_beams:
         kw["n_beams"] = int(n_beams)
