@@ -24,7 +24,8 @@ def register(sub) -> None:
     t.set_defaults(func=run_train)
     s = ss.add_parser("score", help="store n_info for every frame (and print AP when there is ground truth)")
     s.add_argument("session")
-    s.add_argument("--weights", help="default: the bundled atrous weights")
+    s.add_argument("--weights", help="a weights file (default: the session's chosen network: the newest trained in "
+                                     "it, else the bundled atrous weights)")
     s.add_argument("--json", action="store_true", help="print one score per frame")
     s.set_defaults(func=run_score)
     e = ss.add_parser("experiment", help="Table II on simulated pool data")
@@ -97,12 +98,12 @@ def run_train(args) -> int:
 
 def run_score(args) -> int:
     from sklearn.metrics import average_precision_score
-    from sonardesk.core.informative.scoring import FrameScorer
-    sc = FrameScorer.load(args.weights)
     with Session.open(args.session) as s:
+        sc = _scorer(s, args.weights)
         n_info = sc.score_session(s, progress=TextProgress("score"))
         y = _labels(s)
-        out = {"session": args.session, "model": sc.name, "frames": len(n_info), "mean_n_info": float(n_info.mean())}
+        out = {"session": args.session, "model": sc.name, "weights": sc.weights.key, "weights_origin": sc.weights.origin,
+               "frames": len(n_info), "mean_n_info": float(n_info.mean())}
         if (y >= 0).any() and len(set(y[y >= 0])) > 1:
             out["average_precision"] = float(average_precision_score(y[y >= 0], n_info[y >= 0]))
         if args.json:
@@ -135,14 +136,23 @@ def run_sweep(args) -> int:
     return 0
 
 
-def run_propose(args) -> int:
+def _scorer(s, weights_path):
+    """--weights FILE, else the session's chosen network (trained in it, or the bundled weights)."""
+    from sonardesk.core.informative import weights
     from sonardesk.core.informative.scoring import FrameScorer
+    return FrameScorer.load(weights_path) if weights_path else weights.scorer(s)
+
+
+def run_propose(args) -> int:
     from sonardesk.core.proposal.policy import make_policy
     from sonardesk.core.proposal.scripted_operator import ScriptedOperator, run_queue
     with Session.open(args.session) as s:
-        scores = s.scores("atrous") if args.policy in ("atrous", "informative") else np.zeros(len(s))
-        if args.policy in ("atrous", "informative") and np.isnan(scores).any():
-            scores = FrameScorer.load(args.weights).score_session(s)
+        scores = np.zeros(len(s))
+        if args.policy in ("atrous", "informative"):
+            sc = _scorer(s, args.weights)
+            scores = s.scores(sc.weights)
+            if np.isnan(scores).any():
+                scores = sc.score_session(s)
         n = len(s)
         pol = make_policy(args.policy, t_info=args.t_info, t_motion_s=args.t_motion, n_thresh=args.n_thresh,
                           every=max(n // max(args.n_thresh, 1), 1))

@@ -107,7 +107,7 @@ def run_classify(args) -> int:
     from sonardesk.core.segments.features import feature_matrix
     m = SegmentClassifier.load(args.model)
     with Session.open(args.session) as s:
-        rows = s.store.reader().execute("SELECT id, frame_idx, features FROM segments").fetchall()
+        rows = s.all_segment_features()
         if not rows:
             raise InputError(f"{args.session}: no segments; run `sonardesk segments extract` first")
         X = feature_matrix([json.loads(r[2]) for r in rows], list(m.config.features))

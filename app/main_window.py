@@ -137,19 +137,34 @@ class MainWindow(QtWidgets.QMainWindow):
             return
         self.run_job(f"Opening {os.path.basename(path)}…", lambda progress: Session.open(path), self.set_session)
 
-    def run_job(self, title: str, fn, on_done=None):
-        w = run_with_progress(self, title, fn, on_done, self.show_error)
+    def run_job(self, title: str, fn, on_done=None, on_cancel=None):
+        w = run_with_progress(self, title, fn, on_done, self.show_error,
+                              on_cancel or (lambda msg: self.statusBar().showMessage(msg)), self.show_bug)
         self.workers.append(w)
         w.finished.connect(lambda: self.workers.remove(w) if w in self.workers else None)
         return w
 
-    def show_error(self, e) -> None:
+    def show_error(self, e, details: str | None = None) -> None:
+        """An expected problem: one line (the file and what is wrong). A bug: its one line, with the
+        traceback behind Details and the log file's path."""
+        if not isinstance(e, str) and user_message(e) is None and details is None:
+            import traceback
+            details = "".join(traceback.format_exception(e))
         msg = e if isinstance(e, str) else (user_message(e) or f"{type(e).__name__}: {e}")
-        self.statusBar().showMessage(msg)
-        box = QtWidgets.QMessageBox(QtWidgets.QMessageBox.Critical, "SonarDesk", msg, QtWidgets.QMessageBox.Ok, self)
+        self.statusBar().showMessage(msg.splitlines()[0] if msg else "error")
+        box = QtWidgets.QMessageBox(QtWidgets.QMessageBox.Critical, "SonarDesk", msg.splitlines()[0] if msg else "error",
+                                    QtWidgets.QMessageBox.Ok, self)
         box.setObjectName("errorDialog")
+        if details:
+            from .logs import log_bug
+            path = log_bug(msg, details)
+            box.setInformativeText(f"This is a bug in SonarDesk. The details are in {path}.")
+            box.setDetailedText(details)
         box.open()
         self._last_error = box
+
+    def show_bug(self, msg: str, details: str) -> None:
+        self.show_error(msg, details)
 
     # --- menus -------------------------------------------------------------------------
     def _build_menus(self) -> None:
@@ -158,6 +173,7 @@ class MainWindow(QtWidgets.QMainWindow):
         self.act_new = fm.addAction("&New simulated session…", self.new_simulated, QtGui.QKeySequence.New)
         self.act_open = fm.addAction("&Open…", self.open_dialog, QtGui.QKeySequence.Open)
         self.recent_menu = fm.addMenu("Open &recent")
+        self.act_save_copy = fm.addAction("Save a &copy…", self.save_copy_dialog, QtGui.QKeySequence("Ctrl+Shift+S"))
         fm.addSeparator()
         self.act_import = fm.addAction("&Import log…", self.import_dialog, QtGui.QKeySequence("Ctrl+I"))
         self.act_export = fm.addAction("&Export to ROS 2 bag…", self.export_dialog, QtGui.QKeySequence("Ctrl+E"))
@@ -221,12 +237,22 @@ class MainWindow(QtWidgets.QMainWindow):
         if self.session is None:
             return self.show_error("open a session first")
         path = str(self.session.path)
+        from sonardesk.core.informative import weights
+        choice = weights.chosen(self.session)
 
         def job(progress):
-            from sonardesk.core.informative.scoring import FrameScorer
-            with Session.open(path) as s:
-                return FrameScorer.load().score_session(s, progress=progress)
-        self.run_job("Scoring frames…", job, lambda _: self.session.events.scores_changed.emit("atrous"))
+            with Session.open(path, check=False) as s:
+                sc = weights.scorer(s, choice)
+                sc.score_session(s, progress=progress)
+                return sc.weights
+        self.run_job(f"Scoring frames with {choice.label}…", job, self._scored_elsewhere,
+                     on_cancel=lambda msg: self._scored_elsewhere(choice.id, msg))
+
+    def _scored_elsewhere(self, wid, message: str | None = None) -> None:
+        """A worker wrote scores through its own connection: tell this window's views."""
+        if self.session is not None:
+            self.session.events.scores_changed.emit(wid.key)
+        self.statusBar().showMessage(message or f"scored with {wid.label}")
 
     def train_network(self) -> None:
         """Retrain the informative-frame network on this session's labels (operator labels win over
@@ -234,16 +260,15 @@ class MainWindow(QtWidgets.QMainWindow):
         if self.session is None:
             return self.show_error("open a session first")
         path = str(self.session.path)
-        out = os.path.splitext(path)[0] + ".atrous.safetensors"
 
         def job(progress):
             import numpy as np
+            from sonardesk.core.informative import weights
             from sonardesk.core.informative.data import prepare_many
             from sonardesk.core.informative.networks import build
-            from sonardesk.core.informative.scoring import FrameScorer, save_weights
             from sonardesk.core.informative.training import train
             from sonardesk.core.session.ground_truth import GroundTruth
-            with Session.open(path) as s:
+            with Session.open(path, check=False) as s:
                 y = GroundTruth(s).informative().astype(int) if GroundTruth(s) else np.full(len(s), -1)
                 for f, v in s.frame_labels().items():
                     y[f] = int(v)
@@ -252,11 +277,12 @@ class MainWindow(QtWidgets.QMainWindow):
                     raise InputError(f"{path}: label at least 10 frames, informative and not, before training")
                 model = build("atrous")
                 train(model, prepare_many(s.frames[int(i)] for i in keep), y[keep], epochs=10, progress=progress)
-                save_weights(model, "atrous", {}, out, {"session": path, "frames": int(keep.size)})
-                FrameScorer(model).score_session(s)
-            return out
-        self.run_job("Training the informative-frame network…", job, lambda p: (
-            self.session.events.scores_changed.emit("atrous"), self.statusBar().showMessage(f"weights saved to {p}")))
+                choice = weights.store_trained(s, model, "atrous", {}, {"frames": int(keep.size)})
+                weights.scorer(s, choice).score_session(s)
+            return choice
+        self.run_job("Training the informative-frame network…", job, lambda c: (
+            self.session.events.models_changed.emit(), self._scored_elsewhere(
+                c.id, f"trained {c.label}: stored in the session, chosen for scoring")))
 
     def _update_undo(self) -> None:
         c = self.session.commands if self.session is not None else None
@@ -276,9 +302,7 @@ class MainWindow(QtWidgets.QMainWindow):
     def _guard(self, fn, *a):
         try:
             return fn(*a)
-        except Exception as e:
-            if user_message(e) is None:
-                raise
+        except Exception as e:          # noqa: BLE001  (a bug gets the dialog with its traceback)
             self.show_error(e)
 
     # --- file actions ------------------------------------------------------------------
@@ -286,6 +310,21 @@ class MainWindow(QtWidgets.QMainWindow):
         p, _ = QtWidgets.QFileDialog.getOpenFileName(self, "Open session", "", "SonarDesk session (*.sonardesk);;All files (*)")
         if p:
             self.open_path(p)
+
+    def save_copy_dialog(self) -> None:
+        if self.session is None:
+            return self.show_error("open a session first")
+        p, _ = QtWidgets.QFileDialog.getSaveFileName(self, "Save a copy of the session",
+                                                     str(self.session.path.with_name(self.session.path.stem + "-copy.sonardesk")),
+                                                     "SonarDesk session (*.sonardesk)")
+        if p:
+            self.save_copy(p)
+
+    def save_copy(self, dest: str) -> None:
+        """A complete copy while the session stays open (SQLite's backup API), off the GUI thread."""
+        s = self.session
+        self.run_job(f"Saving a copy to {os.path.basename(dest)}…", lambda progress: s.save_copy(dest),
+                     lambda p: self.statusBar().showMessage(f"copy saved to {p}"))
 
     def new_simulated(self) -> None:
         dlg = SimulateDialog(self)

@@ -1,4 +1,7 @@
-"""Long work off the GUI thread: a worker thread with progress and cancel, and a dialog that shows it."""
+"""Long work off the GUI thread: a worker thread with progress and cancel, and a dialog that shows it.
+
+Three endings, told apart: succeeded (the result), cancelled (a one-line account of what was kept),
+failed (a one-line message; for a bug also its traceback, for the error dialog's Details)."""
 
 from __future__ import annotations
 
@@ -8,7 +11,7 @@ from typing import Callable
 
 from PySide6 import QtCore, QtWidgets
 
-from sonardesk.core.errors import user_message
+from sonardesk.core.errors import Cancelled, user_message
 
 
 class Worker(QtCore.QThread):
@@ -16,7 +19,9 @@ class Worker(QtCore.QThread):
 
     progressed = QtCore.Signal(int, int)
     succeeded = QtCore.Signal(object)
+    cancelled = QtCore.Signal(str)
     failed = QtCore.Signal(str)
+    crashed = QtCore.Signal(str, str)        # a bug: (one line, traceback)
 
     def __init__(self, fn: Callable, parent=None):
         super().__init__(parent)
@@ -24,6 +29,8 @@ class Worker(QtCore.QThread):
         self.cancel_event = threading.Event()
         self.result = None
         self.error: str | None = None
+        self.details: str | None = None
+        self.was_cancelled = False
 
     def progress(self, done: int, total: int) -> bool:
         self.progressed.emit(int(done), int(total))
@@ -35,19 +42,30 @@ class Worker(QtCore.QThread):
     def run(self) -> None:
         try:
             self.result = self.fn(self.progress)
-        except Exception as e:  # reported in the window, never a traceback
+        except Cancelled as e:
+            self.was_cancelled = True
+            self.cancelled.emit(str(e))
+        except Exception as e:  # noqa: BLE001  (reported in the window; bugs with their traceback)
             msg = user_message(e)
             if msg is None:
-                traceback.print_exc()
+                self.details = traceback.format_exc()
                 msg = f"{type(e).__name__}: {e}"
-            self.error = msg
-            self.failed.emit(msg)
+                self.error = msg
+                self.crashed.emit(msg, self.details)
+            else:
+                self.error = msg
+                self.failed.emit(msg)
         else:
-            self.succeeded.emit(self.result)
+            if self.cancel_event.is_set() and self.result is None:
+                self.was_cancelled = True
+                self.cancelled.emit("cancelled")
+            else:
+                self.succeeded.emit(self.result)
 
 
 def run_with_progress(parent: QtWidgets.QWidget, title: str, fn: Callable, on_done: Callable | None = None,
-                      on_error: Callable | None = None) -> Worker:
+                      on_error: Callable | None = None, on_cancel: Callable | None = None,
+                      on_crash: Callable | None = None) -> Worker:
     """Start fn in a worker with a modal-less progress dialog that has a Cancel button."""
     dlg = QtWidgets.QProgressDialog(title, "Cancel", 0, 0, parent)
     dlg.setWindowTitle("SonarDesk")
@@ -67,5 +85,11 @@ def run_with_progress(parent: QtWidgets.QWidget, title: str, fn: Callable, on_do
         w.succeeded.connect(on_done)
     if on_error is not None:
         w.failed.connect(on_error)
+    if on_cancel is not None:
+        w.cancelled.connect(on_cancel)
+    if on_crash is not None:
+        w.crashed.connect(on_crash)
+    elif on_error is not None:
+        w.crashed.connect(lambda msg, _details: on_error(msg))
     w.start()
     return w

@@ -27,13 +27,16 @@ def main() -> int:
         write_message(out, ("fatal", f"{type(e).__name__}: {e}"))
         traceback.print_exc()
         return 1
-    write_message(out, ("ready",))
+    write_message(out, ("ready", list(getattr(worker, "warnings", []))))
     while True:
         msg = read_message(inp)
         if msg is None or msg[0] == "stop":
             return 0
         if msg[0] == "control":
-            worker.control(*msg[1:])
+            try:
+                worker.control(*msg[1:])
+            except Exception as e:                   # an unusable setting is reported; the worker keeps the old one
+                write_message(out, ("warning", f"{msg[1]}: {type(e).__name__}: {e}"))
             continue
         _, idx, item = msg
         try:

@@ -52,6 +52,26 @@ def read_message(stream: BinaryIO) -> Any | None:
     return None if data is None else pickle.loads(data)
 
 
+class EchoWorker:
+    """A diagnostic worker (`sonardesk.core.live_process:echo_worker`): answers each frame with (the
+    item's first value, how many control messages arrived whole). It checks the channel itself."""
+
+    def __init__(self):
+        self.controls = 0
+
+    def control(self, key, value) -> None:
+        if key != "payload" or not isinstance(value, str):
+            raise ValueError(f"unexpected control {key!r}")
+        self.controls += 1
+
+    def __call__(self, item):
+        return (int(np.asarray(item).flat[0]), self.controls)
+
+
+def echo_worker() -> EchoWorker:
+    return EchoWorker()
+
+
 class LiveProcess:
     def __init__(self, builder: str, args: tuple, on_result: Callable[[int, Any, float], None], name: str = "live"):
         self.name = name
@@ -62,7 +82,9 @@ class LiveProcess:
         self.dropped = 0
         self.latencies: list[float] = []
         self.errors: list[str] = []
+        self.warnings: list[str] = []           # the child runs, but something it was given is unusable
         self._lock = threading.Lock()
+        self._write_lock = threading.Lock()     # GUI thread (offer, control) and reader thread (_next) both write
         self._busy = False
         self._pending: tuple[int, Any] | None = None
         self._sent_at: dict[int, float] = {}
@@ -73,8 +95,10 @@ class LiveProcess:
         self._reader.start()
 
     def _send(self, msg) -> bool:
+        """One whole message on the pipe: writes over 64 kB are not atomic, so two threads must not interleave."""
         try:
-            write_message(self._p.stdin, msg)
+            with self._write_lock:
+                write_message(self._p.stdin, msg)
             return True
         except (BrokenPipeError, OSError, ValueError):
             return False
@@ -114,8 +138,11 @@ class LiveProcess:
                 break
             kind = msg[0]
             if kind == "ready":
+                self.warnings.extend(msg[1] if len(msg) > 1 else [])
                 self.ready.set()
                 self._next()
+            elif kind == "warning":
+                self.warnings.append(msg[1])
             elif kind == "fatal":
                 self.failed = msg[1]
                 self.ready.set()

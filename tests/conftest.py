@@ -50,3 +50,19 @@ def empty_session(tmp_path):
 
 def watertank_names(n: int, start: int = 0) -> list[str]:
     return [f"marine-debris-aris3k-{i}" for i in range(start, start + n)]
+
+
+def watertank_slice(dst: Path, n: int, start: int = 0, step: int = 1) -> Path:
+    """n real watertank frames (with masks and boxes) copied into dst in the dataset's layout."""
+    src = DATA / "watertank-fls"
+    if not src.exists():
+        pytest.skip("shared watertank data not present")
+    d = dst / "watertank"
+    for sub in ("images", "masks", "boxes"):
+        (d / sub).mkdir(parents=True, exist_ok=True)
+    for i in range(start, start + n * step, step):
+        name = f"marine-debris-aris3k-{i}"
+        shutil.copy(src / "images" / f"{name}.png", d / "images")
+        shutil.copy(src / "masks" / f"{name}.png", d / "masks")
+        shutil.copy(src / "boxes" / f"{name}.xml", d / "boxes")
+    return d

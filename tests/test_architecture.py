@@ -70,3 +70,55 @@ def test_namespace_layout():
     assert Path(sonardesk.core.__file__).parent == REPO / "core"
     assert Path(sonardesk.widgets.__file__).parent == REPO / "widgets"
     assert Path(sonardesk.app.__file__).parent == REPO / "app"
+
+
+# --- the schema is private to core/session ----------------------------------------------------------------
+import re  # noqa: E402
+
+# files that run SQL against a database that is not the session: a ROS 2 bag's own db3 (rosbag2's schema)
+FOREIGN_DATABASES = {"core/sources/ros2_sqlite.py"}
+_SQL = re.compile(r"\.execute(many)?\(|\bstore\.(conn|reader|transaction)\b|\b(SELECT|INSERT INTO|DELETE FROM)\s|"
+                  r"\bUPDATE\s+\w+\s+SET\b")
+
+
+def _sql_outside_session(root: Path = REPO) -> list[str]:
+    bad = []
+    for folder in ("app", "widgets", "core"):
+        for f in sorted((root / folder).rglob("*.py")):
+            rel = f.relative_to(root).as_posix()
+            if rel.startswith("core/session/") or rel in FOREIGN_DATABASES:
+                continue
+            for n, line in enumerate(f.read_text().splitlines(), 1):
+                if _SQL.search(line) and not line.lstrip().startswith("#"):
+                    bad.append(f"{rel}:{n}: {line.strip()[:80]}")
+    return bad
+
+
+def test_no_sql_outside_core_session():
+    """Widgets, pipelines and the CLI go through Session methods and commands (undo, events)."""
+    assert _sql_outside_session() == []
+
+
+def test_sql_scan_catches_a_violation():
+    fake = REPO / "widgets" / "_tmp_sql_probe.py"
+    fake.write_text("def f(s):\n    return s.store.reader().execute('SELECT 1')\n")
+    try:
+        assert any("_tmp_sql_probe" in b for b in _sql_outside_session())
+    finally:
+        fake.unlink()
+
+
+def test_sources_are_a_leaf_and_session_does_not_import_io():
+    """core.sources (the frame-source registry) imports neither the session nor the importers, and the
+    session opens without core.io: no import cycle between session and io."""
+    code = (
+        "import sys\n"
+        "import sonardesk.core.sources, sonardesk.core.sources.ros2_sqlite, sonardesk.core.sources.fan_file\n"
+        "bad = [m for m in sys.modules if m.startswith(('sonardesk.core.session', 'sonardesk.core.io.'))\n"
+        "       and m not in ('sonardesk.core.io',)]\n"
+        "import sonardesk.core.session\n"
+        "bad += [m for m in sys.modules if m.startswith('sonardesk.core.io.')]\n"
+        "print(bad); sys.exit(1 if bad else 0)\n"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert r.returncode == 0, r.stdout + r.stderr

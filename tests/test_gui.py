@@ -173,7 +173,7 @@ def test_cancel_leaves_nothing_behind(window, qtbot, tmp_path):
                                                         progress=progress))
     w.cancel()
     qtbot.waitUntil(lambda: w.isFinished(), timeout=30000)
-    assert w.error and "cancelled" in w.error       # (the signal may fire before a late connect)
+    assert w.was_cancelled and w.error is None       # cancelled is its own ending, not an error
     assert not out.exists() and not (tmp_path / "cancelled.sonardesk.partial").exists()
     if getattr(window, "_last_error", None):
         window._last_error.close()

@@ -16,7 +16,8 @@ def win(qtbot, tmp_path, pool_x_copy):
     w.show()
     w.resize(1500, 950)
     s = Session.open(pool_x_copy)
-    s.set_scores("atrous", np.arange(len(s)), GroundTruth(s).informative().astype(float) * 0.995)
+    from sonardesk.core.informative import weights
+    s.set_scores(weights.chosen(s).id, np.arange(len(s)), GroundTruth(s).informative().astype(float) * 0.995)
     w.set_session(s)
     qtbot.wait(200)
     yield w
@@ -57,11 +58,11 @@ def test_queue_proposes_and_annotator_takes_clicks(win, qtbot, artifacts):
     win.enter_pressed()
     feats = s.features(frame)
     assert len(feats) == 3
-    ms = s.store.conn.execute("SELECT annotate_ms FROM features WHERE frame_idx=?", (frame,)).fetchone()[0]
-    assert ms > 0
+    assert s.annotation_ms(frame) > 0
     assert p.policy.annotated == 1 and p.current is None and p.progress.value() == 1
-    status = s.store.conn.execute("SELECT status FROM proposals WHERE frame_idx=?", (frame,)).fetchone()[0]
-    assert status == "annotated"
+    assert [q.status for q in s.proposals() if q.frame_idx == frame] == ["annotated"]
+    win.act_undo.trigger()                               # the queue's bookkeeping, then the clicks
+    assert [q.status for q in s.proposals() if q.frame_idx == frame] == ["proposed"]
     win.act_undo.trigger()
     assert s.features(frame) == []
 
@@ -79,7 +80,7 @@ def test_escape_skips_and_too_few_features_are_refused(win, qtbot):
     assert not ann.accept()              # fewer than 3 features
     win.escape_pressed()
     assert ann.active_frame is None and p.policy.annotated == 0
-    assert s.store.conn.execute("SELECT status FROM proposals WHERE frame_idx=?", (frame,)).fetchone()[0] == "skipped"
+    assert [q.status for q in s.proposals() if q.frame_idx == frame] == ["skipped"]
 
 
 def test_live_scoring_while_frames_arrive(qtbot, tmp_path, pool_x_copy):
@@ -97,7 +98,7 @@ def test_live_scoring_while_frames_arrive(qtbot, tmp_path, pool_x_copy):
         w.session.current_index = i
         qtbot.wait(60)           # about 20 Hz
     qtbot.waitUntil(lambda: p.live is not None and p.live.scored + p.live.dropped >= 9, timeout=10000)
-    qtbot.waitUntil(lambda: np.isfinite(w.session.scores("atrous")).sum() >= 1, timeout=5000)
+    qtbot.waitUntil(lambda: np.isfinite(w.session.scores(p.network.id)).sum() >= 1, timeout=5000)
     assert p.policy.candidates
     assert p.live.scored + p.live.dropped == 9     # frame 0 was shown before the panel had a session offer
     w.close()

@@ -52,7 +52,7 @@ def test_label_by_keyboard_and_undo(win, qtbot, artifacts):
     assert second not in s.segment_labels(3) and first in s.segment_labels(3)
     win.act_redo.trigger()
     assert second in s.segment_labels(3)
-    assert "1  pole  (1)" in [p.class_list.item(i).text() for i in range(p.class_list.count())]
+    assert "1  pole  (1, static)" in [p.class_list.item(i).text() for i in range(p.class_list.count())]
     win.resize(1600, 1000)
     qtbot.wait(200)
     win.grab().save(str(artifacts / "segment_labelling.png"))
@@ -81,7 +81,7 @@ def test_propagation_to_the_next_frame_and_accept(win, qtbot):
     props = {sid: v for sid, v in s.segment_labels(5).items() if v[1] == "propagated"}
     assert props, "the labelled hull should follow into the next frame"
     p.accept_pending()
-    assert all(v[1] == "operator-confirmed" for sid, v in s.segment_labels(5).items() if sid in props)
+    assert all(v[1] == "propagation-confirmed" for sid, v in s.segment_labels(5).items() if sid in props)
     s.current_index = 7                                  # skipping frame 6: labels still follow (by position)
     qtbot.waitUntil(lambda: p._last_frame == 7, timeout=5000)
     assert any(v[1] == "propagated" for v in s.segment_labels(7).values())

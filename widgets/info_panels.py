@@ -7,6 +7,7 @@ import numpy as np
 from PySide6 import QtCore, QtWidgets
 
 from sonardesk.core.session import Session
+from sonardesk.core.session.ground_truth import GroundTruth
 
 
 class SessionInfoPanel(QtWidgets.QWidget):
@@ -114,5 +115,6 @@ class FrameInfoPanel(QtWidgets.QWidget):
         v["sonar"].setText(f"{sp.model}, {sp.frequency_hz / 1e3:.0f} kHz, {np.degrees(sp.fov_h):.0f}°×"
                            f"{np.degrees(sp.aperture_v):.0f}°, {sp.frame_rate:g} Hz")
         v["dtype"].setText(str(f.intensity.dtype))
-        row = s.store.reader().execute("SELECT informative FROM gt_frames WHERE frame_idx=?", (i,)).fetchone()
-        v["ground truth"].setText("—" if row is None else ("informative" if row[0] else "not informative"))
+        gt = GroundTruth(s).frame(i, with_mask=False)
+        known = gt is not None and gt["informative"] is not None
+        v["ground truth"].setText("unknown" if not known else ("informative" if gt["informative"] else "not informative"))

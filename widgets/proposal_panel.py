@@ -8,8 +8,9 @@ import numpy as np
 import pyqtgraph as pg
 from PySide6 import QtCore, QtGui, QtWidgets
 
+from sonardesk.core.informative import weights as weights_choice
 from sonardesk.core.proposal.policy import make_policy
-from sonardesk.core.session import Session
+from sonardesk.core.session import ProposeFrame, ResolveProposal, Session
 from sonardesk.core.session.ground_truth import GroundTruth
 
 
@@ -48,7 +49,12 @@ class ProposalPanel(QtWidgets.QWidget):
                                "precision on its held-out frames")
         self.t_motion = QtWidgets.QDoubleSpinBox(minimum=0.0, maximum=60.0, suffix=" s", value=2.0)
         self.n_thresh = QtWidgets.QSpinBox(minimum=1, maximum=100, value=5)
+        self.network_box = QtWidgets.QComboBox()
+        self.network_box.setToolTip("The network whose scores the queue uses and which scores new frames: the "
+                                    "bundled weights or weights trained in this session (name and hash)")
+        self.network_box.activated.connect(self._network_chosen)
         form = QtWidgets.QFormLayout()
+        form.addRow("Network", self.network_box)
         form.addRow("Policy", self.policy_box)
         form.addRow("T_info", self.t_info)
         form.addRow("T_motion", self.t_motion)
@@ -88,6 +94,8 @@ class ProposalPanel(QtWidgets.QWidget):
         self.live_box.setChecked(True)
         lay.insertWidget(2, self.live_box)
         self._scored.connect(self._on_live_score)
+        self.network = None
+        self.live_scorer = None
         self._pr_timer = QtCore.QTimer(self, singleShot=True, interval=500, timeout=self.draw_pr)
         if annotator is not None:
             annotator.accepted.connect(lambda f, n: self._done(True))
@@ -99,12 +107,15 @@ class ProposalPanel(QtWidgets.QWidget):
         if self.session is not None:
             self.session.events.current_frame.disconnect(self._on_frame)
             self.session.events.scores_changed.disconnect(self._scores_changed)
+            self.session.events.models_changed.disconnect(self._refresh_networks)
         self.session = session
         if self.annotator is not None:
             self.annotator.set_session(session)
         if session is not None:
             session.events.current_frame.connect(self._on_frame)
             session.events.scores_changed.connect(self._scores_changed)
+            session.events.models_changed.connect(self._refresh_networks)
+        self._refresh_networks()
         self.reset()
         self.policy = None          # the queue (and live scoring) runs once the operator starts it
         self.current_label.setText("press Start queue to follow the incoming frames")
@@ -113,12 +124,40 @@ class ProposalPanel(QtWidgets.QWidget):
     def _scores_changed(self, _model: str) -> None:
         self._pr_timer.start()          # coalesce: live scoring changes scores 20 times a second
 
+    # --- which network ------------------------------------------------------------------------------
+    def _refresh_networks(self) -> None:
+        self.network_box.blockSignals(True)
+        self.network_box.clear()
+        self.network = None
+        s = self.session
+        if s is not None:
+            try:
+                cs, self.network = weights_choice.choices(s), weights_choice.chosen(s)
+            except (OSError, ValueError):
+                cs = []
+            for c in cs:
+                n = s.scored_count(c.id)
+                self.network_box.addItem(f"{c.label} — {n} frames scored", c)
+                if self.network is not None and c.id == self.network.id:
+                    self.network_box.setCurrentIndex(self.network_box.count() - 1)
+        self.network_box.blockSignals(False)
+
+    def _network_chosen(self, i: int) -> None:
+        c = self.network_box.itemData(i)
+        if c is None or self.session is None:
+            return
+        self.close_live()                   # the live scorer follows the new choice
+        weights_choice.choose(self.session, c)
+        self.draw_pr()
+
     def scores(self) -> np.ndarray:
+        """n_info of the chosen network (NaN where it has not scored a frame)."""
         s = self.session
         if s is None:
             return np.zeros(0)
-        models = s.score_models()
-        return s.scores("atrous" if "atrous" in models else (models[0] if models else "atrous"))
+        if self.network is None:
+            return np.full(len(s), np.nan)
+        return s.scores(self.network.id)
 
     def reset(self) -> None:
         n = len(self.session) if self.session is not None else 0
@@ -146,16 +185,17 @@ class ProposalPanel(QtWidgets.QWidget):
     def _live(self):
         if self.live is None:
             from sonardesk.core.informative.live import LiveScorer
-            from sonardesk.core.informative.scoring import FrameScorer
-            scorer = FrameScorer.load()
-            self.live = LiveScorer(scorer.score_one, lambda i, v, lat: self._scored.emit(i, v))
+            self.live_scorer = weights_choice.scorer(self.session, self.network)
+            self.live = LiveScorer(self.live_scorer.score_one, lambda i, v, lat: self._scored.emit(i, v))
         return self.live
 
     def _on_live_score(self, idx: int, value: float) -> None:
         s = self.session
         if s is None or idx >= len(s):
             return
-        s.set_scores("atrous", np.array([idx]), np.array([value]))
+        if self.live is None:
+            return                          # the scorer was closed (network changed) while this was in flight
+        s.set_scores(self.live_scorer.weights, np.array([idx]), np.array([value]))
         if self.policy is not None and not self.policy.stopped:
             self._offer(idx, value)
 
@@ -191,19 +231,14 @@ class ProposalPanel(QtWidgets.QWidget):
             return
         self.current = c
         self.current_label.setText(f"annotate frame {c.frame} (n_info {c.score:.3f}): click 3-6 features, Enter")
-        with self.session.store.transaction() as cx:
-            cx.execute("INSERT INTO proposals(frame_idx, t_proposed, score, policy, status) VALUES (?,?,?,?,?)",
-                       (c.frame, c.t_ns, c.score, self.policy.name, "proposed"))
-        self.session.events.proposals_changed.emit()
+        self.session.commands.push(ProposeFrame(c.frame, c.t_ns, c.score, self.policy.name))
         if self.annotator is not None:
             self.annotator.start(c.frame)
 
     def _done(self, accepted: bool) -> None:
         if self.current is None:
             return
-        with self.session.store.transaction() as cx:
-            cx.execute("UPDATE proposals SET status=? WHERE frame_idx=? AND status='proposed'",
-                       ("annotated" if accepted else "skipped", self.current.frame))
+        self.session.commands.push(ResolveProposal(self.current.frame, "annotated" if accepted else "skipped"))
         self.policy.result(accepted)
         self.current = None
         self.progress.setValue(self.policy.annotated)

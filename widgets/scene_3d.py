@@ -18,6 +18,7 @@ from sonardesk.core.session.ground_truth import GroundTruth
 from sonardesk.core.sim.runner import load_npz
 from sonardesk.core.sonar.geometry import polar_to_sonar, sonar_to_world
 
+# the simulator's object classes (ground truth); labelled classes take the session's colours
 CLASS_COLORS = {"x": "orange", "square": "gold", "triangle": "tomato", "t": "violet", "cinder": "khaki",
                 "pole": "limegreen", "boat hull": "indianred", "stone": "lightseagreen", "fish": "yellow",
                 "swimmer": "deepskyblue", "wharf": "mediumpurple", "structure": "orange", "pipeline": "silver"}
@@ -119,6 +120,7 @@ class Scene3D(QtWidgets.QWidget):
             self.plotter.remove_actor(self.layers.pop(name))
         if not m:
             return
+        colors = {c.name: c.color for c in s.classes()}
         for kind, size in (("static", 0.35), ("dynamic", 0.12)):
             by_class: dict[str, list] = {}
             for o in m.get(kind, []):
@@ -126,7 +128,7 @@ class Scene3D(QtWidgets.QWidget):
             for cls, pts in by_class.items():
                 cloud = pv.PolyData(to_display(np.array(pts)))
                 glyphs = cloud.glyph(geom=pv.Sphere(radius=size), scale=False, orient=False)
-                self.layers[f"map {kind} {cls}"] = self.plotter.add_mesh(glyphs, color=CLASS_COLORS.get(cls, "white"),
+                self.layers[f"map {kind} {cls}"] = self.plotter.add_mesh(glyphs, color=colors.get(cls, CLASS_COLORS.get(cls, "white")),
                                                                          name=f"map {kind} {cls}")
         self.request_render()
 

@@ -15,9 +15,12 @@ from sonardesk.core.segments.pipeline import (StoredSegment, ensure_frame_segmen
                                               pattern_for, segment_frame, set_params, store_segments)
 from sonardesk.core.segments.propagation import nearest_labelled_frame, propagate
 from sonardesk.core.segments.semantic_map import LiveSemanticMap
-from sonardesk.core.session import LabelSegments, Session
-from sonardesk.core.session.operator_commands import AddClass, RenameClass
+from sonardesk.core.session import Compound, LabelSegments, LabelSource, Session
+from sonardesk.core.session.operator_commands import AddClass
+from sonardesk.core.session.palette import next_class_color
 
+from .class_editor import ClassEditor
+from .insonification_job import PatternJob
 from .segment_overlay import SegmentOverlay
 
 
@@ -43,11 +46,12 @@ class SegmentPanel(QtWidgets.QWidget):
             sonar_view.add_overlay(self.overlay)
             sonar_view.clicked.connect(self.click_at)
 
-        self.class_list = QtWidgets.QListWidget()
+        self.class_list = ClassEditor(self)
         self.class_list.setMaximumHeight(150)
-        self.class_list.itemDoubleClicked.connect(self._rename_class)
         add = QtWidgets.QPushButton("Add class…")
         add.clicked.connect(self._add_class)
+        self.pattern_job = PatternJob(self)
+        self.pattern_job.ready.connect(self._pattern_ready)
         self.filter_box = QtWidgets.QComboBox()
         self.filter_box.currentIndexChanged.connect(lambda _: self._refresh_table())
         self.table = QtWidgets.QTableWidget(0, 5)
@@ -139,6 +143,8 @@ class SegmentPanel(QtWidgets.QWidget):
             ev.classes_changed.disconnect(self._refresh_classes)
             ev.models_changed.disconnect(self._model_changed)
         self.session = session
+        self.class_list.set_session(session)
+        self.pattern_job.cancel()
         self.segments, self.selected, self.model, self._last_frame = [], None, None, None
         if session is None:
             self.overlay.set_segments([], {}, {}, None)
@@ -165,6 +171,11 @@ class SegmentPanel(QtWidgets.QWidget):
             self.model = None
         if self.live is not None:
             self.live.control("model", self.model.to_json() if self.model is not None else None)
+
+    def _pattern_ready(self, gid: int) -> None:
+        """The insonification pattern was estimated off the GUI thread: segment the frame now."""
+        if self.session is not None and self.isVisible():
+            self._load_frame()
 
     # --- live: every shown frame segmented and classified off the GUI thread ----------------------
     def _live_classifier(self):
@@ -223,30 +234,19 @@ class SegmentPanel(QtWidgets.QWidget):
         self.filter_box.addItems(["all segments", "unlabelled"])
         if s is None:
             return
-        counts = dict(s.store.reader().execute("SELECT class_id, COUNT(*) FROM segment_labels GROUP BY class_id").fetchall())
-        for k, c in enumerate(s.classes()):
-            it = QtWidgets.QListWidgetItem(f"{k + 1}  {c.name}  ({counts.get(c.id, 0)})")
-            it.setData(QtCore.Qt.UserRole, c.id)
-            it.setForeground(QtGui_color(c.color))
-            self.class_list.addItem(it)
+        self.class_list.refresh()
+        for c in s.classes():
             self.filter_box.addItem(c.name)
         i = self.filter_box.findText(cur)
         self.filter_box.setCurrentIndex(max(i, 0))
         self.filter_box.blockSignals(False)
-        total = s.store.count("segments")
-        lab = s.store.count("segment_labels")
-        self.progress_label.setText(f"{lab} labelled of {total} segments stored")
+        self.progress_label.setText(f"{s.label_count()} labelled of {s.segment_count()} segments stored")
 
     def _add_class(self) -> None:
         name, ok = QtWidgets.QInputDialog.getText(self, "New class", "Class name")
         if ok and name.strip() and self.session is not None:
-            self.session.commands.push(AddClass(name.strip(), "#%06x" % np.random.randint(0, 0xFFFFFF)))
+            self.session.commands.push(AddClass(name.strip(), next_class_color(c.color for c in self.session.classes())))
 
-    def _rename_class(self, item) -> None:
-        cid = item.data(QtCore.Qt.UserRole)
-        name, ok = QtWidgets.QInputDialog.getText(self, "Rename class", "New name")
-        if ok and name.strip():
-            self.session.commands.push(RenameClass(cid, name.strip()))
 
     # --- frames and segments -------------------------------------------------------------------------
     def _on_frame(self, idx: int) -> None:
@@ -255,6 +255,8 @@ class SegmentPanel(QtWidgets.QWidget):
         if not self.isVisible() or self.session is None:
             return
         now = time.perf_counter()
+        if self.live is not None and self.live.warnings:
+            self.live_label.setText(f"live: {self.live.warnings[-1]}")
         if self.live is not None and (self.live.failed or not self.live.alive):
             self.live_label.setText(f"live classifier stopped ({self.live.failed or 'process ended'}); restarting")
             self.close_live()                 # the next frame starts a fresh one
@@ -269,13 +271,21 @@ class SegmentPanel(QtWidgets.QWidget):
             return
         idx = s.current_index
         prev = self._last_frame
+        if not frame_segments_ready(s, idx):
+            # the first stop on a geometry estimates its insonification pattern from many frames: off the GUI thread
+            self.pattern_job.start(s, idx)
+            self.progress_label.setText("estimating the insonification pattern of this sonar geometry…")
+            return
         self.segments = ensure_frame_segments(s, idx)
         self._last_frame = idx
         if self.auto_propagate.isChecked() and prev is not None and prev != idx and not s.segment_labels(idx):
             src = nearest_labelled_frame(s, idx, 1 if idx > prev else -1)
             if src is not None:
-                for sid, cid, score in propagate(s, src, idx):
-                    s.commands.push(LabelSegments([sid], cid, source="propagated", confidence=score))
+                found = propagate(s, src, idx)
+                if found:          # one undo step for the labels carried into this frame
+                    s.commands.push(Compound(f"propagate {len(found)} label(s) to frame {idx}", [
+                        LabelSegments([sid], cid, source=LabelSource.PROPAGATED, confidence=score)
+                        for sid, cid, score in found]))
         self.suggestions = {}
         if self.suggest_box.isChecked() and self.model is not None and self.segments:
             X = feature_matrix([g.features for g in self.segments], list(self.model.config.features))
@@ -302,7 +312,7 @@ class SegmentPanel(QtWidgets.QWidget):
         by_name = {c.name: c for c in classes.values()}
         colors = {sid: classes[cid].color for sid, (cid, src, _) in labels.items() if cid in classes}
         sugg = {sid: by_name[n].color for sid, (n, _) in self.suggestions.items() if n in by_name and sid not in labels}
-        pending = {sid for sid, (_, src, _) in labels.items() if src == "propagated"}
+        pending = {sid for sid, (_, src, _) in labels.items() if src is LabelSource.PROPAGATED}
         for sid in pending:
             sugg[sid] = colors.pop(sid, "#ffffff")
         self.overlay.set_segments(self.segments, colors, sugg, self.selected)
@@ -317,7 +327,8 @@ class SegmentPanel(QtWidgets.QWidget):
         flt = self.filter_box.currentText()
         rows = []
         for g in self.segments:
-            cid, src, conf = labels.get(g.id, (None, "", None))
+            cid, src, conf = labels.get(g.id, (None, None, None))
+            src = src.value if src is not None else ""
             name = names.get(cid, "")
             if g.id in self.suggestions and cid is None:
                 name, src, conf = self.suggestions[g.id][0], "suggested", self.suggestions[g.id][1]
@@ -386,12 +397,12 @@ class SegmentPanel(QtWidgets.QWidget):
             return
         labels = s.segment_labels(s.current_index)
         by_name = {c.name: c.id for c in s.classes()}
-        for sid, (cid, src, conf) in labels.items():
-            if src == "propagated":
-                s.commands.push(LabelSegments([sid], cid, source="operator-confirmed", confidence=conf))
-        for sid, (name, conf) in self.suggestions.items():
-            if sid not in labels and name in by_name:
-                s.commands.push(LabelSegments([sid], by_name[name], source="suggestion-accepted", confidence=conf))
+        cmds = [LabelSegments([sid], cid, source=LabelSource.PROPAGATION_CONFIRMED, confidence=conf)
+                for sid, (cid, src, conf) in labels.items() if src is LabelSource.PROPAGATED]
+        cmds += [LabelSegments([sid], by_name[name], source=LabelSource.SUGGESTION_ACCEPTED, confidence=conf)
+                 for sid, (name, conf) in self.suggestions.items() if sid not in labels and name in by_name]
+        if cmds:               # one operator action, one undo step
+            s.commands.push(Compound(f"accept {len(cmds)} label(s) on frame {s.current_index}", cmds))
 
     # --- parameters -------------------------------------------------------------------------------
     def _show_params(self, p: SegmentationParams) -> None:
@@ -414,7 +425,7 @@ class SegmentPanel(QtWidgets.QWidget):
         if self._previewing or s is None or not len(s):
             return
         idx = s.current_index
-        segs, feats = segment_frame(s, idx, self.current_params(), pattern_for(s, idx))
+        segs, feats = segment_frame(s, idx, self.current_params(), pattern_for(s, idx, estimate=False))
         preview = [StoredSegment(-(i + 1), idx, g.bbox, g.mask_patch(), d) for i, (g, d) in enumerate(zip(segs, feats))]
         self.overlay.set_segments(preview, {}, {}, None)
         self.progress_label.setText(f"preview: {len(segs)} segments with these parameters")
@@ -430,6 +441,6 @@ class SegmentPanel(QtWidgets.QWidget):
         self._load_frame()
 
 
-def QtGui_color(hex_color: str):
-    from PySide6 import QtGui
-    return QtGui.QBrush(QtGui.QColor(hex_color))
+def frame_segments_ready(s: Session, idx: int) -> bool:
+    """Stored segments, or a pattern to make them with (or too few frames to estimate one)."""
+    return s.is_segmented(idx) or len(s) < 10 or pattern_for(s, idx, estimate=False) is not None

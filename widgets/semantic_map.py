@@ -8,9 +8,13 @@ import pyqtgraph as pg
 from PySide6 import QtWidgets
 
 from sonardesk.core.session import Session
+from sonardesk.core.session.palette import UNLABELLED
 
-COLORS = {"pole": "#2ecc71", "boat hull": "#e74c3c", "stone": "#1abc9c", "fish": "#f1c40f", "swimmer": "#3498db",
-          "wharf": "#9b59b6"}
+
+def class_colors(session: Session | None) -> dict[str, str]:
+    """Class name -> colour, as the session holds it (the Segments panel edits it)."""
+    return {c.name: c.color for c in session.classes()} if session is not None else {}
+
 
 
 class SemanticMapView(QtWidgets.QWidget):
@@ -52,10 +56,11 @@ class SemanticMapView(QtWidgets.QWidget):
             self._live.setZValue(20)
             self.plot.addItem(self._live)
         m = s.live_map
+        colors = class_colors(s)
         spots = [{"pos": (o["xyz"][1], o["xyz"][0]), "size": 16, "symbol": "o", "brush": None,
-                  "pen": pg.mkPen(COLORS.get(o["class"], "#cccccc"), width=2)} for o in m["static"]]
+                  "pen": pg.mkPen(colors.get(o["class"], UNLABELLED), width=2)} for o in m["static"]]
         spots += [{"pos": (o["xyz"][1], o["xyz"][0]), "size": 7, "symbol": "x", "pen": None,
-                   "brush": COLORS.get(o["class"], "#cccccc")} for o in m["dynamic"][-100:]]
+                   "brush": colors.get(o["class"], UNLABELLED)} for o in m["dynamic"][-100:]]
         self._live.setData(spots)
         self.live_info = f"live: {len(m['static'])} static objects, {len(m['dynamic'])} dynamic sightings"
         self.info.setText(self.live_info if not (s.store.get_json("semantic_map") or {}) else
@@ -71,6 +76,7 @@ class SemanticMapView(QtWidgets.QWidget):
         if len(s.nav):
             self.plot.plot(s.nav.xyz[:, 1], s.nav.xyz[:, 0], pen=pg.mkPen("#00d0ff", width=1), name="track")
         m = s.store.get_json("semantic_map") or {}
+        colors = class_colors(s)
         n_static = len(m.get("static", []))
         for kind, size in (("static", 14), ("dynamic", 5)):
             by: dict[str, list] = {}
@@ -79,7 +85,7 @@ class SemanticMapView(QtWidgets.QWidget):
             for cls, pts in by.items():
                 p = np.array(pts)
                 self.plot.plot(p[:, 1], p[:, 0], pen=None, symbol="o" if kind == "static" else "t", symbolSize=size,
-                               symbolBrush=COLORS.get(cls, "#cccccc"), name=f"{cls} ({kind}, {len(p)})")
+                               symbolBrush=colors.get(cls, UNLABELLED), name=f"{cls} ({kind}, {len(p)})")
         if m:
             self._stored_info = f"{n_static} static objects, {len(m.get('dynamic', []))} dynamic sightings"
             self.info.setText(self._stored_info)

@@ -165,7 +165,7 @@ class Timeline(QtWidgets.QWidget):
             return
         n = len(s)
         marks = {"labelled": np.array(sorted(set(s.frame_labels()) | set(s.annotated_frames())), dtype=np.int64)}
-        prop = [r[0] for r in s.store.reader().execute("SELECT frame_idx FROM proposals")]
+        prop = [p.frame_idx for p in s.proposals()]
         marks["proposed"] = np.array(prop, dtype=np.int64)
         gt = GroundTruth(s)
         if gt:
@@ -173,7 +173,7 @@ class Timeline(QtWidgets.QWidget):
         else:
             models = s.score_models()
             if models:
-                marks["informative"] = np.flatnonzero(np.nan_to_num(s.scores(models[0])) >= 0.5)
+                marks["informative"] = np.flatnonzero(np.nan_to_num(s.scores(models[-1])) >= 0.5)
         self.marks.set_marks(n, marks)
 
     # --- playback --------------------------------------------------------------------

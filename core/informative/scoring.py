@@ -2,15 +2,15 @@
 
 from __future__ import annotations
 
-from ..errors import InputError
-
 import json
 from pathlib import Path
 
 import numpy as np
 import torch
-from safetensors.torch import load_file, save_file
+from safetensors.torch import save_file
 
+from ..errors import Cancelled, InputError
+from ..session.provenance import WeightsId
 from ..session.session import Session
 from .data import prepare, prepare_many
 from .networks import build
@@ -41,24 +41,42 @@ def suggest_t_info(scores: np.ndarray, y: np.ndarray, precision: float = 0.9) ->
     return float(th[ok[0]]) if ok.size else float(th[-1]) if th.size else 0.99
 
 
+def _model_from(sd: dict, md: dict, where: str):
+    if "arch" not in md:
+        raise InputError(f"{where}: weights carry no architecture")
+    model = build(md["arch"], **json.loads(md.get("hparams", "{}")))
+    try:
+        model.load_state_dict(sd)
+    except RuntimeError as e:
+        raise InputError(f"{where}: weights do not fit a {md['arch']} network ({str(e).splitlines()[0]})") from None
+    model.eval()
+    return model
+
+
+def load_weights_bytes(data: bytes, where: str):
+    """(model, arch, meta) from the bytes of a safetensors file: tensors and strings only, no code runs."""
+    from safetensors import safe_open  # noqa: F401
+    from safetensors.torch import load as load_bytes
+    try:
+        sd = load_bytes(data)
+        md = _metadata(data)
+    except Exception as e:
+        raise InputError(f"{where}: not a SonarDesk weights file ({type(e).__name__})") from None
+    return _model_from(sd, md, where), md.get("arch"), json.loads(md.get("meta", "{}"))
+
+
+def _metadata(data: bytes) -> dict:
+    """The safetensors header's __metadata__ (8-byte length, then JSON)."""
+    n = int.from_bytes(data[:8], "little")
+    return json.loads(data[8:8 + n]).get("__metadata__", {}) or {}
+
+
 def load_weights(path):
     """(model, arch, meta). safetensors holds tensors and strings only: loading cannot run code."""
-    from safetensors import safe_open
     path = Path(path)
     if not path.exists():
         raise FileNotFoundError(2, "no such file", str(path))
-    try:
-        with safe_open(str(path), "pt") as f:
-            md = f.metadata() or {}
-        sd = load_file(str(path))
-    except Exception as e:
-        raise InputError(f"{path}: not a SonarDesk weights file ({type(e).__name__})") from None
-    if "arch" not in md:
-        raise InputError(f"{path}: weights carry no architecture")
-    model = build(md["arch"], **json.loads(md.get("hparams", "{}")))
-    model.load_state_dict(sd)
-    model.eval()
-    return model, md["arch"], json.loads(md.get("meta", "{}"))
+    return load_weights_bytes(path.read_bytes(), str(path))
 
 
 def default_weights_path() -> Path:
@@ -67,16 +85,27 @@ def default_weights_path() -> Path:
 
 
 class FrameScorer:
-    def __init__(self, model, name: str = "atrous", calibration: tuple[float, float] = (1.0, 0.0)):
+    """n_info per frame from one set of weights; `weights` (name + SHA-256) keys every score it writes."""
+
+    def __init__(self, model, name: str = "atrous", calibration: tuple[float, float] = (1.0, 0.0),
+                 weights: WeightsId | None = None):
         self.model = model
         self.name = name
         self.a, self.b = calibration
+        self.weights = weights or _state_id(model, name)
         torch.set_num_threads(2)
 
     @classmethod
+    def from_bytes(cls, data: bytes, origin: str, where: str | None = None) -> "FrameScorer":
+        model, arch, meta = load_weights_bytes(data, where or origin)
+        return cls(model, arch, tuple(meta.get("calibration", (1.0, 0.0))), WeightsId.of_bytes(arch, data, origin))
+
+    @classmethod
     def load(cls, path=None) -> "FrameScorer":
-        model, arch, meta = load_weights(path or default_weights_path())
-        return cls(model, arch, tuple(meta.get("calibration", (1.0, 0.0))))
+        p = Path(path) if path else default_weights_path()
+        if not p.exists():
+            raise FileNotFoundError(2, "no such file", str(p))
+        return cls.from_bytes(p.read_bytes(), "bundled" if path is None else str(p), str(p))
 
     @torch.no_grad()
     def score_one(self, intensity: np.ndarray) -> float:
@@ -92,12 +121,21 @@ class FrameScorer:
         return np.concatenate(out) if out else np.zeros(0)
 
     def score_session(self, session: Session, batch: int = 64, progress=None) -> np.ndarray:
+        """Score every frame, storing each batch as it is done. Cancelled: what was scored is kept, the
+        rest stays unscored (NaN), and Cancelled says how far it got. Never a made-up 0."""
         n = len(session)
-        out = np.zeros(n)
+        out = np.full(n, np.nan)
         for s in range(0, n, batch):
-            idx = list(range(s, min(s + batch, n)))
-            out[idx] = self.score_frames(session.frames[i] for i in idx)
-            if progress is not None and progress(idx[-1] + 1, n) is False:
-                break
-        session.set_scores(self.name, np.arange(n), out)
+            idx = np.arange(s, min(s + batch, n))
+            out[idx] = self.score_frames(session.frames[int(i)] for i in idx)
+            session.set_scores(self.weights, idx, out[idx])
+            if progress is not None and progress(int(idx[-1]) + 1, n) is False and idx[-1] + 1 < n:
+                raise Cancelled(f"scoring cancelled: {idx[-1] + 1} of {n} frames scored and kept "
+                                f"(by {self.weights.label}); the rest stay unscored")
         return out
+
+
+def _state_id(model, name: str) -> WeightsId:
+    """Weights made in memory (just trained): hashed from their tensors as safetensors would save them."""
+    from safetensors.torch import save
+    return WeightsId.of_bytes(name, save({k: v.contiguous() for k, v in model.state_dict().items()}), "in memory")

@@ -8,7 +8,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..session.ground_truth import GroundTruth
-from ..session.operator_commands import SetFrameFeatures
+from ..session.commands import Compound
+from ..session.operator_commands import ProposeFrame, ResolveProposal, SetFrameFeatures
 from ..session.session import Session
 from .policy import ProposalPolicy
 
@@ -60,15 +61,12 @@ def run_queue(session: Session, policy: ProposalPolicy, operator: ScriptedOperat
                 busy_until = ts + operator.delay_s
                 log.append({"frame": c.frame, "t_s": float((c.t_ns - t[0]) * 1e-9), "score": c.score,
                             "proposed_at_s": float(ts - t[0] * 1e-9), "accepted": ok, "features": len(clicks or [])})
-                if ok and write:
-                    session.commands.push(SetFrameFeatures(c.frame, clicks, annotate_ms=operator.delay_s * 1e3))
                 if write:
-                    with session.store.transaction() as cx:
-                        cx.execute("INSERT INTO proposals(frame_idx, t_proposed, score, policy, status) VALUES (?,?,?,?,?)",
-                                   (c.frame, int(t[i]), c.score, policy.name, "annotated" if ok else "rejected"))
+                    session.commands.push(Compound(f"annotate proposed frame {c.frame}", [
+                        ProposeFrame(c.frame, int(t[i]), c.score, policy.name),
+                        *([SetFrameFeatures(c.frame, clicks, annotate_ms=operator.delay_s * 1e3)] if ok else []),
+                        ResolveProposal(c.frame, "annotated" if ok else "rejected")]))
                 policy.result(ok)
     policy.end_of_stream()
-    if write:
-        session.events.proposals_changed.emit()
     return {"policy": policy.name, "proposed": len(log), "annotated": policy.annotated, "stopped": policy.stopped,
             "proposals": log}

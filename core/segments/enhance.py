@@ -9,7 +9,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import lz4.frame
 import numpy as np
 
 
@@ -51,17 +50,9 @@ class InsonificationPattern:
 
     # --- storage in the session ------------------------------------------------------------
     def save(self, session, geom_id: int) -> None:
-        with session.store.transaction() as c:
-            c.execute("INSERT OR REPLACE INTO insonification VALUES (?,?,?,?,?)",
-                      (geom_id, self.n_frames, "float32", f"{self.pattern.shape[0]},{self.pattern.shape[1]}",
-                       lz4.frame.compress(self.pattern.tobytes())))
-        session.events.insonification_changed.emit()
+        session.save_insonification(geom_id, self.n_frames, self.pattern)
 
     @classmethod
     def load(cls, session, geom_id: int) -> "InsonificationPattern | None":
-        row = session.store.reader().execute("SELECT n_frames, shape, data FROM insonification WHERE geom_id=?",
-                                             (geom_id,)).fetchone()
-        if row is None:
-            return None
-        shape = tuple(int(x) for x in row[1].split(","))
-        return cls(np.frombuffer(lz4.frame.decompress(row[2]), np.float32).reshape(shape).copy(), int(row[0]))
+        got = session.insonification(geom_id)
+        return None if got is None else cls(got[1], got[0])

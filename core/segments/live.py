@@ -50,6 +50,7 @@ class LiveClassifier:
         self.min_confidence = min_confidence
         self.estimate_pattern = estimate_pattern      # False where another process owns writing the session
         self._patterns: dict[int, InsonificationPattern | None] = {}
+        self.warnings: list[str] = []
 
     def _pattern(self, idx: int) -> InsonificationPattern | None:
         gid = self.session.frames.geometry_id(idx)
@@ -96,8 +97,14 @@ def open_live_classifier(path: str, model_json: str | None, min_confidence: floa
     from .classifier import SegmentClassifier
     cv2.setNumThreads(1)
     s = Session.open(path, check=False)        # the window has just opened (and checked) this file
-    model = SegmentClassifier.from_json(model_json, f"{path} live model") if model_json else None
+    model, warnings = None, []
+    if model_json:
+        try:
+            model = SegmentClassifier.from_json(model_json, f"{path} live model")
+        except Exception as e:        # segments still show, unnamed; the failure is said once, never a restart loop
+            warnings.append(f"model unusable, segments shown unnamed: {type(e).__name__}: {e}")
     live = LiveClassifier(s, model=model, min_confidence=min_confidence, estimate_pattern=False)
+    live.warnings = warnings
     if len(s):
         live.classify(min(max(warm_frame, 0), len(s) - 1))   # first calls import and cache: not on a live frame
     return live

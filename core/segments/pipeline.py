@@ -88,8 +88,7 @@ def _unpack(bbox: str, blob: bytes) -> tuple[tuple[int, int, int, int], np.ndarr
 
 
 def frame_segments(session: Session, idx: int) -> list[StoredSegment]:
-    rows = session.store.reader().execute("SELECT id, bbox, mask, features FROM segments WHERE frame_idx=? ORDER BY id",
-                                          (idx,)).fetchall()
+    rows = session.segment_records(idx)
     out = []
     for sid, bbox, mask, feats in rows:
         b, m = _unpack(bbox, mask)
@@ -98,28 +97,20 @@ def frame_segments(session: Session, idx: int) -> list[StoredSegment]:
 
 
 def store_segments(session: Session, idx: int, segs: list[Segment], feats: list[dict], run_id: int = 1) -> list[int]:
-    with session.store.transaction() as c:
-        labelled = c.execute("SELECT COUNT(*) FROM segment_labels l JOIN segments s ON s.id=l.segment_id "
-                             "WHERE s.frame_idx=?", (idx,)).fetchone()[0]
-        if labelled:
-            return [r[0] for r in c.execute("SELECT id FROM segments WHERE frame_idx=?", (idx,))]
-        c.execute("DELETE FROM segments WHERE frame_idx=?", (idx,))
-        ids = []
-        for s, d in zip(segs, feats):
-            bbox, blob = _pack(s)
-            ids.append(c.execute("INSERT INTO segments(frame_idx, run_id, bbox, n_px, mask, features) VALUES (?,?,?,?,?,?)",
-                                 (idx, run_id, bbox, s.n_px, blob, json.dumps(d))).lastrowid)
-    session.events.segments_changed.emit(idx)
-    return ids
+    """Store a frame's segments (a frame whose segments carry labels keeps its segments)."""
+    records = []
+    for s, d in zip(segs, feats):
+        bbox, blob = _pack(s)
+        records.append((bbox, s.n_px, blob, json.dumps(d)))
+    return session.replace_segments(idx, records, run_id)
 
 
-def ensure_frame_segments(session: Session, idx: int) -> list[StoredSegment]:
+def ensure_frame_segments(session: Session, idx: int, pattern: InsonificationPattern | None = None) -> list[StoredSegment]:
     segs = frame_segments(session, idx)
-    if segs or session.store.reader().execute("SELECT 1 FROM meta WHERE key=?", (f"segmented:{idx}",)).fetchone():
+    if segs or session.is_segmented(idx):
         return segs
-    s, d = segment_frame(session, idx, pattern=pattern_for(session, idx))
+    s, d = segment_frame(session, idx, pattern=pattern if pattern is not None else pattern_for(session, idx))
     store_segments(session, idx, s, d)
-    session.store.set_meta(f"segmented:{idx}", "1")
     return frame_segments(session, idx)
 
 
@@ -133,7 +124,6 @@ def extract(session: Session, frames=None, params: SegmentationParams | None = N
     for k, i in enumerate(frames):
         s, d = segment_frame(session, i, params, pattern_for(session, i))
         n += len(store_segments(session, i, s, d))
-        session.store.set_meta(f"segmented:{i}", "1")
         if progress is not None and progress(k + 1, len(frames)) is False:
             break
     return {"frames": len(frames), "segments": n, "seconds": round(time.perf_counter() - t0, 2),
@@ -143,26 +133,31 @@ def extract(session: Session, frames=None, params: SegmentationParams | None = N
 def labelled_training_set(session: Session, names: list[str]) -> tuple[np.ndarray, np.ndarray, list[int]]:
     """Features and classes of what the operator labelled, confirmed or accepted; propagated labels and
     suggestions that nobody confirmed are not training data."""
-    rows = session.store.reader().execute(
-        "SELECT s.id, s.features, c.name FROM segment_labels l JOIN segments s ON s.id=l.segment_id "
-        "JOIN classes c ON c.id=l.class_id WHERE l.source NOT IN ('suggested', 'propagated')").fetchall()
+    rows = session.training_segments()
     feats = [json.loads(r[1]) for r in rows]
     return feature_matrix(feats, names), np.array([r[2] for r in rows]), [r[0] for r in rows]
 
 
+SVM_KIND = "segment-svm"
+_FITTED: dict[tuple[str, int], object] = {}      # (session file, model id) -> fitted classifier (fitting is slow)
+
+
 def save_model(session: Session, model, name: str, metrics: dict | None = None) -> int:
-    with session.store.transaction() as c:
-        mid = c.execute("INSERT INTO models(kind, name, created, params, data_hash, blob) VALUES (?,?,?,?,?,?)",
-                        ("segment-svm", name, time.time_ns(), json.dumps({"gamma": model.gamma, "C": model.C,
-                                                                          "features": list(model.config.features),
-                                                                          "metrics": metrics or {}}),
-                         json.loads(model.to_json())["data_hash"], model.to_json().encode())).lastrowid
-    session.events.models_changed.emit()
+    text = model.to_json()
+    mid = session.add_model(SVM_KIND, name, {"gamma": model.gamma, "C": model.C, "features": list(model.config.features),
+                                             "metrics": metrics or {}}, text.encode(), json.loads(text)["data_hash"])
+    _FITTED[(str(session.path), mid)] = model
     return mid
 
 
 def latest_model(session: Session):
+    """The session's newest segment classifier. A stored model is its training data (JSON, no pickle)
+    and is re-fitted on load; the fit is kept per model id, so a panel or worker pays it once."""
     from .classifier import SegmentClassifier
-    row = session.store.reader().execute(
-        "SELECT id, blob FROM models WHERE kind='segment-svm' ORDER BY id DESC LIMIT 1").fetchone()
-    return None if row is None else SegmentClassifier.from_json(row[1].decode(), f"{session.path} model {row[0]}")
+    m = session.latest_model(SVM_KIND)
+    if m is None:
+        return None
+    key = (str(session.path), m.id)
+    if key not in _FITTED:
+        _FITTED[key] = SegmentClassifier.from_json(session.model_blob(m.id).decode(), f"{session.path} model {m.id}")
+    return _FITTED[key]

@@ -41,7 +41,7 @@ def propagate(session: Session, src: int, dst: int, max_dist_m: float = 1.0, min
     out = []
     for sid, (cid, source, _) in labels.items():
         a = src_segs.get(sid)
-        if a is None or source == "suggested":
+        if a is None or not source.is_training:        # unconfirmed labels never seed more labels
             continue
         wa = _world_xy(session, src, a)
         best, best_score = None, 0.0
@@ -67,9 +67,7 @@ def nearest_labelled_frame(session: Session, idx: int, direction: int, max_gap: 
     if direction == 0:
         return None
     lo, hi = (idx - max_gap, idx - 1) if direction > 0 else (idx + 1, idx + max_gap)
-    rows = session.store.reader().execute(
-        "SELECT DISTINCT s.frame_idx FROM segment_labels l JOIN segments s ON s.id=l.segment_id "
-        "WHERE s.frame_idx BETWEEN ? AND ? AND l.source != 'suggested'", (lo, hi)).fetchall()
-    if not rows:
+    frames = session.labelled_frames_between(lo, hi)
+    if not frames:
         return None
-    return min((r[0] for r in rows), key=lambda f: abs(f - idx))
+    return min(frames, key=lambda f: abs(f - idx))

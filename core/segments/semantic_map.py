@@ -11,8 +11,12 @@ from ..session.session import Session
 from ..sonar.geometry import polar_to_sonar, sonar_to_world
 from .features import feature_matrix
 
-STATIC = {"pole", "stone", "wharf", "structure", "pipeline"}
-DYNAMIC = {"fish", "swimmer", "boat hull"}
+
+
+def dynamic_classes(session: Session) -> set[str]:
+    """Names of the session's moving classes (ClassDef.dynamic, edited in the Segments panel); any other
+    name, a class the session does not know included, is placed as a static object."""
+    return {c.name for c in session.classes() if c.dynamic}
 
 
 def place(session: Session, frame_idx: int, features: dict) -> list[float] | None:
@@ -52,6 +56,7 @@ class LiveSemanticMap:
             return 0
         self.frames.add(frame_idx)
         n = 0
+        moving = dynamic_classes(session)
         for g, c, p in zip(segments, classes, confidence):
             if c is None:
                 continue
@@ -59,10 +64,10 @@ class LiveSemanticMap:
             if xyz is None:
                 return 0
             s = {"class": str(c), "xyz": xyz, "frame": int(frame_idx), "confidence": float(p)}
-            if s["class"] in STATIC:
-                merge_static(self.static, s, self.merge_m)
-            else:
+            if s["class"] in moving:
                 self.dynamic.append(s)
+            else:
+                merge_static(self.static, s, self.merge_m)
             n += 1
         del self.dynamic[:-self.keep_dynamic]
         return n
@@ -73,7 +78,7 @@ class LiveSemanticMap:
 
 
 def build_semantic_map(session: Session, model, min_confidence: float = 0.5, merge_m: float = 1.0) -> dict:
-    rows = session.store.reader().execute("SELECT id, frame_idx, features FROM segments").fetchall()
+    rows = session.all_segment_features()
     if not rows or len(session.nav) == 0:
         return {"static": [], "dynamic": []}
     feats = [json.loads(r[2]) for r in rows]
@@ -82,16 +87,17 @@ def build_semantic_map(session: Session, model, min_confidence: float = 0.5, mer
     pred, conf = model.predict_with_confidence(feature_matrix(feats, list(model.config.features)))
     sightings = []
     for (sid, fidx, _), f, c, p in zip(rows, feats, pred, conf):
-        if sid in labels and labels[sid][1] != "suggested":
+        if sid in labels and labels[sid][1].is_training:
             c, p = names.get(labels[sid][0], c), 1.0
         if p < min_confidence:
             continue
         sightings.append({"class": str(c), "xyz": place(session, fidx, f), "frame": int(fidx), "confidence": float(p)})
     static: list[dict] = []
+    moving = dynamic_classes(session)
     for s in sightings:
-        if s["class"] in STATIC:
+        if s["class"] not in moving:
             merge_static(static, s, merge_m)
-    dynamic = [s for s in sightings if s["class"] not in STATIC]
+    dynamic = [s for s in sightings if s["class"] in moving]
     result = {"static": static, "dynamic": dynamic}
     session.store.set_json("semantic_map", result)
     session.events.semantic_map_changed.emit()

@@ -284,12 +284,12 @@ class ResolveProposal(Command):
     """A proposed frame was annotated or skipped."""
 
     frame_idx: int
-    status: str                      # annotated | skipped
+    status: str                      # annotated | skipped (by the operator) | rejected (no features found)
     _ids: list = field(default_factory=list, repr=False)
     text: str = "resolve proposal"
 
     def __post_init__(self) -> None:
-        if self.status not in ("annotated", "skipped"):
+        if self.status not in ("annotated", "skipped", "rejected"):
             raise ValueError(f"proposal status {self.status!r}")
 
     def do(self, s: "Session") -> None:

@@ -164,6 +164,19 @@ class ResultsMixin:
             "SELECT DISTINCT s.frame_idx FROM segment_labels l JOIN segments s ON s.id=l.segment_id "
             f"WHERE s.frame_idx BETWEEN ? AND ? AND l.source IN ({sql_list(TRAINING_SOURCES)})", (lo, hi))]
 
+    def import_label(self, segment_id: int, class_id: int) -> None:
+        """A label read from a training-set file (LabelSource.IMPORTED); callers emit once per import."""
+        with self.store.transaction() as c:
+            c.execute("INSERT OR REPLACE INTO segment_labels VALUES (?,?,?,?,?)",
+                      (segment_id, class_id, "imported", None, now_ns()))
+
+    def clear_unconfirmed_labels(self, frame_idx: int) -> int:
+        """Drop a frame's labels that nobody confirmed (propagated, suggested): what an import may replace."""
+        with self.store.transaction() as c:
+            n = c.execute("DELETE FROM segment_labels WHERE segment_id IN (SELECT id FROM segments WHERE frame_idx=?) "
+                          f"AND source NOT IN ({sql_list(TRAINING_SOURCES)})", (frame_idx,)).rowcount
+        return n
+
     # --- ground truth (the simulator's, or an imported data set's) ------------------------------------
     def add_ground_truth(self, rows) -> None:
         """rows: (frame, pose JSON, informative or None, features JSON, objects JSON, lz4 int16 mask or None)."""

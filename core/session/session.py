@@ -92,6 +92,11 @@ class Session(ResultsMixin):
     def close(self) -> None:
         self.store.close()
 
+    def atomic(self):
+        """`with session.atomic():` — the session methods called inside commit together or not at all
+        (an import, a simulated batch of frames with their truth)."""
+        return self.store.transaction()
+
     def save_copy(self, dest: str | os.PathLike) -> Path:
         """File > Save a copy: one complete, consistent file (SQLite's backup API), safe while this
         session or another process writes to it."""
@@ -113,6 +118,11 @@ class Session(ResultsMixin):
     @property
     def name(self) -> str:
         return self.store.get_meta("name", self.path.stem) or self.path.stem
+
+    @property
+    def range_assumed(self) -> bool:
+        """True when the ranges are not known (a fan-image import without the sonar's range)."""
+        return bool((self.store.get_json("import", {}) or {}).get("range_assumed", False))
 
     @property
     def spec(self) -> SonarSpec:
@@ -214,6 +224,12 @@ class Session(ResultsMixin):
     def features(self, frame_idx: int) -> list[tuple[int | None, float, float]]:
         return [tuple(r) for r in self.store.reader().execute(
             "SELECT feature_id, r, theta FROM features WHERE frame_idx=? ORDER BY id", (frame_idx,))]
+
+    def annotation_ms(self, frame_idx: int) -> float | None:
+        """How long the operator took to click this frame's features."""
+        row = self.store.reader().execute("SELECT annotate_ms FROM features WHERE frame_idx=? LIMIT 1",
+                                          (frame_idx,)).fetchone()
+        return None if row is None else row[0]
 
     def annotated_frames(self) -> list[int]:
         return [r[0] for r in self.store.reader().execute("SELECT DISTINCT frame_idx FROM features ORDER BY frame_idx")]

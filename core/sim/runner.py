@@ -67,9 +67,9 @@ def simulate(name: str, out: str | os.PathLike, seed: int = 0, frames: int | Non
                         json.dumps(gt.features), json.dumps(gt.objects),
                         lz4.frame.compress(gt.object_mask.astype(np.int16).tobytes())))
             if len(buf) == batch or i == n - 1:
-                with st.transaction() as c:
+                with session.atomic():
                     session.frames.append(buf)
-                    c.executemany("INSERT INTO gt_frames VALUES (?,?,?,?,?,?)", gts)
+                    session.add_ground_truth(gts)
                 buf, gts = [], []
                 if progress is not None and progress(i + 1, n) is False:
                     raise Cancelled(f"simulation of {name} cancelled at frame {i + 1} of {n}")
@@ -97,7 +97,7 @@ def _write_scene(session: Session, scene) -> None:
         meta.append({"index": k, "name": o.name, "class": o.class_name, "position": list(p), "yaw": o.yaw,
                      "moving": o.motion is not None, "target": o.is_target,
                      "features": o.world_features(0.0).tolist()})
-    with session.store.transaction() as c:
-        c.execute("INSERT OR REPLACE INTO gt_scene VALUES ('seabed', ?)", (_npz_bytes(x=gx, y=gy, depth=depth),))
-        c.execute("INSERT OR REPLACE INTO gt_scene VALUES ('meshes', ?)", (_npz_bytes(**objs),))
-        c.execute("INSERT OR REPLACE INTO gt_scene VALUES ('objects', ?)", (json.dumps(meta).encode(),))
+    with session.atomic():
+        session.set_ground_truth_scene("seabed", _npz_bytes(x=gx, y=gy, depth=depth))
+        session.set_ground_truth_scene("meshes", _npz_bytes(**objs))
+        session.set_ground_truth_scene("objects", json.dumps(meta).encode())
