@@ -80,10 +80,18 @@ class ImportDialog(QtWidgets.QDialog):
         w = self.window
 
         def job(progress):
-            import_source(src, out, progress=progress, **kw)
+            report = import_source(src, out, progress=progress, **kw)
             from sonardesk.core.session import Session
-            return Session.open(out)
-        w.run_job(f"Importing {os.path.basename(src)}…", job, w.set_session)
+            return Session.open(out), report
+
+        def done(result):
+            session, report = result
+            w.set_session(session)
+            if report.get("warnings") or report.get("skipped"):
+                QtWidgets.QMessageBox.warning(w, "Import report", "\n".join(
+                    [f"{report['frames']} frames imported, {report.get('skipped', 0)} messages skipped."]
+                    + [f"• {x}" for x in report.get("warnings", [])]))
+        w.run_job(f"Importing {os.path.basename(src)}…", job, done)
 
 
 def export_session_dialog(window) -> None:

@@ -114,7 +114,9 @@ class MainWindow(QtWidgets.QMainWindow):
             session.commands.changed.connect(self._update_undo)
             self.setWindowTitle(f"SonarDesk — {session.name} ({session.path.name})")
             self._remember(str(session.path))
-            self.statusBar().showMessage(f"Opened {session.path} — {len(session)} frames")
+            self.statusBar().showMessage(f"Opened {session.path} — {len(session)} frames" + (
+                "; ranges are assumed (1 cm per pixel): set the true range in the Frame panel"
+                if session.range_assumed else ""))
         else:
             self.setWindowTitle("SonarDesk")
         if old is not None and old is not session:
@@ -177,6 +179,9 @@ class MainWindow(QtWidgets.QMainWindow):
         fm.addSeparator()
         self.act_import = fm.addAction("&Import log…", self.import_dialog, QtGui.QKeySequence("Ctrl+I"))
         self.act_export = fm.addAction("&Export to ROS 2 bag…", self.export_dialog, QtGui.QKeySequence("Ctrl+E"))
+        from . import training_set_actions as tsa
+        self.act_export_training = fm.addAction("Export &training set (COCO, CSV)…", lambda: tsa.export_training_set(self))
+        self.act_import_labels = fm.addAction("Import &labels (COCO, CSV)…", lambda: tsa.import_labels(self))
         fm.addSeparator()
         fm.addAction("Session &info", lambda: self.docks["Session"].raise_())
         fm.addSeparator()

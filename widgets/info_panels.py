@@ -83,16 +83,40 @@ class FrameInfoPanel(QtWidgets.QWidget):
             lab.setWordWrap(True)
             form.addRow(f, lab)
             self.values[f] = lab
+        self.range_btn = QtWidgets.QPushButton("Set the true range…")
+        self.range_btn.setToolTip("This session's fan images carried no range: 1 cm per pixel was assumed. "
+                                  "Give the sonar's maximum range to make every distance real (undoable).")
+        self.range_btn.clicked.connect(self.ask_range)
+        self.range_btn.hide()
+        form.addRow("", self.range_btn)
         self.set_session(session)
 
     def set_session(self, session: Session | None) -> None:
         if self.session is not None:
             self.session.events.current_frame.disconnect(self.show_frame)
+            self.session.events.frames_appended.disconnect(self._refresh)
         self.session = session
+        for lab in self.values.values():
+            lab.setText("—")
+        self.range_btn.hide()
         if session is not None:
             session.events.current_frame.connect(self.show_frame)
+            session.events.frames_appended.connect(self._refresh)
             if len(session):
                 self.show_frame(session.current_index)
+
+    def _refresh(self, *_) -> None:
+        if self.session is not None and len(self.session):
+            self.show_frame(self.session.current_index)
+
+    def ask_range(self) -> None:
+        s = self.session
+        if s is None or not len(s):
+            return
+        m, ok = QtWidgets.QInputDialog.getDouble(self, "True range", "Maximum range of the sonar (m)",
+                                                 float(s.frames[0].ranges[-1]), 0.1, 1000.0, 2)
+        if ok:
+            s.set_max_range(m)
 
     def show_frame(self, i: int) -> None:
         s = self.session
@@ -107,7 +131,11 @@ class FrameInfoPanel(QtWidgets.QWidget):
             v["roll/pitch/yaw"].setText(", ".join(f"{np.degrees(x):.1f}" for x in pose.rpy) + " °")
             v["nav σ"].setText("—" if pose.cov is None else f"{np.sqrt(np.trace(pose.cov[:3, :3]) / 3):.3f} m")
         v["size"].setText(f"{f.n_bins} bins × {f.n_beams} beams")
-        v["range"].setText(f"{f.ranges[0]:.2f} – {f.ranges[-1]:.2f} m")
+        assumed = s.range_assumed
+        v["range"].setText(f"{f.ranges[0]:.2f} – {f.ranges[-1]:.2f} m" +
+                           (" (assumed: 1 cm per pixel, the import gave no range)" if assumed else ""))
+        v["range"].setStyleSheet("color: #e69f00" if assumed else "")
+        self.range_btn.setVisible(assumed)
         d = np.diff(f.bearings)
         uni = "uniform" if d.size and np.allclose(d, d.mean(), rtol=1e-3) else "non-uniform"
         v["bearings"].setText(f"{np.degrees(f.bearings[0]):+.1f}° … {np.degrees(f.bearings[-1]):+.1f}° ({uni})")

@@ -4,7 +4,7 @@ from .commands import Command, CommandStack
 from .frames import FrameStore, register_source_kind
 from .commands import Compound
 from .operator_commands import (AddClass, DeleteClass, EditClass, LabelSegments, ProposeFrame, RenameClass,
-                                ResolveProposal, SetFrameFeatures, SetFrameInformative)
+                                ResolveProposal, SetFrameFeatures, SetFrameInformative, SetRangeScale)
 from .provenance import TRAINING_SOURCES, LabelSource, WeightsId
 from .session import ClassDef, Session, SessionEvents
 from .store import SCHEMA_VERSION, SessionError, SessionStore
@@ -13,5 +13,5 @@ __all__ = [
     "AddClass", "ClassDef", "Command", "CommandStack", "Compound", "DeleteClass", "EditClass", "FrameStore",
     "LabelSegments", "LabelSource", "ProposeFrame", "RenameClass", "ResolveProposal", "TRAINING_SOURCES", "WeightsId",
     "SCHEMA_VERSION", "Session", "SessionError", "SessionEvents", "SessionStore", "SetFrameFeatures",
-    "SetFrameInformative", "register_source_kind",
+    "SetFrameInformative", "SetRangeScale", "register_source_kind",
 ]

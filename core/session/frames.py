@@ -61,6 +61,14 @@ class FrameStore:
     def __len__(self) -> int:
         return self._n
 
+    def reload(self) -> None:
+        """Forget cached frames and geometries (after their axes were edited in the store)."""
+        with self._lock:
+            self._cache.clear()
+        self._geoms.clear()
+        self._geom_keys.clear()
+        self.spec = SonarSpec.from_dict(self.store.get_json("sonar_spec", {}) or {})
+
     @property
     def timestamps(self) -> np.ndarray:
         """int64 ns per frame index (8 bytes a frame; read once, extended on append)."""

@@ -304,3 +304,51 @@ class ResolveProposal(Command):
         with s.store.transaction() as c:
             c.executemany("UPDATE proposals SET status='proposed' WHERE id=?", [(i,) for i in self._ids])
         s.events.proposals_changed.emit()
+
+
+@dataclass
+class SetRangeScale(Command):
+    """Give the frames their true range: every range axis (and what is measured in metres along it:
+    clicked features, segment positions) scaled by `factor`. For fan-image imports whose range was
+    assumed; undo scales back."""
+
+    factor: float
+    _was_assumed: bool = field(default=False, repr=False)
+    text: str = "set range"
+
+    def __post_init__(self) -> None:
+        if not (self.factor > 0 and self.factor != float("inf")):
+            from ..errors import InputError
+            raise InputError(f"range scale {self.factor!r} must be a positive number")
+
+    def _scale(self, s: "Session", k: float, assumed: bool) -> None:
+        import json
+
+        import numpy as np
+        with s.store.transaction() as c:
+            for gid, r in c.execute("SELECT id, ranges FROM geometries").fetchall():
+                c.execute("UPDATE geometries SET ranges=? WHERE id=?", ((np.frombuffer(r, np.float64) * k).tobytes(), gid))
+            c.execute("UPDATE features SET r = r * ?", (k,))
+            for sid, feats in c.execute("SELECT id, features FROM segments").fetchall():
+                d = json.loads(feats)
+                if "range" in d:
+                    d["range"] *= k
+                    c.execute("UPDATE segments SET features=? WHERE id=?", (json.dumps(d), sid))
+            imp = s.store.get_json("import", {}) or {}
+            imp["range_assumed"] = assumed
+            c.execute("INSERT OR REPLACE INTO meta(key, value) VALUES ('import', ?)", (json.dumps(imp),))
+            spec = s.frames.spec
+            from dataclasses import replace
+            s.frames.set_sonar(replace(spec, max_range=spec.max_range * k, min_range=spec.min_range * k), s.mounting)
+            s.store.log_event("range_scale", {"factor": k})
+        s.frames.reload()
+        s.events.frames_appended.emit(len(s.frames))
+        s.events.segments_changed.emit(-1)
+        s.events.features_changed.emit(-1)
+
+    def do(self, s: "Session") -> None:
+        self._was_assumed = s.range_assumed
+        self._scale(s, self.factor, False)
+
+    def undo(self, s: "Session") -> None:
+        self._scale(s, 1.0 / self.factor, self._was_assumed)

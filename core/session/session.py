@@ -97,6 +97,14 @@ class Session(ResultsMixin):
         (an import, a simulated batch of frames with their truth)."""
         return self.store.transaction()
 
+    def set_max_range(self, metres: float) -> None:
+        """The operator gives the true maximum range (an undoable SetRangeScale)."""
+        from .operator_commands import SetRangeScale
+        if not metres > 0:
+            from ..errors import InputError
+            raise InputError(f"maximum range {metres!r} m must be positive")
+        self.commands.push(SetRangeScale(float(metres) / float(self.frames[0].ranges[-1])))
+
     def save_copy(self, dest: str | os.PathLike) -> Path:
         """File > Save a copy: one complete, consistent file (SQLite's backup API), safe while this
         session or another process writes to it."""
