@@ -19,6 +19,7 @@ from sonardesk.core.session import Compound, LabelSegments, LabelSource, Session
 from sonardesk.core.session.operator_commands import AddClass
 from sonardesk.core.session.palette import next_class_color
 
+from .background import BackgroundCall
 from .class_editor import ClassEditor
 from .insonification_job import PatternJob
 from .segment_overlay import SegmentOverlay
@@ -50,6 +51,7 @@ class SegmentPanel(QtWidgets.QWidget):
         self.class_list.setMaximumHeight(150)
         add = QtWidgets.QPushButton("Add class…")
         add.clicked.connect(self._add_class)
+        self.model_loader = BackgroundCall(self)
         self.pattern_job = PatternJob(self)
         self.pattern_job.ready.connect(self._pattern_ready)
         self.filter_box = QtWidgets.QComboBox()
@@ -145,6 +147,7 @@ class SegmentPanel(QtWidgets.QWidget):
         self.session = session
         self.class_list.set_session(session)
         self.pattern_job.cancel()
+        self.model_loader.cancel()
         self.segments, self.selected, self.model, self._last_frame = [], None, None, None
         if session is None:
             self.overlay.set_segments([], {}, {}, None)
@@ -165,12 +168,27 @@ class SegmentPanel(QtWidgets.QWidget):
         self._load_frame()
 
     def _model_changed(self) -> None:
-        try:
-            self.model = latest_model(self.session) if self.session is not None else None
-        except ValueError:
+        """A stored classifier is re-fitted from its training data: on a thread, never the GUI's."""
+        s = self.session
+        if s is None:
             self.model = None
+            return
+        path = str(s.path)
+
+        def fit():
+            with Session.open(path, check=False) as own:
+                return latest_model(own)
+        self.model_loader.call(fit, self._model_ready)
+
+    def _model_ready(self, model) -> None:
+        if isinstance(model, Exception):
+            self.live_label.setText(f"stored classifier unusable: {model}")
+            model = None
+        self.model = model
         if self.live is not None:
             self.live.control("model", self.model.to_json() if self.model is not None else None)
+        if self.suggest_box.isChecked() and self.isVisible():
+            self._load_frame()
 
     def _pattern_ready(self, gid: int) -> None:
         """The insonification pattern was estimated off the GUI thread: segment the frame now."""

@@ -139,14 +139,14 @@ def labelled_training_set(session: Session, names: list[str]) -> tuple[np.ndarra
 
 
 SVM_KIND = "segment-svm"
-_FITTED: dict[tuple[str, int], object] = {}      # (session file, model id) -> fitted classifier (fitting is slow)
+_FITTED: dict[tuple, object] = {}      # (session file, model id, data hash) -> fitted classifier (fitting is slow)
 
 
 def save_model(session: Session, model, name: str, metrics: dict | None = None) -> int:
     text = model.to_json()
     mid = session.add_model(SVM_KIND, name, {"gamma": model.gamma, "C": model.C, "features": list(model.config.features),
                                              "metrics": metrics or {}}, text.encode(), json.loads(text)["data_hash"])
-    _FITTED[(str(session.path), mid)] = model
+    _FITTED[(str(session.path), mid, json.loads(text)["data_hash"])] = model
     return mid
 
 
@@ -157,7 +157,7 @@ def latest_model(session: Session):
     m = session.latest_model(SVM_KIND)
     if m is None:
         return None
-    key = (str(session.path), m.id)
+    key = (str(session.path), m.id, m.data_hash)
     if key not in _FITTED:
         _FITTED[key] = SegmentClassifier.from_json(session.model_blob(m.id).decode(), f"{session.path} model {m.id}")
     return _FITTED[key]
