@@ -45,7 +45,7 @@ class MainWindow(QtWidgets.QMainWindow):
         self.add_panel("Session", SessionInfoPanel())
         self.add_panel("Frame", FrameInfoPanel())
         from sonardesk.widgets.segment_panel import SegmentPanel
-        self.segment_panel = SegmentPanel(sonar_view=self.sonar_view)
+        self.segment_panel = SegmentPanel(sonar_view=self.sonar_view, connect_clicks=False)
         self.add_panel("Segments", self.segment_panel)
         self.number_key.connect(self.segment_panel.assign_number)
         from .segment_training import run_training
@@ -54,6 +54,8 @@ class MainWindow(QtWidgets.QMainWindow):
         from sonardesk.widgets.proposal_panel import ProposalPanel
         self.annotator = FeatureAnnotator()
         self.sonar_view.add_overlay(self.annotator)
+        self.annotator.status.connect(lambda m: self.statusBar().showMessage(m, 8000))
+        self.sonar_view.clicked.connect(self._route_click)
         self.proposal_panel = ProposalPanel(annotator=self.annotator)
         self.add_panel("Proposals", self.proposal_panel)
         self.proposal_panel.score_requested.connect(self.score_session)
@@ -70,8 +72,12 @@ class MainWindow(QtWidgets.QMainWindow):
         self._build_menus()
         self._build_shortcuts()
         self.statusBar().showMessage("Ready")
-        self.resize(1500, 950)
+        from . import key_guard
+        key_guard.install(QtWidgets.QApplication.instance())
+        scr = self.screen().availableGeometry() if self.screen() is not None else QtCore.QRect(0, 0, 1920, 1080)
+        self.resize(int(scr.width() * 0.92), int(scr.height() * 0.92))     # not a fixed 1500 x 950
         self._default_state = self.saveState()
+        self.layout_name: str | None = None
         self.restore_layout()
 
     # --- composition ---------------------------------------------------------------------
@@ -84,8 +90,15 @@ class MainWindow(QtWidgets.QMainWindow):
         return d
 
     def add_panel(self, title: str, widget: QtWidgets.QWidget) -> QtWidgets.QDockWidget:
-        """A side panel, tabbed with the others on the right; it gets set_session() like every view."""
-        d = self._add_dock(title, widget, QtCore.Qt.RightDockWidgetArea)
+        """A side panel, tabbed with the others on the right; it gets set_session() like every view.
+        Form-like panels scroll rather than impose their full height on the window (laptop screens)."""
+        holder = widget
+        if title in ("Session", "Frame", "Proposals", "Segments"):
+            holder = QtWidgets.QScrollArea()
+            holder.setWidgetResizable(True)
+            holder.setFrameShape(QtWidgets.QFrame.NoFrame)
+            holder.setWidget(widget)
+        d = self._add_dock(title, holder, QtCore.Qt.RightDockWidgetArea)
         first = next((x for name, x in self.docks.items() if name in self.panels and x is not d), None)
         if first is not None:
             self.tabifyDockWidget(first, d)
@@ -197,9 +210,20 @@ class MainWindow(QtWidgets.QMainWindow):
                                       QtGui.QKeySequence("P"))
         self.act_log = vm.addAction("&Log intensity", lambda: self.sonar_view.log_box.toggle(), QtGui.QKeySequence("L"))
         vm.addAction("&Ground truth overlay", lambda: self.gt_overlay.set_visible(not self.gt_overlay.visible))
+        lm = vm.addMenu("&Layout")
+        from .layouts import LAYOUTS, TITLES
+        self.layout_actions = {}
+        group = QtGui.QActionGroup(self)
+        for k, name in enumerate(LAYOUTS, start=1):
+            a = lm.addAction(TITLES[name], lambda n=name: self.set_layout(n), QtGui.QKeySequence(f"Ctrl+{k}"))
+            a.setCheckable(True)
+            group.addAction(a)
+            self.layout_actions[name] = a
+        lm.addSeparator()
         vm.addAction("&Reset layout", self.reset_layout)
         hm = mb.addMenu("&Help")
         hm.addAction("&Keyboard shortcuts", self.help.toggle, QtGui.QKeySequence("F1"))
+        hm.addAction("&About SonarDesk", self.about)
         self._refresh_recent()
 
     def _build_shortcuts(self) -> None:
@@ -221,14 +245,20 @@ class MainWindow(QtWidgets.QMainWindow):
         sc("Return", self.enter_pressed)
         sc("Enter", self.enter_pressed)
         sc("Escape", self.escape_pressed)
+        sc("G", self.annotator.back_to_frame)
         for k in range(1, 10):
             sc(str(k), lambda k=k: self.number_key.emit(k))
 
+    def _route_click(self, r: float, theta: float, modifiers=None) -> None:
+        """A click on the view is a feature while a frame is being annotated, else it selects a segment
+        (never both: a feature click must not also select the segment under it)."""
+        if self.annotator.active_frame is None:
+            self.segment_panel.click_at(r, theta, modifiers)
+
     def enter_pressed(self) -> None:
-        """Enter accepts the features being clicked, otherwise the pending segment labels."""
+        """Enter accepts the features being clicked (the annotator says why not), otherwise the pending labels."""
         if self.annotator.active_frame is not None:
-            if not self.annotator.accept():
-                self.statusBar().showMessage("click at least 3 features before accepting")
+            self.annotator.accept()
         else:
             self.segment_panel.accept_pending()
 
@@ -376,18 +406,41 @@ class MainWindow(QtWidgets.QMainWindow):
         s = self.settings.value("MainWindow/state")
         if g is not None:
             self.restoreGeometry(g)
-        if s is not None:
-            self.restoreState(s)
+        name = self.settings.value("Layouts/current") or "pilot"
+        if s is None or not self.restoreState(s):
+            from .layouts import apply_default
+            apply_default(self, name)
+        self.layout_name = name
+        if name in self.layout_actions:
+            self.layout_actions[name].setChecked(True)
+
+    def set_layout(self, name: str) -> None:
+        """View > Layout: Pilot, Labelling or Review (each remembered as the user left it)."""
+        from .layouts import switch
+        switch(self, name)
+        self.layout_actions[name].setChecked(True)
+        self.statusBar().showMessage(f"{name.capitalize()} layout", 3000)
+
+    def about(self) -> None:
+        from sonardesk.core import __version__
+        QtWidgets.QMessageBox.about(self, "About SonarDesk", (
+            f"<b>SonarDesk {__version__}</b><br>A workstation for underwater imaging sonar: live view, "
+            "labelling, segment classification and 3D reconstruction.<br><br>Methods: informative-frame "
+            "proposal and acoustic structure from motion; segment classification for semantic maps; CAD "
+            "structures as semantic landmarks (see the README for the papers).<br><br>"
+            "Built on PySide6, pyqtgraph, PyVista/VTK, PyTorch, scikit-learn, OpenCV, GTSAM and rosbags. "
+            "BSD-3-Clause."))
 
     def save_layout(self) -> None:
         self.settings.setValue("MainWindow/geometry", self.saveGeometry())
         self.settings.setValue("MainWindow/state", self.saveState())
+        if self.layout_name:
+            self.settings.setValue(f"Layouts/{self.layout_name}", self.saveState())
         self.settings.sync()
 
     def reset_layout(self) -> None:
-        self.restoreState(self._default_state)
-        for d in self.docks.values():
-            d.show()
+        from .layouts import reset
+        reset(self)
 
     def resizeEvent(self, ev) -> None:
         super().resizeEvent(ev)

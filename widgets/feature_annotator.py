@@ -12,12 +12,17 @@ from PySide6 import QtCore
 from sonardesk.core.session import SetFrameFeatures
 from sonardesk.core.sonar import PolarFrame
 
+from .labels import frame_label
 from .sonar_view import OverlayLayer
 
 
 class FeatureAnnotator(QtCore.QObject, OverlayLayer):
+    """While a frame is being annotated, clicks on it add features; clicks on any other frame are refused
+    with a message (never silently). Accepted features stay drawn on their frame."""
+
     accepted = QtCore.Signal(int, int)     # frame, number of features
     skipped = QtCore.Signal(int)
+    status = QtCore.Signal(str)            # what the operator should know now (the window shows it)
     name = "features"
     MAX_FEATURES = 6
 
@@ -28,6 +33,7 @@ class FeatureAnnotator(QtCore.QObject, OverlayLayer):
         self.active_frame: int | None = None
         self.points: list[list[float]] = []     # [r, theta]
         self._targets: list[pg.TargetItem] = []
+        self._stored: pg.ScatterPlotItem | None = None
         self._t0 = 0.0
 
     def attach(self, view) -> None:
@@ -53,12 +59,29 @@ class FeatureAnnotator(QtCore.QObject, OverlayLayer):
         self.points = []
         self._redraw()
 
+    @property
+    def on_active_frame(self) -> bool:
+        return self.active_frame is not None and self.view is not None and self.view.frame is not None \
+            and self.view.frame.index == self.active_frame
+
+    def back_to_frame(self) -> None:
+        """Show the frame being annotated again."""
+        if self.active_frame is not None and self.session is not None:
+            self.session.current_index = self.active_frame
+
     def _clicked(self, r: float, theta: float, modifiers=None) -> None:
         if self.active_frame is None or self.view is None or self.view.frame is None:
             return
-        if self.view.frame.index != self.active_frame or len(self.points) >= self.MAX_FEATURES:
+        if not self.on_active_frame:
+            self.status.emit(f"annotating {frame_label(self.active_frame)}, but {frame_label(self.view.frame.index)} "
+                             f"is shown: that click was not added. Press G to go back.")
+            return
+        if len(self.points) >= self.MAX_FEATURES:
+            self.status.emit(f"at most {self.MAX_FEATURES} features a frame: drag one or right-click to delete it")
             return
         self.points.append([r, theta])
+        self.status.emit(f"{len(self.points)} feature(s) on {frame_label(self.active_frame)}"
+                         + ("; Enter accepts" if len(self.points) >= 3 else f"; {3 - len(self.points)} more needed"))
         self._redraw()
 
     def _right_clicked(self, r: float, theta: float) -> None:
@@ -74,7 +97,13 @@ class FeatureAnnotator(QtCore.QObject, OverlayLayer):
         self._redraw()
 
     def accept(self) -> bool:
-        if self.active_frame is None or self.session is None or len(self.points) < 3:
+        if self.active_frame is None or self.session is None:
+            return False
+        if not self.on_active_frame:
+            self.status.emit(f"go back to {frame_label(self.active_frame)} (G) to accept its features")
+            return False
+        if len(self.points) < 3:
+            self.status.emit(f"click at least 3 features before accepting ({len(self.points)} so far)")
             return False
         ms = (time.monotonic() - self._t0) * 1e3
         frame = self.active_frame
@@ -102,7 +131,8 @@ class FeatureAnnotator(QtCore.QObject, OverlayLayer):
         for t in self._targets:
             self.view.plot.removeItem(t)
         self._targets = []
-        if self.active_frame is None:
+        self._draw_stored()
+        if not self.on_active_frame:
             return
         for k, (r, th) in enumerate(self.points):
             x, y = self.view.to_view(r, th)
@@ -112,6 +142,23 @@ class FeatureAnnotator(QtCore.QObject, OverlayLayer):
             t.sigPositionChangeFinished.connect(lambda item, k=k: self._moved(k, item))
             self.view.plot.addItem(t)
             self._targets.append(t)
+
+    def _draw_stored(self) -> None:
+        """Accepted features of the shown frame (not the one being edited) stay visible, as green crosses."""
+        if self._stored is None:
+            self._stored = pg.ScatterPlotItem(size=11, symbol="x", pen=None, brush=pg.mkBrush("#009e73"))
+            self._stored.setZValue(29)
+            self.view.plot.addItem(self._stored)
+        f = self.view.frame
+        if f is None or f.index is None or self.session is None or self.on_active_frame:
+            self._stored.setData([], [])
+            return
+        feats = self.session.features(f.index)
+        if not feats:
+            self._stored.setData([], [])
+            return
+        x, y = self.view.to_view([r for _, r, _ in feats], [t for _, _, t in feats])
+        self._stored.setData(np.atleast_1d(x), np.atleast_1d(y))
 
     def update(self, frame: PolarFrame | None) -> None:
         self._redraw()

@@ -8,7 +8,9 @@ SHORTCUTS = [
     ("Space", "play / pause"), ("← / →", "previous / next frame"), ("Shift+← / →", "10 frames back / forward"),
     ("Home / End", "first / last frame"), ("Ctrl+Z", "undo"), ("Ctrl+Shift+Z", "redo"), ("1 … 9", "assign class (labelling)"),
     ("Tab", "next segment"), ("Enter", "accept"), ("Esc", "skip frame / close this help"), ("P", "polar / fan view"),
-    ("L", "log / linear intensity"), ("Ctrl+O", "open session"), ("Ctrl+I", "import a log"), ("F1 or ?", "this help"),
+    ("L", "log / linear intensity"), ("G", "back to the frame being annotated"), ("Ctrl+O", "open session"),
+    ("Ctrl+I", "import a log"), ("Ctrl+Shift+S", "save a copy"), ("Ctrl+1 / 2 / 3", "Pilot / Labelling / Review layout"),
+    ("F1 or ?", "this help"),
 ]
 
 

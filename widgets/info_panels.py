@@ -9,6 +9,8 @@ from PySide6 import QtCore, QtWidgets
 from sonardesk.core.session import Session
 from sonardesk.core.session.ground_truth import GroundTruth
 
+from .labels import frame_label, utc
+
 
 class SessionInfoPanel(QtWidgets.QWidget):
     def __init__(self, session: Session | None = None, parent=None):
@@ -123,13 +125,16 @@ class FrameInfoPanel(QtWidgets.QWidget):
         f = s.frames[i]
         t = s.frames.timestamps
         v = self.values
-        v["frame"].setText(f"{i + 1} of {len(s)}")
-        v["time"].setText(f"{(t[i] - t[0]) * 1e-9:.3f} s  (t_ns {f.t_ns})")
+        v["frame"].setText(frame_label(i, len(s)))
+        v["time"].setText(f"{utc(f.t_ns)}  (+{(t[i] - t[0]) * 1e-9:.3f} s)")
         pose = s.pose_of_frame(i)
         if pose is not None:
             v["pose (N, E, D)"].setText(", ".join(f"{x:.2f}" for x in pose.xyz) + " m")
             v["roll/pitch/yaw"].setText(", ".join(f"{np.degrees(x):.1f}" for x in pose.rpy) + " °")
-            v["nav σ"].setText("—" if pose.cov is None else f"{np.sqrt(np.trace(pose.cov[:3, :3]) / 3):.3f} m")
+            v["nav σ"].setText("not recorded" if pose.cov is None else f"{np.sqrt(np.trace(pose.cov[:3, :3]) / 3):.3f} m")
+        else:
+            for k in ("pose (N, E, D)", "roll/pitch/yaw", "nav σ"):
+                v[k].setText("no navigation in this session")
         v["size"].setText(f"{f.n_bins} bins × {f.n_beams} beams")
         assumed = s.range_assumed
         v["range"].setText(f"{f.ranges[0]:.2f} – {f.ranges[-1]:.2f} m" +
@@ -140,8 +145,13 @@ class FrameInfoPanel(QtWidgets.QWidget):
         uni = "uniform" if d.size and np.allclose(d, d.mean(), rtol=1e-3) else "non-uniform"
         v["bearings"].setText(f"{np.degrees(f.bearings[0]):+.1f}° … {np.degrees(f.bearings[-1]):+.1f}° ({uni})")
         sp = f.spec
-        v["sonar"].setText(f"{sp.model}, {sp.frequency_hz / 1e3:.0f} kHz, {np.degrees(sp.fov_h):.0f}°×"
-                           f"{np.degrees(sp.aperture_v):.0f}°, {sp.frame_rate:g} Hz")
+
+        def known(name, text):
+            return text if sp.is_known(name) else "? "
+        v["sonar"].setText(f"{sp.model}, {known('frequency_hz', f'{sp.frequency_hz / 1e3:.0f} ')}kHz, "
+                           f"{np.degrees(sp.fov_h):.0f}° × {known('aperture_v', f'{np.degrees(sp.aperture_v):.0f}')}°, "
+                           f"{known('frame_rate', f'{sp.frame_rate:g} ')}Hz"
+                           + (" (? = unknown: the source did not say)" if sp.unknown else ""))
         v["dtype"].setText(str(f.intensity.dtype))
         gt = GroundTruth(s).frame(i, with_mask=False)
         known = gt is not None and gt["informative"] is not None

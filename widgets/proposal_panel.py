@@ -13,6 +13,8 @@ from sonardesk.core.proposal.policy import make_policy
 from sonardesk.core.session import ProposeFrame, ResolveProposal, Session
 from sonardesk.core.session.ground_truth import GroundTruth
 
+from .labels import frame_label
+
 
 def thumbnail(intensity: np.ndarray, size: int = 64) -> QtGui.QPixmap:
     a = np.log1p(intensity.astype(np.float32))
@@ -164,6 +166,8 @@ class ProposalPanel(QtWidgets.QWidget):
         self.policy = make_policy(self.policy_box.currentText(), t_info=self.t_info.value(), t_motion_s=self.t_motion.value(),
                                   n_thresh=self.n_thresh.value(), every=max(n // max(self.n_thresh.value(), 1), 1))
         self.current = None
+        self._end_of_stream = False
+        self._annotated = set(self.session.annotated_frames()) if self.session is not None else set()
         self.candidates.clear()
         self.progress.setRange(0, self.n_thresh.value())
         self.progress.setValue(0)
@@ -206,17 +210,36 @@ class ProposalPanel(QtWidgets.QWidget):
 
     def _offer(self, idx: int, score: float) -> None:
         s = self.session
+        if idx in self._annotated:          # never propose a frame the operator has already annotated
+            return
+        if idx == len(s) - 1:
+            self._end_of_stream = True
         before = len(self.policy.candidates)
         self.policy.offer(idx, int(s.frames.timestamps[idx]), score)
         if len(self.policy.candidates) != before or (self.policy.candidates and self.policy.candidates[-1].frame == idx):
             self._refresh_candidates()
+        self._show_state()
+
+    def _show_state(self) -> None:
+        """Running, candidates waiting, stopped and why, the end of the stream."""
+        p = self.policy
+        if p is None:
+            self.stop_label.setText("queue not started")
+        elif p.stopped:
+            self.stop_label.setText(f"stopped: {p.stopped} ({p.annotated} annotated)")
+        elif self._end_of_stream:
+            self.stop_label.setText(f"end of the dive reached: {p.annotated} of {self.n_thresh.value()} annotated, "
+                                    f"{len(p.candidates)} candidate(s) still waiting")
+        else:
+            self.stop_label.setText(f"running: {len(p.candidates)} candidate(s) waiting, {p.annotated} of "
+                                    f"{self.n_thresh.value()} annotated" + (" — press Ready" if p.candidates else ""))
 
     def _refresh_candidates(self) -> None:
         s = self.session
         self.candidates.clear()
         t0 = s.frames.timestamps[0] if len(s) else 0
         for c in self.policy.candidates[-30:]:
-            it = QtWidgets.QListWidgetItem(f"frame {c.frame}  t {(c.t_ns - t0) * 1e-9:.1f} s  n_info {c.score:.3f}")
+            it = QtWidgets.QListWidgetItem(f"{frame_label(c.frame)}  t {(c.t_ns - t0) * 1e-9:.1f} s  n_info {c.score:.3f}")
             it.setIcon(QtGui.QIcon(thumbnail(s.frames[c.frame].intensity)))
             self.candidates.addItem(it)
 
@@ -225,12 +248,13 @@ class ProposalPanel(QtWidgets.QWidget):
         if self.policy is None or self.current is not None:
             return
         c = self.policy.propose()
-        self.candidates.clear()
+        self._refresh_candidates()          # the rest stay candidates
         if c is None:
             self.current_label.setText("no candidate yet" if not self.policy.stopped else "stopped")
+            self._show_state()
             return
         self.current = c
-        self.current_label.setText(f"annotate frame {c.frame} (n_info {c.score:.3f}): click 3-6 features, Enter")
+        self.current_label.setText(f"annotate {frame_label(c.frame)} (n_info {c.score:.3f}): click 3-6 features, Enter")
         self.session.commands.push(ProposeFrame(c.frame, c.t_ns, c.score, self.policy.name))
         if self.annotator is not None:
             self.annotator.start(c.frame)
@@ -240,12 +264,12 @@ class ProposalPanel(QtWidgets.QWidget):
             return
         self.session.commands.push(ResolveProposal(self.current.frame, "annotated" if accepted else "skipped"))
         self.policy.result(accepted)
+        if accepted:
+            self._annotated.add(self.current.frame)
         self.current = None
         self.progress.setValue(self.policy.annotated)
         self.current_label.setText("no proposal")
-        if self.policy.stopped:
-            self.stop_label.setText(f"stopped: {self.policy.stopped}")
-        self.session.events.proposals_changed.emit()
+        self._show_state()
 
     def draw_pr(self) -> None:
         from sklearn.metrics import precision_recall_curve

@@ -20,6 +20,7 @@ from sonardesk.core.session.operator_commands import AddClass
 from sonardesk.core.session.palette import next_class_color
 
 from .background import BackgroundCall
+from .labels import frame_label
 from .class_editor import ClassEditor
 from .insonification_job import PatternJob
 from .segment_overlay import SegmentOverlay
@@ -34,7 +35,7 @@ class SegmentPanel(QtWidgets.QWidget):
     train_requested = QtCore.Signal()       # the app runs training in a worker
     _live_ready = QtCore.Signal(object)     # LiveSegments from the live worker's thread, handled on the GUI thread
 
-    def __init__(self, session: Session | None = None, sonar_view=None, parent=None):
+    def __init__(self, session: Session | None = None, sonar_view=None, parent=None, connect_clicks: bool = True):
         super().__init__(parent)
         self.session: Session | None = None
         self.view = sonar_view
@@ -45,7 +46,8 @@ class SegmentPanel(QtWidgets.QWidget):
         self.overlay = SegmentOverlay()
         if sonar_view is not None:
             sonar_view.add_overlay(self.overlay)
-            sonar_view.clicked.connect(self.click_at)
+            if connect_clicks:                 # the window routes clicks itself (feature annotation first)
+                sonar_view.clicked.connect(self.click_at)
 
         self.class_list = ClassEditor(self)
         self.class_list.setMaximumHeight(150)
@@ -234,7 +236,7 @@ class SegmentPanel(QtWidgets.QWidget):
             named = "no model yet"
         elif unsure:
             named = f"{named}, {unsure} unsure" if named else f"{unsure} unsure"
-        self.live_label.setText(f"live: frame {res.frame_idx}, {len(res.segments)} segments ({named}), "
+        self.live_label.setText(f"live: {frame_label(res.frame_idx)}, {len(res.segments)} segments ({named}), "
                                 f"{res.compute_ms:.0f} ms")
         if self.live_map.add(s, res.frame_idx, res.segments, res.classes, res.confidence) and \
                 time.perf_counter() - self._live_map_published > 0.25:    # the map follows at 4 Hz
@@ -301,7 +303,7 @@ class SegmentPanel(QtWidgets.QWidget):
             if src is not None:
                 found = propagate(s, src, idx)
                 if found:          # one undo step for the labels carried into this frame
-                    s.commands.push(Compound(f"propagate {len(found)} label(s) to frame {idx}", [
+                    s.commands.push(Compound(f"propagate {len(found)} label(s) to {frame_label(idx)}", [
                         LabelSegments([sid], cid, source=LabelSource.PROPAGATED, confidence=score)
                         for sid, cid, score in found]))
         self.suggestions = {}
@@ -316,7 +318,7 @@ class SegmentPanel(QtWidgets.QWidget):
             self.live_map.publish(s)          # what the last pings of the playback added (publishing is throttled)
         if self.live_box.isChecked():
             self._live_classifier()           # ready before playback starts (the pattern is stored by now)
-            self.live_label.setText(f"labelling frame {idx}; plays live")
+            self.live_label.setText(f"labelling {frame_label(idx)}; plays live")
 
     def _labels_changed(self, frame: int) -> None:
         if self.session is not None and frame == self.session.current_index:
@@ -420,7 +422,7 @@ class SegmentPanel(QtWidgets.QWidget):
         cmds += [LabelSegments([sid], by_name[name], source=LabelSource.SUGGESTION_ACCEPTED, confidence=conf)
                  for sid, (name, conf) in self.suggestions.items() if sid not in labels and name in by_name]
         if cmds:               # one operator action, one undo step
-            s.commands.push(Compound(f"accept {len(cmds)} label(s) on frame {s.current_index}", cmds))
+            s.commands.push(Compound(f"accept {len(cmds)} label(s) on {frame_label(s.current_index)}", cmds))
 
     # --- parameters -------------------------------------------------------------------------------
     def _show_params(self, p: SegmentationParams) -> None:

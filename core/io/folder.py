@@ -93,7 +93,9 @@ def import_folder(source, out, fan_fov_deg: float | None = None, fan_range_m: fl
             if not spec_set:
                 fan = rs.fan
                 spec = SonarSpec(model="fan images", fov_h=fan.span, n_beams=n_beams, n_bins=f.n_bins,
-                                 max_range=float(f.ranges[-1]), min_range=float(f.ranges[0]), frame_rate=frame_rate)
+                                 max_range=float(f.ranges[-1]), min_range=float(f.ranges[0]), frame_rate=frame_rate,
+                                 unknown=("frequency_hz", "aperture_v", "sound_speed", "frame_rate")
+                                 + (() if fan.range_known else ("max_range",)))
                 s.frames.set_sonar(spec, s.mounting)
                 s.store.set_json("fan_geometry", fan.to_dict())
                 spec_set = True

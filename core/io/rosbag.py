@@ -131,7 +131,9 @@ def import_bag(source, out, topic: str | None = None, nav_topic: str | None = No
                                        _stamp_ns(msg.header) or int(t_bag), spec)
                         if not first_spec_set:
                             spec = SonarSpec(model="imported fan images", fov_h=fan.span, n_beams=n_beams,
-                                             n_bins=f.n_bins, max_range=float(f.ranges[-1]), min_range=float(f.ranges[0]))
+                                             n_bins=f.n_bins, max_range=float(f.ranges[-1]), min_range=float(f.ranges[0]),
+                                             unknown=("frequency_hz", "aperture_v", "sound_speed")
+                                             + (() if fan.range_known else ("max_range",)))
                             s.frames.set_sonar(spec, s.mounting)
                             s.store.set_json("fan_geometry", fan.to_dict())
                             first_spec_set = True
@@ -177,7 +179,10 @@ def _default_mounting():
 def _spec_from_projected(msg, f: PolarFrame, base: SonarSpec) -> SonarSpec:
     tx = np.asarray(msg.ping_info.tx_beamwidths, float)
     ap = float(np.mean(tx)) if tx.size and np.all(np.isfinite(tx)) and tx.mean() > 0 else base.aperture_v
-    return SonarSpec(model=base.model, fov_h=float(f.bearings[-1] - f.bearings[0]), aperture_v=ap,
+    unknown = tuple(k for k, ok in (("frequency_hz", float(msg.ping_info.frequency) > 0),
+                                    ("sound_speed", float(msg.ping_info.sound_speed) > 0),
+                                    ("aperture_v", ap != base.aperture_v)) if not ok)
+    return SonarSpec(model=base.model, fov_h=float(f.bearings[-1] - f.bearings[0]), aperture_v=ap, unknown=unknown,
                      frequency_hz=float(msg.ping_info.frequency) or base.frequency_hz,
                      sound_speed=float(msg.ping_info.sound_speed) or base.sound_speed,
                      max_range=float(f.ranges[-1]), frame_rate=base.frame_rate, n_beams=f.n_beams, n_bins=f.n_bins,

@@ -37,6 +37,7 @@ class SonarSpec:
     n_bins: int = 500
     min_range: float = 0.0
     kind: str = "fls"                         # "fls" forward-looking imaging, "profiler" multibeam
+    unknown: tuple[str, ...] = ()             # fields the source did not give (defaults filled in): shown as unknown
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -44,7 +45,12 @@ class SonarSpec:
     @classmethod
     def from_dict(cls, d: dict) -> "SonarSpec":
         known = {k: v for k, v in d.items() if k in cls.__dataclass_fields__}
+        if "unknown" in known:
+            known["unknown"] = tuple(known["unknown"])
         return cls(**known)
+
+    def is_known(self, field_name: str) -> bool:
+        return field_name not in self.unknown
 
     def bearings(self) -> np.ndarray:
         """Evenly spaced beam centres across the FOV (real sonars may differ; frames carry their own)."""
