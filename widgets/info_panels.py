@@ -126,7 +126,8 @@ class FrameInfoPanel(QtWidgets.QWidget):
         t = s.frames.timestamps
         v = self.values
         v["frame"].setText(frame_label(i, len(s)))
-        v["time"].setText(f"{utc(f.t_ns)}  (+{(t[i] - t[0]) * 1e-9:.3f} s)")
+        v["time"].setText(f"{utc(f.t_ns)}  (+{(t[i] - t[0]) * 1e-9:.3f} s)" if s.has_clock else
+                          f"+{(t[i] - t[0]) * 1e-9:.3f} s (the source has no clock time: frame order only)")
         pose = s.pose_of_frame(i)
         if pose is not None:
             v["pose (N, E, D)"].setText(", ".join(f"{x:.2f}" for x in pose.xyz) + " m")

@@ -11,6 +11,7 @@ import pyqtgraph as pg
 
 from sonardesk.core.segments.outline import outline
 from sonardesk.core.segments.pipeline import StoredSegment
+from sonardesk.core.session.palette import UNLABELLED
 from sonardesk.core.sonar import PolarFrame
 
 from .sonar_view import OverlayLayer
@@ -87,7 +88,7 @@ class SegmentOverlay(OverlayLayer):
                 r = np.interp(c[:, 0] + s.bbox[0], np.arange(frame.n_bins), frame.ranges)
                 th = np.interp(c[:, 1] + s.bbox[2], np.arange(frame.n_beams), frame.bearings)
                 x, y = self.view.to_view(np.append(r, r[0]), np.append(th, th[0]))
-                col = self.colors.get(s.id) or self.suggested.get(s.id) or "#ff5050"
+                col = self.colors.get(s.id) or self.suggested.get(s.id) or UNLABELLED
                 dashed = s.id in self.suggested and s.id not in self.colors
                 style = pg.QtCore.Qt.DashLine if dashed else pg.QtCore.Qt.SolidLine
                 sel = s.id == self.selected

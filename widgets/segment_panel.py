@@ -61,6 +61,7 @@ class SegmentPanel(QtWidgets.QWidget):
         self.table = QtWidgets.QTableWidget(0, 5)
         self.table.setHorizontalHeaderLabels(["id", "class", "source", "conf.", "px"])
         self.table.setSelectionBehavior(QtWidgets.QAbstractItemView.SelectRows)
+        self.table.setMinimumHeight(230)         # eight rows at least: the table is what a labeller reads
         self.table.setEditTriggers(QtWidgets.QAbstractItemView.NoEditTriggers)
         self.table.itemSelectionChanged.connect(self._table_selected)
         self.progress_label = QtWidgets.QLabel("")
@@ -337,6 +338,7 @@ class SegmentPanel(QtWidgets.QWidget):
             sugg[sid] = colors.pop(sid, "#ffffff")
         self.overlay.set_segments(self.segments, colors, sugg, self.selected)
         self._refresh_table()
+        self.progress_label.setText(f"{s.label_count()} labelled of {s.segment_count()} segments stored")
 
     def _refresh_table(self) -> None:
         s = self.session

@@ -70,6 +70,8 @@ class SemanticMapView(QtWidgets.QWidget):
         self.plot.clear()
         self._vehicle = self._live = None
         self._stored_info = ""
+        self.info.setText("train the segment classifier to build the map" if self.session is None or
+                          len(self.session.nav) else "no navigation in this session: nothing to place on a map")
         s = self.session
         if s is None:
             return

@@ -17,7 +17,7 @@ from sonardesk.core.session import Session
 from sonardesk.core.sonar import PolarFrame
 from sonardesk.core.sonar.geometry import FanGeometry, fan_geometry_for, polar_to_sonar, sonar_to_world
 
-from .display import DisplayMapper, auto_levels, display_values, nice_step, to_display_unit
+from .display import CENTI_DB, DisplayMapper, auto_levels, display_values, nice_step, to_display_unit
 
 pg.setConfigOptions(imageAxisOrder="row-major", antialias=False)
 
@@ -74,6 +74,9 @@ class SonarView(QtWidgets.QWidget):
         self.plot.showGrid(False, False)
         self.plot.setLabel("bottom", "starboard", units="m")
         self.plot.setLabel("left", "forward", units="m")
+        self.plot.setMenuEnabled(False)          # pyqtgraph's developer menu is not for sonar users
+        self.plot.vb.setMenuEnabled(False)
+        self._view_ranges: dict[bool, list] = {}  # per mode (fan / polar): its own zoom and pan
         self.image = pg.ImageItem(axisOrder="row-major")
         self.plot.addItem(self.image)
         # The histogram/levels widget works on a proxy holding the polar display values; the shown
@@ -85,6 +88,7 @@ class SonarView(QtWidgets.QWidget):
         self.hist.gradient.loadPreset("grey")
         self.hist.sigLevelsChanged.connect(self._levels_changed)
         self.hist.sigLookupTableChanged.connect(self._lut_changed)
+        self.hist.vb.setMenuEnabled(False)
         self.glw.addItem(self.hist, row=0, col=1)
         self._lut_changed()
         self._proxy_age = 0
@@ -134,6 +138,8 @@ class SonarView(QtWidgets.QWidget):
         self.session = session
         self._levels_set = False
         self.geometry = None
+        self._view_ranges = {}
+        self.readout.setText("—")
         if session is not None:
             session.events.current_frame.connect(self._on_current_frame)
         self.show_frame(session.current_frame() if session is not None and len(session) else None, fit=True)
@@ -194,8 +200,10 @@ class SonarView(QtWidgets.QWidget):
         if not self._levels_set or self._proxy_age >= 10:
             vals = display_values(frame.intensity[::2, ::2], self.log_scale)
             if not self._levels_set:
-                lv = auto_levels(vals, 35.0 if self.log_scale else 5.0, 99.9)
+                # linear counts are heavy-tailed: a 99.9 % top level leaves the floor black
+                lv = auto_levels(vals, 35.0, 99.9) if self.log_scale else auto_levels(vals, 2.0, 99.0)
                 self.mapper.set(log=self.log_scale, levels=lv)
+                self._label_levels_axis()
             self._hist_proxy.setImage(vals, autoLevels=False, levels=self.mapper.levels)
             if not self._levels_set:
                 self.hist.setLevels(*self.mapper.levels)
@@ -261,6 +269,9 @@ class SonarView(QtWidgets.QWidget):
         self._prefetch = ((nxt, key), self._pool.submit(job))
 
     def set_polar_mode(self, on: bool) -> None:
+        if bool(on) == self.polar_mode and self.frame is not None:
+            return
+        self._view_ranges[self.polar_mode] = self.plot.vb.viewRange()
         self.polar_mode = bool(on)
         self.image.resetTransform()
         self.plot.setAspectLocked(not on)
@@ -272,6 +283,9 @@ class SonarView(QtWidgets.QWidget):
         f = self.frame
         self.frame = None
         self.show_frame(f, fit=True)
+        kept = self._view_ranges.get(self.polar_mode)
+        if kept is not None and f is not None:          # each mode comes back as the user left it
+            self.plot.vb.setRange(xRange=kept[0], yRange=kept[1], padding=0)
 
     def _levels_changed(self, *_) -> None:
         lo, hi = self.hist.getLevels()
@@ -279,6 +293,11 @@ class SonarView(QtWidgets.QWidget):
             self.mapper.set(levels=(lo, hi))
             if self.frame is not None:
                 self.show_frame(self.frame)
+
+    def _label_levels_axis(self) -> None:
+        """The levels bar reads in dB (log) or counts (linear), the readout's units."""
+        self.hist.axis.setScale(1.0 / CENTI_DB if self.log_scale else 1.0)
+        self.hist.axis.setLabel("dB" if self.log_scale else "counts")
 
     def _lut_changed(self, *_) -> None:
         self.image.setLookupTable(self.hist.gradient.getLookupTable(256, alpha=False))

@@ -129,6 +129,9 @@ class Timeline(QtWidgets.QWidget):
             ev.scores_changed.disconnect(self._marks_later)
             ev.frames_appended.disconnect(self._on_appended)
         self.session = session
+        self.jump_box.blockSignals(True)
+        self.jump_box.setValue(0.0)               # Go to starts fresh with every session
+        self.jump_box.blockSignals(False)
         enabled = session is not None and len(session) > 0
         for w in (self.play_btn, self.back_btn, self.fwd_btn, self.slider, self.jump_box, self.speed_box):
             w.setEnabled(enabled)

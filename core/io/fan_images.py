@@ -42,6 +42,12 @@ class FanSpec:
     def span(self) -> float:
         return self.theta_max - self.theta_min
 
+    def pixel_to_polar(self, u, v) -> tuple[np.ndarray, np.ndarray]:
+        """Image pixel (column u, row v, centres at integers) -> (range m, bearing rad): FanResampler's inverse."""
+        x = (np.asarray(u, float) + 0.5 - self.apex_u) / self.aspect
+        y = self.apex_v - (np.asarray(v, float) + 0.5)
+        return np.hypot(x, y) * self.metres_per_px, np.arctan2(x, y)
+
     def to_dict(self) -> dict:
         return asdict(self)
 

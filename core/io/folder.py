@@ -78,7 +78,12 @@ def import_folder(source, out, fan_fov_deg: float | None = None, fan_range_m: fl
     fans = _FanCache(fan_fov_deg, fan_range_m, n_beams)
     n = 0
     t0 = 0
-    with new_session(out, SonarSpec(model="fan images"), _mounting(), name=source.name) as s:
+    vocabulary = None
+    if mask_dir.is_dir():          # the data set's own classes become the session's (watertank: bottle, can, ...)
+        from ..session.palette import CLASS_PALETTE
+        vocabulary = [(n, CLASS_PALETTE[k % len(CLASS_PALETTE)], False)
+                      for k, n in enumerate(n for i, n in sorted(WATERTANK_CLASSES.items()) if i)]
+    with new_session(out, SonarSpec(model="fan images"), _mounting(), name=source.name, classes=vocabulary) as s:
         src_id = s.frames.add_source(fan_file.KIND, str(source.resolve()), {}) if reference else None
         spec_set = False
         for k, p in enumerate(files):
@@ -127,7 +132,8 @@ def import_folder(source, out, fan_fov_deg: float | None = None, fan_range_m: fl
             report.warn(ASSUMED_RANGE_WARNING)
         s.store.set_json("class_map", WATERTANK_CLASSES if mask_dir.is_dir() else {})
         s.store.set_json("import", {"source": str(source), "skipped": report.to_dict(), "reference": reference,
-                                    "warnings": report.warnings, "range_assumed": not fan_range_m})
+                                    "warnings": report.warnings, "range_assumed": not fan_range_m,
+                                    "clock": False})     # independent shots: times are made up from the frame rate
     return {"frames": n, "reference_in_place": reference, "geometries": len(fans.known),
             "range_assumed": not fan_range_m, **report.to_dict()}
 

@@ -25,13 +25,15 @@ def _clean(path: str) -> None:
 
 
 @contextmanager
-def new_session(out: str | os.PathLike, spec: SonarSpec, mounting: Mounting, name: str) -> Iterator[Session]:
+def new_session(out: str | os.PathLike, spec: SonarSpec, mounting: Mounting, name: str,
+                classes=None) -> Iterator[Session]:
+    """classes: the data set's vocabulary [(name, colour, dynamic)]; None: SonarDesk's default (marina)."""
     out = os.fspath(out)
     if os.path.exists(out):
         raise FileExistsError(17, "already exists", out)
     tmp = out + ".partial"
     _clean(tmp)
-    s = Session.create(tmp, spec, mounting, name=name)
+    s = Session.create(tmp, spec, mounting, name=name, **({"classes": classes} if classes is not None else {}))
     try:
         yield s
         s.close()

@@ -133,6 +133,11 @@ class Session(ResultsMixin):
         return bool((self.store.get_json("import", {}) or {}).get("range_assumed", False))
 
     @property
+    def has_clock(self) -> bool:
+        """False when the source carried no time (a folder of fan images): times are frame order only."""
+        return bool((self.store.get_json("import", {}) or {}).get("clock", True))
+
+    @property
     def spec(self) -> SonarSpec:
         return self.frames.spec
 
