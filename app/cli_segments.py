@@ -35,6 +35,9 @@ def register(sub) -> None:
             t.add_argument("--out", required=True, help="model file (JSON, no code)")
         else:
             t.add_argument("--splits", type=int, default=10)
+            t.add_argument("--block", type=int, default=20, metavar="FRAMES",
+                           help="evaluate: split by blocks of this many frames, each wholly train or test "
+                                "(0: random segments as the paper did, optimistic on neighbouring frames)")
             t.add_argument("--json", action="store_true", help="full JSON (default: a summary)")
     c = ss.add_parser("classify", help="classify the segments of a session with a model file")
     c.add_argument("session")
@@ -57,13 +60,14 @@ def _dataset(args, names):
         from sonardesk.core.segments.features import feature_matrix
         a = read_aracati(args.aracati).labelled()
         F = a.features()
-        return F, feature_matrix(F, names), a.class_names()
-    from sonardesk.core.segments.pipeline import labelled_training_set
+        return F, feature_matrix(F, names), a.class_names(), a.frame
+    from sonardesk.core.segments.pipeline import labelled_training_set, training_frames
     with Session.open(args.session) as s:
         X, y, _ = labelled_training_set(s, names)
+        frames = training_frames(s)
     if len(y) < 4:
         raise InputError(f"{args.session}: only {len(y)} labelled segments; label some first")
-    return {n: X[:, i] for i, n in enumerate(names)}, X, y
+    return {n: X[:, i] for i, n in enumerate(names)}, X, y, frames
 
 
 def run_extract(args) -> int:
@@ -81,7 +85,7 @@ def run_extract(args) -> int:
 def run_train(args) -> int:
     from sonardesk.core.segments.classifier import ClassifierConfig, SegmentClassifier
     cfg = ClassifierConfig.named(args.features, args.k)
-    _, X, y = _dataset(args, list(cfg.features))
+    _, X, y, _ = _dataset(args, list(cfg.features))
     m = SegmentClassifier.train(X, y, cfg, progress=TextProgress("train"))
     m.save(args.out)
     print_json({"model": args.out, "features": list(cfg.features), "gamma": m.gamma, "C": m.C, "cv_score": m.cv_score,
@@ -93,10 +97,13 @@ def run_evaluate(args) -> int:
     from sonardesk.core.segments.classifier import ClassifierConfig
     from sonardesk.core.segments.evaluate import evaluate
     cfg = ClassifierConfig.named(args.features, args.k)
-    F, _, y = _dataset(args, list(cfg.features))
-    r = evaluate(F, y, cfg, splits=args.splits, progress=TextProgress("evaluate"))
+    from sonardesk.core.segments.evaluate import time_blocks
+    F, _, y, frames = _dataset(args, list(cfg.features))
+    groups = None if args.block == 0 else time_blocks(frames, args.block)
+    r = evaluate(F, y, cfg, splits=args.splits, progress=TextProgress("evaluate"), groups=groups)
     if not args.json:
-        r = {"features": args.features, "splits": r["splits"], "hit_rate": r["hit_rate"],
+        r = {"features": args.features, "splits": r["splits"], "split_by": r["split_by"],
+             "excluded_classes": r["excluded_why"], "hit_rate": r["hit_rate"],
              "overfitting_test": r["overfitting_test"]}
     print_json(r)
     return 0

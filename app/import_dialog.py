@@ -59,8 +59,9 @@ class ImportDialog(QtWidgets.QDialog):
         self.nav.clear()
         self.nav.addItem("(none / auto)", None)
         src = self.source.text()
-        if not self.out.text() and src:
-            self.out.setText(os.path.splitext(src.rstrip("/"))[0] + ".sonardesk")
+        if not self.out.text() and src:     # into the user's data folder: source folders are often read-only media
+            self.out.setText(str(data_folder(self.window) / (os.path.basename(os.path.splitext(src.rstrip("/"))[0])
+                                                            + ".sonardesk")))
         try:
             topics = list_topics(src)
         except Exception:
@@ -75,6 +76,9 @@ class ImportDialog(QtWidgets.QDialog):
         if self.exec() != QtWidgets.QDialog.Accepted:
             return
         src, out = self.source.text(), self.out.text()
+        os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
+        if getattr(self.window, "settings", None) is not None:
+            self.window.settings.setValue("Import/output_folder", os.path.dirname(os.path.abspath(out)))
         kw = dict(topic=self.topic.currentData(), nav_topic=self.nav.currentData(), fan_fov_deg=self.fov.value() or None,
                   fan_range_m=self.rng.value() or None, reference=self.reference.isChecked())
         w = self.window
@@ -92,6 +96,19 @@ class ImportDialog(QtWidgets.QDialog):
                     [f"{report['frames']} frames imported, {report.get('skipped', 0)} messages skipped."]
                     + [f"• {x}" for x in report.get("warnings", [])]))
         w.run_job(f"Importing {os.path.basename(src)}…", job, done)
+
+
+def data_folder(window=None):
+    """Where new sessions go by default: the folder the user last saved one in, else their documents
+    folder's SonarDesk subfolder."""
+    from pathlib import Path
+    from PySide6 import QtCore
+    s = getattr(window, "settings", None)
+    last = s.value("Import/output_folder") if s is not None else None
+    if last and Path(last).is_dir():
+        return Path(last)
+    docs = QtCore.QStandardPaths.writableLocation(QtCore.QStandardPaths.DocumentsLocation) or str(Path.home())
+    return Path(docs) / "SonarDesk"
 
 
 def export_session_dialog(window) -> None:

@@ -7,6 +7,8 @@ from sonardesk.core.errors import InputError
 import gc
 import os
 import sys
+
+import numpy as np
 from pathlib import Path
 
 from PySide6 import QtCore, QtGui, QtWidgets
@@ -56,6 +58,7 @@ class MainWindow(QtWidgets.QMainWindow):
         self.sonar_view.add_overlay(self.annotator)
         self.annotator.status.connect(lambda m: self.statusBar().showMessage(m, 8000))
         self.sonar_view.clicked.connect(self._route_click)
+        self.sonar_view.right_clicked.connect(self._view_menu_at)
         self.proposal_panel = ProposalPanel(annotator=self.annotator)
         self.add_panel("Proposals", self.proposal_panel)
         self.proposal_panel.score_requested.connect(self.score_session)
@@ -175,6 +178,15 @@ class MainWindow(QtWidgets.QMainWindow):
             path = log_bug(msg, details)
             box.setInformativeText(f"This is a bug in SonarDesk. The details are in {path}.")
             box.setDetailedText(details)
+        elif getattr(e, "details", ""):                    # e.g. SQLite's integrity report: behind Details
+            from .logs import setup_logging
+            import logging
+            logging.getLogger("sonardesk").warning("%s\n%s", msg, e.details)
+            box.setInformativeText(f"The full report is under Details and in {setup_logging()}.")
+            box.setDetailedText(e.details)
+        if getattr(e, "damaged", False):
+            b = box.addButton("Salvage…", QtWidgets.QMessageBox.ActionRole)
+            b.clicked.connect(lambda: self.salvage(e.path))
         box.open()
         self._last_error = box
 
@@ -254,6 +266,20 @@ class MainWindow(QtWidgets.QMainWindow):
         (never both: a feature click must not also select the segment under it)."""
         if self.annotator.active_frame is None:
             self.segment_panel.click_at(r, theta, modifiers)
+
+    def _view_menu_at(self, r: float, theta: float) -> None:
+        """Right-click on the view (when not deleting a feature): SonarDesk's own short menu."""
+        if self.annotator.active_frame is not None:
+            return
+        v = self.sonar_view
+        m = QtWidgets.QMenu(self)
+        m.addAction("Auto levels", v.auto_levels)
+        m.addAction("Fan view" if v.polar_mode else "Polar view (range × beam)", lambda: v.set_polar_mode(not v.polar_mode))
+        m.addAction("Fit the whole fan", lambda: v.plot.autoRange(padding=0.02))
+        m.addAction(f"Copy position (r {r:.2f} m, θ {np.degrees(theta):+.1f}°)",
+                    lambda: QtWidgets.QApplication.clipboard().setText(v.describe(r, theta)))
+        self._view_menu = m
+        m.popup(QtGui.QCursor.pos())
 
     def enter_pressed(self) -> None:
         """Enter accepts the features being clicked (the annotator says why not), otherwise the pending labels."""
@@ -345,6 +371,21 @@ class MainWindow(QtWidgets.QMainWindow):
         p, _ = QtWidgets.QFileDialog.getOpenFileName(self, "Open session", "", "SonarDesk session (*.sonardesk);;All files (*)")
         if p:
             self.open_path(p)
+
+    def salvage(self, path: str, out: str | None = None) -> None:
+        """Recover what is readable of a damaged session into a new file, then open that."""
+        if out is None:
+            stem = os.path.splitext(path)[0]
+            out, _ = QtWidgets.QFileDialog.getSaveFileName(self, "Save the salvaged session as", f"{stem}-salvaged.sonardesk",
+                                                           "SonarDesk session (*.sonardesk)")
+            if not out:
+                return
+        from sonardesk.core.session.salvage import salvage
+
+        def done(r):
+            self.open_path(r["to"])
+            self.statusBar().showMessage(f"salvaged into {r['to']}: {r['lost_rows']} unreadable row(s) left behind")
+        self.run_job(f"Salvaging {os.path.basename(path)}…", lambda progress: salvage(path, out, progress), done)
 
     def save_copy_dialog(self) -> None:
         if self.session is None:

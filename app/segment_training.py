@@ -10,12 +10,13 @@ from PySide6 import QtWidgets
 
 from sonardesk.core.segments.classifier import ClassifierConfig, SegmentClassifier
 from sonardesk.core.segments.evaluate import evaluate
-from sonardesk.core.segments.pipeline import labelled_training_set, save_model
+from sonardesk.core.segments.evaluate import time_blocks
+from sonardesk.core.segments.pipeline import labelled_training_set, save_model, training_frames
 from sonardesk.core.segments.semantic_map import build_semantic_map
 from sonardesk.widgets.plots import ConfusionTable, DecisionRegions
 
 
-def train_job(session_path: str, feature_set: str = "best", splits: int = 3):
+def train_job(session_path: str, feature_set: str = "best", splits: int = 3, block: int | None = None):
     def job(progress):
         from sonardesk.core.session import Session
         with Session.open(session_path) as s:
@@ -24,7 +25,10 @@ def train_job(session_path: str, feature_set: str = "best", splits: int = 3):
             if len(set(y)) < 2 or len(y) < 6:
                 raise InputError(f"{session_path}: label at least 6 segments of 2 classes before training")
             F = {n: X[:, i] for i, n in enumerate(cfg.features)}
-            ev = evaluate(F, y, cfg, splits=splits, progress=lambda a, b: progress(a, b + 1))
+            frames = training_frames(s)
+            groups = time_blocks(frames, block)
+            ev = evaluate(F, y, cfg, splits=splits, progress=lambda a, b: progress(a, b + 1), groups=groups)
+            ev["block_frames"] = int(block or max(1, round(np.ptp(frames) + 1) // max(len(set(groups.tolist())), 1)))
             model = SegmentClassifier.train(X, y, cfg)
             save_model(s, model, f"svm-{feature_set}", {"hit_rate": ev["hit_rate"]})
             cfg2 = ClassifierConfig.named("2d", 5)
@@ -32,7 +36,8 @@ def train_job(session_path: str, feature_set: str = "best", splits: int = 3):
             m2 = SegmentClassifier.train(X2, y2, cfg2)
             build_semantic_map(s, model)
             progress(splits + 1, splits + 1)
-            return {"evaluation": ev, "model2d": m2, "X2": X2, "y2": y2}
+            return {"evaluation": ev, "model2d": m2, "X2": X2, "y2": y2,
+                    "colors": {c.name: c.color for c in s.classes()}}
     return job
 
 
@@ -44,12 +49,23 @@ class TrainingResults(QtWidgets.QDialog):
         lay = QtWidgets.QVBoxLayout(self)
         hr = ev["hit_rate"]
         txt = "  ".join(f"{k}: {v['mean'] * 100:.1f}±{v['std'] * 100:.1f}%" for k, v in hr.items())
-        lay.addWidget(QtWidgets.QLabel(f"Validation hit rate over {ev['splits']} splits (65/35): {txt}"))
+        head = QtWidgets.QLabel(
+            f"Validation hit rate over {ev['splits']} splits, each {ev.get('block_frames', 20)}-frame block of the dive "
+            f"wholly in training or in test (neighbouring frames are near-duplicates, so a random split would "
+            f"report near-100 %):<br><b>{txt}</b>")
+        head.setWordWrap(True)
+        lay.addWidget(head)
+        if ev.get("excluded_why"):
+            left = QtWidgets.QLabel("Left out (too few to split): " + "; ".join(
+                f"<b>{n}</b>: {w}" for n, w in ev["excluded_why"].items()))
+            left.setObjectName("leftOut")
+            left.setWordWrap(True)
+            lay.addWidget(left)
         cm = ConfusionTable()
         cm.set_matrix(ev["confusion"]["classes"], ev["confusion"]["matrix"])
         lay.addWidget(cm)
         plot = DecisionRegions()
-        plot.show_model(result["model2d"], result["X2"], result["y2"])
+        plot.show_model(result["model2d"], result["X2"], result["y2"], colors=result.get("colors"))
         lay.addWidget(plot, 1)
         self.resize(800, 700)
 

@@ -20,7 +20,7 @@ class Worker(QtCore.QThread):
     progressed = QtCore.Signal(int, int)
     succeeded = QtCore.Signal(object)
     cancelled = QtCore.Signal(str)
-    failed = QtCore.Signal(str)
+    failed = QtCore.Signal(object)           # the exception (its str() is the one line; SessionError has details)
     crashed = QtCore.Signal(str, str)        # a bug: (one line, traceback)
 
     def __init__(self, fn: Callable, parent=None):
@@ -54,7 +54,7 @@ class Worker(QtCore.QThread):
                 self.crashed.emit(msg, self.details)
             else:
                 self.error = msg
-                self.failed.emit(msg)
+                self.failed.emit(e)
         else:
             if self.cancel_event.is_set() and self.result is None:
                 self.was_cancelled = True

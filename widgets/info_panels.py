@@ -17,7 +17,8 @@ class SessionInfoPanel(QtWidgets.QWidget):
         super().__init__(parent)
         self.session: Session | None = None
         self.tree = QtWidgets.QTreeWidget()
-        self.tree.setHeaderLabels(["field", "value"])
+        self.tree.setHeaderLabels(["", ""])
+        self.tree.setHeaderHidden(True)
         self.tree.setColumnWidth(0, 170)
         lay = QtWidgets.QVBoxLayout(self)
         lay.setContentsMargins(2, 2, 2, 2)
@@ -40,7 +41,7 @@ class SessionInfoPanel(QtWidgets.QWidget):
     def _signals(s: Session):
         ev = s.events
         return (ev.frames_appended, ev.segment_labels_changed, ev.frame_labels_changed, ev.features_changed,
-                ev.classes_changed, ev.scores_changed, ev.models_changed)
+                ev.classes_changed, ev.scores_changed, ev.models_changed, ev.proposals_changed, ev.nav_changed)
 
     def _schedule(self, *_) -> None:
         self._refresh_timer.start()
@@ -49,23 +50,52 @@ class SessionInfoPanel(QtWidgets.QWidget):
         self.tree.clear()
         if self.session is None:
             return
-        self._add(self.tree.invisibleRootItem(), self.session.summary())
-        self.tree.expandToDepth(0)
-
-    def _add(self, parent, obj) -> None:
-        items = obj.items() if isinstance(obj, dict) else enumerate(obj)
-        for k, v in items:
-            it = QtWidgets.QTreeWidgetItem(parent, [str(k), "" if isinstance(v, (dict, list)) else _fmt(k, v)])
-            if isinstance(v, (dict, list)):
-                self._add(it, v)
+        root = self.tree.invisibleRootItem()
+        for label, value, children in session_overview(self.session):
+            it = QtWidgets.QTreeWidgetItem(root, [label, value])
+            for cl, cv in children:
+                QtWidgets.QTreeWidgetItem(it, [cl, cv])
+        self.tree.expandAll()
 
 
-def _fmt(k, v) -> str:
-    if isinstance(v, float) and str(k) in ("fov_h", "aperture_v"):
-        return f"{np.degrees(v):.1f}°"
-    if isinstance(v, float):
-        return f"{v:.6g}"
-    return str(v)
+def _duration(s: float) -> str:
+    h, rem = divmod(int(round(s)), 3600)
+    m, sec = divmod(rem, 60)
+    return f"{h}:{m:02d}:{sec:02d}" if h else f"{m}:{sec:02d}"
+
+
+def session_overview(s: Session) -> list[tuple[str, str, list[tuple[str, str]]]]:
+    """What an operator wants to know of a session, in their words (not the store's field names)."""
+    d = s.summary()
+    sp = s.spec
+    rows: list[tuple[str, str, list]] = [("Name", d["name"], []), ("File", d["path"], [])]
+    t = s.frames.timestamps
+    when = (utc(int(t[0]), ms=False) if s.has_clock else "no clock time (frame order only)") if t.size else "—"
+    rows.append(("Recording", f"{d['frames']} frames, {_duration(d['duration_s'])}", [("starts", when)]))
+    rng = f"{sp.min_range:.1f}–{sp.max_range:.1f} m" + (" (assumed)" if s.range_assumed else "")
+    rows.append(("Sonar", sp.model, [("range", rng), ("beams × bins", f"{sp.n_beams} × {sp.n_bins}"),
+                                    ("field of view", f"{np.degrees(sp.fov_h):.0f}°"),
+                                    ("frequency", f"{sp.frequency_hz / 1e3:.0f} kHz" if sp.is_known("frequency_hz") else "unknown")]))
+    nav = d["nav"]
+    rows.append(("Navigation", f"{nav['samples']} poses over {_duration(nav['span_s'])}" if nav["samples"] else "none", []))
+    labels = d["segment_labels"]
+    rows.append(("Segment labels", f"{sum(labels.values())} in {len(labels)} classes" if labels else "none yet",
+                 [(k, str(v)) for k, v in sorted(labels.items(), key=lambda kv: -kv[1])]))
+    fl = d["frame_labels"]
+    rows.append(("Frame labels", f"{fl['informative']} informative, {fl['not_informative']} not", []))
+    rows.append(("Features", f"{d['features']} clicks on {d['annotated_frames']} frames", []))
+    nets = [(w.label, f"{s.scored_count(w)} frames") for w in s.score_models()]
+    rows.append(("Informative scores", f"{d['scored_frames']} scores" if nets else "not scored", nets))
+    rows.append(("Proposals", str(d["proposals"]), []))
+    rows.append(("Ground truth", f"{d['ground_truth_frames']} frames" if d["ground_truth_frames"] else "none", []))
+    src = [(x["kind"], x["uri"]) for x in d["sources"]]
+    imp = s.store.get_json("import") or {}
+    if imp.get("source"):
+        src.insert(0, ("imported from", str(imp["source"])))
+    if src:
+        rows.append(("Source", "", src))
+    rows.append(("Schema", f"version {d['schema_version']}", []))
+    return rows
 
 
 class FrameInfoPanel(QtWidgets.QWidget):

@@ -74,10 +74,25 @@ class SegmentOverlay(OverlayLayer):
             self._labels.append(item)
         return self._labels[k]
 
+    def _free_spot(self, placed: list, x: float, y: float, n_chars: int) -> tuple[float, float]:
+        """Where a label of n_chars can go near (x, y) without covering one already placed (or a ring
+        label at the fan's edge): moved down a line at a time, at most 8 lines."""
+        px, py = self.view.plot.vb.viewPixelSize()
+        w, h = (7 * n_chars + 4) * px, 15 * py
+        for k in range(9):
+            yy = y - k * h
+            box = (x, yy - h, x + w, yy)
+            if not any(box[0] < b[2] and b[0] < box[2] and box[1] < b[3] and b[1] < box[3] for b in placed):
+                placed.append(box)
+                return x, yy
+        placed.append((x, y - h, x + w, y))
+        return x, y
+
     def update(self, frame: PolarFrame | None) -> None:
         if self.view is None:
             return
         n_curves = n_labels = 0
+        placed: list = []
         if frame is not None and self.visible:
             for s in self.segments:
                 if s.frame_idx != frame.index and not self.any_frame:
@@ -100,7 +115,7 @@ class SegmentOverlay(OverlayLayer):
                 if text:
                     lab = self._label(n_labels)
                     lab.setText(text, color=col)
-                    lab.setPos(float(x.max()), float(y[np.argmax(x)]))
+                    lab.setPos(*self._free_spot(placed, float(x.max()), float(y[np.argmax(x)]), len(text)))
                     lab.setVisible(True)
                     n_labels += 1
         self.n_drawn, self.n_texts = n_curves, n_labels

@@ -21,6 +21,13 @@ from .display import CENTI_DB, DisplayMapper, auto_levels, display_values, nice_
 
 pg.setConfigOptions(imageAxisOrder="row-major", antialias=False)
 
+LEGEND = ("<b>Segments</b>: <span style='color:#ddd'>━</span> class colour = labelled, "
+          "<span style='color:#c8c8c8'>━</span> grey = unlabelled, ┅ dashed = suggested or propagated (Enter accepts), "
+          "<span style='color:#fff'><b>━</b></span> white = selected. "
+          "<b>Ground truth</b>: <span style='color:#3cff5a'>○</span> visible feature, "
+          "<span style='color:#a0a0a0'>✕</span> hidden feature, ┈ dotted = mask, ╌ dashed = box. "
+          "<b>Features</b>: <span style='color:#ffb000'>◎</span> being clicked, "
+          "<span style='color:#009e73'>✕</span> accepted.")
 COLORMAPS = ["grey", "inferno", "viridis", "CET-L3"]   # CET-L3: the orange/copper "sonar" look
 MAX_FAN_PIXELS = 1_500_000
 
@@ -118,6 +125,11 @@ class SonarView(QtWidgets.QWidget):
         lay.setContentsMargins(0, 0, 0, 0)
         lay.addLayout(bar)
         lay.addWidget(self.glw, 1)
+        self.legend = QtWidgets.QLabel(LEGEND)
+        self.legend.setObjectName("overlayLegend")
+        self.legend.setWordWrap(True)
+        self.legend.setStyleSheet("color: #bbb; font-size: 11px")
+        lay.addWidget(self.legend)
         lay.addWidget(self.readout)
 
         self.mode_box.toggled.connect(self.set_polar_mode)
@@ -200,8 +212,9 @@ class SonarView(QtWidgets.QWidget):
         if not self._levels_set or self._proxy_age >= 10:
             vals = display_values(frame.intensity[::2, ::2], self.log_scale)
             if not self._levels_set:
-                # linear counts are heavy-tailed: a 99.9 % top level leaves the floor black
-                lv = auto_levels(vals, 35.0, 99.9) if self.log_scale else auto_levels(vals, 2.0, 99.0)
+                # linear counts are heavy-tailed: a 99.9 % top level leaves the floor black; at the 90th
+                # percentile the floor reads and the brightest tenth (the objects) saturates, as a gain knob would
+                lv = auto_levels(vals, 35.0, 99.9) if self.log_scale else auto_levels(vals, 2.0, 90.0)
                 self.mapper.set(log=self.log_scale, levels=lv)
                 self._label_levels_axis()
             self._hist_proxy.setImage(vals, autoLevels=False, levels=self.mapper.levels)

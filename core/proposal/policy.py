@@ -2,7 +2,9 @@
 
 InformationGreedy (Eq. 3): a frame joins the candidate set N when n_info >= T_info and at least T_motion
 has passed since the last proposal; when the operator is ready the best candidate is proposed and N is
-cleared; proposing stops after N_thresh annotated frames or at the end of the stream.
+cleared of the candidates within T_motion of it (the same view again: the paper's reason to clear N);
+candidates farther away in time stay for the next Ready, so a slow operator loses no informative view.
+Proposing stops after N_thresh annotated frames or at the end of the stream.
 Defaults T_info = 0.99, T_motion = 2 s, N_thresh = 5 (section IV-D).
 """
 
@@ -38,7 +40,7 @@ class ProposalPolicy:
         if self.stopped or not self.candidates:
             return None
         c = self._pick()
-        self.candidates.clear()
+        self.candidates.remove(c)            # the others stay candidates for the next Ready
         self.proposed.append(c)
         return c
 
@@ -65,8 +67,14 @@ class InformationGreedy(ProposalPolicy):
 
     def offer(self, frame, t_ns, score):
         last = self.proposed[-1].t_ns if self.proposed else None
-        if score >= self.t_info and (last is None or (t_ns - last) * 1e-9 >= self.t_motion_s):
+        if score >= self.t_info and (last is None or abs(t_ns - last) * 1e-9 >= self.t_motion_s):
             self.candidates.append(Candidate(frame, t_ns, score))
+
+    def propose(self) -> Candidate | None:
+        c = super().propose()
+        if c is not None:
+            self.candidates = [k for k in self.candidates if abs(k.t_ns - c.t_ns) * 1e-9 >= self.t_motion_s]
+        return c
 
 
 @dataclass

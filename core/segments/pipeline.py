@@ -138,6 +138,11 @@ def labelled_training_set(session: Session, names: list[str]) -> tuple[np.ndarra
     return feature_matrix(feats, names), np.array([r[2] for r in rows]), [r[0] for r in rows]
 
 
+def training_frames(session: Session) -> np.ndarray:
+    """The frame of each training segment, in labelled_training_set's order (for group splits)."""
+    return np.array([r[3] for r in session.training_segments()], np.int64)
+
+
 SVM_KIND = "segment-svm"
 _FITTED: dict[tuple, object] = {}      # (session file, model id, data hash) -> fitted classifier (fitting is slow)
 

@@ -152,10 +152,10 @@ class ResultsMixin:
         return dict(self.store.reader().execute(
             "SELECT class_id, COUNT(*) FROM segment_labels GROUP BY class_id").fetchall())
 
-    def training_segments(self) -> list[tuple[int, str, str]]:
-        """(segment id, features JSON, class name) of the labels that are training data (LabelSource.is_training)."""
+    def training_segments(self) -> list[tuple[int, str, str, int]]:
+        """(segment id, features JSON, class name, frame) of the labels that are training data (LabelSource.is_training)."""
         return self.store.reader().execute(
-            "SELECT s.id, s.features, c.name FROM segment_labels l JOIN segments s ON s.id=l.segment_id "
+            "SELECT s.id, s.features, c.name, s.frame_idx FROM segment_labels l JOIN segments s ON s.id=l.segment_id "
             f"JOIN classes c ON c.id=l.class_id WHERE l.source IN ({sql_list(TRAINING_SOURCES)}) ORDER BY s.id").fetchall()
 
     def labelled_frames_between(self, lo: int, hi: int) -> list[int]:

@@ -24,11 +24,14 @@ SQLITE_MAGIC = b"SQLite format 3\x00"
 
 
 class SessionError(UserError):
-    """A session file that cannot be used; str() is one line naming the file and the problem."""
+    """A session file that cannot be used; str() is one line naming the file and the problem, `details`
+    the full account (SQLite's integrity report), and `damaged` says a salvage may recover part of it."""
 
-    def __init__(self, path: str | os.PathLike, problem: str):
+    def __init__(self, path: str | os.PathLike, problem: str, details: str = "", damaged: bool = False):
         self.path = str(path)
         self.problem = problem
+        self.details = details
+        self.damaged = damaged
         super().__init__(f"{self.path}: {problem}")
 
 
@@ -187,17 +190,22 @@ class SessionStore:
         _check_header(path)
         try:
             conn = cls._connect(path)
-            ok = conn.execute("PRAGMA quick_check").fetchone()[0] if check else "ok"
-            if ok != "ok":
+            report = [r[0] for r in conn.execute("PRAGMA quick_check(1000)")] if check else ["ok"]
+            if report != ["ok"]:
                 conn.close()
-                raise SessionError(path, f"session file is damaged ({ok})")
+                lines = [ln for r in report for ln in str(r).splitlines()]
+                raise SessionError(path, f"session file is damaged ({len(lines)} problem(s) found by SQLite's check; "
+                                         f"File > Salvage can recover what is readable)", "\n".join(lines), damaged=True)
             tables = {r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type='table'")}
             if "meta" not in tables:
                 conn.close()
                 raise SessionError(path, "not a SonarDesk session (an SQLite file without a session table)")
             meta = dict(conn.execute("SELECT key, value FROM meta").fetchall())
         except sqlite3.DatabaseError as e:
-            raise SessionError(path, f"not a readable session ({e})") from None
+            damaged = "malformed" in str(e) or "corrupt" in str(e)
+            raise SessionError(path, f"not a readable session ({str(e).splitlines()[0]})"
+                               + ("; File > Salvage can recover what is readable" if damaged else ""),
+                               str(e), damaged=damaged) from None
         if meta.get("app") != APP_ID:
             conn.close()
             raise SessionError(path, "not a SonarDesk session (an SQLite file of another program)")
