@@ -352,3 +352,32 @@ class SetRangeScale(Command):
 
     def undo(self, s: "Session") -> None:
         self._scale(s, 1.0 / self.factor, self._was_assumed)
+
+
+RECON_FORMAT = 1          # the JSON layout of a stored reconstruction (inputs + result); bump on change
+
+
+@dataclass
+class StoreReconstruction(Command):
+    """Keep a reconstruction: its inputs (frames, clicks, poses, parameters) and outputs (landmarks,
+    covariances, poses, timing). One row, one transaction: a kill mid-way stores nothing of it."""
+
+    inputs: dict
+    result: dict
+    recon_id: int | None = None
+    text: str = "reconstruct"
+
+    def do(self, s: "Session") -> None:
+        import json
+        with s.store.transaction() as c:
+            self.recon_id = c.execute("INSERT INTO reconstructions(id, created, params, result) VALUES (?,?,?,?)",
+                                      (self.recon_id, now_ns(), json.dumps({"format": RECON_FORMAT, **self.inputs}),
+                                       json.dumps({"format": RECON_FORMAT, **self.result}))).lastrowid
+            s.store.log_event("reconstruction", {"id": self.recon_id, "landmarks": len(self.result.get("landmarks", {}))})
+        s.events.reconstructions_changed.emit()
+
+    def undo(self, s: "Session") -> None:
+        with s.store.transaction() as c:
+            c.execute("DELETE FROM reconstructions WHERE id=?", (self.recon_id,))
+            s.store.log_event("reconstruction_undo", {"id": self.recon_id})
+        s.events.reconstructions_changed.emit()

@@ -189,6 +189,16 @@ class ResultsMixin:
             c.execute("INSERT OR REPLACE INTO gt_scene VALUES (?, ?)", (key, value))
         self.events.ground_truth_changed.emit()
 
+    # --- reconstructions (written by the StoreReconstruction command) ------------------------------------
+    def reconstructions(self) -> list[tuple[int, int, dict, dict]]:
+        """(id, created ns, inputs and parameters, result) of each stored reconstruction, oldest first."""
+        return [(r[0], r[1], json.loads(r[2]), json.loads(r[3])) for r in self.store.reader().execute(
+            "SELECT id, created, params, result FROM reconstructions ORDER BY id")]
+
+    def latest_reconstruction(self) -> tuple[int, int, dict, dict] | None:
+        rs = self.reconstructions()
+        return rs[-1] if rs else None
+
     # --- proposals (written by the ProposeFrame / ResolveProposal commands) ----------------------------
     def proposals(self) -> list[Proposal]:
         return [Proposal(*r) for r in self.store.reader().execute(

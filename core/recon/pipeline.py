@@ -1,0 +1,212 @@
+"""A reconstruction from a session's annotated frames: clicks and navigation in, landmarks out.
+
+Frames are taken in time order. The first frame's clicks start the landmarks; every later frame's
+clicks are associated by JCBB against the landmarks as iSAM2 estimates them so far (with their
+covariances), then added to iSAM2. A frame none of whose clicks can be associated adds nothing but
+noise (Huang and Kaess reject it; so do we) and is reported. The final answer is a batch
+Levenberg-Marquardt solve over the associated clicks, from the iSAM2 estimate.
+
+Bad input is refused with a reason before anything is solved: a frame without a pose, NaN in the
+navigation, a click outside the fan, fewer than 3 clicks, too few frames for the unknowns (the
+paper's count 6(n-1) + 3m <= 2mn), or no motion that changes the viewpoint (elevation unobservable).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import InputError
+from ..session.ground_truth import GroundTruth
+from ..session.session import Session
+from .association import jcbb, predict
+from .graph import Click, IncrementalRecon, ReconParams, ReconResult, solve_batch
+
+MIN_CLICKS = 3
+
+
+@dataclass
+class ReconReport:
+    result: ReconResult
+    frames_used: list[int]
+    frames_rejected: dict[int, str] = field(default_factory=dict)
+    clicks: list[Click] = field(default_factory=list)
+    association_ms: list[float] = field(default_factory=list)
+    isam_ms: list[float] = field(default_factory=list)
+    total_ms: float = 0.0
+    truth: dict = field(default_factory=dict)             # against ground truth, when the session has it
+
+    def to_dict(self) -> dict:
+        return {"frames_used": self.frames_used, "frames_rejected": {str(k): v for k, v in self.frames_rejected.items()},
+                "landmarks": len(self.result.landmarks), "sigma_m": {str(k): round(self.result.sigma(k), 4)
+                                                                      for k in self.result.landmarks},
+                "unconstrained": self.result.unconstrained, "solve_ms": round(self.result.solve_ms, 2),
+                "total_ms": round(self.total_ms, 2), "iterations": self.result.iterations,
+                "association_ms_median": float(np.median(self.association_ms)) if self.association_ms else None,
+                "isam_ms_median": float(np.median(self.isam_ms)) if self.isam_ms else None, "truth": self.truth}
+
+
+def sonar_poses(session: Session, frames: list[int]) -> dict[int, np.ndarray]:
+    """Sonar pose (4x4, sonar -> world) of each frame: the vehicle's navigation composed with the mounting."""
+    if len(session.nav) == 0:
+        raise InputError(f"{session.path}: no navigation in this session; a reconstruction needs a pose per frame")
+    M = session.mounting.matrix()
+    out = {}
+    for f in frames:
+        pose = session.pose_of_frame(f)
+        if pose is None:
+            raise InputError(f"{session.path}: frame {f + 1} has no pose")
+        T = pose.matrix() @ M
+        if not np.all(np.isfinite(T)):
+            raise InputError(f"{session.path}: the navigation of frame {f + 1} contains NaN")
+        out[f] = T
+    return out
+
+
+def session_clicks(session: Session, frames: list[int]) -> tuple[list[Click], dict[int, str]]:
+    """The clicks of the frames (feature ids kept as truth, for scoring only); frames unfit are reported."""
+    clicks, rejected = [], {}
+    for f in frames:
+        feats = session.features(f)
+        fr = session.frames[f]
+        hb = (fr.bearings[-1] - fr.bearings[0]) / max(fr.n_beams - 1, 1) / 2
+        bad = [(r, t) for _, r, t in feats if not (fr.ranges[0] <= r <= fr.ranges[-1] + 1e-9
+                                                   and fr.bearings[0] - hb <= t <= fr.bearings[-1] + hb)]
+        if bad:
+            raise InputError(f"{session.path}: frame {f + 1} has a click outside the fan (r {bad[0][0]:.2f} m, "
+                             f"bearing {np.degrees(bad[0][1]):+.1f} deg)")
+        if len(feats) < MIN_CLICKS:
+            rejected[f] = f"{len(feats)} click(s), at least {MIN_CLICKS} needed"
+            continue
+        clicks += [Click(f, float(r), float(t), truth=fid) for fid, r, t in feats]
+    return clicks, rejected
+
+
+def observability(poses: dict[int, np.ndarray], clicks: list[Click]) -> str | None:
+    """Why these frames cannot determine the landmarks, or None."""
+    n = len({c.frame for c in clicks})
+    m = len({c.landmark for c in clicks})
+    if n < 2:
+        return f"{n} annotated frame: at least 2 views are needed (the elevation of a single view is unknown)"
+    if 6 * (n - 1) + 3 * m > 2 * m * n:
+        need = int(np.ceil((6 - 3 * m) / (6 - 2 * m))) if m > 3 else None
+        return (f"{n} frames and {m} landmarks leave the problem underdetermined (6(n-1) + 3m = {6 * (n - 1) + 3 * m} "
+                f"unknowns > 2mn = {2 * m * n} measurements)" + (f"; {need} frames are needed" if need else
+                                                                "; click more features per frame"))
+    Ts = [poses[f] for f in sorted({c.frame for c in clicks})]
+    moved = max(np.linalg.norm(T[:3, 3] - Ts[0][:3, 3]) for T in Ts)
+    turned = max(np.arccos(np.clip((np.trace(Ts[0][:3, :3].T @ T[:3, :3]) - 1) / 2, -1, 1)) for T in Ts)
+    if moved < 0.02 and turned < np.radians(0.5):
+        return ("the sonar did not move between the frames (under 2 cm and 0.5 deg): no motion changes the "
+                "elevation (pitch, roll, heave or a new viewpoint), so it cannot be recovered")
+    return None
+
+
+def associate(poses: dict[int, np.ndarray], clicks: list[Click], params: ReconParams, report: ReconReport | None = None,
+              confidence: float = 0.99) -> IncrementalRecon:
+    """Give every click a landmark (JCBB frame by frame against the iSAM2 estimate); frames that pair no
+    click with a landmark are rejected (report.frames_rejected)."""
+    inc = IncrementalRecon(params)
+    R = np.diag([params.sigma_r ** 2, params.sigma_theta ** 2])
+    next_id = 0
+    for f in sorted({c.frame for c in clicks}):
+        cs = [c for c in clicks if c.frame == f]
+        t0 = time.perf_counter()
+        if inc.frames:
+            lids = sorted(inc.known)
+            prev = inc.poses[inc.frames[-1]]
+            d = float(np.linalg.norm(poses[f][:3, 3] - prev[:3, 3]))
+            s = params.odom_sigma_xyz + params.odom_per_metre * d
+            pose_cov = np.diag([params.odom_sigma_rpy ** 2] * 3 + [s ** 2] * 3) * max(len(inc.frames), 1)
+            preds = predict(poses[f], {j: inc.landmark(j) for j in lids}, {j: inc.covariance(j) for j in lids}, R, pose_cov)
+            h, _ = jcbb(np.array([[c.r, c.theta] for c in cs]), preds, confidence, pose_cov=pose_cov)
+            if not any(x is not None for x in h):
+                if report is not None:
+                    report.frames_rejected[f] = "no click could be associated with the landmarks so far"
+                continue
+        else:
+            h = [None] * len(cs)
+        for c, lid in zip(cs, h):
+            if lid is None:
+                lid, next_id = next_id, next_id + 1
+            c.landmark = lid
+        if report is not None:
+            report.association_ms.append((time.perf_counter() - t0) * 1e3)
+        inc.add_frame(f, poses[f], cs)
+        if report is not None:
+            report.isam_ms.append(inc.last_ms)
+    return inc
+
+
+def reconstruct(session: Session, frames: list[int] | str = "annotated", params: ReconParams | None = None) -> ReconReport:
+    t0 = time.perf_counter()
+    if params is None:
+        params = ReconParams(aperture_v=session.spec.aperture_v)
+    if isinstance(frames, str):
+        if frames == "annotated":
+            frames = session.annotated_frames()
+        elif frames == "proposed":
+            frames = sorted({p.frame_idx for p in session.proposals() if p.status == "annotated"})
+        else:
+            raise InputError(f"frames {frames!r}: give 'annotated', 'proposed' or frame numbers")
+    frames = sorted(set(int(f) for f in frames))
+    bad = [f for f in frames if not 0 <= f < len(session)]
+    if bad:
+        raise InputError(f"{session.path}: no frame {bad[0] + 1} (the session has {len(session)})")
+    clicks, rejected = session_clicks(session, frames)
+    if not clicks:
+        raise InputError(f"{session.path}: no frame with {MIN_CLICKS} or more clicks among the {len(frames)} chosen")
+    poses = sonar_poses(session, sorted({c.frame for c in clicks}))
+    report = ReconReport(None, [], dict(rejected), clicks)  # type: ignore[arg-type]
+    associate(poses, clicks, params, report)
+    used = [c for c in clicks if c.landmark is not None and c.frame not in report.frames_rejected]
+    why = observability(poses, used)
+    if why:
+        raise InputError(f"{session.path}: cannot reconstruct: {why}")
+    report.result = solve_batch(poses, used, params)
+    report.frames_used = report.result.frames
+    report.clicks = used
+    report.total_ms = (time.perf_counter() - t0) * 1e3
+    report.truth = score_against_truth(session, report)
+    return report
+
+
+def score_against_truth(session: Session, report: ReconReport) -> dict:
+    """SSE (cm^2): the sum over landmarks of the squared 3D error against the simulator's true feature
+    positions, each landmark matched to the true feature most of its clicks were on; and the fraction
+    of clicks associated correctly (the truth ids are used only here)."""
+    objs = GroundTruth(session).objects()
+    if not objs:
+        return {}
+    by_lm: dict[int, list[int]] = {}
+    for c in report.clicks:
+        if c.truth is not None:
+            by_lm.setdefault(c.landmark, []).append(int(c.truth))
+    sse, correct, total, per = 0.0, 0, 0, {}
+    for lid, ids in by_lm.items():
+        tid = max(set(ids), key=ids.count)
+        correct += ids.count(tid)
+        total += len(ids)
+        o, k = divmod(tid, 100)
+        feats = objs[o]["features"] if o < len(objs) else []
+        if k < len(feats) and lid in report.result.landmarks:
+            e = float(np.linalg.norm(report.result.landmarks[lid] - np.asarray(feats[k])))
+            per[str(lid)] = round(e * 100, 2)
+            sse += (e * 100) ** 2
+    return {"sse_cm2": round(sse, 3), "error_cm": per, "association_correct": correct / total if total else None}
+
+
+def store(session: Session, report: ReconReport, params: ReconParams, frames_spec: str | list) -> int:
+    """Keep the reconstruction in the session (undoable): inputs and outputs in one row."""
+    from dataclasses import asdict
+
+    from ..session.operator_commands import StoreReconstruction
+    inputs = {"frames": report.frames_used, "frames_requested": frames_spec if isinstance(frames_spec, str)
+              else list(frames_spec), "frames_rejected": {str(k): v for k, v in report.frames_rejected.items()},
+              "clicks": [{"frame": c.frame, "r": c.r, "theta": c.theta, "landmark": c.landmark} for c in report.clicks],
+              "params": {k: (v if not isinstance(v, float) else float(v)) for k, v in asdict(params).items()}}
+    out = {**report.result.to_dict(), "report": report.to_dict()}
+    cmd = session.commands.push(StoreReconstruction(inputs, out))
+    return int(cmd.recon_id)

@@ -1,0 +1,202 @@
+"""Acoustic structure from motion: the sonar factor's Jacobians, exact recovery of noise-free geometry,
+degenerate sets refused, iSAM2 against batch LM, JCBB on shuffled clicks, the session pipeline and CLI."""
+
+import json
+import subprocess
+import sys
+
+import gtsam
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from sonardesk.core.errors import InputError
+from sonardesk.core.recon.association import jcbb, predict
+from sonardesk.core.recon.graph import Click, IncrementalRecon, ReconParams, pose3, solve_batch
+from sonardesk.core.recon.pipeline import associate, observability, reconstruct, store
+from sonardesk.core.recon.sonar_factor import elevation, range_bearing, range_bearing_factor, SonarNoise
+from sonardesk.core.sonar.rotation import rpy_to_matrix
+
+POINTS = np.array([[8, -0.5, 3], [8, 0.5, 3], [8.5, 0, 3.2], [7.5, 0, 2.8], [8, 0.3, 3.4], [8.2, -0.3, 2.9]], float)
+
+
+def scene(n=5, noise=0.0, seed=1, pitch_step=0.03, move=True):
+    rng = np.random.default_rng(seed)
+    poses = {}
+    for k in range(n):
+        T = np.eye(4)
+        T[:3, :3] = rpy_to_matrix(0.0, -0.36 + pitch_step * k * move, (0.06 * k - 0.12) * move)
+        T[:3, 3] = np.array([0.3 * k, 0.4 * k - 0.8, 0.25 * k - 0.5]) * move
+        poses[k * 10] = T
+    clicks = []
+    for f, T in poses.items():
+        for j, p in enumerate(POINTS):
+            z, _, _ = range_bearing(pose3(T), p)
+            clicks.append(Click(f, z[0] + rng.normal(0, noise * 0.02), z[1] + rng.normal(0, noise * np.radians(0.2)),
+                                landmark=j, truth=j))
+    return poses, clicks
+
+
+def orbit_scene(n=5, noise=1.0, seed=3):
+    """The sonar circles the object, looking at it, changing height: a well-conditioned view set."""
+    rng = np.random.default_rng(seed)
+    c = POINTS.mean(0)
+    poses = {}
+    for k in range(n):
+        ang = -0.5 + 0.25 * k
+        pos = c + np.array([-8 * np.cos(ang), -8 * np.sin(ang), -3.0 + 0.5 * k])
+        d = c - pos
+        T = np.eye(4)
+        T[:3, :3] = rpy_to_matrix(0.0, -np.arctan2(d[2], np.hypot(d[0], d[1])), np.arctan2(d[1], d[0]))
+        T[:3, 3] = pos
+        poses[k * 10] = T
+    clicks = []
+    for f, T in poses.items():
+        for j, p in enumerate(POINTS):
+            z, _, _ = range_bearing(pose3(T), p)
+            clicks.append(Click(f, z[0] + rng.normal(0, noise * 0.02), z[1] + rng.normal(0, noise * np.radians(0.2)),
+                                landmark=j, truth=j))
+    return poses, clicks
+
+
+def _numerical(f, x, eps=1e-6):
+    y0 = f(x)
+    return np.stack([(f(x + eps * e) - y0) / eps for e in np.eye(len(x))], 1)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.floats(-1.0, 1.0), min_size=3, max_size=3), st.lists(st.floats(-3, 3), min_size=3, max_size=3),
+       st.floats(2.0, 30.0), st.floats(-1.0, 1.0), st.floats(-0.15, 0.15))
+def test_jacobians_match_numerical(rpy, xyz, r, theta, phi):
+    pose = gtsam.Pose3(gtsam.Rot3.RzRyRx(*rpy), np.array(xyz))
+    p_s = np.array([r * np.cos(phi) * np.cos(theta), r * np.cos(phi) * np.sin(theta), r * np.sin(phi)])
+    point = pose.transformFrom(p_s)
+    for fn in (lambda P, L: range_bearing(P, L), lambda P, L: elevation(P, L)):
+        z, Hb, Hl = fn(pose, point)
+        nb = _numerical(lambda d: np.atleast_1d(fn(pose.retract(d), point)[0]), np.zeros(6))
+        nl = _numerical(lambda d: np.atleast_1d(fn(pose, point + d)[0]), np.zeros(3))
+        assert np.allclose(Hb, nb, atol=2e-5 * max(r, 1)) and np.allclose(Hl, nl, atol=2e-5)
+
+
+def test_factor_error_and_jacobians_in_gtsam():
+    poses, clicks = scene(1)
+    v = gtsam.Values()
+    v.insert(gtsam.symbol("x", 0), pose3(poses[0]))
+    v.insert(gtsam.symbol("l", 0), POINTS[0] + 0.1)
+    f = range_bearing_factor(gtsam.symbol("x", 0), gtsam.symbol("l", 0), clicks[0].r, clicks[0].theta, SonarNoise(0.02, 0.01))
+    lin = f.linearize(v)
+    A, b = lin.jacobian()
+    assert A.shape == (2, 9) and np.linalg.norm(b) > 0
+
+
+@pytest.mark.parametrize("init", ["arc", "zero-elevation"])
+def test_noise_free_geometry_is_recovered(init):
+    poses, clicks = scene()
+    r = solve_batch(poses, clicks, ReconParams(init=init))
+    err = max(np.linalg.norm(r.landmarks[j] - POINTS[j]) for j in range(6))
+    assert err < 0.005 and not r.unconstrained
+    assert all(np.allclose(r.poses[f], poses[f], atol=1e-3) for f in poses)
+
+
+def test_isam2_after_the_last_frame_matches_batch():
+    poses, clicks = orbit_scene()
+    inc = IncrementalRecon(ReconParams())
+    for f in sorted(poses):
+        inc.add_frame(f, poses[f], [c for c in clicks if c.frame == f])
+    batch = solve_batch(poses, clicks, ReconParams())
+    for j in range(6):
+        assert np.linalg.norm(inc.landmark(j) - batch.landmarks[j]) < 0.01
+        assert np.allclose(inc.covariance(j), batch.covariances[j], rtol=0.2, atol=1e-5)
+
+
+def test_degenerate_sets_are_refused_with_the_reason():
+    poses, clicks = scene(n=1)
+    assert "at least 2 views" in observability(poses, clicks)
+    poses, clicks = scene(n=2)
+    few = [c for c in clicks if c.landmark < 3]
+    assert "underdetermined" in observability(poses, few)      # 6 + 9 > 12
+    poses, clicks = scene(n=4, move=False)
+    assert "did not move" in observability(poses, clicks)
+    poses, clicks = scene()
+    assert observability(poses, clicks) is None
+
+
+def test_jcbb_recovers_shuffled_ids():
+    poses, clicks = scene(noise=1.0, seed=5)
+    rng = np.random.default_rng(0)
+    for c in clicks:
+        c.landmark = None
+    shuffled = []
+    for f in sorted(poses):
+        cs = [c for c in clicks if c.frame == f]
+        shuffled += [cs[i] for i in rng.permutation(len(cs))]
+    associate(poses, shuffled, ReconParams())
+    lm_of_truth = {}
+    for c in shuffled:
+        lm_of_truth.setdefault(c.truth, set()).add(c.landmark)
+    assert all(len(v) == 1 for v in lm_of_truth.values()) and len({next(iter(v)) for v in lm_of_truth.values()}) == 6
+
+
+def test_jcbb_declares_new_landmarks_far_from_the_known():
+    poses, clicks = scene()
+    preds = predict(poses[10], {0: POINTS[0]}, {0: np.eye(3) * 1e-4}, np.diag([0.02 ** 2, np.radians(0.2) ** 2]))
+    z = np.array([[c.r, c.theta] for c in clicks if c.frame == 10][:2])
+    h, _ = jcbb(z, preds)
+    assert h == [0, None]
+
+
+# --- the session pipeline ----------------------------------------------------------------------------------------
+@pytest.fixture
+def annotated(pool_x_copy):
+    from sonardesk.core.proposal.scripted_operator import ScriptedOperator
+    from sonardesk.core.session import Session, SetFrameFeatures
+    from sonardesk.core.session.ground_truth import GroundTruth
+    s = Session.open(pool_x_copy)
+    gt = GroundTruth(s)
+    ok = [i for i in range(len(s)) if sum(f["visible"] for f in gt.frame(i, with_mask=False)["features"]) >= 3]
+    op = ScriptedOperator(sigma_px=0.5, seed=2)
+    for f in ok[::max(len(ok) // 5, 1)][:5]:
+        s.commands.push(SetFrameFeatures(f, op.annotate(s, f)))
+    yield s
+    s.close()
+
+
+def test_reconstruct_a_session_and_store_it(annotated):
+    s = annotated
+    if len(s.annotated_frames()) < 3:
+        pytest.skip("the small pool-x fixture shows the target in too few frames")
+    rep = reconstruct(s)
+    assert len(rep.result.landmarks) >= 3 and rep.truth["association_correct"] >= 0.9
+    assert rep.truth["sse_cm2"] < 5000
+    rid = store(s, rep, ReconParams(aperture_v=s.spec.aperture_v), "annotated")
+    stored = s.latest_reconstruction()
+    assert stored[0] == rid and stored[2]["format"] == 1 and len(stored[3]["landmarks"]) == len(rep.result.landmarks)
+    s.commands.undo()
+    assert s.latest_reconstruction() is None
+
+
+def test_bad_input_is_refused(annotated):
+    from sonardesk.core.session import SetFrameFeatures
+    s = annotated
+    f = s.annotated_frames()[0]
+    fr = s.frames[f]
+    s.commands.push(SetFrameFeatures(f, [(None, float(fr.ranges[-1]) + 5, 0.0)] * 3))
+    with pytest.raises(InputError, match="outside the fan"):
+        reconstruct(s)
+    s.commands.undo()
+    with pytest.raises(InputError, match="no frame with 3"):
+        reconstruct(s, [len(s) - 1])
+
+
+def test_reconstruct_cli(annotated, tmp_path):
+    s = annotated
+    path = str(s.path)
+    s.close()
+    r = subprocess.run([sys.executable, "-m", "sonardesk.app", "reconstruct", path, "--json"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    d = json.loads(r.stdout)
+    assert d["landmarks"] >= 3 and d["stored_as"] >= 1 and "truth" in d
+    r = subprocess.run([sys.executable, "-m", "sonardesk.app", "reconstruct", path, "--frames", "x,y"],
+                       capture_output=True, text=True)
+    assert r.returncode == 2 and "--frames" in r.stderr
