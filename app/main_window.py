@@ -62,6 +62,11 @@ class MainWindow(QtWidgets.QMainWindow):
         self.proposal_panel = ProposalPanel(annotator=self.annotator)
         self.add_panel("Proposals", self.proposal_panel)
         self.proposal_panel.score_requested.connect(self.score_session)
+        from .reconstruction import ReconstructionFollower
+        self.recon = ReconstructionFollower(self)
+        self.annotator.accepted.connect(lambda f, n: self.recon.run("annotated"))
+        self.recon.message.connect(self.proposal_panel.recon_label.setText)
+        self.recon.message.connect(lambda m: self.statusBar().showMessage(m, 10000))
         self.proposal_panel.train_requested.connect(self.train_network)
         from sonardesk.widgets.semantic_map import SemanticMapView
         self.add_panel("Map", SemanticMapView())
@@ -214,6 +219,9 @@ class MainWindow(QtWidgets.QMainWindow):
         em = mb.addMenu("&Edit")
         self.act_undo = em.addAction("&Undo", self.undo, QtGui.QKeySequence("Ctrl+Z"))
         self.act_redo = em.addAction("&Redo", self.redo, QtGui.QKeySequence("Ctrl+Shift+Z"))
+        rm = mb.addMenu("&Reconstruction")
+        rm.addAction("Reconstruct the &annotated frames", lambda: self.recon.run("annotated"), QtGui.QKeySequence("Ctrl+R"))
+        rm.addAction("Reconstruct the accepted &proposals", lambda: self.recon.run("proposed"))
         self.view_menu = vm = mb.addMenu("&View")
         for d in self.docks.values():
             vm.addAction(d.toggleViewAction())

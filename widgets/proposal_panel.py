@@ -74,6 +74,9 @@ class ProposalPanel(QtWidgets.QWidget):
         self.current_label = QtWidgets.QLabel("no proposal")
         self.progress = QtWidgets.QProgressBar()
         self.stop_label = QtWidgets.QLabel("")
+        self.recon_label = QtWidgets.QLabel("reconstruction: accept annotated frames to start it")
+        self.recon_label.setObjectName("reconLabel")
+        self.recon_label.setWordWrap(True)
         self.pr = pg.PlotWidget()
         self.pr.setLabel("bottom", "recall")
         self.pr.setLabel("left", "precision")
@@ -89,6 +92,7 @@ class ProposalPanel(QtWidgets.QWidget):
         lay.addWidget(self.current_label)
         lay.addWidget(self.progress)
         lay.addWidget(self.stop_label)
+        lay.addWidget(self.recon_label)
         lay.addWidget(QtWidgets.QLabel("Precision-recall on labelled frames (pick T_info)"))
         lay.addWidget(self.pr)
         self.live = None                  # LiveScorer, made when unscored frames arrive

@@ -61,11 +61,13 @@ class Scene3D(QtWidgets.QWidget):
             self.session.events.current_frame.disconnect(self._on_frame)
             self.session.events.nav_changed.disconnect(self.rebuild)
             self.session.events.semantic_map_changed.disconnect(self._draw_semantic_map)
+            self.session.events.reconstructions_changed.disconnect(self.draw_reconstruction)
         self.session = session
         if session is not None:
             session.events.current_frame.connect(self._on_frame)
             session.events.nav_changed.connect(self.rebuild)
             session.events.semantic_map_changed.connect(self._draw_semantic_map)
+            session.events.reconstructions_changed.connect(self.draw_reconstruction)
         self.rebuild()
 
     def rebuild(self) -> None:
@@ -108,6 +110,15 @@ class Scene3D(QtWidgets.QWidget):
                                                          line_width=1, opacity=0.5, name="true trajectory")
         pl.add_axes()
         self._draw_semantic_map()
+        self.draw_reconstruction()
+
+    def draw_reconstruction(self) -> None:
+        """The session's latest reconstruction: landmarks (colour = sigma), ellipsoids, poses, elevation arcs."""
+        from .recon_layers import draw_reconstruction
+        s = self.session
+        draw_reconstruction(self.plotter, self.layers, s.latest_reconstruction() if s is not None else None,
+                            s.spec.aperture_v if s is not None else 0.0)
+        self.request_render()
         self._update_vehicle()
         self._place_camera(reset=True)
         self.request_render()

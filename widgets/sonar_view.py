@@ -128,7 +128,7 @@ class SonarView(QtWidgets.QWidget):
         self.legend = QtWidgets.QLabel(LEGEND)
         self.legend.setObjectName("overlayLegend")
         self.legend.setWordWrap(True)
-        self.legend.setStyleSheet("color: #bbb; font-size: 11px")
+        self.legend.setStyleSheet("color: #444; font-size: 11px")
         lay.addWidget(self.legend)
         lay.addWidget(self.readout)
 

@@ -14,10 +14,17 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from functools import lru_cache
+
 from scipy.stats import chi2
 
-from .graph import pose3
-from .sonar_factor import range_bearing
+from .sonar_factor import skew
+
+
+@lru_cache(maxsize=256)
+def gate(confidence: float, dof: int) -> float:
+    """chi2 quantile (scipy's ppf costs tens of microseconds: the search asks it thousands of times)."""
+    return float(chi2.ppf(confidence, dof))
 
 
 @dataclass
@@ -32,14 +39,27 @@ class Prediction:
 
 def predict(T: np.ndarray, landmarks: dict[int, np.ndarray], covs: dict[int, np.ndarray], R: np.ndarray,
             pose_cov: np.ndarray | None = None) -> list[Prediction]:
-    """Predicted (r, theta) of each landmark from the sonar pose T, with its innovation covariance."""
-    P = pose3(T)
+    """Predicted (r, theta) of each landmark from the sonar pose T, with its innovation covariance
+    (the range-bearing model of sonar_factor, evaluated for all landmarks at once)."""
+    ids = list(landmarks)
+    if not ids:
+        return []
+    Rw, t = T[:3, :3], T[:3, 3]
+    p = (np.array([landmarks[j] for j in ids]) - t) @ Rw               # (m, 3) in the sonar frame
+    x, y, z = p.T
+    rho2 = np.maximum(x * x + y * y, 1e-18)
+    r = np.sqrt(rho2 + z * z)
+    J = np.zeros((len(ids), 2, 3))
+    J[:, 0] = p / r[:, None]
+    J[:, 1, 0], J[:, 1, 1] = -y / rho2, x / rho2
+    Hl = J @ Rw.T
+    C = np.array([covs[j] for j in ids])
+    own = Hl @ C @ np.transpose(Hl, (0, 2, 1)) + R
     out = []
-    for j, l in landmarks.items():
-        z, Hb, Hl = range_bearing(P, l)
-        own = Hl @ covs[j] @ Hl.T + R
-        S = own + (Hb @ pose_cov @ Hb.T if pose_cov is not None else 0.0)
-        out.append(Prediction(j, z, S, Hl, Hb, own))
+    for k, j in enumerate(ids):
+        Hb = np.hstack([J[k] @ skew(p[k]), -J[k]])
+        S = own[k] + (Hb @ pose_cov @ Hb.T if pose_cov is not None else 0.0)
+        out.append(Prediction(j, np.array([r[k], np.arctan2(y[k], x[k])]), S, Hl[k], Hb, own[k]))
     return out
 
 
@@ -61,7 +81,7 @@ def jcbb(clicks: np.ndarray, preds: list[Prediction], confidence: float = 0.99, 
         for i, p in enumerate(preds):
             d = _innov(clicks[k], p)
             m = float(d @ np.linalg.solve(p.S, d))
-            if m <= chi2.ppf(confidence, 2):
+            if m <= gate(confidence, 2):
                 c.append((i, m))
         cand.append(sorted(c, key=lambda t: t[1]))
     best = {"pairs": 0, "d2": np.inf, "h": [None] * K}
@@ -94,7 +114,7 @@ def jcbb(clicks: np.ndarray, preds: list[Prediction], confidence: float = 0.99, 
             if i in used:
                 continue
             h.append(i)
-            if joint_d2(h) <= chi2.ppf(confidence, 2 * (pairs + 1)):
+            if joint_d2(h) <= gate(confidence, 2 * (pairs + 1)):
                 search(k + 1, h, used | {i}, pairs + 1)
             h.pop()
         h.append(None)                                            # click k is a new landmark

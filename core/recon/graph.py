@@ -119,27 +119,56 @@ def landmark_prior(lid: int, point: np.ndarray, r: float, params: ReconParams):
     return gtsam.PriorFactorPoint3(L(lid), point, gtsam.noiseModel.Isotropic.Sigma(3, max(10 * r * params.aperture_v, 5.0)))
 
 
-def odometry_noise(Ti: np.ndarray, Tj: np.ndarray, params: ReconParams):
+def _tangent(cov_nav: np.ndarray, R: np.ndarray) -> np.ndarray:
+    """A navigation covariance over (x, y, z world; roll, pitch, yaw) in Pose3's tangent order
+    (rotation, then translation in the body frame of R)."""
+    C = np.zeros((6, 6))
+    C[:3, :3] = cov_nav[3:, 3:]
+    C[3:, 3:] = R.T @ cov_nav[:3, :3] @ R
+    return C
+
+
+def odometry_noise(Ti: np.ndarray, Tj: np.ndarray, params: ReconParams, cov_i: np.ndarray | None = None,
+                   cov_j: np.ndarray | None = None):
+    """Between-pose noise. With the DVL/INS track's covariances (absolute, growing as it drifts): the growth
+    between the two frames plus twice the track's white noise (its covariance at the start); else the
+    parameters' per-step and per-metre sigmas."""
     d = float(np.linalg.norm(Tj[:3, 3] - Ti[:3, 3]))
     s_xyz = params.odom_sigma_xyz + params.odom_per_metre * d
+    floor = np.diag([params.odom_sigma_rpy ** 2] * 3 + [params.odom_sigma_xyz ** 2] * 3) * 1e-2
+    if cov_i is not None and cov_j is not None:
+        grow = _tangent(cov_j, Ti[:3, :3]) - _tangent(cov_i, Ti[:3, :3])
+        w, V = np.linalg.eigh((grow + grow.T) / 2)
+        C = V @ np.diag(np.maximum(w, 0)) @ V.T + floor
+        return gtsam.noiseModel.Gaussian.Covariance(C)
     return gtsam.noiseModel.Diagonal.Sigmas(np.r_[[params.odom_sigma_rpy] * 3, [s_xyz] * 3])
+
+
+def prior_noise(T: np.ndarray, params: ReconParams, cov: np.ndarray | None = None):
+    """The first pose: as sure as the track says it is (its covariance), else the parameters' sigmas."""
+    if cov is not None:
+        C = _tangent(cov, T[:3, :3])
+        return gtsam.noiseModel.Gaussian.Covariance((C + C.T) / 2 + np.eye(6) * 1e-10)
+    return gtsam.noiseModel.Diagonal.Sigmas(np.r_[[params.prior_sigma_rpy] * 3, [params.prior_sigma_xyz] * 3])
 
 
 def build_graph(poses: dict[int, np.ndarray], clicks: list[Click], params: ReconParams,
                 points: dict[int, np.ndarray] | None = None, frames: list[int] | None = None,
-                bounded: set[int] | None = None):
-    """(graph, initial values) for the frames given (default: every frame with a click)."""
+                bounded: set[int] | None = None, covs: dict[int, np.ndarray] | None = None):
+    """(graph, initial values) for the frames given (default: every frame with a click). covs: the
+    navigation covariance of each frame's pose, when the track has one."""
     frames = sorted(frames if frames is not None else {c.frame for c in clicks})
     g, v = gtsam.NonlinearFactorGraph(), gtsam.Values()
-    prior = gtsam.noiseModel.Diagonal.Sigmas(np.r_[[params.prior_sigma_rpy] * 3, [params.prior_sigma_xyz] * 3])
+    covs = covs or {}
     for k, f in enumerate(frames):
         v.insert(X(f), pose3(poses[f]))
         if k == 0:
-            g.add(gtsam.PriorFactorPose3(X(f), pose3(poses[f]), prior))
+            g.add(gtsam.PriorFactorPose3(X(f), pose3(poses[f]), prior_noise(poses[f], params, covs.get(f))))
         else:
             p = frames[k - 1]
             rel = pose3(poses[p]).between(pose3(poses[f]))
-            g.add(gtsam.BetweenFactorPose3(X(p), X(f), rel, odometry_noise(poses[p], poses[f], params)))
+            g.add(gtsam.BetweenFactorPose3(X(p), X(f), rel, odometry_noise(poses[p], poses[f], params, covs.get(p),
+                                                                             covs.get(f))))
     by_lm: dict[int, list[Click]] = {}
     for c in clicks:
         if c.landmark is not None and c.frame in poses and c.frame in frames:
@@ -179,10 +208,10 @@ def _result(g, values, frames, lids, t0, iterations, method) -> ReconResult:
 
 
 def solve_batch(poses: dict[int, np.ndarray], clicks: list[Click], params: ReconParams = ReconParams(),
-                frames: list[int] | None = None) -> ReconResult:
+                frames: list[int] | None = None, covs: dict[int, np.ndarray] | None = None) -> ReconResult:
     """Levenberg-Marquardt over every frame and click at once."""
     t0 = time.perf_counter()
-    g, v, frames, lids = build_graph(poses, clicks, params, frames=frames)
+    g, v, frames, lids = build_graph(poses, clicks, params, frames=frames, covs=covs)
     lm = gtsam.LevenbergMarquardtParams()
     lm.setMaxIterations(params.max_iterations)
     opt = gtsam.LevenbergMarquardtOptimizer(g, v, lm)
@@ -190,7 +219,7 @@ def solve_batch(poses: dict[int, np.ndarray], clicks: list[Click], params: Recon
     iterations = int(opt.iterations())
     bad = outside_aperture(values, clicks, params) if params.use_aperture else set()
     if bad:          # the beam's edge as a constraint, only where a solution crossed it (it costs a callback a click)
-        g, _, frames, lids = build_graph(poses, clicks, params, frames=frames, bounded=bad)
+        g, _, frames, lids = build_graph(poses, clicks, params, frames=frames, bounded=bad, covs=covs)
         opt = gtsam.LevenbergMarquardtOptimizer(g, values, lm)
         values = opt.optimize()
         iterations += int(opt.iterations())
@@ -209,25 +238,27 @@ class IncrementalRecon:
         self.extra_updates = 3
         self.graph = gtsam.NonlinearFactorGraph()         # everything added, for marginals and error
         self.poses: dict[int, np.ndarray] = {}
+        self.covs: dict[int, np.ndarray | None] = {}
         self.clicks: list[Click] = []
         self.frames: list[int] = []
         self.known: set[int] = set()
         self.estimate = gtsam.Values()
         self.last_ms = 0.0
 
-    def add_frame(self, frame: int, pose: np.ndarray, clicks: list[Click]) -> None:
+    def add_frame(self, frame: int, pose: np.ndarray, clicks: list[Click], cov: np.ndarray | None = None) -> None:
         t0 = time.perf_counter()
         p = self.params
         g, v = gtsam.NonlinearFactorGraph(), gtsam.Values()
         v.insert(X(frame), pose3(pose))
         if not self.frames:
-            prior = gtsam.noiseModel.Diagonal.Sigmas(np.r_[[p.prior_sigma_rpy] * 3, [p.prior_sigma_xyz] * 3])
-            g.add(gtsam.PriorFactorPose3(X(frame), pose3(pose), prior))
+            g.add(gtsam.PriorFactorPose3(X(frame), pose3(pose), prior_noise(pose, p, cov)))
         else:
             prev = self.frames[-1]
             rel = pose3(self.poses[prev]).between(pose3(pose))
-            g.add(gtsam.BetweenFactorPose3(X(prev), X(frame), rel, odometry_noise(self.poses[prev], pose, p)))
+            g.add(gtsam.BetweenFactorPose3(X(prev), X(frame), rel,
+                                           odometry_noise(self.poses[prev], pose, p, self.covs.get(prev), cov)))
         self.poses[frame] = pose
+        self.covs[frame] = cov
         for c in clicks:
             if c.landmark not in self.known:
                 same = [c] + [d for d in clicks if d is not c and d.landmark == c.landmark]

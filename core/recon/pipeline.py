@@ -48,8 +48,9 @@ class ReconReport:
                 "isam_ms_median": float(np.median(self.isam_ms)) if self.isam_ms else None, "truth": self.truth}
 
 
-def sonar_poses(session: Session, frames: list[int]) -> dict[int, np.ndarray]:
-    """Sonar pose (4x4, sonar -> world) of each frame: the vehicle's navigation composed with the mounting."""
+def sonar_poses(session: Session, frames: list[int], covs: dict | None = None) -> dict[int, np.ndarray]:
+    """Sonar pose (4x4, sonar -> world) of each frame: the vehicle's navigation composed with the mounting.
+    covs (when given) receives each frame's navigation covariance, where the track has one."""
     if len(session.nav) == 0:
         raise InputError(f"{session.path}: no navigation in this session; a reconstruction needs a pose per frame")
     M = session.mounting.matrix()
@@ -62,6 +63,8 @@ def sonar_poses(session: Session, frames: list[int]) -> dict[int, np.ndarray]:
         if not np.all(np.isfinite(T)):
             raise InputError(f"{session.path}: the navigation of frame {f + 1} contains NaN")
         out[f] = T
+        if covs is not None and pose.cov is not None and np.all(np.isfinite(pose.cov)):
+            covs[f] = np.asarray(pose.cov)
     return out
 
 
@@ -105,7 +108,7 @@ def observability(poses: dict[int, np.ndarray], clicks: list[Click]) -> str | No
 
 
 def associate(poses: dict[int, np.ndarray], clicks: list[Click], params: ReconParams, report: ReconReport | None = None,
-              confidence: float = 0.99) -> IncrementalRecon:
+              confidence: float = 0.99, covs: dict[int, np.ndarray] | None = None) -> IncrementalRecon:
     """Give every click a landmark (JCBB frame by frame against the iSAM2 estimate); frames that pair no
     click with a landmark are rejected (report.frames_rejected)."""
     inc = IncrementalRecon(params)
@@ -134,7 +137,7 @@ def associate(poses: dict[int, np.ndarray], clicks: list[Click], params: ReconPa
             c.landmark = lid
         if report is not None:
             report.association_ms.append((time.perf_counter() - t0) * 1e3)
-        inc.add_frame(f, poses[f], cs)
+        inc.add_frame(f, poses[f], cs, (covs or {}).get(f))
         if report is not None:
             report.isam_ms.append(inc.last_ms)
     return inc
@@ -158,14 +161,15 @@ def reconstruct(session: Session, frames: list[int] | str = "annotated", params:
     clicks, rejected = session_clicks(session, frames)
     if not clicks:
         raise InputError(f"{session.path}: no frame with {MIN_CLICKS} or more clicks among the {len(frames)} chosen")
-    poses = sonar_poses(session, sorted({c.frame for c in clicks}))
+    covs: dict[int, np.ndarray] = {}
+    poses = sonar_poses(session, sorted({c.frame for c in clicks}), covs)
     report = ReconReport(None, [], dict(rejected), clicks)  # type: ignore[arg-type]
-    associate(poses, clicks, params, report)
+    associate(poses, clicks, params, report, covs=covs)
     used = [c for c in clicks if c.landmark is not None and c.frame not in report.frames_rejected]
     why = observability(poses, used)
     if why:
         raise InputError(f"{session.path}: cannot reconstruct: {why}")
-    report.result = solve_batch(poses, used, params)
+    report.result = solve_batch(poses, used, params, covs=covs)
     report.frames_used = report.result.frames
     report.clicks = used
     report.total_ms = (time.perf_counter() - t0) * 1e3
@@ -195,7 +199,18 @@ def score_against_truth(session: Session, report: ReconReport) -> dict:
             e = float(np.linalg.norm(report.result.landmarks[lid] - np.asarray(feats[k])))
             per[str(lid)] = round(e * 100, 2)
             sse += (e * 100) ** 2
-    return {"sse_cm2": round(sse, 3), "error_cm": per, "association_correct": correct / total if total else None}
+    out = {"sse_cm2": round(sse, 3), "error_cm": per, "association_correct": correct / total if total else None}
+    pairs = [(report.result.landmarks[int(k)], np.asarray(objs[divmod(max(set(v), key=v.count), 100)[0]]["features"]
+                                                           [divmod(max(set(v), key=v.count), 100)[1]]))
+             for k, v in by_lm.items() if str(k) in per]
+    if len(pairs) >= 3:               # the shape alone: after the best rigid fit, navigation's absolute error removed
+        A, B = np.array([a for a, _ in pairs]), np.array([b for _, b in pairs])
+        A0, B0 = A - A.mean(0), B - B.mean(0)
+        U, _, Vt = np.linalg.svd(A0.T @ B0)
+        D = np.diag([1, 1, np.sign(np.linalg.det(U @ Vt))])
+        Rk = (U @ D @ Vt).T
+        out["sse_shape_cm2"] = round(float(np.sum(np.square((A0 @ Rk.T - B0) * 100))), 3)
+    return out
 
 
 def store(session: Session, report: ReconReport, params: ReconParams, frames_spec: str | list) -> int:

@@ -1,0 +1,50 @@
+"""The reconstruction in the window: accepting annotated frames updates it by itself, off the GUI
+thread; the 3D pane shows landmarks, ellipsoids, poses and elevation arcs (screenshot)."""
+
+import pytest
+
+pytest.importorskip("pytestqt")
+from PySide6 import QtCore  # noqa: E402
+
+from sonardesk.core.session import Session, SetFrameFeatures  # noqa: E402
+
+
+@pytest.fixture
+def win(qtbot, tmp_path, pool_x_copy):
+    from sonardesk.app.main_window import MainWindow
+    w = MainWindow(QtCore.QSettings(str(tmp_path / "s.ini"), QtCore.QSettings.IniFormat))
+    qtbot.addWidget(w)
+    w.show()
+    qtbot.waitExposed(w)
+    w.set_session(Session.open(pool_x_copy))
+    yield w
+    w.close()
+
+
+def test_accepted_frames_update_the_reconstruction_and_the_3d_pane(win, qtbot, artifacts):
+    from sonardesk.core.proposal.scripted_operator import ScriptedOperator
+    from sonardesk.core.session.ground_truth import GroundTruth
+    s = win.session
+    gt = GroundTruth(s)
+    ok = [i for i in range(len(s)) if sum(f["visible"] for f in gt.frame(i, with_mask=False)["features"]) >= 3]
+    if len(ok) < 4:
+        pytest.skip("the small pool-x fixture shows the target in too few frames")
+    op = ScriptedOperator(sigma_px=0.5, seed=4)
+    pick = ok[::max(len(ok) // 4, 1)][:4]
+    for f in pick[:-1]:
+        s.commands.push(SetFrameFeatures(f, op.annotate(s, f)))
+    last = pick[-1]
+    win.annotator.start(last)
+    win.annotator.points = [[r, th] for _, r, th in op.annotate(s, last)]
+    assert win.annotator.accept()                       # the operator's Enter: the follower starts
+    qtbot.waitUntil(lambda: "recon landmarks" in win.scene3d.layers, timeout=30000)
+    assert "landmarks from 4 frames" in win.proposal_panel.recon_label.text()
+    assert {"recon ellipsoids", "recon poses", "recon arcs"} <= set(win.scene3d.layers)
+    assert len(s.reconstructions()) == 1
+    win.docks["3D"].raise_()
+    win.scene3d.camera_box.setCurrentText("top")
+    qtbot.wait(300)
+    win.scene3d.plotter.render()
+    win.grab().save(str(artifacts / "reconstruction_window.png"))
+    img = win.scene3d.screenshot()
+    assert img.std() > 5
