@@ -200,3 +200,45 @@ def test_reconstruct_cli(annotated, tmp_path):
     r = subprocess.run([sys.executable, "-m", "sonardesk.app", "reconstruct", path, "--frames", "x,y"],
                        capture_output=True, text=True)
     assert r.returncode == 2 and "--frames" in r.stderr
+
+
+# --- object fit and export ------------------------------------------------------------------------------------------
+def test_fit_finds_the_assignment_and_the_pose():
+    from sonardesk.core.recon.object_fit import available_models, fit_model, load_model, pose_error
+    from sonardesk.core.sonar.rotation import rpy_to_matrix
+    assert {"x", "square", "triangle", "t", "cinder"} <= set(available_models())
+    m = load_model("t")
+    R, t = rpy_to_matrix(0.02, -0.03, 1.1), np.array([4.0, -2.0, 9.5])
+    world = m.features @ R.T + t
+    perm = [2, 0, 3, 1]
+    rng = np.random.default_rng(0)
+    lms = {k: world[j] + rng.normal(0, 0.005, 3) for k, j in enumerate(perm)}
+    covs = {k: np.eye(3) * 0.005 ** 2 for k in lms}
+    fit = fit_model(m, lms, covs)
+    assert fit.assignment == {k: j for k, j in enumerate(perm)} and fit.rms_m < 0.01
+    err = pose_error(fit, m, world)
+    assert err["position_cm"] < 1.0 and err["rotation_deg"] < 1.0
+    sim = fit_model(m, {k: v * 1.0 for k, v in lms.items()}, covs, mode="similarity")
+    assert abs(sim.scale - 1.0) < 0.02
+    with pytest.raises(InputError):
+        fit_model(m, {0: world[0], 1: world[1]})
+
+
+def test_export_json_ply_vtm(tmp_path):
+    import pyvista as pv
+    from sonardesk.core.recon.export import export
+    from sonardesk.core.recon.object_fit import fit_model, load_model
+    poses, clicks = orbit_scene()
+    r = solve_batch(poses, clicks, ReconParams())
+    m = load_model("x")
+    fit = fit_model(m, {k: v for k, v in list(r.landmarks.items())[:5]}, r.covariances).to_dict()
+    d = r.to_dict()
+    j = json.loads(export(d, {"frames": r.frames}, tmp_path / "r.json", fit, m).read_text())
+    assert len(j["landmarks"]) == 6 and np.array(j["landmarks"][0]["covariance"]).shape == (3, 3)
+    assert j["object_fit"]["model"] == "x"
+    ply = pv.read(str(export(d, {}, tmp_path / "r.ply", fit, m)))
+    assert ply.n_points > 6
+    vtm = pv.read(str(export(d, {}, tmp_path / "r.vtm", fit, m)))
+    assert {"landmarks", "ellipsoids_3sigma", "fitted_x"} <= set(vtm.keys())
+    with pytest.raises(InputError):
+        export(d, {}, tmp_path / "r.xyz")
