@@ -18,15 +18,23 @@ def log_path() -> Path:
     return Path(d) / "sonardesk.log"
 
 
+_HANDLER: logging.Handler | None = None
+
+
 def setup_logging() -> Path:
-    global _PATH
-    if _PATH is None:
-        _PATH = log_path()
-        _PATH.parent.mkdir(parents=True, exist_ok=True)
-        h = logging.FileHandler(_PATH, encoding="utf-8")
-        h.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(name)s: %(message)s"))
-        logging.getLogger().addHandler(h)
+    """The file handler on the root logger, (re)pointed at log_path() if that changed."""
+    global _PATH, _HANDLER
+    want = log_path()
+    if _PATH != want:
+        if _HANDLER is not None:
+            logging.getLogger().removeHandler(_HANDLER)
+            _HANDLER.close()
+        want.parent.mkdir(parents=True, exist_ok=True)
+        _HANDLER = logging.FileHandler(want, encoding="utf-8")
+        _HANDLER.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(name)s: %(message)s"))
+        logging.getLogger().addHandler(_HANDLER)
         logging.getLogger().setLevel(logging.INFO)
+        _PATH = want
     return _PATH
 
 

@@ -66,3 +66,26 @@ def watertank_slice(dst: Path, n: int, start: int = 0, step: int = 1) -> Path:
         shutil.copy(src / "masks" / f"{name}.png", d / "masks")
         shutil.copy(src / "boxes" / f"{name}.xml", d / "boxes")
     return d
+
+
+@pytest.fixture
+def make_window(qtbot, tmp_path, monkeypatch):
+    """A shown MainWindow on a session, with its settings and log in the test's folder."""
+    monkeypatch.setenv("SONARDESK_LOG_DIR", str(tmp_path / "logs"))
+    from PySide6 import QtCore
+
+    from sonardesk.app.main_window import MainWindow
+    from sonardesk.core.session import Session
+    made = []
+
+    def make(session_path, with_3d: bool = False):
+        w = MainWindow(QtCore.QSettings(str(tmp_path / "s.ini"), QtCore.QSettings.IniFormat), with_3d=with_3d)
+        qtbot.addWidget(w)
+        w.show()
+        qtbot.waitExposed(w)
+        w.set_session(Session.open(session_path))
+        made.append(w)
+        return w
+    yield make
+    for w in made:
+        w.close()

@@ -12,15 +12,8 @@ from sonardesk.core.session import Session  # noqa: E402
 
 
 @pytest.fixture
-def win(qtbot, tmp_path, pool_x_copy, monkeypatch):
-    monkeypatch.setenv("SONARDESK_LOG_DIR", str(tmp_path / "logs"))
-    from sonardesk.app.main_window import MainWindow
-    w = MainWindow(QtCore.QSettings(str(tmp_path / "s.ini"), QtCore.QSettings.IniFormat), with_3d=False)
-    qtbot.addWidget(w)
-    w.show()
-    w.set_session(Session.open(pool_x_copy))
-    yield w
-    w.close()
+def win(make_window, pool_x_copy):
+    return make_window(pool_x_copy)
 
 
 def test_a_bug_shows_one_line_with_details_and_the_log(win, qtbot, tmp_path):

@@ -10,15 +10,8 @@ from sonardesk.core.session import Session, SetFrameFeatures  # noqa: E402
 
 
 @pytest.fixture
-def win(qtbot, tmp_path, pool_x_copy):
-    from sonardesk.app.main_window import MainWindow
-    w = MainWindow(QtCore.QSettings(str(tmp_path / "s.ini"), QtCore.QSettings.IniFormat))
-    qtbot.addWidget(w)
-    w.show()
-    qtbot.waitExposed(w)
-    w.set_session(Session.open(pool_x_copy))
-    yield w
-    w.close()
+def win(make_window, pool_x_copy):
+    return make_window(pool_x_copy, with_3d=True)
 
 
 def test_accepted_frames_update_the_reconstruction_and_the_3d_pane(win, qtbot, artifacts):

@@ -16,16 +16,8 @@ from sonardesk.core.session import LabelSegments, LabelSource, Session  # noqa: 
 
 
 @pytest.fixture
-def win(qtbot, tmp_path, pool_x_copy, monkeypatch):
-    monkeypatch.setenv("SONARDESK_LOG_DIR", str(tmp_path / "logs"))
-    from sonardesk.app.main_window import MainWindow
-    w = MainWindow(QtCore.QSettings(str(tmp_path / "s.ini"), QtCore.QSettings.IniFormat), with_3d=False)
-    qtbot.addWidget(w)
-    w.show()
-    qtbot.waitExposed(w)
-    w.set_session(Session.open(pool_x_copy))
-    yield w
-    w.close()
+def win(make_window, pool_x_copy):
+    return make_window(pool_x_copy)
 
 
 def _damaged(tmp_path, sim_pool_x):

@@ -40,23 +40,8 @@ def scene(n=5, noise=0.0, seed=1, pitch_step=0.03, move=True):
 
 def orbit_scene(n=5, noise=1.0, seed=3):
     """The sonar circles the object, looking at it, changing height: a well-conditioned view set."""
-    rng = np.random.default_rng(seed)
-    c = POINTS.mean(0)
-    poses = {}
-    for k in range(n):
-        ang = -0.5 + 0.25 * k
-        pos = c + np.array([-8 * np.cos(ang), -8 * np.sin(ang), -3.0 + 0.5 * k])
-        d = c - pos
-        T = np.eye(4)
-        T[:3, :3] = rpy_to_matrix(0.0, -np.arctan2(d[2], np.hypot(d[0], d[1])), np.arctan2(d[1], d[0]))
-        T[:3, 3] = pos
-        poses[k * 10] = T
-    clicks = []
-    for f, T in poses.items():
-        for j, p in enumerate(POINTS):
-            z, _, _ = range_bearing(pose3(T), p)
-            clicks.append(Click(f, z[0] + rng.normal(0, noise * 0.02), z[1] + rng.normal(0, noise * np.radians(0.2)),
-                                landmark=j, truth=j))
+    from sonardesk.core.recon.synthetic import orbit
+    poses, clicks, _ = orbit(POINTS, n=n, noise_r=noise * 0.02, noise_theta=noise * np.radians(0.2), seed=seed)
     return poses, clicks
 
 

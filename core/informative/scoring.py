@@ -55,7 +55,6 @@ def _model_from(sd: dict, md: dict, where: str):
 
 def load_weights_bytes(data: bytes, where: str):
     """(model, arch, meta) from the bytes of a safetensors file: tensors and strings only, no code runs."""
-    from safetensors import safe_open  # noqa: F401
     from safetensors.torch import load as load_bytes
     try:
         sd = load_bytes(data)

@@ -17,11 +17,10 @@ import numpy as np
 
 from ..errors import InputError
 from ..segments.features import describe_all
-from ..segments.pipeline import ensure_frame_segments, frame_segments, store_segments
+from ..segments.pipeline import ensure_frame_segments, store_segments
 from ..segments.segmenter import Segment
 from ..session.operator_commands import AddClass
 from ..session.palette import next_class_color
-from ..session.provenance import LabelSource
 from ..session.session import Session
 from .aracati import LABELS, read_aracati
 from .training_sets import fan_for

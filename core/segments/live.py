@@ -93,7 +93,6 @@ class LiveClassifier:
 def open_live_classifier(path: str, model_json: str | None, min_confidence: float, warm_frame: int) -> LiveClassifier:
     """The child process's worker: its own read connection to the session file and its own copy of the model."""
     import cv2
-    from .. import io  # noqa: F401  (frames referenced in bags and folders resolve here too)
     from .classifier import SegmentClassifier
     cv2.setNumThreads(1)
     s = Session.open(path, check=False)        # the window has just opened (and checked) this file

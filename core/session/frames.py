@@ -11,7 +11,7 @@ from __future__ import annotations
 import json
 import threading
 from collections import OrderedDict
-from typing import Callable, Iterable
+from typing import Iterable
 
 import lz4.frame
 import numpy as np

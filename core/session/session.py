@@ -7,7 +7,6 @@ scores, models) are written by core pipelines through the methods here, which al
 
 from __future__ import annotations
 
-import json
 import os
 from dataclasses import dataclass
 from pathlib import Path
