@@ -78,7 +78,7 @@ if "--skip-sim" not in sys.argv:
     from sonardesk.core.sim import simulate
     out = {}
     for px in (0.5, 2.0):
-        rates, sses = [], []
+        rates, sses, shapes = [], [], []
         for seed in (21, 22, 23):
             p = tempfile.mktemp(suffix=".sonardesk")
             s = simulate("pool-x", p, seed=seed, frames=200, beams=128, bins=256)
@@ -93,9 +93,11 @@ if "--skip-sim" not in sys.argv:
             rep = reconstruct(s)
             rates.append(rep.truth["association_correct"])
             sses.append(rep.truth["sse_cm2"])
+            shapes.append(rep.truth.get("sse_shape_cm2", float("nan")))
             s.close()
             os.remove(p)
         out[f"{px}px"] = {"association_correct_mean": round(float(np.mean(rates)), 4), "sse_cm2_median": round(float(np.median(sses)), 1),
+                          "sse_shape_cm2_median": round(float(np.nanmedian(shapes)), 1),
                           "dives": 3}
     res["pool_x_scripted_operator"] = out
 emit("recon", res)
