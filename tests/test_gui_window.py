@@ -231,3 +231,19 @@ def test_layouts_switch_and_persist(win, qtbot, tmp_path, artifacts):
     qtbot.addWidget(w2)
     assert w2.layout_name == "review" and w2.layout_actions["review"].isChecked()
     w2.close()
+
+
+def test_a_click_beside_a_thin_segment_selects_it(win, qtbot):
+    from test_operator_work import _blocks
+    s, p, v = win.session, win.segment_panel, win.sonar_view
+    segs = _blocks(s, 3)
+    s.current_index = 3
+    p._load_frame()
+    g = segs[1]
+    b, m = g.pixels()
+    f = v.frame
+    x, y = v.to_view(f.ranges[b.max()], f.bearings[m.max()])
+    px, py = v.plot.vb.viewPixelSize()
+    r, th = v.from_view(x + 3 * px, y + 3 * py)          # three screen pixels off its corner
+    p.click_at(float(r), float(th))
+    assert p.selected == g.id

@@ -74,6 +74,17 @@ class SegmentOverlay(OverlayLayer):
             self._labels.append(item)
         return self._labels[k]
 
+    def _ring_label_boxes(self) -> list:
+        """Where the view's range-ring and bearing labels sit (anchored at their bottom centre)."""
+        px, py = self.view.plot.vb.viewPixelSize()
+        out = []
+        for it in getattr(self.view, "_grid_items", []):
+            if isinstance(it, pg.TextItem):
+                p = it.pos()
+                w = (7 * len(it.toPlainText()) + 4) * px
+                out.append((p.x() - w / 2, p.y(), p.x() + w / 2, p.y() + 15 * py))
+        return out
+
     def _free_spot(self, placed: list, x: float, y: float, n_chars: int) -> tuple[float, float]:
         """Where a label of n_chars can go near (x, y) without covering one already placed (or a ring
         label at the fan's edge): moved down a line at a time, at most 8 lines."""
@@ -92,7 +103,7 @@ class SegmentOverlay(OverlayLayer):
         if self.view is None:
             return
         n_curves = n_labels = 0
-        placed: list = []
+        placed = self._ring_label_boxes()
         if frame is not None and self.visible:
             for s in self.segments:
                 if s.frame_idx != frame.index and not self.any_frame:

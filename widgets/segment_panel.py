@@ -396,6 +396,20 @@ class SegmentPanel(QtWidgets.QWidget):
         for g in self.segments:
             if g.contains(b, m):
                 return self.select(g.id)
+        # thin segments (an arc a few pixels wide) are hard to hit: take the nearest within 8 screen pixels
+        if self.view is None or not self.segments:
+            return
+        x0, y0 = self.view.to_view(r, theta)
+        px, py = self.view.plot.vb.viewPixelSize()
+        best, best_d = None, 8.0
+        for g in self.segments:
+            gb, gm = g.pixels()
+            x, y = self.view.to_view(f.ranges[gb], f.bearings[gm])
+            d = float(np.min(np.hypot((np.asarray(x) - x0) / px, (np.asarray(y) - y0) / py)))
+            if d < best_d:
+                best, best_d = g.id, d
+        if best is not None:
+            self.select(best)
 
     def assign_number(self, k: int) -> None:
         """Number key k (1-based) gives the selected segment the k-th class."""
