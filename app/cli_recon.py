@@ -36,9 +36,10 @@ def parse_frames(spec: str):
 
 def run(args) -> int:
     from sonardesk.core.recon import ReconParams, reconstruct, store
+    from sonardesk.core.recon.graph import elevation_extent
     frames = parse_frames(args.frames)
     with Session.open(args.session) as s:
-        params = ReconParams(aperture_v=s.spec.aperture_v, init=args.init)
+        params = ReconParams(aperture_v=elevation_extent(s.spec), init=args.init)
         rep = reconstruct(s, frames, params)
         out = {"session": args.session, **rep.to_dict(), "frames_used": [f + 1 for f in rep.frames_used],
                "frames_rejected": {str(int(k) + 1): v for k, v in rep.frames_rejected.items()}}

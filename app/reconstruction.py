@@ -46,8 +46,9 @@ class ReconstructionFollower(QtCore.QObject):
 
         def work():
             from sonardesk.core.recon import ReconParams, reconstruct, store
+            from sonardesk.core.recon.graph import elevation_extent
             with Session.open(path, check=False) as own:
-                params = ReconParams(aperture_v=own.spec.aperture_v)
+                params = ReconParams(aperture_v=elevation_extent(own.spec))
                 rep = reconstruct(own, frames, params)
                 store(own, rep, params, frames)
                 return rep.to_dict()

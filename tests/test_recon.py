@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 
 from sonardesk.core.errors import InputError
 from sonardesk.core.recon.association import jcbb, predict
-from sonardesk.core.recon.graph import Click, IncrementalRecon, ReconParams, pose3, solve_batch
+from sonardesk.core.recon.graph import Click, IncrementalRecon, ReconParams, elevation_extent, pose3, solve_batch
 from sonardesk.core.recon.pipeline import associate, observability, reconstruct, store
 from sonardesk.core.recon.sonar_factor import elevation, range_bearing, range_bearing_factor, SonarNoise
 from sonardesk.core.sonar.rotation import rpy_to_matrix
@@ -154,7 +154,7 @@ def test_reconstruct_a_session_and_store_it(annotated):
     rep = reconstruct(s)
     assert len(rep.result.landmarks) >= 3 and rep.truth["association_correct"] >= 0.9
     assert rep.truth["sse_cm2"] < 5000
-    rid = store(s, rep, ReconParams(aperture_v=s.spec.aperture_v), "annotated")
+    rid = store(s, rep, ReconParams(aperture_v=elevation_extent(s.spec)), "annotated")
     stored = s.latest_reconstruction()
     assert stored[0] == rid and stored[2]["format"] == 1 and len(stored[3]["landmarks"]) == len(rep.result.landmarks)
     s.commands.undo()

@@ -114,10 +114,12 @@ class Scene3D(QtWidgets.QWidget):
 
     def draw_reconstruction(self) -> None:
         """The session's latest reconstruction: landmarks (colour = sigma), ellipsoids, poses, elevation arcs."""
+        from sonardesk.core.recon.graph import elevation_extent
+
         from .recon_layers import draw_reconstruction
         s = self.session
         draw_reconstruction(self.plotter, self.layers, s.latest_reconstruction() if s is not None else None,
-                            s.spec.aperture_v if s is not None else 0.0)
+                            elevation_extent(s.spec) if s is not None else 0.0)
         self.request_render()
         self._update_vehicle()
         self._place_camera(reset=True)

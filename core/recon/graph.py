@@ -26,6 +26,13 @@ X = gtsam.symbol_shorthand.X
 L = gtsam.symbol_shorthand.L
 
 
+def elevation_extent(spec) -> float:
+    """The full elevation extent within which a feature can still be seen: the vertical beam's -8 dB width,
+    1.6 x the -3 dB aperture a spec states (a bright corner 8 dB down the beam pattern still shows; the
+    simulator renders to the same +-0.8 x aperture, core/sim/acoustics.py)."""
+    return 1.6 * float(spec.aperture_v)
+
+
 @dataclass(frozen=True)
 class ReconParams:
     """Noise and solver settings. Click noise: about one range bin and a fifth of a degree (a careful
@@ -39,7 +46,7 @@ class ReconParams:
     odom_per_metre: float = 0.01
     prior_sigma_xyz: float = 0.01
     prior_sigma_rpy: float = np.radians(0.05)
-    aperture_v: float = np.radians(20.0)
+    aperture_v: float = np.radians(32.0)    # the elevation bound's full width: elevation_extent(spec)
     use_aperture: bool = True
     init: str = "arc"                      # or "zero-elevation" (the paper's); see benchmarks/bench_recon.py
     max_iterations: int = 100

@@ -22,7 +22,7 @@ from ..errors import InputError
 from ..session.ground_truth import GroundTruth
 from ..session.session import Session
 from .association import jcbb, predict
-from .graph import Click, IncrementalRecon, ReconParams, ReconResult, solve_batch
+from .graph import Click, IncrementalRecon, ReconParams, ReconResult, elevation_extent, solve_batch
 
 MIN_CLICKS = 3
 
@@ -146,7 +146,7 @@ def associate(poses: dict[int, np.ndarray], clicks: list[Click], params: ReconPa
 def reconstruct(session: Session, frames: list[int] | str = "annotated", params: ReconParams | None = None) -> ReconReport:
     t0 = time.perf_counter()
     if params is None:
-        params = ReconParams(aperture_v=session.spec.aperture_v)
+        params = ReconParams(aperture_v=elevation_extent(session.spec))
     if isinstance(frames, str):
         if frames == "annotated":
             frames = session.annotated_frames()

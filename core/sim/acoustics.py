@@ -285,7 +285,6 @@ class SonarSimulator:
         p = self.p
         feats: list[dict] = []
         n_feats: dict[int, int] = {}
-        half_ap = self.spec.aperture_v / 2
         for k, obj in enumerate(self.scene.objects):
             pts = obj.world_features(t_s)
             if not len(pts):
@@ -300,7 +299,6 @@ class SonarSimulator:
             t_hit, _, _ = index.first_hit(o, dirs, t_max=float(r.max()) + 1)
             unocc = t_hit >= r - p.occlusion_tolerance
             in_fov = (th >= self.bearings[0]) & (th <= self.bearings[-1]) & (r >= self.ranges[0]) & (r <= self.ranges[-1])
-            in_ap = np.abs(ph) <= half_ap
             ext = np.abs(ph) <= p.aperture_extent * self.spec.aperture_v
             w = p.corner_gain * obj.reflectivity * self.elevation_pattern(ph) * self.loss(r) / self.dr
             ret = unocc & in_fov & ext
@@ -313,7 +311,10 @@ class SonarSimulator:
             if not obj.is_target:
                 continue
             for i in range(len(pts)):
-                vis = bool(unocc[i] and in_fov[i] and in_ap[i])
+                # visible where the image can show it: unoccluded, in the fan, and within the elevation extent
+                # the image formation renders (the soft beam pattern's tails, not the hard -3 dB aperture);
+                # whether it stands out of the background is then the image's own contrast (snr, below)
+                vis = bool(unocc[i] and in_fov[i] and ext[i])
                 b = be = None
                 if in_fov[i]:
                     b = int(np.clip(np.rint((r[i] - self.ranges[0]) / self.dr), 0, self.ranges.size - 1))

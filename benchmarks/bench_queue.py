@@ -1,0 +1,53 @@
+"""The proposal queue on bay-cinder dives the bundled weights never saw: what it proposes, whether those
+frames are informative by the simulator's truth (precision), and how many the scripted operator could
+annotate; beside the every-frame policy. Issue 13's first requirement.
+
+    .venv/bin/python benchmarks/bench_queue.py [--frames 200] [--seeds 31 32 33]
+"""
+
+import argparse
+import os
+import sys
+import tempfile
+
+sys.path.insert(0, os.path.dirname(__file__))
+import numpy as np  # noqa: E402
+from _util import emit  # noqa: E402
+
+from sonardesk.core.informative.scoring import FrameScorer, default_weights_path, load_weights  # noqa: E402
+from sonardesk.core.proposal.policy import make_policy  # noqa: E402
+from sonardesk.core.proposal.scripted_operator import ScriptedOperator, run_queue  # noqa: E402
+from sonardesk.core.session.ground_truth import GroundTruth  # noqa: E402
+from sonardesk.core.sim import simulate  # noqa: E402
+
+ap = argparse.ArgumentParser()
+ap.add_argument("--frames", type=int, default=200)
+ap.add_argument("--seeds", type=int, nargs="+", default=[31, 32, 33])
+args = ap.parse_args()
+meta = load_weights(default_weights_path())[2]
+t_info = float(meta.get("suggested_t_info", 0.99))
+sc = FrameScorer.load()
+out = {"weights": sc.weights.key, "suggested_t_info": t_info, "dives": []}
+for seed in args.seeds:
+    p = tempfile.mktemp(suffix=".sonardesk")
+    s = simulate("bay-cinder", p, seed=seed, frames=args.frames, beams=128, bins=200)
+    y = GroundTruth(s).informative()
+    scores = sc.score_session(s)
+    from sklearn.metrics import average_precision_score
+    d = {"seed": seed, "frames": len(s), "informative_by_truth": int((y == 1).sum()),
+         "average_precision": round(float(average_precision_score(y == 1, scores)), 3) if (y == 1).any() else None}
+    for name, thr in (("atrous", t_info), ("atrous@0.99", 0.99), ("every", 0.0)):
+        pol = make_policy(name.split("@")[0], t_info=thr, t_motion_s=2.0, n_thresh=5, every=1)
+        r = run_queue(s, pol, ScriptedOperator(seed=seed), scores, write=False)
+        frames = [q["frame"] for q in r["proposals"]]
+        d[name] = {"proposed": len(frames), "annotated": r["annotated"],
+                   "precision": round(float(np.mean([y[f] == 1 for f in frames])), 3) if frames else None,
+                   "stopped": r["stopped"]}
+    out["dives"].append(d)
+    s.close()
+    os.remove(p)
+for k in ("atrous", "atrous@0.99", "every"):
+    ps = [d[k]["precision"] for d in out["dives"] if d[k]["precision"] is not None]
+    out[f"{k}_precision_mean"] = round(float(np.mean(ps)), 3) if ps else None
+    out[f"{k}_annotated_mean"] = round(float(np.mean([d[k]["annotated"] for d in out["dives"]])), 2)
+emit("queue", out)
