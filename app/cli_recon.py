@@ -1,4 +1,5 @@
-"""`sonardesk reconstruct SESSION [--frames A,B,...|annotated|proposed] [--init arc|zero-elevation] [--json]`."""
+"""`sonardesk reconstruct SESSION [--frames A,B,...|annotated|proposed] [--init arc|zero-elevation] [--json]`
+and `sonardesk reconstruct experiment table3|fig9 [--runs N] [--frames N] [--png FILE]` (the paper's Sec. V-C)."""
 
 from __future__ import annotations
 
@@ -12,7 +13,11 @@ from .cli import print_json
 
 def register(sub) -> None:
     p = sub.add_parser("reconstruct", help="3D landmarks from the annotated frames (acoustic structure from motion)")
-    p.add_argument("session")
+    p.add_argument("session", help="the session, or the word experiment")
+    p.add_argument("experiment", nargs="?", choices=["table3", "fig9"], help="with `experiment`: which one")
+    p.add_argument("--runs", type=int, default=5, help="experiment table3: simulated dives")
+    p.add_argument("--dive-frames", type=int, default=400, help="experiment: frames per simulated dive")
+    p.add_argument("--png", help="experiment fig9: save the plot here")
     p.add_argument("--frames", default="annotated",
                    help="annotated (default), proposed (accepted proposals), or frame numbers as shown (1-based): 12,40,77")
     p.add_argument("--init", choices=["arc", "zero-elevation"], default="arc",
@@ -34,7 +39,26 @@ def parse_frames(spec: str):
         raise InputError(f"--frames {spec!r}: give annotated, proposed or frame numbers like 12,40,77") from None
 
 
+def run_experiment(args) -> int:
+    from sonardesk.core.recon import experiments
+    from .progress import TextProgress
+    if args.experiment == "table3":
+        r = experiments.table3(args.runs, args.dive_frames, progress=TextProgress("table3"))
+        if not args.json:
+            r = {"table": r["table"], "paper_sse_cm2": r["paper_sse_cm2"], "frames_per_dive": r["frames_per_dive"]}
+    elif args.experiment == "fig9":
+        r = experiments.fig9(frames=args.dive_frames, png=args.png)
+    else:
+        raise InputError("reconstruct experiment: name table3 or fig9")
+    print_json(r)
+    return 0
+
+
 def run(args) -> int:
+    if args.session == "experiment":
+        return run_experiment(args)
+    if args.experiment:
+        raise InputError(f"{args.experiment}: give it after `reconstruct experiment`, not after a session")
     from sonardesk.core.recon import ReconParams, reconstruct, store
     from sonardesk.core.recon.graph import elevation_extent
     frames = parse_frames(args.frames)

@@ -1,0 +1,186 @@
+"""The active-labelling paper's reconstruction experiments on simulated dives (Sec. V-C):
+
+- Table III: reconstruction SSE for every frame, every informative frame (annotated off the clock: they
+  cannot be annotated live), naive subsampling to as many frames as ours, Huang and Kaess's random
+  proposal with association rejection, and our atrous proposal with N_thresh = 5.
+- Fig. 9: all k-subsets (k = 3..6) of 7 proposed frames: SSE mean and variance per k.
+
+SSE (cm^2) is the sum over landmarks of the squared 3D error against the simulator's true feature
+positions. Two are reported: absolute (landmarks in the navigation's world, so the DVL/INS drift of the
+simulated vehicle is in it) and shape (after the best rigid fit of landmarks to truth: what the
+reconstruction itself got right). The paper states only one; its vehicle's navigation was better than
+our simulator's drifting one.
+"""
+
+from __future__ import annotations
+
+import itertools
+import os
+import tempfile
+
+import numpy as np
+
+from ..errors import InputError
+from ..proposal.policy import make_policy
+from ..proposal.scripted_operator import ScriptedOperator, run_queue
+from ..session.ground_truth import GroundTruth
+from ..session.operator_commands import SetFrameFeatures
+from ..session.session import Session
+from .graph import ReconParams, elevation_extent
+from .pipeline import reconstruct
+
+PAPER_TABLE3 = {"every frame": 8761.9, "every informative frame": 16.37, "subsample": 71.24,
+                "huang-kaess random": "18.42 +- 6.47", "atrous (ours)": "13.12 +- 3.72"}
+
+
+def _annotate(s: Session, frames, op: ScriptedOperator) -> list[int]:
+    """The scripted operator clicks each frame (where it finds 3+ features); returns those annotated."""
+    done = []
+    for f in frames:
+        c = op.annotate(s, int(f))
+        if c:
+            s.commands.push(SetFrameFeatures(int(f), c))
+            done.append(int(f))
+    return done
+
+
+def _sse(s: Session, frames: list[int]) -> dict:
+    try:
+        rep = reconstruct(s, frames, ReconParams(aperture_v=elevation_extent(s.spec)))
+    except InputError as e:
+        return {"frames": len(frames), "failed": str(e).split(": ", 1)[-1]}
+    t = rep.truth
+    return {"frames": len(rep.frames_used), "rejected": len(rep.frames_rejected), "sse_cm2": t.get("sse_cm2"),
+            "sse_shape_cm2": t.get("sse_shape_cm2"), "association_correct": t.get("association_correct"),
+            "solve_ms": round(rep.result.solve_ms, 1)}
+
+
+def _clear(s: Session) -> None:
+    for f in s.annotated_frames():
+        s.commands.push(SetFrameFeatures(f, []))
+
+
+def table3_run(seed: int, frames: int = 400, scenario: str = "bay-cinder", scores_fn=None, hk_runs: int = 5,
+               sigma_px: float = 0.5) -> dict:
+    """One dive: every method's SSE. scores_fn(session) -> n_info per frame (default: the bundled weights)."""
+    from ..informative.scoring import FrameScorer, default_weights_path, load_weights
+    from ..sim import simulate
+    path = tempfile.mktemp(suffix=".sonardesk")
+    s = simulate(scenario, path, seed=seed, frames=frames, beams=128, bins=200)
+    try:
+        gt = GroundTruth(s)
+        y = gt.informative()
+        scores = scores_fn(s) if scores_fn else FrameScorer.load().score_session(s)
+        t_info = float(load_weights(default_weights_path())[2].get("suggested_t_info", 0.99))
+        op = ScriptedOperator(sigma_px=sigma_px, seed=seed)
+        out = {"seed": seed}
+        # ours: the atrous queue live, N_thresh = 5, the operator busy 2.6 s per frame
+        pol = make_policy("atrous", t_info=t_info, t_motion_s=2.0, n_thresh=5)
+        q = run_queue(s, pol, op, scores, write=False)
+        ours = [p["frame"] for p in q["proposals"] if p["accepted"]]
+        _annotate(s, ours, ScriptedOperator(sigma_px=sigma_px, seed=seed))
+        out["atrous (ours)"] = {**_sse(s, ours), "proposed": len(q["proposals"])}
+        _clear(s)
+        n = max(len(ours), 3)
+        sub = np.linspace(0, len(s) - 1, n).astype(int).tolist()
+        _annotate(s, sub, ScriptedOperator(sigma_px=sigma_px, seed=seed))
+        out["subsample"] = _sse(s, s.annotated_frames())
+        _clear(s)
+        hk = []
+        for k in range(hk_runs):
+            pol = make_policy("random", rate=0.05, n_thresh=5, seed=seed * 10 + k)
+            q = run_queue(s, pol, ScriptedOperator(sigma_px=sigma_px, seed=seed * 10 + k), scores, write=False)
+            fr = [p["frame"] for p in q["proposals"] if p["accepted"]]
+            _annotate(s, fr, ScriptedOperator(sigma_px=sigma_px, seed=seed * 10 + k))
+            hk.append({**_sse(s, s.annotated_frames()), "proposed": len(q["proposals"])})
+            _clear(s)
+        out["huang-kaess random"] = hk
+        inf = np.flatnonzero(y == 1).tolist()
+        _annotate(s, inf, ScriptedOperator(sigma_px=sigma_px, seed=seed))
+        out["every informative frame"] = _sse(s, s.annotated_frames())
+        _clear(s)
+        _annotate(s, range(len(s)), ScriptedOperator(sigma_px=sigma_px, seed=seed))
+        out["every frame"] = _sse(s, s.annotated_frames())
+        return out
+    finally:
+        s.close()
+        for p in (path, path + "-wal", path + "-shm"):
+            if os.path.exists(p):
+                os.remove(p)
+
+
+def _stat(xs):
+    xs = [x for x in xs if x is not None]
+    return {"mean": round(float(np.mean(xs)), 2), "std": round(float(np.std(xs)), 2), "n": len(xs)} if xs else None
+
+
+def table3(runs: int = 5, frames: int = 400, seed0: int = 51, progress=None) -> dict:
+    per = []
+    for k in range(runs):
+        per.append(table3_run(seed0 + k, frames))
+        if progress is not None:
+            progress(k + 1, runs)
+    methods = ["every frame", "every informative frame", "subsample", "huang-kaess random", "atrous (ours)"]
+    summary = {}
+    for m in methods:
+        rows = [r for run in per for r in (run[m] if isinstance(run[m], list) else [run[m]])]
+        summary[m] = {"sse_cm2": _stat([r.get("sse_cm2") for r in rows]),
+                      "sse_shape_cm2": _stat([r.get("sse_shape_cm2") for r in rows]),
+                      "frames": _stat([r.get("frames") for r in rows]),
+                      "failed": sum("failed" in r for r in rows)}
+    return {"table": summary, "paper_sse_cm2": PAPER_TABLE3, "runs": per, "frames_per_dive": frames}
+
+
+def fig9(seed: int = 61, frames: int = 400, n_proposed: int = 7, scenario: str = "pool-x", png: str | None = None) -> dict:
+    """SSE over all k-subsets of 7 frames the atrous queue proposed (N_thresh raised to 7)."""
+    from ..informative.scoring import FrameScorer, default_weights_path, load_weights
+    from ..sim import simulate
+    path = tempfile.mktemp(suffix=".sonardesk")
+    s = simulate(scenario, path, seed=seed, frames=frames, beams=128, bins=200)
+    try:
+        scores = FrameScorer.load().score_session(s)
+        t_info = float(load_weights(default_weights_path())[2].get("suggested_t_info", 0.99))
+        pol = make_policy("atrous", t_info=t_info, t_motion_s=1.0, n_thresh=n_proposed)
+        q = run_queue(s, pol, ScriptedOperator(seed=seed, delay_s=1.0), scores, write=False)
+        got = [p["frame"] for p in q["proposals"] if p["accepted"]][:n_proposed]
+        _annotate(s, got, ScriptedOperator(sigma_px=0.5, seed=seed))
+        out = {"frames": got, "per_k": {}}
+        for k in range(3, min(6, len(got)) + 1):
+            vals, shapes = [], []
+            for combo in itertools.combinations(got, k):
+                r = _sse(s, list(combo))
+                if r.get("sse_cm2") is not None:
+                    vals.append(r["sse_cm2"])
+                    shapes.append(r["sse_shape_cm2"])
+            out["per_k"][k] = {"combinations": len(vals), "sse_mean": round(float(np.mean(vals)), 2) if vals else None,
+                               "sse_var": round(float(np.var(vals)), 2) if vals else None,
+                               "shape_mean": round(float(np.mean(shapes)), 2) if shapes else None,
+                               "shape_var": round(float(np.var(shapes)), 2) if shapes else None}
+        if png and out["per_k"]:
+            _plot_fig9(out, png)
+            out["png"] = png
+        return out
+    finally:
+        s.close()
+        for p in (path, path + "-wal", path + "-shm"):
+            if os.path.exists(p):
+                os.remove(p)
+
+
+def _plot_fig9(out: dict, png: str) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    ks = sorted(out["per_k"])
+    fig, ax = plt.subplots(1, 2, figsize=(9, 3.4))
+    for a, key, title in ((ax[0], "sse", "absolute SSE (cm²)"), (ax[1], "shape", "shape SSE (cm²)")):
+        m = [out["per_k"][k][f"{key}_mean"] for k in ks]
+        sd = [np.sqrt(out["per_k"][k][f"{key}_var"]) for k in ks]
+        a.errorbar(ks, m, yerr=sd, marker="o", capsize=4)
+        a.set_xlabel("frames used (k of 7 proposed)")
+        a.set_title(title)
+        a.set_xticks(ks)
+    fig.suptitle("Fig. 9 on simulated pool-x: SSE over all k-subsets of 7 proposed frames (mean ± sd)")
+    fig.tight_layout()
+    fig.savefig(png, dpi=110)
+    plt.close(fig)
