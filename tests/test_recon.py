@@ -227,3 +227,12 @@ def test_export_json_ply_vtm(tmp_path):
     assert {"landmarks", "ellipsoids_3sigma", "fitted_x"} <= set(vtm.keys())
     with pytest.raises(InputError):
         export(d, {}, tmp_path / "r.xyz")
+
+
+def test_table3_run_smoke():
+    """One short simulated dive through every Table III method (the full experiment is a CLI run)."""
+    from sonardesk.core.recon.experiments import table3_run
+    r = table3_run(5, frames=80, scenario="pool-x", hk_runs=1)
+    assert set(r) >= {"atrous (ours)", "subsample", "huang-kaess random", "every informative frame", "every frame"}
+    every = r["every informative frame"]
+    assert "failed" in every or (every["sse_cm2"] is not None and every["frames"] >= 2)

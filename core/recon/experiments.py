@@ -152,7 +152,9 @@ def fig9(seed: int = 61, frames: int = 400, n_proposed: int = 7, scenario: str =
                 if r.get("sse_cm2") is not None:
                     vals.append(r["sse_cm2"])
                     shapes.append(r["sse_shape_cm2"])
-            out["per_k"][k] = {"combinations": len(vals), "sse_mean": round(float(np.mean(vals)), 2) if vals else None,
+            out["per_k"][k] = {"combinations": len(vals), "sse_median": round(float(np.median(vals)), 2) if vals else None,
+                               "shape_median": round(float(np.median(shapes)), 2) if shapes else None,
+                               "sse_mean": round(float(np.mean(vals)), 2) if vals else None,
                                "sse_var": round(float(np.var(vals)), 2) if vals else None,
                                "shape_mean": round(float(np.mean(shapes)), 2) if shapes else None,
                                "shape_var": round(float(np.var(shapes)), 2) if shapes else None}
@@ -175,12 +177,16 @@ def _plot_fig9(out: dict, png: str) -> None:
     fig, ax = plt.subplots(1, 2, figsize=(9, 3.4))
     for a, key, title in ((ax[0], "sse", "absolute SSE (cm²)"), (ax[1], "shape", "shape SSE (cm²)")):
         m = [out["per_k"][k][f"{key}_mean"] for k in ks]
+        md = [out["per_k"][k][f"{key}_median"] for k in ks]
         sd = [np.sqrt(out["per_k"][k][f"{key}_var"]) for k in ks]
-        a.errorbar(ks, m, yerr=sd, marker="o", capsize=4)
+        a.errorbar(ks, m, yerr=sd, marker="o", capsize=4, label="mean ± sd")
+        a.plot(ks, md, "s--", label="median")
+        a.set_yscale("log")
         a.set_xlabel("frames used (k of 7 proposed)")
         a.set_title(title)
         a.set_xticks(ks)
-    fig.suptitle("Fig. 9 on simulated pool-x: SSE over all k-subsets of 7 proposed frames (mean ± sd)")
+        a.legend()
+    fig.suptitle("Fig. 9 on simulated pool-x: SSE over all k-subsets of 7 proposed frames")
     fig.tight_layout()
     fig.savefig(png, dpi=110)
     plt.close(fig)

@@ -34,6 +34,7 @@ class ReconReport:
     frames_rejected: dict[int, str] = field(default_factory=dict)
     clicks: list[Click] = field(default_factory=list)
     association_ms: list[float] = field(default_factory=list)
+    single_view: int = 0                                  # clicks on landmarks no other frame saw (left out)
     isam_ms: list[float] = field(default_factory=list)
     total_ms: float = 0.0
     truth: dict = field(default_factory=dict)             # against ground truth, when the session has it
@@ -42,7 +43,8 @@ class ReconReport:
         return {"frames_used": self.frames_used, "frames_rejected": {str(k): v for k, v in self.frames_rejected.items()},
                 "landmarks": len(self.result.landmarks), "sigma_m": {str(k): round(self.result.sigma(k), 4)
                                                                       for k in self.result.landmarks},
-                "unconstrained": self.result.unconstrained, "solve_ms": round(self.result.solve_ms, 2),
+                "unconstrained": self.result.unconstrained, "single_view_clicks_left_out": self.single_view,
+                "solve_ms": round(self.result.solve_ms, 2),
                 "total_ms": round(self.total_ms, 2), "iterations": self.result.iterations,
                 "association_ms_median": float(np.median(self.association_ms)) if self.association_ms else None,
                 "isam_ms_median": float(np.median(self.isam_ms)) if self.isam_ms else None, "truth": self.truth}
@@ -107,6 +109,20 @@ def observability(poses: dict[int, np.ndarray], clicks: list[Click]) -> str | No
     return None
 
 
+def association_pose_cov(prev: np.ndarray, T: np.ndarray, params: ReconParams, cov_prev=None, cov=None) -> np.ndarray:
+    """How far the new frame's pose may be off relative to the landmarks (estimated in the previous frames'
+    poses): the navigation's drift between the two frames, from its covariance growth when the track has
+    one (a long gap between annotated frames is a large drift), else the per-step and per-metre sigmas."""
+    from .graph import _tangent
+    if cov_prev is not None and cov is not None:
+        grow = _tangent(cov, prev[:3, :3]) - _tangent(cov_prev, prev[:3, :3])
+        w, V = np.linalg.eigh((grow + grow.T) / 2)
+        return V @ np.diag(np.maximum(w, 0)) @ V.T + np.diag([params.odom_sigma_rpy ** 2] * 3 + [params.odom_sigma_xyz ** 2] * 3)
+    d = float(np.linalg.norm(T[:3, 3] - prev[:3, 3]))
+    s = params.odom_sigma_xyz + params.odom_per_metre * d
+    return np.diag([params.odom_sigma_rpy ** 2] * 3 + [s ** 2] * 3)
+
+
 def associate(poses: dict[int, np.ndarray], clicks: list[Click], params: ReconParams, report: ReconReport | None = None,
               confidence: float = 0.99, covs: dict[int, np.ndarray] | None = None) -> IncrementalRecon:
     """Give every click a landmark (JCBB frame by frame against the iSAM2 estimate); frames that pair no
@@ -120,9 +136,7 @@ def associate(poses: dict[int, np.ndarray], clicks: list[Click], params: ReconPa
         if inc.frames:
             lids = sorted(inc.known)
             prev = inc.poses[inc.frames[-1]]
-            d = float(np.linalg.norm(poses[f][:3, 3] - prev[:3, 3]))
-            s = params.odom_sigma_xyz + params.odom_per_metre * d
-            pose_cov = np.diag([params.odom_sigma_rpy ** 2] * 3 + [s ** 2] * 3) * max(len(inc.frames), 1)
+            pose_cov = association_pose_cov(prev, poses[f], params, (covs or {}).get(inc.frames[-1]), (covs or {}).get(f))
             preds = predict(poses[f], {j: inc.landmark(j) for j in lids}, {j: inc.covariance(j) for j in lids}, R, pose_cov)
             h, _ = jcbb(np.array([[c.r, c.theta] for c in cs]), preds, confidence, pose_cov=pose_cov)
             if not any(x is not None for x in h):
@@ -166,6 +180,13 @@ def reconstruct(session: Session, frames: list[int] | str = "annotated", params:
     report = ReconReport(None, [], dict(rejected), clicks)  # type: ignore[arg-type]
     associate(poses, clicks, params, report, covs=covs)
     used = [c for c in clicks if c.landmark is not None and c.frame not in report.frames_rejected]
+    views = {}
+    for c in used:
+        views.setdefault(c.landmark, set()).add(c.frame)
+    single = [c for c in used if len(views[c.landmark]) < 2]
+    if single:        # a landmark seen from one frame is an arc, not a point: not part of the reconstruction
+        report.single_view = len(single)
+        used = [c for c in used if len(views[c.landmark]) >= 2]
     why = observability(poses, used)
     if why:
         raise InputError(f"{session.path}: cannot reconstruct: {why}")
