@@ -23,6 +23,7 @@ from .background import BackgroundCall
 from .labels import frame_label
 from .class_editor import ClassEditor
 from .insonification_job import PatternJob
+from .segment_live_overlay import LiveOverlayMixin
 from .segment_overlay import SegmentOverlay
 
 
@@ -31,7 +32,7 @@ from .segment_overlay import SegmentOverlay
 LIVE_MIN_INTERVAL_S = 1 / 30
 
 
-class SegmentPanel(QtWidgets.QWidget):
+class SegmentPanel(LiveOverlayMixin, QtWidgets.QWidget):
     train_requested = QtCore.Signal()       # the app runs training in a worker
     _live_ready = QtCore.Signal(object)     # LiveSegments from the live worker's thread, handled on the GUI thread
 
@@ -197,53 +198,6 @@ class SegmentPanel(QtWidgets.QWidget):
         """The insonification pattern was estimated off the GUI thread: segment the frame now."""
         if self.session is not None and self.isVisible():
             self._load_frame()
-
-    # --- live: every shown frame segmented and classified off the GUI thread ----------------------
-    def _live_classifier(self):
-        """The live classifier's child process (started once per session and parameter set)."""
-        if self.live is None:
-            from sonardesk.core.segments.live import start_live_classifier
-            self.live = start_live_classifier(self.session, self.model, self.live_conf.value(), self._live_ready.emit)
-        return self.live
-
-    def _live_conf_changed(self, v: float) -> None:
-        if self.live is not None:
-            self.live.control("min_confidence", v)
-
-    def close_live(self) -> None:
-        if self.live is not None:
-            self.live.stop()
-            self.live = None
-
-    def _on_live(self, res) -> None:
-        s = self.session
-        # a frame the operator stopped on is shown from the store (labelling); stale results are dropped
-        if s is None or res.frame_idx == self._last_frame or abs(res.frame_idx - s.current_index) > 2:
-            return
-        t0 = time.perf_counter()
-        self.live_result = res
-        by_name = {c.name: c for c in s.classes()}
-        colors = {g.id: by_name[c].color for g, c in zip(res.segments, res.classes) if c in by_name}
-        neutral = {g.id: "#c8c8c8" for g in res.segments if g.id not in colors}
-        texts = {g.id: f"{c} {p:.2f}" for g, c, p in zip(res.segments, res.classes, res.confidence) if c is not None}
-        self.overlay.set_segments(res.segments, {}, {**neutral, **colors}, None, texts, any_frame=True)
-        counts: dict[str, int] = {}
-        for c in res.classes:
-            if c is not None:
-                counts[c] = counts.get(c, 0) + 1
-        named = ", ".join(f"{n} {k}" for k, n in sorted(counts.items(), key=lambda kv: -kv[1]))
-        unsure = sum(c is None for c in res.classes)
-        if self.model is None:
-            named = "no model yet"
-        elif unsure:
-            named = f"{named}, {unsure} unsure" if named else f"{unsure} unsure"
-        self.live_label.setText(f"live: {frame_label(res.frame_idx)}, {len(res.segments)} segments ({named}), "
-                                f"{res.compute_ms:.0f} ms")
-        if self.live_map.add(s, res.frame_idx, res.segments, res.classes, res.confidence) and \
-                time.perf_counter() - self._live_map_published > 0.25:    # the map follows at 4 Hz
-            self.live_map.publish(s)
-            self._live_map_published = time.perf_counter()
-        res.extra["gui_ms"] = (time.perf_counter() - t0) * 1e3     # what drawing it cost the GUI thread
 
     # --- classes -----------------------------------------------------------------------------------
     def _refresh_classes(self) -> None:

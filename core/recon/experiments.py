@@ -17,6 +17,7 @@ from __future__ import annotations
 import itertools
 import os
 import tempfile
+from contextlib import contextmanager
 
 import numpy as np
 
@@ -55,6 +56,21 @@ def _sse(s: Session, frames: list[int]) -> dict:
             "solve_ms": round(rep.result.solve_ms, 1)}
 
 
+@contextmanager
+def _dive(scenario: str, seed: int, frames: int):
+    """A simulated dive in a temporary file, removed afterwards."""
+    from ..sim import simulate
+    path = tempfile.mktemp(suffix=".sonardesk")
+    s = simulate(scenario, path, seed=seed, frames=frames, beams=128, bins=200)
+    try:
+        yield s
+    finally:
+        s.close()
+        for p in (path, path + "-wal", path + "-shm"):
+            if os.path.exists(p):
+                os.remove(p)
+
+
 def _clear(s: Session) -> None:
     for f in s.annotated_frames():
         s.commands.push(SetFrameFeatures(f, []))
@@ -64,10 +80,7 @@ def table3_run(seed: int, frames: int = 400, scenario: str = "bay-cinder", score
                sigma_px: float = 0.5) -> dict:
     """One dive: every method's SSE. scores_fn(session) -> n_info per frame (default: the bundled weights)."""
     from ..informative.scoring import FrameScorer, default_weights_path, load_weights
-    from ..sim import simulate
-    path = tempfile.mktemp(suffix=".sonardesk")
-    s = simulate(scenario, path, seed=seed, frames=frames, beams=128, bins=200)
-    try:
+    with _dive(scenario, seed, frames) as s:
         gt = GroundTruth(s)
         y = gt.informative()
         scores = scores_fn(s) if scores_fn else FrameScorer.load().score_session(s)
@@ -102,11 +115,6 @@ def table3_run(seed: int, frames: int = 400, scenario: str = "bay-cinder", score
         _annotate(s, range(len(s)), ScriptedOperator(sigma_px=sigma_px, seed=seed))
         out["every frame"] = _sse(s, s.annotated_frames())
         return out
-    finally:
-        s.close()
-        for p in (path, path + "-wal", path + "-shm"):
-            if os.path.exists(p):
-                os.remove(p)
 
 
 def _stat(xs):
@@ -134,10 +142,7 @@ def table3(runs: int = 5, frames: int = 400, seed0: int = 51, progress=None) -> 
 def fig9(seed: int = 61, frames: int = 400, n_proposed: int = 7, scenario: str = "pool-x", png: str | None = None) -> dict:
     """SSE over all k-subsets of 7 frames the atrous queue proposed (N_thresh raised to 7)."""
     from ..informative.scoring import FrameScorer, default_weights_path, load_weights
-    from ..sim import simulate
-    path = tempfile.mktemp(suffix=".sonardesk")
-    s = simulate(scenario, path, seed=seed, frames=frames, beams=128, bins=200)
-    try:
+    with _dive(scenario, seed, frames) as s:
         scores = FrameScorer.load().score_session(s)
         t_info = float(load_weights(default_weights_path())[2].get("suggested_t_info", 0.99))
         pol = make_policy("atrous", t_info=t_info, t_motion_s=1.0, n_thresh=n_proposed)
@@ -162,11 +167,6 @@ def fig9(seed: int = 61, frames: int = 400, n_proposed: int = 7, scenario: str =
             _plot_fig9(out, png)
             out["png"] = png
         return out
-    finally:
-        s.close()
-        for p in (path, path + "-wal", path + "-shm"):
-            if os.path.exists(p):
-                os.remove(p)
 
 
 def _plot_fig9(out: dict, png: str) -> None:
