@@ -45,6 +45,12 @@ def _place(win, column: list[list[str]], hidden_tabs: dict[str, str], width_frac
             win.tabifyDockWidget(docks[behind], docks[name])
             docks[name].show()
             docks[behind].raise_()
+    placed = {g for grp in column for g in grp} | set(hidden_tabs) | {"Timeline"}
+    for name, d in docks.items():          # a panel no layout names yet still has a place (behind the last group)
+        if name not in placed and firsts:
+            win.tabifyDockWidget(firsts[-1], d)
+            d.show()
+            firsts[-1].raise_()
     w = max(int(win.width() * width_frac), 320)
     win.resizeDocks(firsts, [w] * len(firsts), QtCore.Qt.Horizontal)
     if heights and len(heights) == len(firsts):
@@ -61,8 +67,8 @@ def apply_default(win, name: str) -> None:
         _place(win, [["Segments", "Proposals"], ["Frame", "Session", "Map"]],
                {"3D": "Frame"}, 0.36, [int(h * .72), int(h * .28)])
     elif name == "review":
-        _place(win, [["3D", "Map"], ["Frame", "Proposals", "Segments", "Session"]],
-               {}, 0.5, [int(h * .72), int(h * .28)])
+        _place(win, [["3D", "Map"], ["Reconstruction", "Frame", "Proposals", "Segments", "Session"]],
+               {}, 0.5, [int(h * .62), int(h * .38)])
     else:
         raise ValueError(f"unknown layout {name!r}")
 

@@ -59,19 +59,25 @@ class MainWindow(FileActions, InformativeActions, QtWidgets.QMainWindow):
         self.proposal_panel = ProposalPanel(annotator=self.annotator)
         self.add_panel("Proposals", self.proposal_panel)
         self.proposal_panel.score_requested.connect(self.score_session)
-        from .reconstruction import ReconstructionFollower
-        self.recon = ReconstructionFollower(self)
-        self.annotator.accepted.connect(lambda f, n: self.recon.run("annotated"))
-        self.recon.message.connect(self.proposal_panel.recon_label.setText)
-        self.recon.message.connect(lambda m: self.statusBar().showMessage(m, 10000))
         self.proposal_panel.train_requested.connect(self.train_network)
         from sonardesk.widgets.semantic_map import SemanticMapView
         self.add_panel("Map", SemanticMapView())
+        from sonardesk.widgets.recon_panel import ReconstructionPanel
+        self.recon_panel = ReconstructionPanel()
+        self.add_panel("Reconstruction", self.recon_panel)
+        from .reconstruction import ReconstructionFollower
+        self.recon = ReconstructionFollower(self)
+        self.session_changed.connect(self.recon.set_session)
+        self.recon.message.connect(self.proposal_panel.recon_label.setText)
+        self.recon_panel.run_requested.connect(self.recon.run)
+        self.recon.message.connect(self.recon_panel.info.setText)
+        self.recon.message.connect(lambda m: self.statusBar().showMessage(m, 10000))
         self.docks["Frame"].raise_()          # the light panel in front; the heavy ones work when shown
         self.scene3d = None
         if with_3d:
             from sonardesk.widgets.scene_3d import Scene3D
             self.scene3d = Scene3D()
+            self.recon_panel.selected.connect(self.scene3d.draw_reconstruction)
             self._add_dock("3D", self.scene3d, QtCore.Qt.RightDockWidgetArea)
         self.help = HelpOverlay(self)
         self._build_menus()

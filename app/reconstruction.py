@@ -1,6 +1,7 @@
-"""The reconstruction follows the operator: after each accepted frame it is recomputed off the GUI
-thread (its own connection to the session file), stored, and the 3D pane redraws it; the Proposals
-panel says how good it is. Also the menu's offline runs on all annotated frames or the accepted proposals."""
+"""The reconstruction follows the operator: whenever the clicks change (a proposed frame accepted, a click
+set edited, undone or redone) it is recomputed off the GUI thread (its own connection to the session
+file), stored, and the 3D pane redraws it; the Proposals and Reconstruction panels say how good it is.
+Also the menu's and panel's runs on all annotated frames or the accepted proposals only."""
 
 from __future__ import annotations
 
@@ -37,6 +38,30 @@ class ReconstructionFollower(QtCore.QObject):
         self.window = window
         self.call = BackgroundCall(self)
         self.last: dict | None = None
+        self.session = None
+        self._debounce = QtCore.QTimer(self, singleShot=True, interval=400, timeout=self._follow)
+
+    def set_session(self, session) -> None:
+        if self.session is not None:
+            try:
+                self.session.events.features_changed.disconnect(self._changed)
+            except (TypeError, ValueError, RuntimeError):
+                pass
+        self.session = session
+        self.call.cancel()
+        if session is not None:
+            session.events.features_changed.connect(self._changed)
+
+    def _changed(self, _frame: int) -> None:
+        self._debounce.start()            # an accepted frame, an edit, an undo: coalesced
+
+    def _follow(self) -> None:
+        panel = getattr(self.window, "recon_panel", None)
+        s = self.window.session
+        if s is None or (panel is not None and not panel.follow.isChecked()):
+            return
+        if len(s.annotated_frames()) >= 2:
+            self.run("annotated")
 
     def run(self, frames="annotated") -> None:
         s = self.window.session

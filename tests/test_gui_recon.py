@@ -41,3 +41,30 @@ def test_accepted_frames_update_the_reconstruction_and_the_3d_pane(win, qtbot, a
     win.grab().save(str(artifacts / "reconstruction_window.png"))
     img = win.scene3d.screenshot()
     assert img.std() > 5
+
+
+def test_editing_clicks_reruns_and_runs_can_be_compared(win, qtbot):
+    from sonardesk.core.proposal.scripted_operator import ScriptedOperator
+    from sonardesk.core.session.ground_truth import GroundTruth
+    s = win.session
+    gt = GroundTruth(s)
+    ok = [i for i in range(len(s)) if sum(f["visible"] for f in gt.frame(i, with_mask=False)["features"]) >= 3]
+    if len(ok) < 4:
+        pytest.skip("the small pool-x fixture shows the target in too few frames")
+    op = ScriptedOperator(sigma_px=0.5, seed=4)
+    pick = ok[::max(len(ok) // 4, 1)][:4]
+    for f in pick:
+        s.commands.push(SetFrameFeatures(f, op.annotate(s, f)))
+    qtbot.waitUntil(lambda: len(s.reconstructions()) >= 1, timeout=30000)      # followed the clicks by itself
+    n = len(s.reconstructions())
+    s.commands.push(SetFrameFeatures(pick[0], []))                               # the operator deletes a frame's clicks
+    qtbot.waitUntil(lambda: len(s.reconstructions()) == n + 1, timeout=30000)
+    assert len(s.reconstructions()[-1][2]["frames"]) == 3
+    win.act_undo.trigger()                                                       # and takes it back
+    qtbot.waitUntil(lambda: len(s.reconstructions()) == n + 2, timeout=30000)
+    assert len(s.reconstructions()[-1][2]["frames"]) == 4
+    panel = win.recon_panel
+    qtbot.waitUntil(lambda: panel.table.rowCount() == n + 2, timeout=5000)
+    assert panel.table.item(0, 3).text().isdigit()
+    panel.table.selectRow(0)                                                     # an older run back in the 3D pane
+    assert "recon landmarks" in win.scene3d.layers

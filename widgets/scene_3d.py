@@ -61,13 +61,13 @@ class Scene3D(QtWidgets.QWidget):
             self.session.events.current_frame.disconnect(self._on_frame)
             self.session.events.nav_changed.disconnect(self.rebuild)
             self.session.events.semantic_map_changed.disconnect(self._draw_semantic_map)
-            self.session.events.reconstructions_changed.disconnect(self.draw_reconstruction)
+            self.session.events.reconstructions_changed.disconnect(self._latest_reconstruction)
         self.session = session
         if session is not None:
             session.events.current_frame.connect(self._on_frame)
             session.events.nav_changed.connect(self.rebuild)
             session.events.semantic_map_changed.connect(self._draw_semantic_map)
-            session.events.reconstructions_changed.connect(self.draw_reconstruction)
+            session.events.reconstructions_changed.connect(self._latest_reconstruction)
         self.rebuild()
 
     def rebuild(self) -> None:
@@ -112,13 +112,20 @@ class Scene3D(QtWidgets.QWidget):
         self._draw_semantic_map()
         self.draw_reconstruction()
 
-    def draw_reconstruction(self) -> None:
-        """The session's latest reconstruction: landmarks (colour = sigma), ellipsoids, poses, elevation arcs."""
+    def _latest_reconstruction(self) -> None:
+        self.draw_reconstruction()
+
+    def draw_reconstruction(self, recon_id: int | None = None) -> None:
+        """A stored reconstruction (default: the latest): landmarks (colour = sigma), ellipsoids, poses, arcs."""
         from sonardesk.core.recon.graph import elevation_extent
 
         from .recon_layers import draw_reconstruction
         s = self.session
-        draw_reconstruction(self.plotter, self.layers, s.latest_reconstruction() if s is not None else None,
+        stored = None
+        if s is not None:
+            runs = s.reconstructions()
+            stored = next((r for r in runs if r[0] == recon_id), runs[-1] if runs else None)
+        draw_reconstruction(self.plotter, self.layers, stored,
                             elevation_extent(s.spec) if s is not None else 0.0)
         self.request_render()
         self._update_vehicle()
