@@ -14,16 +14,20 @@ def win(make_window, pool_x_copy):
     return make_window(pool_x_copy, with_3d=True)
 
 
-def test_accepted_frames_update_the_reconstruction_and_the_3d_pane(win, qtbot, artifacts):
+def _four_frames(s):
+    """The scripted operator and four frames spread over those that show 3+ of the target's features."""
     from sonardesk.core.proposal.scripted_operator import ScriptedOperator
     from sonardesk.core.session.ground_truth import GroundTruth
-    s = win.session
     gt = GroundTruth(s)
     ok = [i for i in range(len(s)) if sum(f["visible"] for f in gt.frame(i, with_mask=False)["features"]) >= 3]
     if len(ok) < 4:
         pytest.skip("the small pool-x fixture shows the target in too few frames")
-    op = ScriptedOperator(sigma_px=0.5, seed=4)
-    pick = ok[::max(len(ok) // 4, 1)][:4]
+    return ScriptedOperator(sigma_px=0.5, seed=4), ok[::max(len(ok) // 4, 1)][:4]
+
+
+def test_accepted_frames_update_the_reconstruction_and_the_3d_pane(win, qtbot, artifacts):
+    s = win.session
+    op, pick = _four_frames(s)
     for f in pick[:-1]:
         s.commands.push(SetFrameFeatures(f, op.annotate(s, f)))
     last = pick[-1]
@@ -44,15 +48,8 @@ def test_accepted_frames_update_the_reconstruction_and_the_3d_pane(win, qtbot, a
 
 
 def test_editing_clicks_reruns_and_runs_can_be_compared(win, qtbot):
-    from sonardesk.core.proposal.scripted_operator import ScriptedOperator
-    from sonardesk.core.session.ground_truth import GroundTruth
     s = win.session
-    gt = GroundTruth(s)
-    ok = [i for i in range(len(s)) if sum(f["visible"] for f in gt.frame(i, with_mask=False)["features"]) >= 3]
-    if len(ok) < 4:
-        pytest.skip("the small pool-x fixture shows the target in too few frames")
-    op = ScriptedOperator(sigma_px=0.5, seed=4)
-    pick = ok[::max(len(ok) // 4, 1)][:4]
+    op, pick = _four_frames(s)
     for f in pick:
         s.commands.push(SetFrameFeatures(f, op.annotate(s, f)))
     qtbot.waitUntil(lambda: len(s.reconstructions()) >= 1, timeout=30000)      # followed the clicks by itself
