@@ -18,9 +18,18 @@ from .networks import build
 DEFAULT_WEIGHTS = "weights/atrous.safetensors"
 
 
+def _metadata_of(arch: str, hparams: dict, meta: dict | None) -> dict:
+    return {"arch": arch, "hparams": json.dumps(hparams), "meta": json.dumps(meta or {})}
+
+
 def save_weights(model, arch: str, hparams: dict, path, meta: dict | None = None) -> None:
-    save_file(model.state_dict(), str(path), metadata={"arch": arch, "hparams": json.dumps(hparams),
-                                                       "meta": json.dumps(meta or {})})
+    save_file(model.state_dict(), str(path), metadata=_metadata_of(arch, hparams, meta))
+
+
+def weights_bytes(model, arch: str, hparams: dict, meta: dict | None = None) -> bytes:
+    """The safetensors file save_weights would write, as bytes (to keep inside a session)."""
+    from safetensors.torch import save
+    return save({k: v.contiguous() for k, v in model.state_dict().items()}, metadata=_metadata_of(arch, hparams, meta))
 
 
 def calibrate(model, x_val: np.ndarray, y_val: np.ndarray) -> tuple[float, float]:

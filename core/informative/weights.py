@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 from ..session.provenance import WeightsId
 from ..session.session import Session
-from .scoring import FrameScorer, default_weights_path, save_weights
+from .scoring import FrameScorer, default_weights_path, weights_bytes
 
 KIND = "informative-weights"
 PREFERENCE = "informative_weights"          # session meta: the chosen WeightsId.key
@@ -66,15 +66,7 @@ def scorer(session: Session, choice: WeightsChoice | None = None) -> FrameScorer
 
 def store_trained(session: Session, model, arch: str, hparams: dict, meta: dict) -> WeightsChoice:
     """Keep trained weights inside the session (safetensors bytes), chosen from now on."""
-    import os
-    import tempfile
-    fd, tmp = tempfile.mkstemp(suffix=".safetensors")
-    os.close(fd)
-    try:
-        save_weights(model, arch, hparams, tmp, meta)
-        data = open(tmp, "rb").read()
-    finally:
-        os.remove(tmp)
+    data = weights_bytes(model, arch, hparams, meta)
     wid = WeightsId.of_bytes(arch, data)
     mid = session.add_model(KIND, f"{arch} trained", {"arch": arch, "hparams": hparams, **meta}, data, wid.sha256)
     c = WeightsChoice(WeightsId(arch, wid.sha256, f"trained in this session #{mid}"), mid)

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import lz4.frame
 import numpy as np
 
-from .provenance import TRAINING_SOURCES, WeightsId, sql_list
+from .provenance import TRAINING_SOURCES, LabelSource, WeightsId, sql_list
 from .store import now_ns
 
 
@@ -168,7 +168,7 @@ class ResultsMixin:
         """A label read from a training-set file (LabelSource.IMPORTED); callers emit once per import."""
         with self.store.transaction() as c:
             c.execute("INSERT OR REPLACE INTO segment_labels VALUES (?,?,?,?,?)",
-                      (segment_id, class_id, "imported", None, now_ns()))
+                      (segment_id, class_id, LabelSource.IMPORTED.value, None, now_ns()))
 
     def clear_unconfirmed_labels(self, frame_idx: int) -> int:
         """Drop a frame's labels that nobody confirmed (propagated, suggested): what an import may replace."""
