@@ -1,16 +1,18 @@
-"""Write the oilfield scenario's structures as the CAD catalogue (binary STL) in resources/cad/.
+"""Write the CAD catalogues (binary STL): the oilfield structures in resources/cad/structures/, the pool targets in resources/cad/.
 
     python tools/make_cad.py
 """
 
 from sonardesk.core.sim.mesh import write_stl
-from sonardesk.core.sim.structures import CATALOGUE
+from sonardesk.core.sim.structures import CATALOGUE, DECOYS
 from sonardesk.resources import path
 
-if __name__ == "__main__":
-    out = path("cad")
-    out.mkdir(exist_ok=True)
-    for name, build in CATALOGUE.items():
+
+def write_structures() -> None:
+    """The oilfield's structures plus the decoy (never placed) in resources/cad/structures/."""
+    out = path("cad", "structures")
+    out.mkdir(parents=True, exist_ok=True)
+    for name, build in {**CATALOGUE, **DECOYS}.items():
         write_stl(build(), out / f"{name}.stl", name)
         print(out / f"{name}.stl")
 
@@ -32,4 +34,5 @@ def write_targets() -> None:
 
 
 if __name__ == "__main__":
+    write_structures()
     write_targets()

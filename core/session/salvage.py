@@ -15,7 +15,7 @@ from .store import SCHEMA_VERSION, SessionError, SessionStore
 # parents before children (foreign keys: frames -> geometries, sources)
 TABLES = ["classes", "geometries", "sources", "frames", "nav", "nav_truth", "segments", "segment_labels",
           "frame_labels", "features", "proposals", "score_models", "scores", "models", "reconstructions",
-          "cad_models", "cad_fits", "gt_frames", "gt_scene", "insonification", "events"]
+          "cad_models", "map_runs", "cad_fits", "gt_frames", "gt_scene", "insonification", "events"]
 KEEP_META = {"name", "sonar_spec", "mounting", "scenario", "import", "fan_geometry", "class_map", "segmentation_params"}
 
 

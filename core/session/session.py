@@ -20,6 +20,7 @@ from .commands import CommandStack
 from .frames import FrameStore
 from .operator_commands import AddClass
 from .provenance import LabelSource, WeightsId
+from .field_maps import FieldMapsMixin
 from .results import ResultsMixin
 from .store import SessionError, SessionStore, now_ns
 
@@ -47,6 +48,7 @@ class SessionEvents(SignalGroup):
     models_changed = Signal()
     reconstructions_changed = Signal()
     cad_changed = Signal()
+    field_maps_changed = Signal()         # a mapping run stored or undone
     ground_truth_changed = Signal()
     insonification_changed = Signal()
     semantic_map_changed = Signal()
@@ -61,7 +63,7 @@ class ClassDef:
     dynamic: bool = False        # moving objects: sightings tracked, never merged into map objects
 
 
-class Session(ResultsMixin):
+class Session(ResultsMixin, FieldMapsMixin):
     """A session file opened for work."""
 
     def __init__(self, store: SessionStore):

@@ -19,7 +19,7 @@ from typing import Iterator
 from ..errors import UserError
 
 APP_ID = "sonardesk-session"
-SCHEMA_VERSION = 4
+SCHEMA_VERSION = 5
 SQLITE_MAGIC = b"SQLite format 3\x00"
 
 
@@ -107,7 +107,17 @@ UPDATE classes SET dynamic=1 WHERE name IN ('fish', 'swimmer', 'boat hull', 'div
 """
 
 
-MIGRATIONS: dict[int, object] = {1: _V1, 2: _V2, 3: _V3, 4: _v4}
+# v5: field maps (the semantic-landmarks paper). One row per run: its parameters, its result (swaths, shifts,
+# detections, fits, the world model's graph and sizes) and the arrays the 3D pane redraws from (npz). The
+# catalogue models a run used are kept (by name, with their mesh and hash) and each fit names its run.
+_V5 = """
+CREATE TABLE map_runs (id INTEGER PRIMARY KEY, created INTEGER NOT NULL, params TEXT NOT NULL, result TEXT NOT NULL,
+    arrays BLOB NOT NULL);
+ALTER TABLE cad_fits ADD COLUMN run_id INTEGER REFERENCES map_runs(id);
+ALTER TABLE cad_models ADD COLUMN sha256 TEXT NOT NULL DEFAULT '';
+"""
+
+MIGRATIONS: dict[int, object] = {1: _V1, 2: _V2, 3: _V3, 4: _v4, 5: _V5}
 
 
 def _apply(conn: sqlite3.Connection, script) -> None:

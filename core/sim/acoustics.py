@@ -197,6 +197,7 @@ class SonarSimulator:
         nm, nb = self.bearings.size, self.ranges.size
         E = np.zeros((nb, nm))
         r = self.ranges
+        pencil: list = []
         for b in range(nm):
             ok = hit[b]
             if ok.sum() < 2:
@@ -205,7 +206,10 @@ class SonarSimulator:
             order = np.argsort(rho)
             rho, ph = rho[order], ph[order]
             inside = (r >= rho[0]) & (r <= rho[-1])
-            if not inside.any():
+            if inside.sum() < 2:
+                # a pencil beam (a profiler's 1 deg): every elevation meets the bed within one bin, so the
+                # whole elevation integral lands at the mean range (split between its two nearest bins)
+                pencil.append((b, rho, ph))
                 continue
             phi_r = np.interp(r[inside], rho, ph)
             dphi_dr = np.abs(np.gradient(phi_r, r[inside])) if inside.sum() > 1 else np.full(1, self.dphi / self.dr)
@@ -219,7 +223,26 @@ class SonarSimulator:
             j = np.clip(np.rint((phi_r - self.phi_grid[0]) / self.dphi).astype(np.int64), 0, self.phi_grid.size - 1)
             e[shadow_t[b, j] < r[inside] - 2 * self.dr] = 0.0
             E[inside, b] = e
+        if pencil:
+            self._seabed_pencil(E, pencil, R, o, shadow_t)
         return E
+
+    def _seabed_pencil(self, E, pencil, R, o, shadow_t) -> None:
+        """Beams whose whole elevation integral falls within one range bin, all at once."""
+        p, sb = self.p, self.scene.seabed
+        b = np.array([x[0] for x in pencil])
+        w = [self.elevation_pattern(x[2]) for x in pencil]
+        rr = np.array([np.average(x[1], weights=wk) for x, wk in zip(pencil, w)])
+        phm = np.array([np.average(x[2], weights=wk) for x, wk in zip(pencil, w)])
+        wsum = np.array([wk.sum() for wk in w])
+        d = self._dirs(R, self.bearings[b], phm)
+        q = o + rr[:, None] * d
+        cos_i = np.abs((d * sb.normal(q[:, 0], q[:, 1])).sum(-1))
+        j = np.clip(np.rint((phm - self.phi_grid[0]) / self.dphi).astype(np.int64), 0, self.phi_grid.size - 1)
+        lit = shadow_t[b, j] >= rr - 2 * self.dr
+        e = sb.albedo(q[:, 0], q[:, 1]) * sb.roughness * cos_i**p.lambert_exponent * wsum * self.dphi / self.dr
+        e = e * self.loss(rr) * lit
+        self._splat(E, rr, b, e, None, None, None)
 
     def _objects(self, R, o, index: MeshIndex, meshes) -> tuple[np.ndarray, np.ndarray]:
         p = self.p

@@ -38,9 +38,9 @@ def simulate(name: str, out: str | os.PathLike, seed: int = 0, frames: int | Non
              bins: int | None = None, progress: Progress | None = None, batch: int = 20) -> Session:
     """Render `frames` pings of scenario `name` into a new session at `out` and return it (open)."""
     sc = scenario(name, beams, bins)
-    n = int(frames or sc.frames)
     rng = np.random.default_rng(seed)
     scene, traj = sc.build(rng)
+    n = int(frames or sc.frames or np.ceil(traj.duration() * sc.spec.frame_rate))
     sim = SonarSimulator(scene, sc.spec, sc.mounting, sc.params, seed=seed + 1)
     t_s = np.arange(n) / sc.spec.frame_rate
     t_ns = EPOCH_NS + np.rint(t_s * 1e9).astype(np.int64)

@@ -24,7 +24,7 @@ class Scenario:
     spec: SonarSpec
     mounting: Mounting
     build: Callable[[np.random.Generator], tuple[Scene, Trajectory]]
-    frames: int = 400
+    frames: int | None = 400         # None: as many as the trajectory lasts
     params: AcousticParams = field(default_factory=AcousticParams)
     nav_noise: NavNoise = field(default_factory=NavNoise)
 
@@ -120,20 +120,46 @@ def build_marina(rng):
 FIELD = (0.0, 50.0, 0.0, 34.0)
 
 
-def build_oilfield(rng):
-    bed = Seabed.rough(15.0, rng, (-10, 60, -10, 44), 0.25, relief=0.35, reflectivity=0.7)
+OILFIELD_PLACES = {"manifold": (12.0, 9.0), "template": (35.0, 24.0), "wellhead": (22.0, 28.0)}
+# pipelines run between structures (the world model's graph): (name, radius, from, to)
+OILFIELD_PIPES = (("pipeline 25cm", 0.25, "manifold", "template"), ("pipeline 10cm", 0.10, "template", "wellhead"))
+
+
+def build_oilfield(rng, field=FIELD):
+    bed = Seabed.rough(15.0, rng, (field[0] - 10, field[1] + 10, field[2] - 10, field[3] + 10), 0.25, relief=0.35,
+                       reflectivity=0.7).with_texture(rng, 0.03, 0.6)
     scene = Scene(bed, name="oilfield")
-    places = [("manifold", (12.0, 9.0)), ("template", (35.0, 24.0)), ("wellhead", (22.0, 28.0))]
-    for name, (x, y) in places:
+    radius = {}
+    for name, (x, y) in OILFIELD_PLACES.items():
         m = S.CATALOGUE[name]()
+        radius[name] = float(np.hypot(m.vertices[:, 0], m.vertices[:, 1]).max())
         scene.objects.append(SceneObject(name, "structure", m, (x, y, float(bed.height(x, y))), float(rng.uniform(0, 2 * np.pi)),
                                          reflectivity=2.0, features=np.unique(m.vertices, axis=0)[:8]))
-    for name, r, (a, b) in (("pipeline 25cm", 0.25, ((0, 4), (50, 20))), ("pipeline 10cm", 0.10, ((5, 34), (48, 2)))):
-        a, b = np.array(a, float), np.array(b, float)
-        za, zb = float(bed.height(*a)), float(bed.height(*b))
-        mesh = S.segment_pipe((*a, za - r), (*b, zb - r), r, 10)
-        scene.objects.append(SceneObject(name, "pipeline", mesh, (0, 0, 0), 0.0, reflectivity=1.5, is_target=False))
-    traj = Lawnmower(FIELD[0], FIELD[1], FIELD[2], FIELD[3], spacing=4.0, speed=0.8, depth=15.0 - 5.0)
+    for name, r, a_name, b_name in OILFIELD_PIPES:
+        a, b = np.array(OILFIELD_PLACES[a_name], float), np.array(OILFIELD_PLACES[b_name], float)
+        u = (b - a) / np.linalg.norm(b - a)
+        a, b = a + u * (radius[a_name] + 0.4), b - u * (radius[b_name] + 0.4)     # from flange to flange
+        pts = [a + (b - a) * f for f in np.linspace(0, 1, 9)]                      # laid on the bed, following it
+        segs = [S.segment_pipe((*p, float(bed.height(*p)) - r), (*q, float(bed.height(*q)) - r), r, 12)
+                for p, q in zip(pts[:-1], pts[1:])]
+        scene.objects.append(SceneObject(name, "pipeline", S.Mesh.merge(segs), (0, 0, 0), 0.0, reflectivity=1.5,
+                                         is_target=False))
+    traj = Lawnmower(field[0], field[1], field[2], field[3], spacing=4.0, speed=0.8, depth=15.0 - 5.0)
+    return scene, traj
+
+
+MINI_FIELD = (0.0, 12.0, 1.0, 7.0)
+
+
+def build_oilfield_mini(rng):
+    """One manifold on a 12 x 6 m patch of seabed, three survey legs: a field small enough for tests."""
+    bed = Seabed.rough(15.0, rng, (-8, 20, -8, 16), 0.25, relief=0.25, reflectivity=0.7).with_texture(rng, 0.03, 0.6)
+    scene = Scene(bed, name="oilfield-mini")
+    m = S.CATALOGUE["manifold"]()
+    x, y = 6.0, 4.0
+    scene.objects.append(SceneObject("manifold", "structure", m, (x, y, float(bed.height(x, y))),
+                                     float(rng.uniform(0, 2 * np.pi)), reflectivity=2.0))
+    traj = Lawnmower(*MINI_FIELD, spacing=3.0, speed=1.0, depth=10.0)
     return scene, traj
 
 
@@ -150,7 +176,15 @@ SCENARIOS: dict[str, Scenario] = {
                        AcousticParams(r_ref=10.0)),
     "oilfield": Scenario("oilfield", "A 50 x 34 m field with three structures and two pipelines, mapped by a downward "
                          "multibeam in a lawnmower at 5 m altitude", preset("mb2250", 256, 300, 8.0),
-                         MOUNTINGS["profiler-down"], build_oilfield, 2000, AcousticParams(r_ref=5.0, elevation_samples=24)),
+                         MOUNTINGS["profiler-down"], build_oilfield, None,
+                         AcousticParams(r_ref=5.0, elevation_samples=24, gain=2.0e4),
+                         # an INS is smooth from ping to ping; its error is the slow drift (worse through turns)
+                         NavNoise(white_xyz=0.003, white_rpy=np.radians(0.02), drift_xyz=0.012, turn_drift=0.08)),
+    "oilfield-mini": Scenario("oilfield-mini", "One manifold on a 12 x 6 m patch, three legs of a downward multibeam "
+                              "(quick checks of field mapping)", preset("mb2250", 128, 200, 8.0),
+                              MOUNTINGS["profiler-down"], build_oilfield_mini, None,
+                              AcousticParams(r_ref=5.0, elevation_samples=16, gain=2.0e4),
+                              NavNoise(white_xyz=0.003, white_rpy=np.radians(0.02), drift_xyz=0.012, turn_drift=0.08)),
 }
 
 

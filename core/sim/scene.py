@@ -80,6 +80,14 @@ class Seabed:
         refl = reflectivity * np.exp(patchiness * refl / (refl.std() + 1e-9))
         return cls(extent[0], extent[2], cell, depth + h, refl)
 
+    def with_texture(self, rng: np.random.Generator, std: float = 0.02, scale: float = 0.8) -> "Seabed":
+        """Small-scale relief (sand waves, scour, debris: `std` m at `scale` m) on top of the large-scale
+        shape: what lets overlapping swaths be registered in North/East, as on a real bed."""
+        from scipy.ndimage import gaussian_filter
+        t = gaussian_filter(rng.standard_normal(self.depth.shape), scale / self.cell)
+        return Seabed(self.x0, self.y0, self.cell, self.depth + t / (t.std() + 1e-12) * std, self.reflectivity,
+                      self.roughness)
+
     def _lookup(self, grid: np.ndarray, x, y) -> np.ndarray:
         fx = np.clip((np.asarray(x) - self.x0) / self.cell, 0, grid.shape[0] - 1.001)
         fy = np.clip((np.asarray(y) - self.y0) / self.cell, 0, grid.shape[1] - 1.001)

@@ -111,4 +111,12 @@ def structure_wellhead() -> Mesh:
     return Mesh.merge(parts)
 
 
+def structure_riser_base() -> Mesh:
+    """Decoy (in the catalogue, never placed in the field): a 2.4 x 2.4 x 0.4 m base with a 2.5 m riser
+    column off centre. Recognition must report it as not found."""
+    parts = [box((2.4, 2.4, 0.4), (0, 0, -0.2)), cylinder(0.35, 2.5, 14, "z", (0.5, -0.5, -1.65))]
+    return Mesh.merge(parts)
+
+
 CATALOGUE = {"manifold": structure_manifold, "template": structure_template, "wellhead": structure_wellhead}
+DECOYS = {"riser-base": structure_riser_base}

@@ -89,6 +89,11 @@ class Lawnmower(Trajectory):
     speed: float = 0.8
     depth: float = 5.0
 
+    def duration(self) -> float:
+        """Seconds from the first leg's start to the last leg's end."""
+        ys, L, turn = self._legs()
+        return (len(ys) * L + (len(ys) - 1) * turn) / self.speed
+
     def _legs(self):
         ys = np.arange(self.y0, self.y1 + 1e-9, self.spacing)
         L = self.x1 - self.x0
