@@ -32,6 +32,22 @@ def sim_pool_x(tmp_path_factory) -> Path:
     return p
 
 
+@pytest.fixture(scope="session")
+def sim_oilfield_mini(tmp_path_factory) -> Path:
+    """A small simulated profiling-multibeam field (one manifold, three legs, 909 pings), written once."""
+    from sonardesk.core.sim import simulate
+    p = tmp_path_factory.mktemp("sim") / "oilfield-mini.sonardesk"
+    simulate("oilfield-mini", p, seed=0).close()
+    return p
+
+
+@pytest.fixture
+def oilfield_mini_copy(sim_oilfield_mini, tmp_path) -> Path:
+    dst = tmp_path / "field.sonardesk"
+    shutil.copy(sim_oilfield_mini, dst)
+    return dst
+
+
 @pytest.fixture
 def pool_x_copy(sim_pool_x, tmp_path) -> Path:
     """A private copy a test may modify."""

@@ -61,8 +61,16 @@ def read_mesh(path: str | Path, name: str | None = None, z_up: bool = False) -> 
         raise NotFound(f"{path}: no such file")
     if path.suffix.lower() not in MESH_SUFFIXES:
         raise InputError(f"{path}: not a mesh file SonarDesk reads (give .stl, .obj or .ply)")
+    import logging
+    import warnings
     try:
-        data = pv.read(str(path))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")       # VTK's own complaints (warnings, root-logger errors): ours
+            logging.disable(logging.ERROR)        # below names the file in one line
+            try:
+                data = pv.read(str(path))
+            finally:
+                logging.disable(logging.NOTSET)
     except Exception as e:       # VTK's readers raise many kinds; the user needs one line
         raise InputError(f"{path}: not a readable mesh ({type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''})") from None
     if not isinstance(data, pv.PolyData):

@@ -131,7 +131,7 @@ def build_field_map(session, catalogue: list[CadModel], params: MapParams | None
     t = time.perf_counter()
     rp = p.recognition
     rmap = ElevationMap.from_points(xyz, rp.delta_ne, _snap(fmap.bounds, rp.delta_ne))
-    detections = recognise(rmap, catalogue, rp, _stage(progress, "recognition"))
+    detections = recognise(fmap, catalogue, rp, _stage(progress, "recognition"))
     secs["recognition"] = time.perf_counter() - t
 
     t = time.perf_counter()

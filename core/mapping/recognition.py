@@ -31,7 +31,7 @@ Progress = Callable[[int, int], bool | None]
 @dataclass(frozen=True)
 class RecognitionParams:
     delta_ne: float = 0.08          # patch sampling period (and the recognition map's cell), m (paper: 8 cm)
-    accept: float = 0.45            # found when best score < accept x the flat-seabed score
+    accept: float = 0.35            # found when best score < accept x the flat-seabed score
     candidates: int = 12            # patches the exact score looks at (around the prescreen's minima)
     neighbourhood: int = 2          # cells around each candidate scored exactly
     seabed_window: float = 8.0      # m: wider than the largest structure (the seabed reference's opening)
@@ -143,40 +143,53 @@ def exhaustive(H: np.ndarray, desc: ModelDescriptor, early_abort: bool = True,
 def recognise(field_map: ElevationMap, models: list[CadModel], params: RecognitionParams | None = None,
               progress: Progress | None = None) -> list[Detection]:
     """Each model in decreasing size: its best patch, its score and whether it counts as found; the area of
-    every structure found is removed before the next model. field_map at any resolution: it is
-    re-gridded to Delta_NE cells, the patch sampling period."""
+    every structure found is removed before the next model. Patch centres are every Delta_NE; the patches
+    themselves are described on `field_map` at its own (finer) resolution, as the paper does (1 cm maps,
+    8 cm sampling); the prescreen runs on the map re-gridded to Delta_NE cells."""
     p = params or RecognitionParams()
-    H = -field_map.depth.astype(np.float64)
-    if abs(field_map.res - p.delta_ne) > 1e-9:
-        H = _regrid(field_map, p.delta_ne)
     res = p.delta_ne
-    ref = seabed_reference(H, res, p.seabed_window)
+    Hf = -field_map.depth.astype(np.float64)
+    Hc = _regrid(field_map, res) if abs(field_map.res - res) > 1e-9 else Hf.copy()
+    ref = seabed_reference(Hc, res, p.seabed_window)
     out: list[Detection] = []
     order = sorted(models, key=lambda m: -m.r_model)
+
+    def fine_cell(c):        # a Delta_NE grid centre -> the fine map's cell holding it
+        x, y = (c[0] + 0.5) * res, (c[1] + 0.5) * res
+        return int(np.floor(x / field_map.res)), int(np.floor(y / field_map.res))
+
     for n, model in enumerate(order):
         t0 = time.perf_counter()
-        desc = ModelDescriptor.build(model, res, res, p.descriptor)
-        score_map = prescreen(H - ref, desc)
+        coarse = ModelDescriptor.build(model, res, res, p.descriptor)
+        desc = coarse if Hf is Hc else ModelDescriptor.build(model, field_map.res, res, p.descriptor)
+        score_map = prescreen(Hc - ref, coarse)
         cands = _minima(score_map, max(int(model.r_model / res / 2), 1), p.candidates)
         around = sorted({(i + a, j + b) for i, j in cands for a in range(-p.neighbourhood, p.neighbourhood + 1)
                          for b in range(-p.neighbourhood, p.neighbourhood + 1)
-                         if 0 <= i + a < H.shape[0] and 0 <= j + b < H.shape[1]},
+                         if 0 <= i + a < Hc.shape[0] and 0 <= j + b < Hc.shape[1]},
                         key=lambda c: score_map[c])
-        (bi, bj), best, aborted = exhaustive(H, desc, True, around) if around else ((-1, -1), np.inf, 0)
+        fine = [fine_cell(c) for c in around]
+        (bi, bj), best, aborted = exhaustive(Hf, desc, True, fine) if fine else ((-1, -1), np.inf, 0)
         found = bool(np.isfinite(best) and best < p.accept * desc.flat_score)
-        x, y = field_map.x0 + (bi + 0.5) * res, field_map.y0 + (bj + 0.5) * res
+        x, y = field_map.x0 + (bi + 0.5) * field_map.res, field_map.y0 + (bj + 0.5) * field_map.res
         det = Detection(model.name, found, float(best), desc.flat_score, (float(x), float(y)), (int(bi), int(bj)),
                         float(desc.r_patch), time.perf_counter() - t0, int(np.isfinite(score_map).sum()), aborted)
         out.append(det)
         if found:                                    # Sec. III-E: the structure's area leaves the field
-            di, dj, _ = desc.offsets
-            ii, jj = bi + di, bj + dj
-            ok = (ii >= 0) & (jj >= 0) & (ii < H.shape[0]) & (jj < H.shape[1])
-            H = H.copy()
-            H[ii[ok], jj[ok]] = np.nan
+            Hf, Hc = _remove(Hf, desc, bi, bj), _remove(Hc, coarse, int((x - field_map.x0) // res),
+                                                        int((y - field_map.y0) // res))
         if progress is not None and progress(n + 1, len(order)) is False:
             raise Cancelled(f"recognition cancelled after {n + 1} of {len(order)} models")
     return out
+
+
+def _remove(H: np.ndarray, desc: ModelDescriptor, i: int, j: int) -> np.ndarray:
+    di, dj, _ = desc.offsets
+    ii, jj = i + di, j + dj
+    ok = (ii >= 0) & (jj >= 0) & (ii < H.shape[0]) & (jj < H.shape[1])
+    H = H.copy()
+    H[ii[ok], jj[ok]] = np.nan
+    return H
 
 
 def _regrid(m: ElevationMap, res: float) -> np.ndarray:

@@ -75,8 +75,12 @@ def seabed_surface(points: np.ndarray, p: WorldModelParams):
     z = m.filled()
     xs, ys = m.centres()
     X, Y = np.meshgrid(xs, ys, indexing="ij")
-    grid = pv.StructuredGrid(X, Y, z.astype(float))
-    surf = grid.extract_surface().triangulate()
+    nx, ny = z.shape
+    ids = np.arange(nx * ny).reshape(nx, ny)
+    a, b, c, d = ids[:-1, :-1].ravel(), ids[1:, :-1].ravel(), ids[1:, 1:].ravel(), ids[:-1, 1:].ravel()
+    tri = np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)])
+    surf = pv.PolyData(np.stack([X.ravel(), Y.ravel(), z.ravel().astype(float)], 1),
+                       np.hstack([np.full((len(tri), 1), 3), tri]).ravel())
     if p.decimate > 0:
         surf = surf.decimate_pro(p.decimate, preserve_topology=True)
     return surf
