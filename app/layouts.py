@@ -5,7 +5,8 @@ and remembered per user (QSettings): the layout last chosen, and each layout as 
   pane and the Map small below it; labelling panels tabbed away.
 - Labelling: the sonar view and a wide, tall Segments panel (table and classes), Proposals tabbed with
   it, Frame below; 3D and Map tabbed away.
-- Review: the 3D pane large beside the sonar view, the Map tabbed with it, the timeline below.
+- Review: the 3D pane large beside the sonar view, the Map tabbed with it, the Reconstruction and Mapping
+  panels below it, the timeline below.
 """
 
 from __future__ import annotations
@@ -67,7 +68,7 @@ def apply_default(win, name: str) -> None:
         _place(win, [["Segments", "Proposals"], ["Frame", "Session", "Map"]],
                {"3D": "Frame"}, 0.36, [int(h * .72), int(h * .28)])
     elif name == "review":
-        _place(win, [["3D", "Map"], ["Reconstruction", "Frame", "Proposals", "Segments", "Session"]],
+        _place(win, [["3D", "Map"], ["Reconstruction", "Mapping", "Frame", "Proposals", "Segments", "Session"]],
                {}, 0.5, [int(h * .62), int(h * .38)])
     else:
         raise ValueError(f"unknown layout {name!r}")

@@ -72,12 +72,16 @@ class MainWindow(FileActions, InformativeActions, QtWidgets.QMainWindow):
         self.recon_panel.run_requested.connect(self.recon.run)
         self.recon.message.connect(self.recon_panel.info.setText)
         self.recon.message.connect(lambda m: self.statusBar().showMessage(m, 10000))
+        from .mapping import install as install_mapping
+        self.mapping = install_mapping(self)
         self.docks["Frame"].raise_()          # the light panel in front; the heavy ones work when shown
         self.scene3d = None
         if with_3d:
             from sonardesk.widgets.scene_3d import Scene3D
             self.scene3d = Scene3D()
             self.recon_panel.selected.connect(self.scene3d.draw_reconstruction)
+            self.mapping_panel.run_selected.connect(self.scene3d.draw_field_map)
+            self.mapping_panel.before_toggled.connect(self.scene3d.show_before_registration)
             self._add_dock("3D", self.scene3d, QtCore.Qt.RightDockWidgetArea)
         self.help = HelpOverlay(self)
         self._build_menus()

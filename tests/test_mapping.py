@@ -193,3 +193,16 @@ def test_sessions_that_cannot_be_mapped_say_why(sim_pool_x, oilfield_mini_copy, 
         build_field_map(s, list(catalogue.values()))
     with Session.open(oilfield_mini_copy) as s, pytest.raises(InputError, match="at least two"):
         build_field_map(s, list(catalogue.values()), MapParams(frames=(0, 250)))       # the first leg only
+
+
+def test_v4_sessions_migrate_to_field_maps(tmp_path, mini_report):
+    """A schema-4 file opens as 5 (a backup kept) and takes a field map."""
+    from sonardesk.core.session import Session
+    from sonardesk.core.session.store import SessionStore, backup_path
+    p = tmp_path / "old.sonardesk"
+    SessionStore.create(p, version=4).close()
+    with Session.open(p) as s:
+        assert s.store.schema_version == 5 and backup_path(p, 4).exists()
+        assert s.field_maps() == []
+        rid = store(s, mini_report[0])
+        assert s.cad_fits(rid)[0]["model"] == "manifold"

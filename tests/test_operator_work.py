@@ -16,7 +16,7 @@ from rosbag_helpers import T0, BagWriter, odom_msg, psi_msg, sonar_frames
 from sonardesk.core.errors import Cancelled, InputError, NotFound, UserError, user_message
 from sonardesk.core.session import (Compound, DeleteClass, EditClass, LabelSegments, LabelSource, RenameClass, Session,
                                     WeightsId)
-from sonardesk.core.session.store import SessionStore, backup_path
+from sonardesk.core.session.store import SCHEMA_VERSION, SessionStore, backup_path
 
 
 # --- 1. a cancelled scoring job stores only what it computed -------------------------------------------
@@ -174,7 +174,7 @@ def test_v3_sources_migrate_to_the_enum(tmp_path):
         c.execute("INSERT INTO scores VALUES (0, 'atrous', 0.5)")
     st.close()
     with Session.open(p) as s:
-        assert s.store.schema_version == 4 and backup_path(p, 3).exists()
+        assert s.store.schema_version == SCHEMA_VERSION and backup_path(p, 3).exists()
         srcs = {sid: v[1] for sid, v in s.segment_labels().items()}
         assert srcs == {1: LabelSource.PROPAGATION_CONFIRMED, 2: LabelSource.SUGGESTION_ACCEPTED, 3: LabelSource.PROPAGATED}
         assert {c.name: c.dynamic for c in s.classes()} == {"fish": True, "pole": False}

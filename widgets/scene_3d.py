@@ -62,12 +62,16 @@ class Scene3D(QtWidgets.QWidget):
             self.session.events.nav_changed.disconnect(self.rebuild)
             self.session.events.semantic_map_changed.disconnect(self._draw_semantic_map)
             self.session.events.reconstructions_changed.disconnect(self._latest_reconstruction)
+            self.session.events.field_maps_changed.disconnect(self._latest_field_map)
         self.session = session
         if session is not None:
             session.events.current_frame.connect(self._on_frame)
             session.events.nav_changed.connect(self.rebuild)
             session.events.semantic_map_changed.connect(self._draw_semantic_map)
             session.events.reconstructions_changed.connect(self._latest_reconstruction)
+            session.events.field_maps_changed.connect(self._latest_field_map)
+        self.field_run: int | None = None
+        self.field_before = False
         self.rebuild()
 
     def rebuild(self) -> None:
@@ -111,6 +115,7 @@ class Scene3D(QtWidgets.QWidget):
         pl.add_axes()
         self._draw_semantic_map()
         self.draw_reconstruction()
+        self.draw_field_map(self.field_run, self.field_before)
 
     def _latest_reconstruction(self) -> None:
         self.draw_reconstruction()
@@ -131,6 +136,26 @@ class Scene3D(QtWidgets.QWidget):
         self._update_vehicle()
         self._place_camera(reset=True)
         self.request_render()
+
+    def _latest_field_map(self) -> None:
+        self.draw_field_map(None, self.field_before)
+
+    def draw_field_map(self, run_id: int | None = None, before: bool | None = None) -> None:
+        """A stored field map (default: the latest): cloud by depth (or before registration), swath outlines,
+        seabed surface, fitted CAD models over their points coloured by distance, pipelines."""
+        from .map_layers import draw_field_map
+        s = self.session
+        if before is not None:
+            self.field_before = bool(before)
+        runs = s.field_maps() if s is not None else []
+        run = next((r for r in runs if r.id == run_id), runs[-1] if runs else None)
+        self.field_run = run.id if run is not None else None
+        draw_field_map(self.plotter, self.layers, s, run, self.field_before)
+        self._place_camera(reset=True)
+        self.request_render()
+
+    def show_before_registration(self, before: bool) -> None:
+        self.draw_field_map(self.field_run, before)
 
     def _draw_semantic_map(self) -> None:
         """Classified objects: static ones as spheres, dynamic sightings as small points."""

@@ -151,3 +151,21 @@ def yaw_symmetry(model: CadModel, res: float = 0.05) -> float:
     a, b = model_heights(model, res, r), model_heights(model, res, r, np.pi)
     rms = np.sqrt(np.mean(a**2)) + 1e-9
     return 180.0 if np.sqrt(np.mean((a - b) ** 2)) < 0.05 * rms else 360.0
+
+
+def session_catalogue(session, bundled: list[CadModel] | None = None) -> list[CadModel]:
+    """The bundled structures plus the models the operator added to this session, largest first."""
+    models = {m.name: m for m in (bundled if bundled is not None else load_catalogue())}
+    for st in session.cad_models():
+        if st.meta.get("added") and st.name not in models:
+            models[st.name] = CadModel(st.name, st.vertices.astype(float), st.faces.astype(np.int64),
+                                       st.meta.get("source", ""), float(st.meta.get("symmetry_deg", 360.0)), st.meta)
+    return sorted(models.values(), key=lambda m: -m.r_model)
+
+
+def add_to_session(session, path: str | Path, z_up: bool = False) -> CadModel:
+    """Read a mesh file and keep it in the session's catalogue (undoable)."""
+    from ..session.field_maps import AddCadModel
+    m = read_mesh(path, z_up=z_up)
+    session.commands.push(AddCadModel(m))
+    return m

@@ -124,3 +124,34 @@ class StoreFieldMap(Command):
             s.store.log_event("field_map_undo", {"id": self.run_id})
         s.events.field_maps_changed.emit()
         s.events.cad_changed.emit()
+
+
+@dataclass
+class AddCadModel(Command):
+    """A model the operator added to this session's catalogue (from an STL, OBJ or PLY file): kept in the
+    session at once, with its mesh, so it is there when the session is reopened elsewhere."""
+
+    model: object = field(repr=False)         # CadModel-like
+    cad_id: int | None = None
+
+    @property
+    def text(self) -> str:
+        return f"add CAD model {self.model.name}"
+
+    def do(self, s: "Session") -> None:
+        m = self.model
+        with s.store.transaction() as c:
+            if c.execute("SELECT 1 FROM cad_models WHERE name=?", (m.name,)).fetchone():
+                from ..errors import InputError
+                raise InputError(f"the catalogue already has a model named {m.name!r}; rename the file to add it too")
+            self.cad_id = c.execute("INSERT INTO cad_models(id, name, mesh, meta, sha256) VALUES (?,?,?,?,?)",
+                                    (self.cad_id, m.name, _npz({"vertices": m.vertices, "faces": m.faces}),
+                                     json.dumps({"source": m.source, "symmetry_deg": m.symmetry_deg, "added": True}),
+                                     m.sha256)).lastrowid
+            s.store.log_event("cad_model", {"id": self.cad_id, "name": m.name})
+        s.events.cad_changed.emit()
+
+    def undo(self, s: "Session") -> None:
+        with s.store.transaction() as c:
+            c.execute("DELETE FROM cad_models WHERE id=? AND id NOT IN (SELECT cad_id FROM cad_fits)", (self.cad_id,))
+        s.events.cad_changed.emit()
