@@ -33,6 +33,8 @@ def cloud_points(run, arrays: dict, before: bool) -> tuple[np.ndarray, np.ndarra
     """(points NED, swath) of the stored display cloud; before=True takes each swath's shift back off."""
     pts = arrays["cloud"].astype(float)
     sw = arrays["cloud_swath"].astype(int)
+    if before and "cloud_correction" in arrays:
+        return pts - arrays["cloud_correction"].astype(float), sw
     if before:
         shifts = {s["swath"]: (s["north_m"], s["east_m"], s["depth_m"]) for s in run.result.get("shifts", [])}
         off = np.array([shifts.get(k, (0, 0, 0)) for k in range(int(sw.max()) + 1)]) if len(sw) else np.zeros((0, 3))

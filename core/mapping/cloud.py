@@ -37,7 +37,7 @@ class FieldCloud:
         return int(len(self) * 12)
 
 
-def bottom_detect(intensity: np.ndarray, ranges: np.ndarray, min_snr_db: float = 10.0, half: int = 4) -> np.ndarray:
+def bottom_detect(intensity: np.ndarray, ranges: np.ndarray, min_snr_db: float = 15.0, half: int = 4) -> np.ndarray:
     """Per beam (columns of a bins x beams frame) the range of the bottom, NaN where no return stands
     `min_snr_db` above the beam's median (water column and noise)."""
     a = intensity.astype(np.float32)
@@ -76,7 +76,7 @@ def check_profiler(session) -> None:
         raise InputError(f"{name}: has no navigation; the field cannot be put together without vehicle poses")
 
 
-def field_cloud(session, frames: np.ndarray | None = None, min_snr_db: float = 10.0, progress: Progress | None = None,
+def field_cloud(session, frames: np.ndarray | None = None, min_snr_db: float = 15.0, progress: Progress | None = None,
                 batch: int = 200) -> FieldCloud:
     """The point cloud of the given frames (default all). Cancel through progress -> Cancelled (nothing kept)."""
     check_profiler(session)

@@ -32,6 +32,30 @@ def true_drift(session, swaths) -> np.ndarray:
     return np.array(out)
 
 
+def _per_point(session, report: FieldMapReport, anchor: np.ndarray, n: int = 20000) -> dict:
+    """Per swath, over its points: RMS North/East error of the map before registration (the navigation's
+    drift relative to swath 0's) and after (that minus the correction applied to each point), cm."""
+    if report.correction is None:
+        return {}
+    truth, t = session.nav_truth(), session.frames.timestamps
+    rng = np.random.default_rng(0)
+    out = {}
+    for k in range(len(report.swaths)):
+        idx = np.nonzero(report.swath_of_point == k)[0]
+        if not idx.size:
+            continue
+        idx = rng.choice(idx, min(n, idx.size), replace=False)
+        fr = report.cloud.frame[idx]
+        a, _ = session.nav.interpolate(t[fr])
+        b, _ = truth.interpolate(t[fr])
+        err = (a - b) - anchor                      # where the navigation put the point, relative to the anchor
+        res = err + report.correction[idx]
+        out[k] = {"rms_before_cm": float(100 * np.sqrt(np.mean(np.sum(err[:, :2] ** 2, 1)))),
+                  "rms_after_cm": float(100 * np.sqrt(np.mean(np.sum(res[:, :2] ** 2, 1)))),
+                  "rms_depth_after_cm": float(100 * np.sqrt(np.mean(res[:, 2] ** 2)))}
+    return out
+
+
 def evaluate(session, report: FieldMapReport, place_tolerance: float = 0.5) -> dict:
     from ..session.ground_truth import GroundTruth
     gt = GroundTruth(session)
@@ -41,12 +65,13 @@ def evaluate(session, report: FieldMapReport, place_tolerance: float = 0.5) -> d
         d = true_drift(session, report.swaths)
         # the map is anchored on swath 0: the shift that undoes swath k's drift relative to it
         want = -(d - d[0])
+        per_point = _per_point(session, report, d[0])
         for s, w, dk in zip(report.shifts, want, d):
             est = np.array([s.north, s.east, s.depth])
             out["swaths"].append({"swath": s.index, "shift_m": est.tolist(), "true_correction_m": w.tolist(),
                                   "residual_cm": (100 * (est - w)).tolist(),
                                   "residual_ne_cm": float(100 * np.hypot(*(est - w)[:2])),
-                                  "nav_drift_m": dk.tolist()})
+                                  "nav_drift_m": dk.tolist(), **per_point.get(s.index, {})})
     anchor = -true_drift(session, report.swaths[:1])[0] if len(session.nav_truth()) else np.zeros(3)
     by_model = {f.model: f for f in report.fits}
     models = {m.name: m for m in report.models}

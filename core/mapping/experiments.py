@@ -50,7 +50,8 @@ def table1(session_path: str | Path | None = None, params: MapParams | None = No
         "session": str(path), "frames": frames, "points": len(rep.cloud), "swaths": len(rep.swaths),
         "map_extent_m": [x1 - x0, y1 - y0],
         "table1": table,
-        "navigation_correction": [{k: r[k] for k in ("swath", "shift_m", "true_correction_m", "residual_ne_cm", "residual_cm")}
+        "navigation_correction": [{k: r.get(k) for k in ("swath", "shift_m", "true_correction_m", "residual_ne_cm",
+                                                          "residual_cm", "rms_before_cm", "rms_after_cm", "rms_depth_after_cm")}
                                   for r in ev["swaths"]],
         "recognition": {"rows": ev["recognition"], "all_correct": ev["all_correct"],
                         "found": sum(r["found"] for r in ev["recognition"] if r["in_field"]),

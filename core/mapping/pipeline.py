@@ -29,7 +29,8 @@ MAP_FORMAT = 1
 @dataclass(frozen=True)
 class MapParams:
     resolution: float = 0.05                 # m: elevation maps (registration, display)
-    min_snr_db: float = 10.0
+    min_snr_db: float = 15.0
+    below_bed: float = 0.3                   # m: detections this far under the local seabed are dropped
     registration: SwathRegistrationParams = field(default_factory=SwathRegistrationParams)
     recognition: RecognitionParams = field(default_factory=RecognitionParams)
     fine: FineParams = field(default_factory=FineParams)
@@ -80,6 +81,7 @@ class FieldMapReport:
         n = len(self.cloud)
         pick = np.sort(rng.choice(n, max_points, replace=False)) if n > max_points else np.arange(n)
         out = {"cloud": self.cloud.xyz[pick].astype(np.float32), "cloud_swath": self.swath_of_point[pick],
+               "cloud_correction": self.correction[pick].astype(np.float16),
                "map_depth": self.field_map.depth.astype(np.float16),
                "seabed_points": self.world.seabed_points.astype(np.float32),
                "seabed_faces": self.world.seabed_faces.astype(np.int32)}
@@ -89,6 +91,7 @@ class FieldMapReport:
         return out
 
     _structure_points: list = field(default_factory=list)
+    correction: np.ndarray | None = None     # (N, 3) the registration's shift of each point
 
 
 def _stage(progress: StageProgress | None, name: str):
@@ -123,13 +126,18 @@ def build_field_map(session, catalogue: list[CadModel], params: MapParams | None
     sw = (np.searchsorted(first, cloud.frame, side="right") - 1).astype(np.int16)
     per = [cloud.xyz[sw == k] for k in range(len(swaths))]
     shifts = register_swaths(per, p.registration, _stage(progress, "registration"))
-    xyz = cloud.xyz + np.array([[s.north, s.east, s.depth] for s in shifts])[sw]
-    reg = FieldCloud(xyz, cloud.frame, cloud.beam)
+    corr = np.zeros_like(cloud.xyz)
+    for k, sh in enumerate(shifts):
+        corr[sw == k] = sh.correction(cloud.xyz[sw == k])
+    xyz = cloud.xyz + corr
+    rp = p.recognition
+    below = _below_the_bed(xyz, rp, p.below_bed)
+    reg = FieldCloud(xyz[~below], cloud.frame[~below], cloud.beam[~below])
+    xyz, sw, corr = reg.xyz, sw[~below], corr[~below]
     fmap = ElevationMap.from_points(xyz, p.resolution)
     secs["registration"] = time.perf_counter() - t
 
     t = time.perf_counter()
-    rp = p.recognition
     rmap = ElevationMap.from_points(xyz, rp.delta_ne, _snap(fmap.bounds, rp.delta_ne))
     detections = recognise(fmap, catalogue, rp, _stage(progress, "recognition"))
     secs["recognition"] = time.perf_counter() - t
@@ -152,9 +160,22 @@ def build_field_map(session, catalogue: list[CadModel], params: MapParams | None
     secs["world model"] = time.perf_counter() - t
     _stage(progress, "world model")(1, 1)
     secs["total"] = time.perf_counter() - t0
+    world.stats["below_bed_points"] = int(below.sum())
     rep = FieldMapReport(p, swaths, shifts, reg, sw, fmap, detections, fits, world, secs, list(catalogue))
     rep._structure_points = structure_pts
+    rep.correction = corr
     return rep
+
+
+def _below_the_bed(xyz: np.ndarray, rp: RecognitionParams, margin: float) -> np.ndarray:
+    """Detections deeper than the local seabed by more than `margin`: nothing lies under the bed, so these
+    are multipath echoes (a structure's echo via the surface, in its own shadow) or noise at the fan's edge."""
+    b = _snap((xyz[:, 0].min(), xyz[:, 0].max() + rp.delta_ne, xyz[:, 1].min(), xyz[:, 1].max() + rp.delta_ne),
+              rp.delta_ne)
+    m = ElevationMap.from_points(xyz, rp.delta_ne, b)
+    ref = seabed_reference(-m.depth.astype(np.float64), rp.delta_ne, rp.seabed_window)
+    bed = ElevationMap(m.x0, m.y0, m.res, (-ref).astype(np.float32), m.count).sample(xyz[:, 0], xyz[:, 1])
+    return np.nan_to_num(xyz[:, 2] - bed, nan=0.0) > margin
 
 
 def _snap(b, res):
@@ -166,6 +187,7 @@ def world_model(cloud: FieldCloud, rmap: ElevationMap, ref: np.ndarray, fits: li
     """Structures out of the cloud (points near their fitted model), pipelines found, seabed surface of
     the rest; sizes and the seabed error. -> (WorldModel, [(fit, its points, their distances)])."""
     xyz = cloud.xyz
+    ref_map = ElevationMap(rmap.x0, rmap.y0, rmap.res, (-ref).astype(np.float32), rmap.count)
     is_structure = np.zeros(len(xyz), bool)
     structure_pts = []
     structures = []
@@ -176,7 +198,13 @@ def world_model(cloud: FieldCloud, rmap: ElevationMap, ref: np.ndarray, fits: li
         near = np.hypot(xyz[:, 0] - T[0, 3], xyz[:, 1] - T[1, 3]) < m.r_model + 0.5
         idx = np.nonzero(near)[0]
         d = distances_to_model(xyz[idx], m, T)
-        mine = d < p.structure_clearance
+        # the structure's: near its surface, or over its footprint and off the seabed (walls the sonar smears)
+        local = (xyz[idx] - T[:3, 3]) @ T[:3, :3]
+        lo, hi = m.vertices.min(0), m.vertices.max(0)
+        over = ((local[:, 0] > lo[0] - 0.3) & (local[:, 0] < hi[0] + 0.3) & (local[:, 1] > lo[1] - 0.3)
+                & (local[:, 1] < hi[1] + 0.3))
+        bed = ref_map.sample(xyz[idx, 0], xyz[idx, 1])
+        mine = (d < p.structure_clearance) | (over & (xyz[idx, 2] < np.nan_to_num(bed, nan=np.inf) - 0.08))
         is_structure[idx[mine]] = True
         structure_pts.append((f, xyz[idx[mine]], d[mine]))
         counts[m.name] = counts.get(m.name, 0) + 1
@@ -219,6 +247,9 @@ def world_model(cloud: FieldCloud, rmap: ElevationMap, ref: np.ndarray, fits: li
         v = np.asarray(surf.points)
         err = v[:, 2] - f(v[:, :2])
         stats["seabed_vs_truth_rms_m"] = float(np.sqrt(np.nanmean(err**2)))
+        # of which a constant: the depth error of the anchor swath's navigation, which no registration sees
+        stats["seabed_vs_truth_offset_m"] = float(np.nanmedian(err))
+        stats["seabed_vs_truth_rms_without_offset_m"] = float(np.sqrt(np.nanmean((err - np.nanmedian(err)) ** 2)))
     wm.stats = stats
     return wm, structure_pts
 

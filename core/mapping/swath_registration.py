@@ -10,7 +10,7 @@ sub-cell optimum."""
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -24,6 +24,9 @@ class SwathRegistrationParams:
     min_overlap: int = 200          # cells; fewer and the swath keeps its navigation
     smooth: float = 0.1             # m: Gaussian pre-filter of both maps (bottom-detection noise), 0 = none
     detrend: float = 0.0            # m: take the large-scale shape off before matching (0 = not); see _band
+    block_length: float = 12.0      # m along track: each block of a swath refined on its own, the shift
+                                    # interpolated between block centres (0 = one shift a swath, the paper's)
+    block_search: float = 0.25      # m, +- around the swath's shift searched for a block
 
 
 @dataclass
@@ -35,11 +38,23 @@ class SwathShift:
     overlap: int                   # cells
     cost_before: float             # m, unsigned median depth distance at zero shift (after depth alignment)
     cost_after: float
+    axis: tuple = ((0.0, 0.0), (1.0, 0.0))       # (centre, unit direction) of the swath in North/East
+    blocks: list = field(default_factory=list)   # (along-track position m, north, east, depth) per block
 
     def to_dict(self) -> dict:
         return {"swath": self.index, "north_m": self.north, "east_m": self.east, "depth_m": self.depth,
                 "overlap_cells": self.overlap, "median_distance_before_m": self.cost_before,
-                "median_distance_after_m": self.cost_after}
+                "median_distance_after_m": self.cost_after, "axis": [list(self.axis[0]), list(self.axis[1])],
+                "blocks": [list(b) for b in self.blocks]}
+
+    def correction(self, xyz: np.ndarray) -> np.ndarray:
+        """(n, 3) shift of each point: the swath's, or interpolated along track between its blocks'."""
+        if len(self.blocks) < 2:
+            return np.tile([self.north, self.east, self.depth], (len(xyz), 1))
+        c, u = np.asarray(self.axis[0]), np.asarray(self.axis[1])
+        t = (xyz[:, :2] - c) @ u
+        b = np.asarray(self.blocks, float)
+        return np.stack([np.interp(t, b[:, 0], b[:, k]) for k in (1, 2, 3)], 1)
 
 
 def _cost(ref: np.ndarray, mov: np.ndarray, di: int, dj: int, min_overlap: int) -> tuple[float, float, int]:
@@ -126,10 +141,41 @@ def _parabola(a: float, b: float, c: float) -> float:
     return float(np.clip(0.5 * (a - c) / den, -0.5, 0.5)) if den > 1e-12 else 0.0
 
 
+def _axis(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    c = pts[:, :2].mean(0)
+    w, V = np.linalg.eigh(np.cov((pts[:, :2] - c).T))
+    return c, V[:, -1]
+
+
+def _refine_blocks(mosaic: ElevationMap, pts: np.ndarray, sh: SwathShift, p: SwathRegistrationParams,
+                   bounds) -> list:
+    """Blocks of block_length along the swath, each registered (around the swath's shift) to the mosaic."""
+    c, u = _axis(pts)
+    sh.axis = (tuple(map(float, c)), tuple(map(float, u)))
+    t = (pts[:, :2] - c) @ u
+    edges = np.arange(t.min(), t.max() + p.block_length, p.block_length)
+    if edges.size < 3:
+        return []
+    base = np.array([sh.north, sh.east, sh.depth])
+    sub = SwathRegistrationParams(p.resolution, p.block_search, p.min_overlap, p.smooth, p.detrend, 0.0, 0.0)
+    out = []
+    for a, b in zip(edges[:-1], edges[1:]):
+        sel = (t >= a) & (t < b)
+        if sel.sum() < 100:
+            continue
+        mov = ElevationMap.from_points(pts[sel] + base, p.resolution, bounds)
+        dn, de, dd, n, _, c1 = register_pair(mosaic, mov, sub)
+        if n < p.min_overlap or not np.isfinite(c1):
+            dn = de = dd = 0.0
+        out.append((float((a + b) / 2), sh.north + dn, sh.east + de, sh.depth + dd))
+    return out
+
+
 def register_swaths(points: list[np.ndarray], p: SwathRegistrationParams | None = None,
                     progress=None) -> list[SwathShift]:
     """Each swath's points (world NED) in survey order -> its shift; swath 0 anchors the map. Each swath
-    is registered to the mosaic of the swaths registered before it."""
+    is registered to the mosaic of the swaths registered before it: as a whole (the paper), then block by
+    block along track (navigation drifts within a leg too), the blocks' shifts interpolated."""
     p = p or SwathRegistrationParams()
     allp = np.vstack(points)
     lo, hi = allp[:, :2].min(0) - p.search, allp[:, :2].max(0) + p.search
@@ -146,8 +192,11 @@ def register_swaths(points: list[np.ndarray], p: SwathRegistrationParams | None 
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", RuntimeWarning)
                 dn, de, dd, n, c0, c1 = register_pair(mosaic, mov, p)
-            shifts.append(SwathShift(k, dn, de, dd, n, c0, c1))
-            pts = pts + np.array([dn, de, dd])
+                sh = SwathShift(k, dn, de, dd, n, c0, c1)
+                if p.block_length > 0 and n >= p.min_overlap:
+                    sh.blocks = _refine_blocks(mosaic, pts, sh, p, bounds)
+            shifts.append(sh)
+            pts = pts + sh.correction(pts)
         m = ElevationMap.from_points(pts, r, bounds)
         s = np.nan_to_num(m.depth.astype(np.float64)) * m.count
         mosaic_sum = s if mosaic_sum is None else mosaic_sum + s

@@ -21,7 +21,7 @@ class WorldModelParams:
     structure_clearance: float = 0.15  # m: points this close to a fitted model belong to it
     pipe_min_height: float = 0.08     # m above the local seabed for a cell to be part of a pipe
     pipe_min_length: float = 3.0      # m
-    pipe_join: float = 2.5            # m: a pipe end this far from a structure's footprint joins it
+    pipe_join: float = 3.5            # m: a pipe end this far from a structure's footprint joins it
 
 
 @dataclass
@@ -68,20 +68,32 @@ class WorldModel:
                    + len(self.pipelines) * 28)
 
 
-def seabed_surface(points: np.ndarray, p: WorldModelParams):
-    """Seabed points -> a decimated triangle surface (pyvista PolyData, NED coordinates)."""
+def seabed_surface(points: np.ndarray, p: WorldModelParams, max_gap: float = 2.0):
+    """Seabed points -> a decimated triangle surface (pyvista PolyData, NED coordinates). Cells without
+    points (under a structure taken out, between pings) are interpolated linearly from their neighbours
+    when data lies within `max_gap` m; the surface stops where the survey did (no invented margins)."""
     import pyvista as pv
+    from scipy import ndimage
+    from scipy.interpolate import griddata
     m = ElevationMap.from_points(points, p.seabed_cell)
-    z = m.filled()
+    z = m.depth.astype(np.float64)
+    v = np.isfinite(z)
     xs, ys = m.centres()
     X, Y = np.meshgrid(xs, ys, indexing="ij")
+    near = ndimage.distance_transform_edt(~v) * p.seabed_cell <= max_gap
+    holes = near & ~v
+    if holes.any() and v.sum() >= 3:
+        z[holes] = griddata(np.c_[X[v], Y[v]], z[v], (X[holes], Y[holes]), method="linear")
+    keep = np.isfinite(z)
     nx, ny = z.shape
     ids = np.arange(nx * ny).reshape(nx, ny)
-    a, b, c, d = ids[:-1, :-1].ravel(), ids[1:, :-1].ravel(), ids[1:, 1:].ravel(), ids[:-1, 1:].ravel()
-    tri = np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)])
-    surf = pv.PolyData(np.stack([X.ravel(), Y.ravel(), z.ravel().astype(float)], 1),
-                       np.hstack([np.full((len(tri), 1), 3), tri]).ravel())
-    if p.decimate > 0:
+    quads = [ids[:-1, :-1], ids[1:, :-1], ids[1:, 1:], ids[:-1, 1:]]
+    a, b, c, d = (q.ravel() for q in quads)
+    k = keep.ravel()
+    tri = np.concatenate([np.stack([a, b, c], 1)[k[a] & k[b] & k[c]], np.stack([a, c, d], 1)[k[a] & k[c] & k[d]]])
+    surf = pv.PolyData(np.stack([X.ravel(), Y.ravel(), np.nan_to_num(z.ravel())], 1),
+                       np.hstack([np.full((len(tri), 1), 3), tri]).ravel()).clean()
+    if p.decimate > 0 and surf.n_cells:
         surf = surf.decimate_pro(p.decimate, preserve_topology=True)
     return surf
 
