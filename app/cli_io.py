@@ -22,6 +22,7 @@ def register(sub) -> None:
     p.add_argument("--fan-range", type=float, metavar="M", help="fan images: maximum range in metres")
     p.add_argument("--beams", type=int, default=128, help="fan images: beams of the polar frames (default 128)")
     p.add_argument("--reference", action="store_true", help="reference frames in place instead of copying them")
+    p.add_argument("--profiler", action="store_true", help="the sonar is a downward profiling multibeam (field mapping)")
     p.set_defaults(func=run_import)
     e = sub.add_parser("export", help="export a session to a ROS 2 bag (ProjectedSonarImage + PoseStamped)")
     e.add_argument("session")
@@ -38,7 +39,7 @@ def run_import(args) -> int:
     if not args.out:
         raise InputError("import: --out SESSION is required (or --list)")
     r = import_source(args.source, args.out, topic=args.topic, nav_topic=args.nav_topic, fan_fov_deg=args.fan_fov,
-                      fan_range_m=args.fan_range, n_beams=args.beams, reference=args.reference,
+                      fan_range_m=args.fan_range, n_beams=args.beams, reference=args.reference, profiler=args.profiler,
                       progress=TextProgress("import"))
     import sys
     for w in r.get("warnings", []):

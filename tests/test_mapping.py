@@ -186,9 +186,11 @@ def test_cancelled_map_stores_nothing(oilfield_mini_copy, catalogue):
         assert s.field_maps() == []
 
 
-def test_sessions_that_cannot_be_mapped_say_why(sim_pool_x, oilfield_mini_copy, catalogue):
+def test_sessions_that_cannot_be_mapped_say_why(sim_pool_x, oilfield_mini_copy, empty_session, catalogue):
     from sonardesk.core.mapping import MapParams
     from sonardesk.core.session import Session
+    with pytest.raises(InputError, match="empty.sonardesk: has no frames"):
+        build_field_map(empty_session, list(catalogue.values()))
     with Session.open(sim_pool_x) as s, pytest.raises(InputError, match="forward-looking"):
         build_field_map(s, list(catalogue.values()))
     with Session.open(oilfield_mini_copy) as s, pytest.raises(InputError, match="at least two"):

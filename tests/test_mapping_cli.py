@@ -38,3 +38,21 @@ def test_map_refuses_what_it_cannot_map_in_one_line(sim_pool_x, oilfield_mini_co
     assert r.returncode == 2 and "broken.stl" in r.stderr and r.stderr.count("\n") == 1
     r = run("map", "export", str(oilfield_mini_copy), "--out", str(tmp_path / "w.gltf"))
     assert r.returncode == 2 and "no field map" in r.stderr
+
+
+def test_a_multibeam_bag_imported_as_a_profiler_maps(sim_oilfield_mini, tmp_path):
+    """A real ROS 2 bag (rosbags' writer, ProjectedSonarImage + PoseStamped) of the simulated survey,
+    imported with --profiler, maps like the session it came from."""
+    bag = tmp_path / "survey_bag"
+    r = run("export", str(sim_oilfield_mini), "--out", str(bag))
+    assert r.returncode == 0, r.stderr
+    s = tmp_path / "imported.sonardesk"
+    r = run("import", str(bag), "--out", str(s), "--profiler")
+    assert r.returncode == 0, r.stderr
+    r = run("map", str(s), "--no-store")
+    assert r.returncode == 0, r.stderr
+    d = json.loads(r.stdout)
+    assert {x["model"]: x["found"] for x in d["recognition"]}["manifold"] and d["swaths"] == 3
+    r = run("import", str(bag), "--out", str(tmp_path / "fls.sonardesk"))           # without --profiler
+    r = run("map", str(tmp_path / "fls.sonardesk"), "--no-store")
+    assert r.returncode == 2 and "forward-looking" in r.stderr

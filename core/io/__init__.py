@@ -24,7 +24,7 @@ def import_source(source, out, **kw) -> dict:
     if p.is_dir() and not (p / "metadata.yaml").exists() and not any(p.glob("*.db3")) and not any(p.glob("*.mcap")):
         keys = {"fan_fov_deg", "fan_range_m", "n_beams", "reference", "progress", "limit", "start"}
         return import_folder(source, out, **{k: v for k, v in kw.items() if k in keys})
-    keys = {"topic", "nav_topic", "fan_fov_deg", "fan_range_m", "n_beams", "reference", "progress"}
+    keys = {"topic", "nav_topic", "fan_fov_deg", "fan_range_m", "n_beams", "reference", "progress", "profiler"}
     return import_bag(source, out, **{k: v for k, v in kw.items() if k in keys})
 
 

@@ -82,20 +82,22 @@ def _pick(topics: list[dict], want: str | None, kinds: set[str], role: str, sour
 
 def import_bag(source, out, topic: str | None = None, nav_topic: str | None = None, spec: SonarSpec | None = None,
                fan_fov_deg: float | None = None, fan_range_m: float | None = None, n_beams: int = 128,
-               reference: bool = False, progress: Progress | None = None, batch: int = 50) -> dict:
-    """Import one sonar topic (and navigation) into a new session. Returns a report (frames, skipped...)."""
+               reference: bool = False, progress: Progress | None = None, batch: int = 50,
+               profiler: bool = False) -> dict:
+    """Import one sonar topic (and navigation) into a new session. Returns a report (frames, skipped...).
+    profiler=True: the sonar is a downward profiling multibeam (its pings map a field), mounted looking down."""
     source = Path(source)
     topics = list_topics(source)
     sonar = _pick(topics, topic, SONAR_TYPES, "sonar", source)
     nav = _pick(topics, nav_topic, NAV_TYPES, "navigation", source)
     reader = open_reader(source)
     report = SkipReport()
-    spec = spec or SonarSpec(model="imported", kind="fls")
+    spec = spec or SonarSpec(model="imported", kind="profiler" if profiler else "fls")
     total = sonar["count"]
     n = 0
     refs_ok = reference and sonar["type"] == PSI and source.is_dir() and any(source.glob("*.db3"))
     try:
-        with new_session(out, spec, _default_mounting(), name=source.stem) as s:
+        with new_session(out, spec, _default_mounting(profiler), name=source.stem) as s:
             conns = [c for c in reader.connections if c.topic == sonar["topic"]]
             fan: FanSpec | None = None
             resampler: FanResampler | None = None
@@ -171,8 +173,11 @@ def import_bag(source, out, topic: str | None = None, nav_topic: str | None = No
             "nav_samples": nav_n, "reference_in_place": refs_ok, **report.to_dict()}
 
 
-def _default_mounting():
+def _default_mounting(profiler: bool = False):
     from ..sonar.frame import Mounting
+    if profiler:
+        from ..sonar.presets import MOUNTINGS
+        return MOUNTINGS["profiler-down"]
     return Mounting()
 
 
@@ -186,7 +191,7 @@ def _spec_from_projected(msg, f: PolarFrame, base: SonarSpec) -> SonarSpec:
                      frequency_hz=float(msg.ping_info.frequency) or base.frequency_hz,
                      sound_speed=float(msg.ping_info.sound_speed) or base.sound_speed,
                      max_range=float(f.ranges[-1]), frame_rate=base.frame_rate, n_beams=f.n_beams, n_bins=f.n_bins,
-                     min_range=float(f.ranges[0]))
+                     min_range=float(f.ranges[0]), kind=base.kind)
 
 
 ZERO_STAMP = "header stamp 0: the bag's receive time used"

@@ -67,11 +67,11 @@ def sonar_rotations(session, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def check_profiler(session) -> None:
     """Field mapping needs a downward multibeam with navigation: else a one-line reason."""
     name = session.store.path.name
+    if len(session) == 0:
+        raise InputError(f"{name}: has no frames to map")
     if session.spec.kind != "profiler":
         raise InputError(f"{name}: recorded by a forward-looking imaging sonar ({session.spec.model}); field mapping "
                          "needs a downward profiling multibeam session")
-    if len(session) == 0:
-        raise InputError(f"{name}: has no frames")
     if len(session.nav) < 2:
         raise InputError(f"{name}: has no navigation; the field cannot be put together without vehicle poses")
 
