@@ -65,3 +65,24 @@ def test_editing_clicks_reruns_and_runs_can_be_compared(win, qtbot):
     assert panel.table.item(0, 3).text().isdigit()
     panel.table.selectRow(0)                                                     # an older run back in the 3D pane
     assert "recon landmarks" in win.scene3d.layers
+
+
+def test_hand_picked_frames_reconstruct_from_the_ticked_ones(win, qtbot, monkeypatch):
+    from PySide6 import QtWidgets
+
+    from sonardesk.widgets import recon_panel
+    s = win.session
+    op, pick = _four_frames(s)
+    win.recon_panel.follow.setChecked(False)
+    for f in pick:
+        s.commands.push(SetFrameFeatures(f, op.annotate(s, f)))
+
+    def exec_(dlg):
+        assert dlg.list.count() == 4 and "clicks" in dlg.list.item(0).text()
+        dlg.list.item(3).setCheckState(QtCore.Qt.Unchecked)
+        return QtWidgets.QDialog.Accepted
+    monkeypatch.setattr(recon_panel.FramePicker, "exec", exec_)
+    win.recon_panel.pick_frames()
+    qtbot.waitUntil(lambda: len(s.reconstructions()) == 1, timeout=30000)
+    inputs = s.reconstructions()[-1][2]
+    assert sorted(inputs["frames_requested"]) == sorted(pick[:3])

@@ -13,7 +13,7 @@ from .labels import utc
 
 class ReconstructionPanel(QtWidgets.QWidget):
     selected = QtCore.Signal(int)          # reconstruction id to draw
-    run_requested = QtCore.Signal(str)     # "annotated" | "proposed"
+    run_requested = QtCore.Signal(object)  # "annotated" | "proposed" | [frame indices]
 
     COLUMNS = ["#", "made", "frames", "landmarks", "median σ (cm)", "SSE (cm²)", "shape SSE (cm²)", "solve (ms)"]
 
@@ -29,6 +29,9 @@ class ReconstructionPanel(QtWidgets.QWidget):
         run.clicked.connect(lambda: self.run_requested.emit("annotated"))
         runp = QtWidgets.QPushButton("… accepted proposals only")
         runp.clicked.connect(lambda: self.run_requested.emit("proposed"))
+        pick = QtWidgets.QPushButton("… hand-picked frames…")
+        pick.setToolTip("Choose which annotated frames the reconstruction uses")
+        pick.clicked.connect(self.pick_frames)
         self.follow = QtWidgets.QCheckBox("Follow edits (re-run when clicks change; Ctrl+Z undoes them)")
         self.follow.setChecked(True)
         self.info = QtWidgets.QLabel("no reconstruction yet")
@@ -37,6 +40,7 @@ class ReconstructionPanel(QtWidgets.QWidget):
         row = QtWidgets.QHBoxLayout()
         row.addWidget(run)
         row.addWidget(runp)
+        row.addWidget(pick)
         lay.addLayout(row)
         lay.addWidget(self.follow)
         lay.addWidget(self.table, 1)
@@ -74,6 +78,20 @@ class ReconstructionPanel(QtWidgets.QWidget):
         else:
             self.info.setText("no reconstruction yet: accept annotated frames, or press Reconstruct")
 
+    def pick_frames(self) -> None:
+        """A dialog listing the annotated frames (with their click counts), all ticked; OK reconstructs
+        from the ticked ones."""
+        s = self.session
+        if s is None:
+            return
+        dlg = FramePicker(s, self)
+        if dlg.exec() == QtWidgets.QDialog.Accepted:
+            frames = dlg.chosen()
+            if len(frames) < 2:
+                self.info.setText("pick at least two annotated frames")
+                return
+            self.run_requested.emit(frames)
+
     def _picked(self) -> None:
         items = self.table.selectedItems()
         if items:
@@ -82,3 +100,35 @@ class ReconstructionPanel(QtWidgets.QWidget):
 
 def _num(v) -> str:
     return "—" if v is None or (isinstance(v, float) and not np.isfinite(v)) else f"{v:.1f}"
+
+
+class FramePicker(QtWidgets.QDialog):
+    """Tick the annotated frames a reconstruction should use (frame numbers as shown, from 1)."""
+
+    def __init__(self, session: Session, parent=None):
+        super().__init__(parent)
+        self.setWindowTitle("Frames to reconstruct from")
+        self.setObjectName("framePicker")
+        self.list = QtWidgets.QListWidget()
+        for f in session.annotated_frames():
+            n = len(session.features(f))
+            it = QtWidgets.QListWidgetItem(f"frame {f + 1}  ({n} clicks)")
+            it.setData(QtCore.Qt.UserRole, int(f))
+            it.setFlags(it.flags() | QtCore.Qt.ItemIsUserCheckable)
+            it.setCheckState(QtCore.Qt.Checked)
+            self.list.addItem(it)
+        buttons = QtWidgets.QDialogButtonBox(QtWidgets.QDialogButtonBox.Ok | QtWidgets.QDialogButtonBox.Cancel)
+        buttons.accepted.connect(self.accept)
+        buttons.rejected.connect(self.reject)
+        lay = QtWidgets.QVBoxLayout(self)
+        lay.addWidget(QtWidgets.QLabel(f"{self.list.count()} annotated frames"))
+        lay.addWidget(self.list, 1)
+        lay.addWidget(buttons)
+
+    def set_all(self, on: bool) -> None:
+        for i in range(self.list.count()):
+            self.list.item(i).setCheckState(QtCore.Qt.Checked if on else QtCore.Qt.Unchecked)
+
+    def chosen(self) -> list[int]:
+        return [self.list.item(i).data(QtCore.Qt.UserRole) for i in range(self.list.count())
+                if self.list.item(i).checkState() == QtCore.Qt.Checked]
