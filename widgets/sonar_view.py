@@ -154,7 +154,13 @@ class SonarView(QtWidgets.QWidget):
         self.readout.setText("—")
         if session is not None:
             session.events.current_frame.connect(self._on_current_frame)
+        if not self.polar_mode:
+            self.plot.setLabel("left", self._forward_label(), units="m")
         self.show_frame(session.current_frame() if session is not None and len(session) else None, fit=True)
+
+    def _forward_label(self) -> str:
+        """A downward profiler's boresight points at the seabed: its fan's 'forward' is down."""
+        return "down" if self.session is not None and self.session.spec.kind == "profiler" else "forward"
 
     def _on_current_frame(self, idx: int) -> None:
         if self.session is not None:
@@ -289,7 +295,7 @@ class SonarView(QtWidgets.QWidget):
         self.image.resetTransform()
         self.plot.setAspectLocked(not on)
         self.plot.setLabel("bottom", "beam" if on else "starboard", units=None if on else "m")
-        self.plot.setLabel("left", "range" if on else "forward", units="m")
+        self.plot.setLabel("left", "range" if on else self._forward_label(), units="m")
         self.mode_box.blockSignals(True)
         self.mode_box.setChecked(self.polar_mode)
         self.mode_box.blockSignals(False)

@@ -84,18 +84,23 @@ def match_4d(field_map: ElevationMap, centre: tuple[float, float], model: CadMod
     di, dj = np.meshgrid(np.arange(-s, s + 1), np.arange(-s, s + 1), indexing="ij")
     yy, xx = np.meshgrid(np.arange(m) - n, np.arange(m) - n, indexing="ij")
     disk = (np.hypot(xx, yy) * res <= r).ravel()
-    V = views.reshape(views.shape[0], -1)[:, disk]
+    V = views.reshape(views.shape[0], -1)[:, disk].astype(np.float32)
+    # missing cells are the patch's, the same for every yaw: made -inf/+inf in turn once, so each yaw's
+    # median is a plain partition (the middle rank stays that of the finite cells, to within one)
+    F = np.isfinite(V)
+    k_nan = np.cumsum(~F, axis=1)
+    V = np.where(F, V, np.where(k_nan % 2 == 1, np.inf, -np.inf)).astype(np.float32)
+    n_ok = F.sum(1)
+    enough = n_ok >= 0.5 * V.shape[1]
     best = (np.inf, 0.0, 0, 0.0)
     for yaw in np.radians(np.arange(0.0, model.symmetry_deg, p.yaw_step_deg)):
         M = model_heights(model, res, n * res, yaw)
         M = M[:m, :m].ravel()[disk] if M.shape[0] >= m else np.pad(M, (0, m - M.shape[0])).ravel()[disk]
-        D = V - M[None, :]
-        import warnings
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)
-            off = np.nanmedian(D, axis=1)                                 # signed median: the depth
-            rms = np.sqrt(np.nanmean((D - off[:, None]) ** 2, axis=1))
-        enough = np.isfinite(D).sum(1) >= 0.5 * D.shape[1]
+        D = V - M.astype(np.float32)[None, :]
+        off = np.median(D, axis=1)                                        # signed median: the depth
+        with np.errstate(invalid="ignore"):
+            R = np.where(F, D - off[:, None], 0.0)
+        rms = np.sqrt((R * R).sum(1) / np.maximum(n_ok, 1))
         rms = np.where(enough, rms, np.inf)
         k = int(np.argmin(rms))
         if rms[k] < best[0]:
@@ -177,6 +182,10 @@ def refine_icp(points: np.ndarray, model: CadModel, T0: np.ndarray, params: Fine
     corr = p.max_corr
     from scipy.spatial import cKDTree
     tree = cKDTree(target)
+    if p.backend == "small_gicp":
+        import small_gicp
+        # the model's samples, downsampled with normals and a KD-tree, once for every round
+        tgt_cloud, tgt_tree = small_gicp.preprocess_points(target, p.sample_spacing, 10, 2)
     for _ in range(p.rounds):
         local = (src_all - T[:3, 3]) @ T[:3, :3]
         d, _ = tree.query(local, distance_upper_bound=corr * 2)
@@ -186,10 +195,9 @@ def refine_icp(points: np.ndarray, model: CadModel, T0: np.ndarray, params: Fine
         cut = np.quantile(d[keep], 1 - p.trim)
         keep &= d <= cut
         if p.backend == "small_gicp":
-            import small_gicp
-            res = small_gicp.align(target, local[keep], np.eye(4), registration_type="PLANE_ICP",
-                                   downsampling_resolution=p.sample_spacing, max_correspondence_distance=corr,
-                                   num_threads=2, max_iterations=30)
+            src = small_gicp.voxelgrid_sampling(small_gicp.PointCloud(local[keep]), p.sample_spacing / 2, 2)
+            res = small_gicp.align(tgt_cloud, src, tgt_tree, np.eye(4), registration_type="PLANE_ICP",
+                                   max_correspondence_distance=corr, num_threads=2, max_iterations=30)
             D = np.asarray(res.T_target_source)            # local -> target (object frame)
         else:
             D = _point_to_plane(local[keep], target, normals, tree, corr)
