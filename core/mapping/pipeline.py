@@ -146,7 +146,7 @@ def build_field_map(session, catalogue: list[CadModel], params: MapParams | None
     ref = seabed_reference(-rmap.depth.astype(np.float64), rp.delta_ne, rp.seabed_window)
     ref_map = ElevationMap(rmap.x0, rmap.y0, rmap.res, (-ref).astype(np.float32), rmap.count)
     by_name = {m.name: m for m in catalogue}
-    fits, kept = [], []
+    fits = []
     found = [d for d in detections if d.found]
     for k, d in enumerate(found):
         f = fit_structure(xyz, rmap, d.xy, by_name[d.model], p.fine, seabed=ref_map)

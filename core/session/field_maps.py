@@ -4,7 +4,6 @@ transaction: a run is in the file whole or not at all), read through the FieldMa
 
 from __future__ import annotations
 
-import io
 import json
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
@@ -36,15 +35,11 @@ class StoredCadModel:
     meta: dict
 
 
+from .blobs import load_npz as _unnpz, npz_bytes
+
+
 def _npz(arrays: dict[str, np.ndarray]) -> bytes:
-    buf = io.BytesIO()
-    np.savez_compressed(buf, **arrays)
-    return buf.getvalue()
-
-
-def _unnpz(blob: bytes) -> dict[str, np.ndarray]:
-    with np.load(io.BytesIO(blob), allow_pickle=False) as z:
-        return {k: z[k] for k in z.files}
+    return npz_bytes(**arrays)
 
 
 class FieldMapsMixin:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import io
 import json
 import os
 from typing import Callable
@@ -23,15 +22,7 @@ Progress = Callable[[int, int], bool | None]   # (done, total) -> False to cance
 from ..errors import Cancelled  # noqa: E402  (re-exported: the simulator's cancel is the common one)
 
 
-def _npz_bytes(**arrays) -> bytes:
-    buf = io.BytesIO()
-    np.savez_compressed(buf, **arrays)
-    return buf.getvalue()
-
-
-def load_npz(blob: bytes) -> dict[str, np.ndarray]:
-    with np.load(io.BytesIO(blob), allow_pickle=False) as z:
-        return {k: z[k] for k in z.files}
+from ..session.blobs import load_npz, npz_bytes as _npz_bytes  # noqa: E402,F401  (load_npz: re-exported)
 
 
 def simulate(name: str, out: str | os.PathLike, seed: int = 0, frames: int | None = None, beams: int | None = None,
