@@ -1,0 +1,55 @@
+"""What a worker runs: one frame range of one session, read from the session file itself (a path, never
+frame arrays through the scheduler), results returned to the client that writes them. Pure functions of
+(path, range, parameters): the single-process loop calls the very same ones."""
+
+from __future__ import annotations
+
+import os
+from functools import lru_cache
+
+import numpy as np
+
+
+def _open(path: str):
+    from ..session import Session
+    return Session.open(path, check=False)
+
+
+def segment_range(path: str, lo: int, hi: int, params: dict) -> list[tuple[int, list]]:
+    """Frames [lo, hi): per frame its segment records (bbox JSON, n_px, packed mask, features JSON)."""
+    from ..segments.params import SegmentationParams
+    import json
+
+    from ..segments.pipeline import _pack, pattern_for, segment_frame
+    p = SegmentationParams.from_dict(params)
+    out = []
+    with _open(path) as s:
+        for i in range(lo, hi):
+            segs, feats = segment_frame(s, i, p, pattern_for(s, i, estimate=False))
+            recs = []
+            for g, d in zip(segs, feats):
+                bbox, blob = _pack(g)
+                recs.append((bbox, int(g.n_px), blob, json.dumps(d)))
+            out.append((i, recs))
+    return out
+
+
+@lru_cache(maxsize=4)
+def _scorer(weights: str | None):
+    from ..informative.scoring import FrameScorer
+    return FrameScorer.load(weights)
+
+
+def score_range(path: str, lo: int, hi: int, weights: str | None) -> tuple[int, int, np.ndarray]:
+    """Frames [lo, hi) scored by the weights at `weights` (None: the bundled ones)."""
+    sc = _scorer(weights)
+    with _open(path) as s:
+        v = sc.score_frames(s.frames[i] for i in range(lo, hi))
+    return lo, hi, np.asarray(v, np.float64)
+
+
+def die_once(marker: str) -> None:
+    """Tests and benchmarks: kill this worker process the first time (the marker file says it happened)."""
+    if not os.path.exists(marker):
+        open(marker, "w").close()
+        os._exit(9)
