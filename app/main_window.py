@@ -221,6 +221,7 @@ class MainWindow(FileActions, InformativeActions, QtWidgets.QMainWindow):
         self.act_import_labels = fm.addAction("Import &labels (COCO, CSV)…", lambda: tsa.import_labels(self))
         fm.addSeparator()
         fm.addAction("Session &info", lambda: self.docks["Session"].raise_())
+        fm.addAction("&Campaign…", self.campaign_dialog)
         fm.addSeparator()
         fm.addAction("&Quit", self.close, QtGui.QKeySequence.Quit)
         em = mb.addMenu("&Edit")

@@ -62,6 +62,18 @@ class FileActions:
 
 
 class InformativeActions:
+    def campaign_dialog(self, folder: str | None = None):
+        """The sessions of a folder (a campaign) with their state; double-click opens one."""
+        if folder is None:
+            folder = QtWidgets.QFileDialog.getExistingDirectory(self, "A campaign folder (its *.sonardesk)")
+            if not folder:
+                return None
+        from sonardesk.widgets.campaign_view import CampaignView
+        dlg = CampaignView(folder, self)
+        dlg.open_requested.connect(self.open_path)
+        dlg.show()
+        return dlg
+
     def score_session(self) -> None:
         if self.session is None:
             return self.show_error("open a session first")
