@@ -11,8 +11,10 @@ from .cli import print_json
 
 def register(sub) -> None:
     p = sub.add_parser("batch", help="segment or score many sessions at once on Dask (laptop or cluster)")
-    p.add_argument("job", choices=["segments", "score", "status"])
-    p.add_argument("sessions", nargs="+", help="session files (a shell glob: DIR/*.sonardesk)")
+    p.add_argument("job", choices=["import", "segments", "score", "status"])
+    p.add_argument("sessions", nargs="+", help="session files (a shell glob: DIR/*.sonardesk); for import: the logs")
+    p.add_argument("--out", help="import: the folder the new sessions go to")
+    p.add_argument("--profiler", action="store_true", help="import: the sonar is a downward profiling multibeam")
     p.add_argument("--scheduler", help="a running Dask scheduler, e.g. tcp://10.0.0.5:8786 (default: a local cluster)")
     p.add_argument("--workers", type=int, help="local cluster: worker processes (default: one per core)")
     p.add_argument("--chunk", type=int, default=100, help="frames per task (default 100)")
@@ -36,10 +38,17 @@ def run(args) -> int:
             d, t = sum(v[0] for v in last.values()), sum(v[1] for v in last.values())
             sys.stderr.write(f"\rbatch {args.job}: {d}/{t} frames; {path}: {done}/{total}   ")
             sys.stderr.flush()
+    if args.job == "import" and not args.out:
+        from sonardesk.core.errors import InputError
+        raise InputError("batch import: give --out FOLDER for the new sessions")
     client = None if args.in_process else open_client(args.scheduler, args.workers)
     try:
-        rep = run_batch("segments" if args.job == "segments" else "scores", args.sessions, client, args.chunk,
-                        args.weights, progress)
+        if args.job == "import":
+            from sonardesk.core.batch.campaign import run_imports
+            rep = run_imports(args.sessions, args.out, client, {"profiler": args.profiler} if args.profiler else {})
+        else:
+            rep = run_batch("segments" if args.job == "segments" else "scores", args.sessions, client, args.chunk,
+                            args.weights, progress)
     finally:
         if client is not None:
             cluster = getattr(client, "cluster", None)

@@ -96,3 +96,22 @@ def test_cli_batch_in_process_and_status(marina, tmp_path):
     assert d["frames_done"] == 30 and d["failed"] == 1
     r = subprocess.run([sys.executable, "-m", "sonardesk.app", "batch", "status", p], capture_output=True, text=True)
     assert r.returncode == 0 and json.loads(r.stdout)[0]["segmented"] == 30
+
+
+def test_batch_import_of_several_logs(client, sim_pool_x, tmp_path):
+    """Two real ROS 2 bags (written by rosbags through `sonardesk export`) and a missing one."""
+    from sonardesk.core.batch.campaign import run_imports
+    bags = []
+    for k in range(2):
+        bag = tmp_path / f"log{k}"
+        r = subprocess.run([sys.executable, "-m", "sonardesk.app", "export", str(sim_pool_x), "--out", str(bag)],
+                           capture_output=True, text=True)
+        assert r.returncode == 0, r.stderr
+        bags.append(str(bag))
+    rep = run_imports(bags + [str(tmp_path / "nolog")], str(tmp_path / "sessions"), client)
+    st = {r.path.rsplit("/", 1)[-1]: r for r in rep.sessions}
+    assert st["log0"].status == st["log1"].status == "done" and st["log0"].frames == 40
+    assert st["nolog"].status == "failed"
+    assert sorted(p.name for p in (tmp_path / "sessions").iterdir()) == ["log0.sonardesk", "log1.sonardesk"]
+    again = run_imports(bags, str(tmp_path / "sessions"), client)
+    assert {r.status for r in again.sessions} == {"nothing to do"}

@@ -178,3 +178,41 @@ def campaign_status(paths: list[str]) -> list[dict]:
         except Exception as e:              # noqa: BLE001
             out.append({"path": p, "error": user_message(e) or f"{type(e).__name__}: {e}"})
     return out
+
+
+def run_imports(sources: list[str], out_dir: str, client=None, options: dict | None = None,
+                retries: int = 3) -> BatchReport:
+    """Each source (bag, bag folder, fan-image folder) into OUT_DIR/<name>.sonardesk on the cluster. A
+    session already there is skipped (resume); a failed source is reported and the others go on."""
+    from pathlib import Path
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    rep = BatchReport("import", workers=len(client.scheduler_info()["workers"]) if client is not None else 0)
+    t0 = time.perf_counter()
+    pending = {}
+    for src in map(str, sources):
+        r = SessionResult(src)
+        rep.sessions.append(r)
+        dst = out / f"{Path(src.rstrip('/')).stem}.sonardesk"
+        if dst.exists():
+            r.status = "nothing to do"
+            continue
+        rep.ranges += 1
+        if client is None:
+            _import_done(r, lambda: tasks.import_one(src, str(dst), options or {}))
+        else:
+            pending[client.submit(tasks.import_one, src, str(dst), options or {}, retries=retries, pure=False)] = r
+    if pending:
+        from distributed import as_completed
+        for f in as_completed(list(pending)):
+            _import_done(pending[f], f.result)
+    rep.seconds = time.perf_counter() - t0
+    return rep
+
+
+def _import_done(r: SessionResult, result) -> None:
+    try:
+        d = result()
+        r.frames = r.done_now = int(d.get("frames", 0))
+    except Exception as e:                  # noqa: BLE001
+        r.status, r.error = "failed", user_message(e) or f"{type(e).__name__}: {e}"

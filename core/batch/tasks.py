@@ -53,3 +53,9 @@ def die_once(marker: str) -> None:
     if not os.path.exists(marker):
         open(marker, "w").close()
         os._exit(9)
+
+
+def import_one(source: str, out: str, options: dict) -> dict:
+    """One log into one new session (written to OUT.partial, renamed when whole: the task's own file)."""
+    from ..io import import_source
+    return import_source(source, out, **options)
