@@ -26,7 +26,7 @@ def register(sub) -> None:
     e.set_defaults(func=run_extract)
     for name, fn, hlp in (("train", run_train, "train the RBF SVM"), ("evaluate", run_evaluate, "hit rates over random splits")):
         t = ss.add_parser(name, help=hlp)
-        t.add_argument("session", nargs="?", help="a session with labelled segments")
+        t.add_argument("session", nargs="*", help="sessions with labelled segments (several: a campaign, DIR/*.sonardesk)")
         t.add_argument("--aracati", metavar="DIR", help="the ARACATI 2014 segment CSVs instead of a session")
         t.add_argument("--features", choices=["2d", "10d", "best"], default="best")
         t.add_argument("--k", type=int, default=10, help="folds of the parameter search")
@@ -54,19 +54,24 @@ def register(sub) -> None:
 
 def _dataset(args, names):
     if bool(args.session) == bool(args.aracati):
-        raise InputError("give a SESSION or --aracati DIR")
+        raise InputError("give SESSIONS or --aracati DIR")
     if args.aracati:
         from sonardesk.core.io.aracati import read_aracati
         from sonardesk.core.segments.features import feature_matrix
         a = read_aracati(args.aracati).labelled()
         F = a.features()
         return F, feature_matrix(F, names), a.class_names(), a.frame
+    if len(args.session) > 1:
+        from sonardesk.core.batch.training import campaign_training_set
+        X, y, frames, _ = campaign_training_set(args.session, names)
+        return {n: X[:, i] for i, n in enumerate(names)}, X, y, frames
     from sonardesk.core.segments.pipeline import labelled_training_set, training_frames
-    with Session.open(args.session) as s:
+    (path,) = args.session
+    with Session.open(path) as s:
         X, y, _ = labelled_training_set(s, names)
         frames = training_frames(s)
     if len(y) < 4:
-        raise InputError(f"{args.session}: only {len(y)} labelled segments; label some first")
+        raise InputError(f"{path}: only {len(y)} labelled segments; label some first")
     return {n: X[:, i] for i, n in enumerate(names)}, X, y, frames
 
 

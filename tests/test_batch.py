@@ -115,3 +115,24 @@ def test_batch_import_of_several_logs(client, sim_pool_x, tmp_path):
     assert sorted(p.name for p in (tmp_path / "sessions").iterdir()) == ["log0.sonardesk", "log1.sonardesk"]
     again = run_imports(bags, str(tmp_path / "sessions"), client)
     assert {r.status for r in again.sessions} == {"nothing to do"}
+
+
+def test_training_draws_on_a_whole_campaign(client, marina, tmp_path):
+    from sonardesk.core.batch.training import SESSION_STRIDE, campaign_training_set
+    from sonardesk.core.session.operator_commands import LabelSegments
+    paths = _copies(marina, tmp_path, 2)
+    run("segments", paths, client, chunk=10)
+    for p in paths:
+        with Session.open(p) as s:
+            ids = [r[0] for i in range(len(s)) for r in s.segment_records(i)][:12]
+            a, b = s.classes()[0].id, s.classes()[1].id
+            s.commands.push(LabelSegments(ids[::2], a))
+            s.commands.push(LabelSegments(ids[1::2], b))
+    X, y, frames, counts = campaign_training_set(paths, ["width", "height"])
+    assert len(y) == 24 and [c["segments"] for c in counts] == [12, 12]
+    assert (frames >= SESSION_STRIDE).sum() == 12                 # the second dive's frames never meet the first's
+    out = tmp_path / "model.json"
+    r = subprocess.run([sys.executable, "-m", "sonardesk.app", "segments", "train", *paths, "--features", "2d",
+                        "--k", "3", "--out", str(out)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout)["segments"] == 24 and out.exists()
