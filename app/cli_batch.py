@@ -11,7 +11,7 @@ from .cli import print_json
 
 def register(sub) -> None:
     p = sub.add_parser("batch", help="segment or score many sessions at once on Dask (laptop or cluster)")
-    p.add_argument("job", choices=["import", "segments", "score", "status"])
+    p.add_argument("job", choices=["import", "segments", "score", "evaluate", "status"])
     p.add_argument("sessions", nargs="+", help="session files (a shell glob: DIR/*.sonardesk); for import: the logs")
     p.add_argument("--out", help="import: the folder the new sessions go to")
     p.add_argument("--profiler", action="store_true", help="import: the sonar is a downward profiling multibeam")
@@ -20,12 +20,22 @@ def register(sub) -> None:
     p.add_argument("--chunk", type=int, default=100, help="frames per task (default 100)")
     p.add_argument("--weights", help="score: weights file (default: the bundled ones)")
     p.add_argument("--in-process", action="store_true", help="no Dask: the plain single-process loop")
+    p.add_argument("--features", choices=["2d", "10d", "best"], default="best", help="evaluate: segment features")
+    p.add_argument("--splits", type=int, default=10, help="evaluate: splits")
+    p.add_argument("--block", type=int, default=20, help="evaluate: frames per block (never straddling two dives)")
     p.set_defaults(func=run)
 
 
 def run(args) -> int:
     from sonardesk.core.batch import campaign_status, open_client
     from sonardesk.core.batch import run as run_batch
+    if args.job == "evaluate":
+        # the campaign's labelled segments as one set, split by blocks of frames within each dive
+        import argparse
+
+        from .cli_segments import run_evaluate
+        return run_evaluate(argparse.Namespace(session=args.sessions, aracati=None, features=args.features, k=10,
+                                               splits=args.splits, block=args.block, json=False))
     if args.job == "status":
         rows = campaign_status(args.sessions)
         print_json(rows)

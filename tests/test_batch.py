@@ -136,3 +136,7 @@ def test_training_draws_on_a_whole_campaign(client, marina, tmp_path):
                         "--k", "3", "--out", str(out)], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     assert json.loads(r.stdout)["segments"] == 24 and out.exists()
+    r = subprocess.run([sys.executable, "-m", "sonardesk.app", "batch", "evaluate", *paths, "--features", "2d",
+                        "--splits", "2", "--block", "5"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout)
