@@ -34,7 +34,9 @@ def make_campaign(folder: Path, n_sessions: int, n_frames: int) -> list[str]:
     base = folder / "base.sonardesk"
     simulate("marina", base, seed=11, frames=200, beams=128, bins=256).close()
     first = folder / "dive0.sonardesk"
+    from sonardesk.core.segments.pipeline import params_for_session, set_params
     with Session.open(base) as b, Session.create(first, b.spec, b.mounting, name="campaign dive") as s:
+        set_params(s, params_for_session(b))          # the marina sonar's segmentation parameters
         frames = [b.frames[i] for i in range(len(b))]
         dt = int(frames[-1].t_ns - frames[0].t_ns) + 50_000_000
         k = 0

@@ -120,7 +120,7 @@ def run(job: str, paths: list[str], client=None, chunk: int = 100, weights: str 
             for lo, hi in ranges:
                 rep.ranges += 1
                 if client is None:
-                    futures.append((path, lo, hi, fn(path, lo, hi, arg)))
+                    futures.append((path, lo, hi, (fn, arg)))      # run in the loop below, written as it goes
                 else:
                     f = client.submit(_with_fault, fn, path, lo, hi, arg, fault if rep.ranges == 1 else None,
                                       retries=retries, pure=False, key=f"{job}-{len(futures)}-{lo}")
@@ -129,8 +129,8 @@ def run(job: str, paths: list[str], client=None, chunk: int = 100, weights: str 
             writers[path] = write            # the session's one writer
         by_path = {r.path: r for r in rep.sessions}
         if client is None:
-            for path, lo, hi, res in futures:
-                _store(by_path[path], writers[path], res, progress)
+            for path, lo, hi, (task, arg) in futures:
+                _store(by_path[path], writers[path], task(path, lo, hi, arg), progress)
         else:
             from distributed import as_completed
             for f in as_completed([f for *_, f in futures]):
