@@ -17,6 +17,8 @@ def register(sub) -> None:
     ss = p.add_subparsers(dest="informative_cmd", metavar="SUBCOMMAND", required=True)
     t = ss.add_parser("train", help="train a frame scorer on sessions with informative labels")
     t.add_argument("sessions", nargs="+")
+    t.add_argument("--workers", type=int, help="prepare the frames on a local Dask cluster of N workers")
+    t.add_argument("--scheduler", help="... or on a running Dask scheduler (tcp://HOST:8786)")
     t.add_argument("--out", required=True, help="weights file (.safetensors)")
     t.add_argument("--arch", default="atrous", choices=["atrous", "combined", "multirate", "kim2", "cnn3"])
     t.add_argument("--epochs", type=int, default=12)
@@ -72,15 +74,30 @@ def run_train(args) -> int:
     from sonardesk.core.informative.networks import build
     from sonardesk.core.informative.scoring import save_weights
     from sonardesk.core.informative.training import train
-    xs, ys = [], []
+    xs, ys, jobs = [], [], []
+    distributed = bool(getattr(args, "workers", None) or getattr(args, "scheduler", None))
     for path in args.sessions:
         with Session.open(path) as s:
             y = _labels(s)
             keep = np.flatnonzero(y >= 0)
             if keep.size == 0:
                 raise InputError(f"{path}: no informative labels or ground truth")
-            xs.append(prepare_many(s.frames[int(i)] for i in keep))
+            if distributed:
+                jobs.append((str(path), keep))
+            else:
+                xs.append(prepare_many(s.frames[int(i)] for i in keep))
             ys.append(y[keep])
+    if distributed:                              # frame reading and preparation spread over the cluster
+        from sonardesk.core.batch import open_client
+        from sonardesk.core.batch.campaign import prepared_frames
+        client = open_client(args.scheduler, args.workers)
+        try:
+            xs = prepared_frames(client, jobs)
+        finally:
+            cluster = getattr(client, "cluster", None)
+            client.close()
+            if cluster is not None:
+                cluster.close()
     x, y = np.concatenate(xs), np.concatenate(ys)
     val = np.random.default_rng(args.seed).random(len(y)) < 0.2     # held out to calibrate n_info
     if len(set(y[val])) < 2:

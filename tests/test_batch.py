@@ -140,3 +140,17 @@ def test_training_draws_on_a_whole_campaign(client, marina, tmp_path):
                         "--splits", "2", "--block", "5"], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     assert json.loads(r.stdout)
+
+
+def test_training_frames_prepared_on_the_cluster_equal_the_local_ones(client, sim_pool_x, tmp_path):
+    from sonardesk.core.batch.campaign import prepared_frames
+    from sonardesk.core.informative.data import prepare_many
+    idx = np.arange(3, 37, 2)
+    (x,) = prepared_frames(client, [(str(sim_pool_x), idx)], chunk=5)
+    with Session.open(sim_pool_x) as s:
+        assert np.array_equal(x, prepare_many(s.frames[int(i)] for i in idx))
+    out = tmp_path / "w.safetensors"
+    r = subprocess.run([sys.executable, "-m", "sonardesk.app", "informative", "train", str(sim_pool_x), str(sim_pool_x),
+                        "--workers", "1", "--epochs", "1", "--arch", "cnn3", "--out", str(out)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout)["frames"] == 80 and out.exists()

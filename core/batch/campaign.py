@@ -216,3 +216,14 @@ def _import_done(r: SessionResult, result) -> None:
         r.frames = r.done_now = int(d.get("frames", 0))
     except Exception as e:                  # noqa: BLE001
         r.status, r.error = "failed", user_message(e) or f"{type(e).__name__}: {e}"
+
+
+def prepared_frames(client, jobs: list[tuple[str, np.ndarray]], chunk: int = 200, retries: int = 3) -> list[np.ndarray]:
+    """Network inputs for (session path, frame indices) pairs, prepared on the cluster in chunks and put
+    back in order: the frame reading and resizing of training, spread over the workers."""
+    futures = []
+    for path, idx in jobs:
+        idx = [int(i) for i in idx]
+        futures.append([client.submit(tasks.prepare_frames, path, idx[k:k + chunk], retries=retries, pure=False)
+                        for k in range(0, len(idx), chunk)])
+    return [np.concatenate(client.gather(fs)) if fs else np.zeros((0,)) for fs in futures]

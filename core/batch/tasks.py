@@ -59,3 +59,10 @@ def import_one(source: str, out: str, options: dict) -> dict:
     """One log into one new session (written to OUT.partial, renamed when whole: the task's own file)."""
     from ..io import import_source
     return import_source(source, out, **options)
+
+
+def prepare_frames(path: str, indices: list[int]) -> np.ndarray:
+    """The network inputs (prepared, 96 x 96 float32) of the given frames: what training needs of them."""
+    from ..informative.data import prepare_many
+    with _open(path) as s:
+        return prepare_many(s.frames[int(i)] for i in indices)
