@@ -10,9 +10,28 @@ from functools import lru_cache
 import numpy as np
 
 
-def _open(path: str):
+class _Reader:
+    """A worker keeps the few sessions it reads open (opening one costs tens of ms, a task a few hundred):
+    frames never change under it, and each query sees what the client has committed since."""
+
+    def __init__(self, path: str):
+        self.path = path
+
+    def __enter__(self):
+        return _session(self.path)
+
+    def __exit__(self, *exc):
+        return False
+
+
+@lru_cache(maxsize=8)
+def _session(path: str):
     from ..session import Session
     return Session.open(path, check=False)
+
+
+def _open(path: str) -> _Reader:
+    return _Reader(path)
 
 
 def segment_range(path: str, lo: int, hi: int, params: dict) -> list[tuple[int, list]]:
@@ -36,8 +55,12 @@ def segment_range(path: str, lo: int, hi: int, params: dict) -> list[tuple[int, 
 
 @lru_cache(maxsize=4)
 def _scorer(weights: str | None):
+    import torch
+
     from ..informative.scoring import FrameScorer
-    return FrameScorer.load(weights)
+    sc = FrameScorer.load(weights)
+    torch.set_num_threads(int(os.environ.get("SONARDESK_WORKER_THREADS", torch.get_num_threads())))
+    return sc
 
 
 def score_range(path: str, lo: int, hi: int, weights: str | None) -> tuple[int, int, np.ndarray]:
