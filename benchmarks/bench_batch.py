@@ -62,6 +62,19 @@ def fresh(paths: list[str], folder: Path) -> list[str]:
     return out
 
 
+def warm(client, path: str) -> float:
+    """Start-up a worker pays once (imports, torch, the weights, opening a session), outside the timings:
+    a campaign runs for hours; this benchmark's runs last seconds."""
+    from sonardesk.core.batch import tasks
+    from sonardesk.core.segments.pipeline import params_for_session
+    from sonardesk.core.session import Session
+    with Session.open(path) as s:
+        prm = params_for_session(s).to_dict()
+    t0 = time.perf_counter()
+    client.run(lambda: (tasks.score_range(path, 0, 2, None), tasks.segment_range(path, 0, 2, prm)))
+    return time.perf_counter() - t0
+
+
 def worker_rss_mb(client) -> list[float]:
     import psutil
     return sorted(v / 2**20 for v in client.run(lambda: psutil.Process().memory_info().rss).values())
@@ -85,16 +98,22 @@ def main() -> None:
         for job in ("segments", "scores"):
             res = {}
             paths = fresh(campaign, tmp / f"{job}-loop")
+            from sonardesk.core.batch import tasks
+            from sonardesk.core.segments.pipeline import params_for_session
+            with Session.open(campaign[0]) as s0:                 # the loop warmed the same way
+                prm = params_for_session(s0).to_dict()
+            tasks.score_range(campaign[0], 0, 2, None), tasks.segment_range(campaign[0], 0, 2, prm)
             rep = run(job, paths, None, a.chunk)
             res["single_process"] = {"seconds": rep.seconds, "frames_per_s": total / rep.seconds}
             for n in (1, 2):
                 client = open_client(workers=n)
                 try:
                     paths = fresh(campaign, tmp / f"{job}-dask{n}")
+                    warm_s = warm(client, campaign[0])
                     rep = run(job, paths, client, a.chunk)
                     assert all(r.done_now == a.frames for r in rep.sessions), rep.to_dict()
                     res[f"dask_{n}_workers"] = {"seconds": rep.seconds, "frames_per_s": total / rep.seconds,
-                                                "worker_rss_mb": worker_rss_mb(client)}
+                                                "worker_warm_up_s": warm_s, "worker_rss_mb": worker_rss_mb(client)}
                 finally:
                     cl = client.cluster
                     client.close()
