@@ -3,7 +3,7 @@ with the plain single-process loop, then a LocalCluster of 1 and of 2 workers; f
 Dask overhead at 1 worker, resident memory per worker; and a worker killed (SIGKILL) mid-run: the run
 completes with every frame's result present exactly once.
 
-    .venv/bin/python benchmarks/bench_batch.py [--sessions 8] [--frames 500]
+    .venv/bin/python benchmarks/bench_batch.py [--sessions 8] [--frames 500] [--repeat 3]
 
 The campaign's sessions are made from one simulated marina dive (200 pings, 128 beams x 256 bins) whose
 pings are appended again with later stamps up to --frames: the per-frame work is the real work."""
@@ -14,6 +14,7 @@ import argparse
 import os
 import shutil
 import signal
+import statistics
 import sys
 import tempfile
 import threading
@@ -85,6 +86,7 @@ def main() -> None:
     ap.add_argument("--sessions", type=int, default=8)
     ap.add_argument("--frames", type=int, default=500)
     ap.add_argument("--chunk", type=int, default=100)
+    ap.add_argument("--repeat", type=int, default=3, help="runs of each configuration (medians reported)")
     a = ap.parse_args()
     from sonardesk.core.batch import open_client, run
     from sonardesk.core.informative.scoring import FrameScorer
@@ -97,22 +99,28 @@ def main() -> None:
                      "cpu_count": os.cpu_count()}
         for job in ("segments", "scores"):
             res = {}
-            paths = fresh(campaign, tmp / f"{job}-loop")
             from sonardesk.core.batch import tasks
             from sonardesk.core.segments.pipeline import params_for_session
-            with Session.open(campaign[0]) as s0:                 # the loop warmed the same way
+            with Session.open(campaign[0]) as s0:                 # the loop warmed the same way as the workers
                 prm = params_for_session(s0).to_dict()
             tasks.score_range(campaign[0], 0, 2, None), tasks.segment_range(campaign[0], 0, 2, prm)
-            rep = run(job, paths, None, a.chunk)
-            res["single_process"] = {"seconds": rep.seconds, "frames_per_s": total / rep.seconds}
+            loop = []
+            for k in range(a.repeat):
+                rep = run(job, fresh(campaign, tmp / f"{job}-loop{k}"), None, a.chunk)
+                loop.append(rep.seconds)
+            res["single_process"] = {"seconds": statistics.median(loop), "frames_per_s": total / statistics.median(loop),
+                                     "runs_s": loop}
             for n in (1, 2):
                 client = open_client(workers=n)
                 try:
-                    paths = fresh(campaign, tmp / f"{job}-dask{n}")
                     warm_s = warm(client, campaign[0])
-                    rep = run(job, paths, client, a.chunk)
-                    assert all(r.done_now == a.frames for r in rep.sessions), rep.to_dict()
-                    res[f"dask_{n}_workers"] = {"seconds": rep.seconds, "frames_per_s": total / rep.seconds,
+                    secs = []
+                    for k in range(a.repeat):
+                        rep = run(job, fresh(campaign, tmp / f"{job}-dask{n}-{k}"), client, a.chunk)
+                        assert all(r.done_now == a.frames for r in rep.sessions), rep.to_dict()
+                        secs.append(rep.seconds)
+                    med = statistics.median(secs)
+                    res[f"dask_{n}_workers"] = {"seconds": med, "frames_per_s": total / med, "runs_s": secs,
                                                 "worker_warm_up_s": warm_s, "worker_rss_mb": worker_rss_mb(client)}
                 finally:
                     cl = client.cluster
