@@ -71,7 +71,7 @@ def test_a_killed_worker_is_retried_and_every_frame_scored_once(client, marina, 
     with Session.open(a) as sa, Session.open(b) as sb:
         assert np.isfinite(sb.scores(w)).sum() == 30
         assert np.array_equal(sa.scores(w), sb.scores(w))
-    assert len(client.scheduler_info()["workers"]) == 2      # the nanny brought the worker back
+    client.wait_for_workers(2, timeout=60)                   # the nanny brings the worker back
 
 
 def test_bad_sessions_are_reported_and_the_others_go_on(client, marina, tmp_path):
