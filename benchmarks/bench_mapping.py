@@ -53,7 +53,7 @@ def icp_backends(path: str, repeat: int) -> list[dict]:
     from sonardesk.core.mapping import build_field_map, load_catalogue
     from sonardesk.core.mapping.evaluate import evaluate
     from sonardesk.core.mapping.fine_registration import FineParams, fit_structure
-    from sonardesk.core.mapping.recognition import seabed_reference
+    from sonardesk.core.mapping.recognition import seabed_map
     from sonardesk.core.mapping.elevation import ElevationMap
     from sonardesk.core.session import Session
     from sonardesk.core.session.ground_truth import GroundTruth
@@ -66,8 +66,7 @@ def icp_backends(path: str, repeat: int) -> list[dict]:
         truth = {o["name"]: o for o in GroundTruth(s).objects()}
         rp = rep.params.recognition
         rmap = ElevationMap.from_points(rep.cloud.xyz, rp.delta_ne)
-        ref = seabed_reference(-rmap.depth.astype(float), rp.delta_ne, rp.seabed_window)
-        bed = ElevationMap(rmap.x0, rmap.y0, rmap.res, (-ref).astype(np.float32), rmap.count)
+        bed = seabed_map(rmap, rp.seabed_window)
         models = {m.name: m for m in cat}
         for d in rep.detections:
             if not d.found:

@@ -16,7 +16,7 @@ from .catalogue import CadModel
 from .cloud import FieldCloud, check_profiler, field_cloud
 from .elevation import ElevationMap
 from .fine_registration import FineParams, StructureFit, distances_to_model, fit_structure
-from .recognition import Detection, RecognitionParams, recognise, seabed_reference
+from .recognition import Detection, RecognitionParams, recognise, seabed_map, seabed_reference
 from .swath_registration import SwathRegistrationParams, SwathShift, register_swaths
 from .swaths import Swath, swaths_of_session
 from .world_model import WorldModel, WorldModelParams, find_pipelines, seabed_rms, seabed_surface
@@ -143,20 +143,19 @@ def build_field_map(session, catalogue: list[CadModel], params: MapParams | None
     secs["recognition"] = time.perf_counter() - t
 
     t = time.perf_counter()
-    ref = seabed_reference(-rmap.depth.astype(np.float64), rp.delta_ne, rp.seabed_window)
-    ref_map = ElevationMap(rmap.x0, rmap.y0, rmap.res, (-ref).astype(np.float32), rmap.count)
+    bed = seabed_map(rmap, rp.seabed_window)
     by_name = {m.name: m for m in catalogue}
     fits = []
     found = [d for d in detections if d.found]
     for k, d in enumerate(found):
-        f = fit_structure(xyz, rmap, d.xy, by_name[d.model], p.fine, seabed=ref_map)
+        f = fit_structure(xyz, rmap, d.xy, by_name[d.model], p.fine, seabed=bed)
         fits.append(f)
         if _stage(progress, "fitting")(k + 1, len(found)) is False:
             raise Cancelled(f"fitting cancelled after {k + 1} of {len(found)} structures")
     secs["fitting"] = time.perf_counter() - t
 
     t = time.perf_counter()
-    world, structure_pts = world_model(reg, rmap, ref, fits, by_name, p.world, session)
+    world, structure_pts = world_model(reg, rmap, bed, fits, by_name, p.world, session)
     secs["world model"] = time.perf_counter() - t
     _stage(progress, "world model")(1, 1)
     secs["total"] = time.perf_counter() - t0
@@ -173,8 +172,7 @@ def _below_the_bed(xyz: np.ndarray, rp: RecognitionParams, margin: float) -> np.
     b = _snap((xyz[:, 0].min(), xyz[:, 0].max() + rp.delta_ne, xyz[:, 1].min(), xyz[:, 1].max() + rp.delta_ne),
               rp.delta_ne)
     m = ElevationMap.from_points(xyz, rp.delta_ne, b)
-    ref = seabed_reference(-m.depth.astype(np.float64), rp.delta_ne, rp.seabed_window)
-    bed = ElevationMap(m.x0, m.y0, m.res, (-ref).astype(np.float32), m.count).sample(xyz[:, 0], xyz[:, 1])
+    bed = seabed_map(m, rp.seabed_window).sample(xyz[:, 0], xyz[:, 1])
     return np.nan_to_num(xyz[:, 2] - bed, nan=0.0) > margin
 
 
@@ -182,12 +180,11 @@ def _snap(b, res):
     return (np.floor(b[0] / res) * res, np.ceil(b[1] / res) * res, np.floor(b[2] / res) * res, np.ceil(b[3] / res) * res)
 
 
-def world_model(cloud: FieldCloud, rmap: ElevationMap, ref: np.ndarray, fits: list[StructureFit],
+def world_model(cloud: FieldCloud, rmap: ElevationMap, ref_map: ElevationMap, fits: list[StructureFit],
                 models: dict[str, CadModel], p: WorldModelParams, session=None):
     """Structures out of the cloud (points near their fitted model), pipelines found, seabed surface of
     the rest; sizes and the seabed error. -> (WorldModel, [(fit, its points, their distances)])."""
     xyz = cloud.xyz
-    ref_map = ElevationMap(rmap.x0, rmap.y0, rmap.res, (-ref).astype(np.float32), rmap.count)
     is_structure = np.zeros(len(xyz), bool)
     structure_pts = []
     structures = []
@@ -217,8 +214,7 @@ def world_model(cloud: FieldCloud, rmap: ElevationMap, ref: np.ndarray, fits: li
     for f in fits:
         r = models[f.model].r_model + 0.3
         exclude |= np.hypot(X - f.matrix[0, 3], Y - f.matrix[1, 3]) < r
-    from .recognition import seabed_reference as _ref
-    local = _ref(-rmap.depth.astype(np.float64), rmap.res, 2.0, coarse=0.25)
+    local = seabed_reference(-rmap.depth.astype(np.float64), rmap.res, 2.0, coarse=0.25)
     pipes = find_pipelines(rmap, local, exclude, structures, {k: m.r_model for k, m in models.items()}, p)
     on_pipe = np.zeros(len(xyz), bool)
     for pp in pipes:

@@ -85,6 +85,12 @@ def seabed_reference(heights: np.ndarray, res: float, window: float, coarse: flo
     return ndimage.map_coordinates(ref, [I, J], order=1, mode="nearest").astype(np.float32)
 
 
+def seabed_map(m: ElevationMap, window: float) -> ElevationMap:
+    """The seabed reference of an elevation map, as a depth map on the same grid (for sampling at points)."""
+    ref = seabed_reference(-m.depth.astype(np.float64), m.res, window)
+    return ElevationMap(m.x0, m.y0, m.res, (-ref).astype(np.float32), m.count)
+
+
 def prescreen(rel: np.ndarray, desc: ModelDescriptor) -> np.ndarray:
     """Score of every patch centre at once on heights above the seabed reference (NaN = no data); cells
     whose patch has too little data score inf."""
