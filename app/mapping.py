@@ -63,12 +63,11 @@ class MappingActions:
             path, _ = QtWidgets.QFileDialog.getOpenFileName(w, "Add a CAD model", "", "Meshes (*.stl *.obj *.ply)")
             if not path:
                 return
-        from sonardesk.core.errors import user_message
         from sonardesk.core.mapping.catalogue import add_to_session
         try:
             m = add_to_session(w.session, path)
-        except Exception as e:        # noqa: BLE001  (the one-line message, or a bug report)
-            return w.show_error(e) if user_message(e) else w.show_error(e)
+        except Exception as e:        # noqa: BLE001  (show_error: the one-line message, or a bug report)
+            return w.show_error(e)
         w.statusBar().showMessage(f"added {m.name} to this session's catalogue (r {m.r_model:.2f} m)", 8000)
 
     def export(self, run_id: int, out: str | None = None) -> None:

@@ -155,7 +155,8 @@ def recognise(field_map: ElevationMap, models: list[CadModel], params: Recogniti
     p = params or RecognitionParams()
     res = p.delta_ne
     Hf = -field_map.depth.astype(np.float64)
-    Hc = _regrid(field_map, res) if abs(field_map.res - res) > 1e-9 else Hf.copy()
+    same = abs(field_map.res - res) <= 1e-9
+    Hc = Hf.copy() if same else _regrid(field_map, res)
     ref = seabed_reference(Hc, res, p.seabed_window)
     out: list[Detection] = []
     order = sorted(models, key=lambda m: -m.r_model)
@@ -167,7 +168,7 @@ def recognise(field_map: ElevationMap, models: list[CadModel], params: Recogniti
     for n, model in enumerate(order):
         t0 = time.perf_counter()
         coarse = ModelDescriptor.build(model, res, res, p.descriptor)
-        desc = coarse if Hf is Hc else ModelDescriptor.build(model, field_map.res, res, p.descriptor)
+        desc = coarse if same else ModelDescriptor.build(model, field_map.res, res, p.descriptor)
         score_map = prescreen(Hc - ref, coarse)
         cands = _minima(score_map, max(int(model.r_model / res / 2), 1), p.candidates)
         around = sorted({(i + a, j + b) for i, j in cands for a in range(-p.neighbourhood, p.neighbourhood + 1)
