@@ -59,7 +59,8 @@ def _runs(todo: np.ndarray, chunk: int) -> list[tuple[int, int]]:
 
 
 def _prepare(job: str, s, weights: str | None):
-    """Plan one session: (ranges to do, done before, argument for the task, writer)."""
+    """Plan one session: (frame indices still to do, how many were done before, the task's argument, the
+    session's writer)."""
     n = len(s)
     if job == "segments":
         from ..segments.pipeline import params_for_session, pattern_for, set_params

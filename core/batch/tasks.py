@@ -43,8 +43,12 @@ def segment_range(path: str, lo: int, hi: int, params: dict) -> list[tuple[int, 
     p = SegmentationParams.from_dict(params)
     out = []
     with _open(path) as s:
+        patterns: dict = {}                 # one read a geometry per task, not one a frame
         for i in range(lo, hi):
-            segs, feats = segment_frame(s, i, p, pattern_for(s, i, estimate=False))
+            g = s.frames.geometry_id(i)
+            if g not in patterns:
+                patterns[g] = pattern_for(s, i, estimate=False)
+            segs, feats = segment_frame(s, i, p, patterns[g])
             recs = []
             for g, d in zip(segs, feats):
                 bbox, blob = _pack(g)
