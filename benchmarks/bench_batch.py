@@ -104,30 +104,34 @@ def main() -> None:
             with Session.open(campaign[0]) as s0:                 # the loop warmed the same way as the workers
                 prm = params_for_session(s0).to_dict()
             tasks.score_range(campaign[0], 0, 2, None), tasks.segment_range(campaign[0], 0, 2, prm)
-            loop = []
-            for k in range(a.repeat):
-                rep = run(job, fresh(campaign, tmp / f"{job}-loop{k}"), None, a.chunk)
-                loop.append(rep.seconds)
-            res["single_process"] = {"seconds": statistics.median(loop), "frames_per_s": total / statistics.median(loop),
-                                     "runs_s": loop}
+            # the loop and each cluster run in turns (loop, Dask, loop, Dask, ...): this shared machine's
+            # speed drifts by tens of per cent over a minute; the overhead is the median of paired ratios
+            loop, ratios = [], {}
             for n in (1, 2):
                 client = open_client(workers=n)
                 try:
                     warm_s = warm(client, campaign[0])
-                    secs = []
+                    secs, pairs = [], []
                     for k in range(a.repeat):
+                        lp = run(job, fresh(campaign, tmp / f"{job}-loop{n}-{k}"), None, a.chunk).seconds
                         rep = run(job, fresh(campaign, tmp / f"{job}-dask{n}-{k}"), client, a.chunk)
                         assert all(r.done_now == a.frames for r in rep.sessions), rep.to_dict()
+                        loop.append(lp)
                         secs.append(rep.seconds)
+                        pairs.append(rep.seconds / lp)
                     med = statistics.median(secs)
+                    ratios[n] = statistics.median(pairs)
                     res[f"dask_{n}_workers"] = {"seconds": med, "frames_per_s": total / med, "runs_s": secs,
+                                                "paired_loop_s": loop[-a.repeat:], "paired_ratio": pairs,
                                                 "worker_warm_up_s": warm_s, "worker_rss_mb": worker_rss_mb(client)}
                 finally:
                     cl = client.cluster
                     client.close()
                     cl.close()
-            res["overhead_at_1_worker_pct"] = 100 * (res["dask_1_workers"]["seconds"] / res["single_process"]["seconds"] - 1)
-            res["speedup_2_workers"] = res["single_process"]["seconds"] / res["dask_2_workers"]["seconds"]
+            res["single_process"] = {"seconds": statistics.median(loop), "frames_per_s": total / statistics.median(loop),
+                                     "runs_s": loop}
+            res["overhead_at_1_worker_pct"] = 100 * (ratios[1] - 1)
+            res["speedup_2_workers"] = 1 / ratios[2]
             out[job] = res
         # memory per worker against the number of sessions (scores, 2 workers)
         mem = []
