@@ -30,10 +30,18 @@ def register(sub) -> None:
         t.add_argument("--aracati", metavar="DIR", help="the ARACATI 2014 segment CSVs instead of a session")
         t.add_argument("--features", choices=["2d", "10d", "best"], default="best")
         t.add_argument("--k", type=int, default=10, help="folds of the parameter search")
+        t.add_argument("--model", choices=["svm", "cnn"], default="svm",
+                       help="the paper's RBF SVM on features, or the CNN on each segment's patch (+ features)")
+        t.add_argument("--inputs", choices=["patch+features", "patch", "features"],
+                       help="cnn: what it sees (default patch+features; features with --aracati)")
+        t.add_argument("--epochs", type=int, default=40, help="cnn: training epochs")
         t.set_defaults(func=fn)
         if name == "train":
-            t.add_argument("--out", required=True, help="model file (JSON, no code)")
+            t.add_argument("--out", required=True, help="model file (svm: JSON data; cnn: safetensors; never code)")
+            t.add_argument("--store", action="store_true", help="also store it in the session as its latest model")
         else:
+            t.add_argument("--held-out", type=float, metavar="FRACTION",
+                           help="train on the earlier frames, test on this fraction of later ones (cnn: always; default 0.33)")
             t.add_argument("--splits", type=int, default=10)
             t.add_argument("--block", type=int, default=20, metavar="FRAMES",
                            help="evaluate: split by blocks of this many frames, each wholly train or test "
@@ -87,21 +95,81 @@ def run_extract(args) -> int:
     return 0
 
 
+def _cnn_config(args):
+    from sonardesk.core.segments.cnn import CNNConfig
+    return CNNConfig(inputs=args.inputs or ("features" if args.aracati else "patch+features"), epochs=args.epochs)
+
+
+def _segment_data(args):
+    """Everything either model learns from: patches too, where the segments have frames."""
+    from sonardesk.core.segments.features import FEATURE_SETS
+    from sonardesk.core.segments.held_out import SegmentData
+    names = list(FEATURE_SETS["10d"])
+    if args.aracati or (args.inputs == "features"):
+        _, X, y, frames = _dataset(args, names)
+        return SegmentData(X, np.asarray(y), np.asarray(frames), names)
+    if not args.session:
+        raise InputError("give SESSIONS or --aracati DIR")
+    from sonardesk.core.batch.training import SESSION_STRIDE
+    from sonardesk.core.segments.naming import cnn_training_set
+    parts = []
+    for k, path in enumerate(args.session):
+        with Session.open(path, check=False) as s:
+            P, S, X, y, fr = cnn_training_set(s, names)
+        parts.append((P, S, X, y, fr + k * SESSION_STRIDE))
+    n = sum(len(p[3]) for p in parts)
+    if n < 4:
+        raise InputError(f"{', '.join(args.session)}: only {n} labelled segments; label some first")
+    P, S, X, y, fr = (np.concatenate([p[i] for p in parts]) for i in range(5))
+    return SegmentData(X, y.astype(str), fr, names, P, S)
+
+
 def run_train(args) -> int:
     from sonardesk.core.segments.classifier import ClassifierConfig, SegmentClassifier
+    if args.model == "cnn":
+        from sonardesk.core.segments.held_out import train_model
+        from sonardesk.core.segments.naming import save_file
+        d = _segment_data(args)
+        m = train_model("cnn", d, cnn_config=_cnn_config(args), progress=TextProgress("train"))
+        save_file(m, args.out)
+        _store(args, m)
+        print_json({"model": args.out, "kind": "cnn", "inputs": m.config.inputs, "classes": m.classes,
+                    "segments": int(len(d.y)), "temperature": round(m.temperature, 3), **{k: v for k, v in m.history.items() if k != "epochs"}})
+        return 0
     cfg = ClassifierConfig.named(args.features, args.k)
     _, X, y, _ = _dataset(args, list(cfg.features))
     m = SegmentClassifier.train(X, y, cfg, progress=TextProgress("train"))
     m.save(args.out)
+    _store(args, m)
     print_json({"model": args.out, "features": list(cfg.features), "gamma": m.gamma, "C": m.C, "cv_score": m.cv_score,
                 "classes": m.classes, "segments": int(len(y))})
     return 0
+
+
+def _store(args, model) -> None:
+    if not args.store:
+        return
+    if len(args.session) != 1:
+        raise InputError("--store needs exactly one session")
+    from sonardesk.core.segments.pipeline import save_model
+    with Session.open(args.session[0]) as s:
+        save_model(s, model, f"{args.model}-cli")
 
 
 def run_evaluate(args) -> int:
     from sonardesk.core.segments.classifier import ClassifierConfig
     from sonardesk.core.segments.evaluate import evaluate
     cfg = ClassifierConfig.named(args.features, args.k)
+    if args.model == "cnn" or args.held_out is not None:
+        from sonardesk.core.segments.held_out import held_out
+        d = _segment_data(args) if args.model == "cnn" else _segment_data_features(args, list(cfg.features))
+        r = held_out(args.model, d, args.held_out or 0.33, svm_config=cfg, cnn_config=_cnn_config(args),
+                     progress=TextProgress("train"))
+        if not args.json:
+            r = {k: r[k] for k in ("model", "train_segments", "test_segments", "train_frames", "test_frames",
+                                   "unseen_classes", "hit_rate", "mean_class_hit_rate", "calibration")}
+        print_json(r)
+        return 0
     from sonardesk.core.segments.evaluate import time_blocks
     F, _, y, frames = _dataset(args, list(cfg.features))
     groups = None if args.block == 0 else time_blocks(frames, args.block)
@@ -114,16 +182,20 @@ def run_evaluate(args) -> int:
     return 0
 
 
+def _segment_data_features(args, names):
+    from sonardesk.core.segments.held_out import SegmentData
+    _, X, y, frames = _dataset(args, names)
+    return SegmentData(X, np.asarray(y), np.asarray(frames), names)
+
+
 def run_classify(args) -> int:
-    from sonardesk.core.segments.classifier import SegmentClassifier
-    from sonardesk.core.segments.features import feature_matrix
-    m = SegmentClassifier.load(args.model)
+    from sonardesk.core.segments.naming import load_file, name_session_segments
+    m = load_file(args.model)
     with Session.open(args.session) as s:
         rows = s.all_segment_features()
         if not rows:
             raise InputError(f"{args.session}: no segments; run `sonardesk segments extract` first")
-        X = feature_matrix([json.loads(r[2]) for r in rows], list(m.config.features))
-        pred, conf = m.predict_with_confidence(X)
+        pred, conf = name_session_segments(s, m, rows)
     counts = {c: int(np.sum(pred == c)) for c in m.classes}
     print_json({"segments": len(rows), "predicted": counts, "mean_confidence": float(np.mean(conf))})
     return 0
@@ -131,10 +203,10 @@ def run_classify(args) -> int:
 
 def run_live(args) -> int:
     from sonardesk.core.io.export import parse_range
-    from sonardesk.core.segments.classifier import SegmentClassifier
     from sonardesk.core.segments.live import LATEST, LiveClassifier
+    from sonardesk.core.segments.naming import load_file
     with Session.open(args.session) as s:
-        model = SegmentClassifier.load(args.model) if args.model else LATEST
+        model = load_file(args.model) if args.model else LATEST
         live = LiveClassifier(s, model=model, min_confidence=args.min_confidence)
         if live.model is None:
             raise InputError(f"{args.session}: no segment model in the session; train one or give --model")

@@ -48,7 +48,7 @@ class MainWindow(FileActions, InformativeActions, QtWidgets.QMainWindow):
         self.add_panel("Segments", self.segment_panel)
         self.number_key.connect(self.segment_panel.assign_number)
         from .segment_training import run_training
-        self.segment_panel.train_requested.connect(lambda: run_training(self))
+        self.segment_panel.train_requested.connect(lambda: run_training(self, self.segment_panel.model_kind.currentData()))
         from sonardesk.widgets.feature_annotator import FeatureAnnotator
         from sonardesk.widgets.proposal_panel import ProposalPanel
         self.annotator = FeatureAnnotator()

@@ -16,6 +16,35 @@ from sonardesk.core.segments.semantic_map import build_semantic_map
 from sonardesk.widgets.plots import ConfusionTable, DecisionRegions
 
 
+def cnn_train_job(session_path: str, epochs: int = 40):
+    """The CNN: scored on the later frames by a model trained on the earlier ones, then trained on all."""
+    def job(progress):
+        from sonardesk.core.segments.cnn import CNNConfig
+        from sonardesk.core.segments.features import FEATURE_SETS
+        from sonardesk.core.segments.held_out import SegmentData, held_out, train_model
+        from sonardesk.core.segments.naming import cnn_training_set
+        from sonardesk.core.session import Session
+        names = list(FEATURE_SETS["10d"])
+        with Session.open(session_path) as s:
+            P, S, X, y, frames = cnn_training_set(s, names)
+            if len(set(y)) < 2 or len(y) < 20:
+                raise InputError(f"{session_path}: label at least 20 segments of 2 classes before training the CNN")
+            d = SegmentData(X, y.astype(str), frames, names, P, S)
+            cfg = CNNConfig(epochs=epochs)
+            r = held_out("cnn", d, 0.3, cnn_config=cfg, progress=lambda a, b: progress(a, 2 * b + 1))
+            model = train_model("cnn", d, cnn_config=cfg, progress=lambda a, b: progress(b + a, 2 * b + 1))
+            ev = {"hit_rate": {k: {"mean": v, "std": 0.0} for k, v in r["hit_rate"].items()}, "splits": 1,
+                  "confusion": r["confusion"], "held_out": r}
+            save_model(s, model, "cnn", {"hit_rate": ev["hit_rate"]})
+            build_semantic_map(s, model)
+            cfg2 = ClassifierConfig.named("2d", 5)
+            X2, y2, _ = labelled_training_set(s, list(cfg2.features))
+            m2 = SegmentClassifier.train(X2, y2, cfg2)
+            progress(1, 1)
+            return {"evaluation": ev, "model2d": m2, "X2": X2, "y2": y2, "colors": {c.name: c.color for c in s.classes()}}
+    return job
+
+
 def train_job(session_path: str, feature_set: str = "best", splits: int = 3, block: int | None = None):
     def job(progress):
         from sonardesk.core.session import Session
@@ -49,10 +78,18 @@ class TrainingResults(QtWidgets.QDialog):
         lay = QtWidgets.QVBoxLayout(self)
         hr = ev["hit_rate"]
         txt = "  ".join(f"{k}: {v['mean'] * 100:.1f}±{v['std'] * 100:.1f}%" for k, v in hr.items())
-        head = QtWidgets.QLabel(
-            f"Validation hit rate over {ev['splits']} splits, each {ev.get('block_frames', 20)}-frame block of the dive "
-            f"wholly in training or in test (neighbouring frames are near-duplicates, so a random split would "
-            f"report near-100 %):<br><b>{txt}</b>")
+        if "held_out" in ev:
+            h = ev["held_out"]
+            txt = "  ".join(f"{k}: {v['mean'] * 100:.1f}%" for k, v in hr.items())
+            head = QtWidgets.QLabel(
+                f"CNN on segment patches: trained on frames {h['train_frames'][0] + 1}-{h['train_frames'][1] + 1}, "
+                f"tested on the later frames {h['test_frames'][0] + 1}-{h['test_frames'][1] + 1} it never saw "
+                f"({h['test_segments']} segments); the stored model is then trained on all:<br><b>{txt}</b>")
+        else:
+            head = QtWidgets.QLabel(
+                f"Validation hit rate over {ev['splits']} splits, each {ev.get('block_frames', 20)}-frame block of the dive "
+                f"wholly in training or in test (neighbouring frames are near-duplicates, so a random split would "
+                f"report near-100 %):<br><b>{txt}</b>")
         head.setWordWrap(True)
         lay.addWidget(head)
         if ev.get("excluded_why"):
@@ -70,7 +107,7 @@ class TrainingResults(QtWidgets.QDialog):
         self.resize(800, 700)
 
 
-def run_training(window) -> None:
+def run_training(window, kind: str = "svm") -> None:
     s = window.session
     if s is None:
         return window.show_error("open a session first")
@@ -82,4 +119,7 @@ def run_training(window) -> None:
         dlg.setObjectName("trainingResults")
         dlg.show()
         window._training_results = dlg
-    window.run_job("Training the segment classifier…", train_job(str(s.path)), done)
+    if kind == "cnn":
+        window.run_job("Training the segment CNN…", cnn_train_job(str(s.path)), done)
+    else:
+        window.run_job("Training the segment classifier…", train_job(str(s.path)), done)

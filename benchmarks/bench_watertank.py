@@ -1,91 +1,169 @@
-"""Segmentation and classification on the real ARIS watertank frames (../shared/data/watertank-fls):
-object-level recall and precision of the peak segmentation against the per-pixel masks, then the SVM
-trained and evaluated on segments labelled from the masks, per class.
+"""Segments on the real ARIS watertank frames (../shared/data/watertank-fls), JSON:
 
-Matching rule: the mask's objects are the 8-connected components of each class (>= 20 px in the polar
-frame). An object is found when a segment covers at least 30% of the segment's pixels on it; a segment
-is correct when at least half of its pixels lie on labelled objects. A segment's class for training is
-the majority class under it.
+1. Object recall and segment precision of the peak segmentation against the per-pixel masks, per
+   class, with the reason for every miss (core/segments/recall.py): the preset as it was, then the
+   preset chosen by a parameter search on the first half of the frames, both reported on the second.
+2. Segment naming, SVM (the paper's, 'best' features) against the CNN (patch + mask + 10D), trained on
+   the earlier frames and tested on the later ones (never a frame on both sides), and the within-set
+   cross-validation the old figure used (random segment splits: optimistic).
+3. ARACATI 2014's 510 segments (features only, no images): SVM against the same network's features-only
+   head, held out by frame and by the paper's random splits.
+4. Time per frame on one core: segmentation + naming, and the CNN naming of a frame's segments.
 
-    .venv/bin/python benchmarks/bench_watertank.py [--frames 600] [--splits 5]
+    .venv/bin/python benchmarks/bench_watertank.py [--frames 600] [--search-frames 100] [--epochs 40]
 """
 
 import argparse
+import itertools
 import os
 import sys
 import tempfile
+import time
+from dataclasses import replace
 
 sys.path.insert(0, os.path.dirname(__file__))
-import cv2  # noqa: E402
 import numpy as np  # noqa: E402
 from _util import emit  # noqa: E402
 
+ap = argparse.ArgumentParser()
+ap.add_argument("--frames", type=int, default=600)
+ap.add_argument("--search-frames", type=int, default=100, help="frames of the first half the search scores on")
+ap.add_argument("--epochs", type=int, default=40)
+ap.add_argument("--skip-search", action="store_true")
+args = ap.parse_args()
+
+import cv2  # noqa: E402
+import torch  # noqa: E402
+
+torch.set_num_threads(1)
+cv2.setNumThreads(1)
 from sonardesk.core.io import import_folder  # noqa: E402
+from sonardesk.core.io.aracati import read_aracati  # noqa: E402
 from sonardesk.core.io.folder import WATERTANK_CLASSES  # noqa: E402
-from sonardesk.core.segments.classifier import ClassifierConfig  # noqa: E402
+from sonardesk.core.segments.cnn import CNNConfig  # noqa: E402
 from sonardesk.core.segments.evaluate import evaluate  # noqa: E402
-from sonardesk.core.segments.pipeline import params_for_session, pattern_for, segment_frame  # noqa: E402
+from sonardesk.core.segments.classifier import ClassifierConfig  # noqa: E402
+from sonardesk.core.segments.features import FEATURE_SETS, describe_all, feature_matrix  # noqa: E402
+from sonardesk.core.segments.held_out import SegmentData, held_out, train_model  # noqa: E402
+from sonardesk.core.segments.naming import name_segments  # noqa: E402
+from sonardesk.core.segments.params import PRESETS  # noqa: E402
+from sonardesk.core.segments.patches import cut_patches  # noqa: E402
+from sonardesk.core.segments.pipeline import pattern_for  # noqa: E402
+from sonardesk.core.segments.recall import diagnose, summarise  # noqa: E402
+from sonardesk.core.segments.segmenter import PeakSegmenter  # noqa: E402
 from sonardesk.core.session import Session  # noqa: E402
 from sonardesk.core.session.ground_truth import GroundTruth  # noqa: E402
 
-ap = argparse.ArgumentParser()
-ap.add_argument("--frames", type=int, default=600)
-ap.add_argument("--splits", type=int, default=5)
-args = ap.parse_args()
 here = os.path.dirname(os.path.abspath(__file__))
-src = os.path.join(here, "..", "..", "shared", "data", "watertank-fls")
+data = os.path.join(here, "..", "..", "shared", "data")
+NAMES = {k: v for k, v in WATERTANK_CLASSES.items() if k}
+out: dict = {}
+
+
+def recall_on(frames, images, masks, params):
+    return summarise([diagnose(images[i], masks[i], params) for i in frames], NAMES)
+
+
+def score(s):          # the search's objective: recall, once precision holds 70 %
+    return s["object_recall"] if s["segment_precision"] >= 0.7 else s["object_recall"] * s["segment_precision"] / 0.7 - 1
+
 
 with tempfile.TemporaryDirectory() as d:
-    out = os.path.join(d, "wt.sonardesk")
-    rep = import_folder(src, out, limit=args.frames)
-    with Session.open(out) as s:
+    path = os.path.join(d, "wt.sonardesk")
+    rep = import_folder(os.path.join(data, "watertank-fls"), path, limit=args.frames)
+    with Session.open(path) as s:
         gt = GroundTruth(s)
-        params = params_for_session(s)
-        n_obj = n_found = n_seg = n_ok = 0
-        per_class = {}
-        feats, labels = [], []
-        for i in range(len(s)):
-            mask = gt.frame(i)["mask"]
-            segs, desc = segment_frame(s, i, params, pattern_for(s, i))
-            lab = np.zeros(mask.shape, np.int32)
-            for k, g in enumerate(segs):
-                lab[g.bins, g.beams] = k + 1
-            for c in np.unique(mask):
-                if c == 0:
-                    continue
-                n, comp = cv2.connectedComponents((mask == c).astype(np.uint8), connectivity=8)
-                for j in range(1, n):
-                    obj = comp == j
-                    if obj.sum() < 20:
-                        continue
-                    hit = False
-                    for k in np.unique(lab[obj]):
-                        if k and np.mean(obj[lab == k]) >= 0.3:
-                            hit = True
-                    n_obj += 1
-                    n_found += hit
-                    pc = per_class.setdefault(WATERTANK_CLASSES[int(c)], [0, 0])
-                    pc[0] += 1
-                    pc[1] += hit
+        n = len(s)
+        masks = [gt.frame(i)["mask"] for i in range(n)]
+        images = []
+        for i in range(n):
+            p = pattern_for(s, i)
+            images.append(p.apply(s.frames[i].intensity) if p is not None else s.frames[i].intensity.astype(np.float32))
+        polar = list(s.frames[0].intensity.shape)
+        first, second = list(range(n // 2)), list(range(n // 2, n))
+        base = PRESETS["ARIS Explorer 3000"]
+        out["frames"] = {"all": n, "search_on": [0, n // 2 - 1], "reported_on": [n // 2, n - 1], "polar_bins_beams": polar,
+                         "fan_geometries": rep["geometries"]}
+        before = recall_on(second, images, masks, base)
+        out["recall_before"] = {"params": base.to_dict(), **before}
+        # 1b. the parameter search, on the first half only
+        chosen = base
+        if not args.skip_search:
+            sub = first[:: max(1, len(first) // args.search_frames)]
+            grid = itertools.product((50.0, 70.0, 90.0, 110.0), (0.25, 0.5, 0.75), (20, 40, 80), (8, 14, 20), (3, 5))
+            t0, trials = time.perf_counter(), []
+            for h, g, w, ms, dseg in grid:
+                p = replace(base, h_peak=h, grow_fraction=g, win_sz=w, min_seg=ms, d_seg=dseg)
+                r = recall_on(sub, images, masks, p)
+                trials.append((score(r), p, r))
+            trials.sort(key=lambda t: -t[0])
+            chosen = trials[0][1]
+            out["search"] = {"trials": len(trials), "frames": len(sub), "seconds": round(time.perf_counter() - t0, 1),
+                             "best": [{"params": {k: t[1].to_dict()[k] for k in ("h_peak", "grow_fraction", "win_sz", "min_seg", "d_seg")},
+                                       "recall": t[2]["object_recall"], "precision": t[2]["segment_precision"]} for t in trials[:5]]}
+        out["recall_after"] = {"params": chosen.to_dict(), **recall_on(second, images, masks, chosen)}
+
+        # 2. naming: segments labelled from the masks (majority class, >= half on objects)
+        seg = PeakSegmenter(chosen)
+        P, S, F, y, fr = [], [], [], [], []
+        for i in range(n):
+            segs = seg(images[i])
+            desc = describe_all(s.frames[i], segs)
+            keep = []
             for g, dsc in zip(segs, desc):
-                under = mask[g.bins, g.beams]
-                n_seg += 1
+                under = masks[i][g.bins, g.beams]
                 if np.mean(under > 0) >= 0.5:
-                    n_ok += 1
-                    labels.append(WATERTANK_CLASSES[int(np.bincount(under[under > 0]).argmax())])
-                    feats.append(dsc)
-        names, counts = np.unique(labels, return_counts=True)
-        keep = set(names[counts >= 8])
-        sel = [k for k, l in enumerate(labels) if l in keep]
+                    keep.append((g, dsc, NAMES[int(np.bincount(under[under > 0]).argmax())]))
+            if keep:
+                p_, s_ = cut_patches(images[i], ((g.bbox, g.mask_patch()) for g, _, _ in keep))
+                P.append(p_)
+                S.append(s_)
+                F += [dsc for _, dsc, _ in keep]
+                y += [c for *_, c in keep]
+                fr += [i] * len(keep)
+        names = list(FEATURE_SETS["10d"])
+        y = np.array(y)
+        cls, cnt = np.unique(y, return_counts=True)
+        ok = np.isin(y, cls[cnt >= 8])
+        D = SegmentData(feature_matrix(F, names)[ok], y[ok], np.array(fr)[ok], names, np.concatenate(P)[ok], np.concatenate(S)[ok])
+        cnn_cfg = CNNConfig(epochs=args.epochs)
+        out["naming"] = {"segments": int(len(D.y)), "classes": {c: int((D.y == c).sum()) for c in sorted(set(D.y))}}
+        t0 = time.perf_counter()
+        out["naming"]["held_out_svm"] = held_out("svm", D, 0.33)
+        out["naming"]["held_out_cnn"] = held_out("cnn", D, 0.33, cnn_config=cnn_cfg)
+        out["naming"]["seconds"] = round(time.perf_counter() - t0, 1)
         cfg = ClassifierConfig.named("best", 5)
-        F = {n: np.array([feats[k][n] for k in sel]) for n in cfg.features}
-        y = np.array([labels[k] for k in sel])
-        ev = evaluate(F, y, cfg, splits=args.splits)
-emit("watertank", {"frames": rep["frames"], "fan_geometries": rep["geometries"], "params": params.to_dict(),
-                   "objects": n_obj, "object_recall": round(n_found / max(n_obj, 1), 3),
-                   "segments": n_seg, "segment_precision": round(n_ok / max(n_seg, 1), 3),
-                   "recall_per_class": {k: round(v[1] / v[0], 3) for k, v in sorted(per_class.items())},
-                   "objects_per_class": {k: v[0] for k, v in sorted(per_class.items())},
-                   "svm": {"segments": int(len(y)), "classes": {n: int((y == n).sum()) for n in sorted(keep)},
-                           "hit_rate": {k: [round(v["mean"] * 100, 1), round(v["std"] * 100, 1)] for k, v in ev["hit_rate"].items()},
-                           "splits": ev["splits"]}})
+        ev = evaluate({k: D.X[:, names.index(k)] for k in cfg.features}, D.y, cfg, splits=3)
+        out["naming"]["within_set_cv_svm"] = {k: round(v["mean"], 3) for k, v in ev["hit_rate"].items()}
+
+        # 4. time per frame, one core: segmentation + naming (SVM on features, CNN on patches)
+        svm = train_model("svm", D)
+        cnn = train_model("cnn", D, cnn_config=replace(cnn_cfg, epochs=2))
+        seg_ms, svm_ms, cnn_ms, n_segs = [], [], [], []
+        for i in second[:100]:
+            t = time.perf_counter()
+            segs = seg(images[i])
+            desc = describe_all(s.frames[i], segs)
+            seg_ms.append((time.perf_counter() - t) * 1e3)
+            t = time.perf_counter()
+            name_segments(svm, images[i], segs, desc)
+            svm_ms.append((time.perf_counter() - t) * 1e3)
+            t = time.perf_counter()
+            name_segments(cnn, images[i], segs, desc)
+            cnn_ms.append((time.perf_counter() - t) * 1e3)
+            n_segs.append(len(segs))
+        out["time_one_core_ms"] = {"polar_frame": polar, "segments_per_frame_median": float(np.median(n_segs)),
+                                   "segment_and_describe": round(float(np.median(seg_ms)), 2),
+                                   "svm_naming": round(float(np.median(svm_ms)), 2), "cnn_naming": round(float(np.median(cnn_ms)), 2),
+                                   "segment_describe_cnn": round(float(np.median(np.add(seg_ms, cnn_ms))), 2)}
+
+# 3. ARACATI 2014: features only
+a = read_aracati(os.path.join(data, "aracati2014-segments")).labelled()
+Fa = a.features()
+names = list(FEATURE_SETS["10d"])
+A = SegmentData(feature_matrix(Fa, names), np.asarray(a.class_names()), np.asarray(a.frame), names)
+feat_cfg = CNNConfig(inputs="features", epochs=max(args.epochs, 60), batch=32)
+out["aracati"] = {"segments": int(len(A.y)),
+                  "held_out_svm": held_out("svm", A, 0.33),
+                  "held_out_features_net": held_out("cnn", A, 0.33, cnn_config=feat_cfg)}
+emit("watertank", out)

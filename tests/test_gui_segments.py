@@ -100,14 +100,13 @@ def test_parameter_preview_does_not_store(win, qtbot):
     assert s.store.count("segments") == n_stored
 
 
-def test_training_builds_model_results_and_semantic_map(win, qtbot):
-    """Train from the panel (worker): results dialog with the confusion matrix, a model, a semantic map."""
+def _label_from_truth(s) -> int:
     import numpy as np
-    p, s = win.segment_panel, win.session
     from sonardesk.core.segments.pipeline import ensure_frame_segments
     from sonardesk.core.session import LabelSegments
     from sonardesk.core.session.ground_truth import GroundTruth
     gt = GroundTruth(s)
+    n = 0
     for i in range(len(s)):
         mask = gt.frame(i)["mask"]
         objs = gt.frame(i)["objects"]
@@ -119,6 +118,14 @@ def test_training_builds_model_results_and_semantic_map(win, qtbot):
                 c = s.class_by_name(objs[int(np.bincount(ids).argmax()) - 1]["class"])
                 if c:
                     s.commands.push(LabelSegments([g.id], c.id))
+                    n += 1
+    return n
+
+
+def test_training_builds_model_results_and_semantic_map(win, qtbot):
+    """Train from the panel (worker): results dialog with the confusion matrix, a model, a semantic map."""
+    p, s = win.segment_panel, win.session
+    _label_from_truth(s)
     p.train_requested.emit()
     qtbot.waitUntil(lambda: getattr(win, "_training_results", None) is not None, timeout=120000)
     assert win._training_results.isVisible()
@@ -130,3 +137,25 @@ def test_training_builds_model_results_and_semantic_map(win, qtbot):
     qtbot.wait(100)
     assert "static objects" in win.panels["Map"].info.text()
     win._training_results.close()
+
+
+def test_training_the_cnn_from_the_panel(win, qtbot, artifacts):
+    """The model chooser set to the CNN: trained in the worker, scored on later frames, stored as the
+    session's latest model, and the suggestions come from it."""
+    from sonardesk.core.segments.cnn import SegmentCNN
+    from sonardesk.core.segments.pipeline import latest_model
+    p, s = win.segment_panel, win.session
+    assert _label_from_truth(s) >= 20
+    p.model_kind.setCurrentIndex(p.model_kind.findData("cnn"))
+    p.train_btn.click()
+    qtbot.waitUntil(lambda: getattr(win, "_training_results", None) is not None, timeout=180000)
+    dlg = win._training_results
+    assert dlg.isVisible() and "never saw" in dlg.findChildren(QtWidgets.QLabel)[0].text()
+    assert s.store.count("models", "WHERE kind='segment-cnn'") == 1
+    assert isinstance(latest_model(s), SegmentCNN)
+    dlg.grab().save(str(artifacts / "segment_cnn_training.png"))
+    dlg.close()
+    p.suggest_box.setChecked(True)
+    qtbot.waitUntil(lambda: isinstance(p.model, SegmentCNN), timeout=30000)
+    p._load_frame()
+    assert p.suggestions and all(c in p.model.classes for c, _ in p.suggestions.values())

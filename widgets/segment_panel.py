@@ -9,7 +9,7 @@ from dataclasses import replace
 import numpy as np
 from PySide6 import QtCore, QtWidgets
 
-from sonardesk.core.segments.features import feature_matrix
+from sonardesk.core.segments.naming import dump, enhanced, name_segments
 from sonardesk.core.segments.params import SegmentationParams
 from sonardesk.core.segments.pipeline import (StoredSegment, ensure_frame_segments, latest_model, params_for_session,
                                               pattern_for, segment_frame, set_params, store_segments)
@@ -94,6 +94,9 @@ class SegmentPanel(LiveOverlayMixin, QtWidgets.QWidget):
         clear.clicked.connect(lambda: self.assign(None))
         self.train_btn = QtWidgets.QPushButton("Train classifier…")
         self.train_btn.clicked.connect(self.train_requested.emit)
+        self.model_kind = QtWidgets.QComboBox(objectName="segmentModelKind", toolTip="what the trained classifier is")
+        self.model_kind.addItem("SVM on features (paper)", "svm")
+        self.model_kind.addItem("CNN on segment patches", "cnn")
         # parameters with instant preview
         self.params_box = QtWidgets.QGroupBox("Segmentation parameters (preview on this frame)")
         pf = QtWidgets.QFormLayout(self.params_box)
@@ -129,7 +132,7 @@ class SegmentPanel(LiveOverlayMixin, QtWidgets.QWidget):
         live_row.addWidget(self.live_label, 1)
         lay.addLayout(live_row)
         row2 = QtWidgets.QHBoxLayout()
-        for w in (accept, clear, self.train_btn):
+        for w in (accept, clear, self.model_kind, self.train_btn):
             row2.addWidget(w)
         lay.addLayout(row2)
         lay.addWidget(self.params_box)
@@ -190,7 +193,7 @@ class SegmentPanel(LiveOverlayMixin, QtWidgets.QWidget):
             model = None
         self.model = model
         if self.live is not None:
-            self.live.control("model", self.model.to_json() if self.model is not None else None)
+            self.live.control("model", dump(self.model) if self.model is not None else None)
         if self.suggest_box.isChecked() and self.isVisible():
             self._load_frame()
 
@@ -263,8 +266,8 @@ class SegmentPanel(LiveOverlayMixin, QtWidgets.QWidget):
                         for sid, cid, score in found]))
         self.suggestions = {}
         if self.suggest_box.isChecked() and self.model is not None and self.segments:
-            X = feature_matrix([g.features for g in self.segments], list(self.model.config.features))
-            pred, conf = self.model.predict_with_confidence(X)
+            img = enhanced(s, idx) if getattr(self.model, "needs_image", False) else None
+            pred, conf = name_segments(self.model, img, self.segments, [g.features for g in self.segments])
             self.suggestions = {g.id: (str(p), float(c)) for g, p, c in zip(self.segments, pred, conf)}
         if self.selected not in {g.id for g in self.segments}:
             self.selected = self.segments[0].id if self.segments else None

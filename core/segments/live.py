@@ -19,7 +19,8 @@ import numpy as np
 from ..live_process import LiveProcess
 from ..session.session import Session
 from .enhance import InsonificationPattern
-from .features import describe_all, feature_matrix
+from .features import describe_all
+from .naming import dump, load, name_segments
 from .pipeline import StoredSegment, latest_model, params_for_session, pattern_for
 from .segmenter import PeakSegmenter
 
@@ -71,8 +72,7 @@ class LiveClassifier:
         classes: list[str | None] = [None] * len(stored)
         conf = np.zeros(len(stored))
         if self.model is not None and stored:
-            X = feature_matrix(feats, list(self.model.config.features))
-            pred, conf = self.model.predict_with_confidence(X)
+            pred, conf = name_segments(self.model, img, stored, feats)
             classes = [str(p) if c >= self.min_confidence else None for p, c in zip(pred, conf)]
         return LiveSegments(idx, stored, classes, np.asarray(conf, float), (time.perf_counter() - t0) * 1e3,
                             cpu_ms=(time.thread_time() - c0) * 1e3)
@@ -80,26 +80,28 @@ class LiveClassifier:
     __call__ = classify
 
     def control(self, key: str, value) -> None:
-        """Settings from the display process: 'model' (JSON text or None), 'min_confidence'."""
+        """Settings from the display process: 'model' ((kind, bytes) as naming.dump gives, or None),
+        'min_confidence'."""
         if key == "model":
-            from .classifier import SegmentClassifier
-            self.model = None if value is None else SegmentClassifier.from_json(value, f"{self.session.path} live model")
+            self.model = None if value is None else load(*value, f"{self.session.path} live model")
         elif key == "min_confidence":
             self.min_confidence = float(value)
         else:
             raise KeyError(key)
 
 
-def open_live_classifier(path: str, model_json: str | None, min_confidence: float, warm_frame: int) -> LiveClassifier:
-    """The child process's worker: its own read connection to the session file and its own copy of the model."""
+def open_live_classifier(path: str, model: tuple[str, bytes] | None, min_confidence: float, warm_frame: int) -> LiveClassifier:
+    """The child process's worker: its own read connection to the session file and its own copy of the
+    model ((kind, bytes), naming.dump)."""
     import cv2
-    from .classifier import SegmentClassifier
+    import torch
     cv2.setNumThreads(1)
+    torch.set_num_threads(1)              # one core for the live work, the other for the display
     s = Session.open(path, check=False)        # the window has just opened (and checked) this file
-    model, warnings = None, []
-    if model_json:
+    blob, model, warnings = model, None, []
+    if blob:
         try:
-            model = SegmentClassifier.from_json(model_json, f"{path} live model")
+            model = load(*blob, f"{path} live model")
         except Exception as e:        # segments still show, unnamed; the failure is said once, never a restart loop
             warnings.append(f"model unusable, segments shown unnamed: {type(e).__name__}: {e}")
     live = LiveClassifier(s, model=model, min_confidence=min_confidence, estimate_pattern=False)
@@ -116,5 +118,5 @@ def start_live_classifier(session: Session, model, min_confidence: float,
         res.latency_ms = lat * 1e3
         on_result(res)
     return LiveProcess("sonardesk.core.segments.live:open_live_classifier",
-                       (str(session.path), model.to_json() if model is not None else None, float(min_confidence),
+                       (str(session.path), dump(model) if model is not None else None, float(min_confidence),
                         int(session.current_index)), done, name="live-segments")

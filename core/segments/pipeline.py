@@ -17,6 +17,7 @@ from ..session.session import Session
 from .enhance import InsonificationPattern
 from .features import describe_all, feature_matrix
 from .params import PRESETS, SegmentationParams, params_for
+from .naming import SVM_KIND
 from .segmenter import PeakSegmenter, Segment
 
 
@@ -143,26 +144,34 @@ def training_frames(session: Session) -> np.ndarray:
     return np.array([r[3] for r in session.training_segments()], np.int64)
 
 
-SVM_KIND = "segment-svm"
-_FITTED: dict[tuple, object] = {}      # (session file, model id, data hash) -> fitted classifier (fitting is slow)
+_FITTED: dict[tuple, object] = {}      # (session file, model id, data hash) -> classifier (an SVM's fit is slow)
 
 
 def save_model(session: Session, model, name: str, metrics: dict | None = None) -> int:
-    text = model.to_json()
-    mid = session.add_model(SVM_KIND, name, {"gamma": model.gamma, "C": model.C, "features": list(model.config.features),
-                                             "metrics": metrics or {}}, text.encode(), json.loads(text)["data_hash"])
-    _FITTED[(str(session.path), mid, json.loads(text)["data_hash"])] = model
+    """Store a segment model (the SVM as its training data, the CNN as safetensors); it becomes the latest."""
+    from .naming import dump
+    kind, blob = dump(model)
+    if kind == SVM_KIND:
+        h = json.loads(blob)["data_hash"]
+        params = {"gamma": model.gamma, "C": model.C, "features": list(model.config.features), "metrics": metrics or {}}
+    else:
+        h = model.data_hash
+        params = {"inputs": model.config.inputs, "features": list(model.config.features), "temperature": model.temperature,
+                  "classes": model.classes, "metrics": metrics or {}}
+    mid = session.add_model(kind, name, params, blob, h)
+    _FITTED[(str(session.path), mid, h)] = model
     return mid
 
 
 def latest_model(session: Session):
-    """The session's newest segment classifier. A stored model is its training data (JSON, no pickle)
-    and is re-fitted on load; the fit is kept per model id, so a panel or worker pays it once."""
-    from .classifier import SegmentClassifier
-    m = session.latest_model(SVM_KIND)
-    if m is None:
+    """The session's newest segment classifier, of either kind. A stored SVM is its training data (JSON, no
+    pickle) and is re-fitted on load; the fit is kept per model id, so a panel or worker pays it once."""
+    from .naming import KINDS, load
+    found = [m for m in (session.latest_model(k) for k in KINDS) if m is not None]
+    if not found:
         return None
+    m = max(found, key=lambda m: m.id)
     key = (str(session.path), m.id, m.data_hash)
     if key not in _FITTED:
-        _FITTED[key] = SegmentClassifier.from_json(session.model_blob(m.id).decode(), f"{session.path} model {m.id}")
+        _FITTED[key] = load(m.kind, session.model_blob(m.id), f"{session.path} model {m.id}")
     return _FITTED[key]

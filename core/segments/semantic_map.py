@@ -9,7 +9,7 @@ import numpy as np
 
 from ..session.session import Session
 from ..sonar.geometry import polar_to_sonar, sonar_to_world
-from .features import feature_matrix
+from .naming import name_session_segments
 
 
 
@@ -84,7 +84,7 @@ def build_semantic_map(session: Session, model, min_confidence: float = 0.5, mer
     feats = [json.loads(r[2]) for r in rows]
     labels = session.segment_labels()
     names = {c.id: c.name for c in session.classes()}
-    pred, conf = model.predict_with_confidence(feature_matrix(feats, list(model.config.features)))
+    pred, conf = name_session_segments(session, model, rows)
     sightings = []
     for (sid, fidx, _), f, c, p in zip(rows, feats, pred, conf):
         if sid in labels and labels[sid][1].is_training:

@@ -1,0 +1,270 @@
+"""A learned segment classifier beside the paper's SVM: a small CNN on each segment's polar patch and mask
+(patches.py), with the box scale and, optionally, the 10D features joined before the last layers.
+`inputs="features"` is the same head on the features alone (ARACATI publishes features, not images).
+
+Trained from the same operator labels. The last `val_fraction` of the training frames (by frame index,
+never a frame on both sides) is held back to pick the epoch and to calibrate the confidence by
+temperature scaling (Guo et al. 2017: one scalar T on the logits minimising the held-back NLL), so a
+suggestion's confidence means what it says. Stored as safetensors (tensors plus a JSON header; no
+pickle, nothing in a model file can run).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import struct
+from dataclasses import asdict, dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from ..errors import InputError
+from .classifier import _transform
+from .features import FEATURE_SETS
+from .patches import augment, centre
+
+FORMAT = "sonardesk-segment-cnn/1"
+INPUTS = ("patch", "patch+features", "features")
+
+
+@dataclass(frozen=True)
+class CNNConfig:
+    inputs: str = "patch+features"
+    features: tuple[str, ...] = tuple(FEATURE_SETS["10d"])
+    width: int = 16                 # channels of the first convolution (then 2x, 4x)
+    epochs: int = 40
+    batch: int = 64
+    lr: float = 3e-3
+    weight_decay: float = 1e-4
+    val_fraction: float = 0.15
+    augment: bool = True
+    seed: int = 0
+
+    def __post_init__(self):
+        if self.inputs not in INPUTS:
+            raise InputError(f"segment CNN: inputs must be one of {', '.join(INPUTS)} (got {self.inputs!r})")
+
+
+def _net(cfg: CNNConfig, n_scalars: int, n_classes: int):
+    import torch
+    from torch import nn
+
+    class SegmentNet(nn.Module):
+        """conv-BN-ReLU x3 with pooling to one vector, joined with the scalars, two linear layers."""
+
+        def __init__(self):
+            super().__init__()
+            w = cfg.width
+            self.use_patch = cfg.inputs != "features"
+            if self.use_patch:
+                self.conv = nn.Sequential(
+                    nn.Conv2d(2, w, 3, padding=1), nn.BatchNorm2d(w), nn.ReLU(), nn.MaxPool2d(2),
+                    nn.Conv2d(w, 2 * w, 3, padding=1), nn.BatchNorm2d(2 * w), nn.ReLU(), nn.MaxPool2d(2),
+                    nn.Conv2d(2 * w, 4 * w, 3, padding=1), nn.BatchNorm2d(4 * w), nn.ReLU(),
+                    nn.AdaptiveAvgPool2d(1), nn.Flatten())
+            d = (4 * w if self.use_patch else 0) + n_scalars
+            self.head = nn.Sequential(nn.Linear(d, 64), nn.ReLU(), nn.Dropout(0.2), nn.Linear(64, n_classes))
+
+        def forward(self, x, s):
+            parts = [s]
+            if self.use_patch:
+                x = torch.cat([torch.log1p(x[:, :1].clamp_min(0)), x[:, 1:]], 1)
+                parts.insert(0, self.conv(x))
+            return self.head(torch.cat(parts, 1))
+    return SegmentNet()
+
+
+def _hash(*arrays) -> str:
+    h = hashlib.sha256()
+    for a in arrays:
+        h.update(np.ascontiguousarray(a).tobytes())
+    return h.hexdigest()
+
+
+@dataclass
+class SegmentCNN:
+    config: CNNConfig
+    classes: list[str] = field(default_factory=list)
+    temperature: float = 1.0
+    feat_mean: np.ndarray | None = None
+    feat_std: np.ndarray | None = None
+    history: dict = field(default_factory=dict)
+    data_hash: str = ""
+    net: object = None
+    needs_image = True              # naming a segment needs its frame (the SVM needs only its features)
+
+    # --- inputs -------------------------------------------------------------------------------
+    def _raw_scalars(self, scale: np.ndarray, X: np.ndarray | None) -> np.ndarray:
+        parts = [] if self.config.inputs == "features" else [np.asarray(scale, np.float64)]
+        if self.config.inputs != "patch":
+            parts.append(_transform(np.atleast_2d(X), self.config.features, True))
+        return np.concatenate(parts, 1) if parts else np.zeros((len(scale), 0))
+
+    def _scalars(self, scale: np.ndarray, X: np.ndarray | None) -> np.ndarray:
+        """Box scale and (log-transformed) features, standardised by the training set's mean and spread."""
+        return ((self._raw_scalars(scale, X) - self.feat_mean) / self.feat_std).astype(np.float32)
+
+    # --- training -----------------------------------------------------------------------------
+    @classmethod
+    def train(cls, patches: np.ndarray, scale: np.ndarray, X: np.ndarray, y, config: CNNConfig,
+              frames: np.ndarray | None = None, progress: Callable[[int, int], bool | None] | None = None) -> "SegmentCNN":
+        """patches (N, 2, CONTEXT, CONTEXT) and scale (N, 2) from patches.cut_patches; X (N, F) the
+        features in config.features order; frames: each segment's frame (the held-back split)."""
+        import torch
+        y = np.asarray(y).astype(str)
+        classes = sorted(set(y.tolist()))
+        if len(classes) < 2:
+            raise InputError("segment CNN: need labelled segments of at least 2 classes")
+        m = cls(config, classes)
+        raw = m._raw_scalars(scale, X)
+        m.feat_mean, m.feat_std = raw.mean(0), raw.std(0) + 1e-6
+        yi = np.searchsorted(classes, y)
+        tr, va = _split(yi, frames, config.val_fraction, config.seed)
+        torch.manual_seed(config.seed)
+        rng = np.random.default_rng(config.seed)
+        S = m._scalars(scale, X)
+        m.net = _net(config, S.shape[1], len(classes))
+        opt = torch.optim.AdamW(m.net.parameters(), lr=config.lr, weight_decay=config.weight_decay)
+        per_epoch = max(-(-len(tr) // config.batch), 4)      # small sets: a few passes an epoch all the same
+        sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, config.epochs * per_epoch)
+        counts = np.bincount(yi[tr], minlength=len(classes)).astype(np.float32)
+        weight = torch.tensor(np.where(counts > 0, counts.sum() / np.maximum(counts, 1) / len(classes), 0.0), dtype=torch.float32)
+        loss_fn = torch.nn.CrossEntropyLoss(weight=weight)
+        best, best_state, hist = np.inf, None, []
+        use_patch = config.inputs != "features"
+        if not use_patch:                    # the head alone: no image goes in
+            patches = np.zeros((len(yi), 2, 1, 1), np.float32)
+        Pv, Sv, yv = (centre(patches[va]) if use_patch else patches[va]), S[va], yi[va]
+        for ep in range(config.epochs):
+            m.net.train()
+            order = np.concatenate([rng.permutation(tr) for _ in range(-(-per_epoch * config.batch // len(tr)))])
+            for k in range(per_epoch):
+                b = order[k * config.batch:(k + 1) * config.batch]
+                if len(b) < 2:
+                    continue
+                xb = patches[b] if not use_patch else augment(patches[b], rng) if config.augment else centre(patches[b])
+                out = m.net(torch.from_numpy(np.ascontiguousarray(xb)), torch.from_numpy(S[b]))
+                loss = loss_fn(out, torch.from_numpy(yi[b]).long())
+                opt.zero_grad()
+                loss.backward()
+                opt.step()
+                sched.step()
+            if len(va):
+                logits = m._logits(Pv, Sv)
+                vl = float(torch.nn.functional.cross_entropy(torch.from_numpy(logits), torch.from_numpy(yv).long()))
+                acc = float(np.mean(logits.argmax(1) == yv))
+                hist.append({"epoch": ep + 1, "val_loss": round(vl, 4), "val_acc": round(acc, 4)})
+                if vl < best:
+                    best, best_state = vl, {k: v.detach().clone() for k, v in m.net.state_dict().items()}
+            if progress is not None and progress(ep + 1, config.epochs) is False:
+                from .errors import TrainingCancelled
+                raise TrainingCancelled("training cancelled")
+        if best_state is not None:
+            m.net.load_state_dict(best_state)
+        m.net.eval()
+        if len(va) >= 5:
+            m.temperature = _temperature(m._logits(Pv, Sv), yv)
+        m.history = {"train": int(len(tr)), "held_back": int(len(va)), "epochs": hist,
+                     "best_epoch": int(min(hist, key=lambda h: h["val_loss"])["epoch"]) if hist else config.epochs}
+        m.data_hash = _hash(patches, scale, np.asarray(X, np.float64), yi)
+        return m
+
+    # --- use ----------------------------------------------------------------------------------
+    def _logits(self, P: np.ndarray, S: np.ndarray) -> np.ndarray:
+        import torch
+        self.net.eval()
+        with torch.inference_mode():
+            return self.net(torch.from_numpy(np.ascontiguousarray(P, np.float32)), torch.from_numpy(S)).numpy()
+
+    def predict_proba(self, patches: np.ndarray, scale: np.ndarray, X: np.ndarray | None) -> np.ndarray:
+        if len(scale) == 0:
+            return np.zeros((0, len(self.classes)))
+        P = centre(patches) if self.config.inputs != "features" else np.zeros((len(scale), 2, 1, 1), np.float32)
+        z = self._logits(P, self._scalars(scale, X)) / self.temperature
+        z = z - z.max(1, keepdims=True)
+        e = np.exp(z)
+        return e / e.sum(1, keepdims=True)
+
+    def predict(self, patches, scale, X) -> np.ndarray:
+        return np.asarray(self.classes)[self.predict_proba(patches, scale, X).argmax(1)] if len(scale) else np.array([], str)
+
+    def predict_with_confidence(self, patches, scale, X) -> tuple[np.ndarray, np.ndarray]:
+        P = self.predict_proba(patches, scale, X)
+        k = P.argmax(1)
+        return np.asarray(self.classes)[k], P[np.arange(len(k)), k]
+
+    # --- storage: safetensors, never pickle ----------------------------------------------------
+    def to_bytes(self) -> bytes:
+        from safetensors.torch import save
+        meta = {"format": FORMAT, "config": json.dumps(asdict(self.config)), "classes": json.dumps(self.classes),
+                "temperature": repr(self.temperature), "feat_mean": json.dumps(self.feat_mean.tolist()),
+                "feat_std": json.dumps(self.feat_std.tolist()), "history": json.dumps(self.history),
+                "data_hash": self.data_hash}
+        return save({k: v.contiguous() for k, v in self.net.state_dict().items()}, metadata=meta)
+
+    @classmethod
+    def from_bytes(cls, blob: bytes, where: str = "model") -> "SegmentCNN":
+        from safetensors.torch import load
+        try:
+            (n,) = struct.unpack("<Q", blob[:8])
+            meta = json.loads(blob[8:8 + n]).get("__metadata__") or {}
+        except Exception:                   # noqa: BLE001  (anything unreadable is the same message)
+            raise InputError(f"{where}: not a SonarDesk segment CNN (no safetensors header)") from None
+        if meta.get("format") != FORMAT:
+            raise InputError(f"{where}: not a SonarDesk segment CNN (format {meta.get('format')!r})")
+        cfg = json.loads(meta["config"])
+        cfg = CNNConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in cfg.items()})
+        m = cls(cfg, json.loads(meta["classes"]), float(meta["temperature"]), np.asarray(json.loads(meta["feat_mean"])),
+                np.asarray(json.loads(meta["feat_std"])), json.loads(meta["history"]), meta["data_hash"])
+        state = load(blob)
+        n_s = (0 if cfg.inputs == "features" else 2) + (0 if cfg.inputs == "patch" else len(cfg.features))
+        m.net = _net(cfg, n_s, len(m.classes))
+        try:
+            m.net.load_state_dict(state)
+        except RuntimeError as e:
+            raise InputError(f"{where}: segment CNN weights do not fit its configuration ({str(e).splitlines()[0]})") from None
+        m.net.eval()
+        return m
+
+    def save(self, path) -> None:
+        with open(path, "wb") as f:
+            f.write(self.to_bytes())
+
+    @classmethod
+    def load(cls, path) -> "SegmentCNN":
+        with open(path, "rb") as f:
+            return cls.from_bytes(f.read(), str(path))
+
+
+def _split(yi: np.ndarray, frames, fraction: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """Training and held-back indices: the latest frames (by index) when frames are known, else a
+    stratified random fraction. No held-back set below 20 segments."""
+    n = len(yi)
+    idx = np.arange(n)
+    if n < 20 or fraction <= 0:
+        return idx, idx[:0]
+    if frames is not None:
+        f = np.asarray(frames)
+        cut = np.quantile(f, 1 - fraction)
+        va = idx[f > cut] if np.any(f > cut) else idx[f >= cut]
+        if 0 < len(va) < n:
+            return idx[~np.isin(idx, va)], va
+    from sklearn.model_selection import train_test_split
+    try:
+        tr, va = train_test_split(idx, test_size=fraction, random_state=seed, stratify=yi)
+    except ValueError:
+        tr, va = train_test_split(idx, test_size=fraction, random_state=seed)
+    return np.sort(tr), np.sort(va)
+
+
+def _temperature(logits: np.ndarray, y: np.ndarray) -> float:
+    """The scalar T minimising the NLL of softmax(logits / T) on held-back segments."""
+    from scipy.optimize import minimize_scalar
+
+    def nll(logt):
+        z = logits / np.exp(logt)
+        z = z - z.max(1, keepdims=True)
+        return float(np.mean(np.log(np.exp(z).sum(1)) - z[np.arange(len(y)), y]))
+    r = minimize_scalar(nll, bounds=(-3, 3), method="bounded")
+    return float(np.exp(r.x))

@@ -1,0 +1,83 @@
+"""What the learned segment classifier sees of a segment: its polar patch with some context around it,
+resized to a fixed grid, and its mask, plus the scale the resize throws away (log bins and beams of the
+box). Intensities are divided by the frame's floor level (the median of its non-zero pixels), so gain
+changes between dives are a shift the network learns to ignore, not a new image.
+
+Patches are cut CONTEXT x CONTEXT; training crops PATCH x PATCH at random inside them (small range and
+bearing shifts), use crops the centre. Augmentation follows how sonar varies: gain, speckle (a
+multiplicative Gamma field, as fully developed speckle is), shifts and a mirror in bearing (an object
+mirrored across the beam axis is still an object with its shadow behind it along range); never a flip
+in range, which would put the shadow in front.
+"""
+
+from __future__ import annotations
+
+from typing import Iterable
+
+import cv2
+import numpy as np
+
+PATCH = 32
+CONTEXT = 40
+
+
+def floor_level(image: np.ndarray) -> float:
+    """The frame's typical background level: what intensities are measured against."""
+    v = image[image > 0]
+    if v.size == 0:
+        return 1.0
+    return float(max(np.median(v[:: max(1, v.size // 4096)]), 1e-3))
+
+
+def cut_patches(image: np.ndarray, segments: Iterable[tuple[tuple[int, int, int, int], np.ndarray]],
+                size: int = CONTEXT, margin: float = 0.3) -> tuple[np.ndarray, np.ndarray]:
+    """(N, 2, size, size) float32 patches (intensity / floor level, mask) and (N, 2) log box sizes, from
+    an (enhanced) polar image and each segment's (bbox, mask patch)."""
+    segments = list(segments)
+    out = np.zeros((len(segments), 2, size, size), np.float32)
+    scale = np.zeros((len(segments), 2), np.float32)
+    if not segments:
+        return out, scale
+    img = np.asarray(image, np.float32) / floor_level(image)
+    H, W = img.shape
+    for k, ((b0, b1, m0, m1), mask) in enumerate(segments):
+        h, w = b1 - b0, m1 - m0
+        # the crop: the box grown by `margin` each side (at least 3 px), scaled by size/PATCH so the
+        # centred PATCH crop holds the box and its margin
+        gb = (h * (1 + 2 * margin) + 6) * size / PATCH
+        gm = (w * (1 + 2 * margin) + 6) * size / PATCH
+        cb, cm = (b0 + b1) / 2, (m0 + m1) / 2
+        r0, r1 = int(np.floor(cb - gb / 2)), int(np.ceil(cb + gb / 2))
+        c0, c1 = int(np.floor(cm - gm / 2)), int(np.ceil(cm + gm / 2))
+        crop = np.zeros((r1 - r0, c1 - c0), np.float32)
+        mcrop = np.zeros((r1 - r0, c1 - c0), np.float32)
+        rs, re, cs, ce = max(r0, 0), min(r1, H), max(c0, 0), min(c1, W)
+        if re > rs and ce > cs:
+            crop[rs - r0:re - r0, cs - c0:ce - c0] = img[rs:re, cs:ce]
+        mcrop[b0 - r0:b1 - r0, m0 - c0:m1 - c0] = mask
+        interp = cv2.INTER_AREA if crop.shape[0] >= size and crop.shape[1] >= size else cv2.INTER_LINEAR
+        out[k, 0] = cv2.resize(crop, (size, size), interpolation=interp)
+        out[k, 1] = cv2.resize(mcrop, (size, size), interpolation=interp)
+        scale[k] = np.log1p([h, w])
+    return out, scale
+
+
+def centre(patches: np.ndarray, size: int = PATCH) -> np.ndarray:
+    o = (patches.shape[-1] - size) // 2
+    return patches[..., o:o + size, o:o + size]
+
+
+def augment(patches: np.ndarray, rng: np.random.Generator, size: int = PATCH, gain_sigma: float = 0.25,
+            looks: float = 6.0) -> np.ndarray:
+    """A randomly varied PATCH crop of each CONTEXT patch: gain, speckle, shift, bearing mirror."""
+    n, _, S, _ = patches.shape
+    out = np.empty((n, 2, size, size), np.float32)
+    off = rng.integers(0, S - size + 1, size=(n, 2))
+    for k in range(n):
+        out[k] = patches[k, :, off[k, 0]:off[k, 0] + size, off[k, 1]:off[k, 1] + size]
+    gain = np.exp(rng.normal(0.0, gain_sigma, size=(n, 1, 1))).astype(np.float32)
+    speckle = rng.gamma(looks, 1.0 / looks, size=(n, size, size)).astype(np.float32)
+    out[:, 0] *= gain * speckle
+    flip = rng.random(n) < 0.5
+    out[flip] = out[flip][..., ::-1]
+    return out

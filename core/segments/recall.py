@@ -1,0 +1,106 @@
+"""Object recall of the segmentation against per-pixel masks, and why each missed object was missed.
+
+Objects are the 8-connected components of each class in the mask (>= `min_object_px`). An object is
+found when some segment has at least `hit` of its own pixels on it; a segment is correct when at least
+half of its pixels lie on labelled objects. A missed object is given the first reason that holds:
+
+- ``merged``: a segment covers it but lies mostly elsewhere (the object joined the floor's segment);
+- ``leaked``: its region grew past MaxSegSize and was discarded (the paper's rule drops it whole);
+- ``under MinSegSize``: it would be found without the size limit (one piece below MinSegSize);
+- ``split``: it would be found only as several pieces, each below MinSegSize;
+- ``too dim``: no peak on it rises h_peak above the running mean (nothing seeds a segment there).
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import cv2
+import numpy as np
+
+from .params import SegmentationParams
+from .segmenter import PeakSegmenter, Segment, label_image
+
+REASONS = ("merged", "leaked", "under MinSegSize", "split", "too dim")
+
+
+def mask_objects(mask: np.ndarray, min_object_px: int = 20) -> list[tuple[int, np.ndarray]]:
+    """(class id, boolean image) of each connected object in a class-id mask."""
+    out = []
+    for c in np.unique(mask):
+        if c == 0:
+            continue
+        n, comp = cv2.connectedComponents((mask == c).astype(np.uint8), connectivity=8)
+        for j in range(1, n):
+            obj = comp == j
+            if obj.sum() >= min_object_px:
+                out.append((int(c), obj))
+    return out
+
+
+def _hits(lab: np.ndarray, obj: np.ndarray, hit: float) -> tuple[bool, float]:
+    """(found, fraction of the object covered by segments mostly elsewhere)."""
+    found, covered_off = False, 0.0
+    for k in np.unique(lab[obj]):
+        if not k:
+            continue
+        on = np.mean(obj[lab == k])
+        if on >= hit:
+            found = True
+        else:
+            covered_off += float(np.mean(lab[obj] == k))
+    return found, covered_off
+
+
+def diagnose(image: np.ndarray, mask: np.ndarray, params: SegmentationParams, segments: list[Segment] | None = None,
+             hit: float = 0.3, min_object_px: int = 20) -> dict:
+    """Objects, found or missed (with the reason), and segments on or off objects, for one frame."""
+    segs = PeakSegmenter(params)(image) if segments is None else segments
+    lab = label_image(segs, mask.shape)
+    objs = mask_objects(mask, min_object_px)
+    on_objects = [bool(np.mean(mask[g.bins, g.beams] > 0) >= 0.5) for g in segs]
+    out = {"objects": [], "segments": len(segs), "segments_on_objects": int(sum(on_objects))}
+    relaxed = leaky = None
+    for c, obj in objs:
+        found, off = _hits(lab, obj, hit)
+        reason = None
+        if not found:
+            if off >= 0.3:
+                reason = "merged"
+            else:
+                if leaky is None:        # the diagnostic re-runs, only for frames that miss something
+                    leaky = label_image(PeakSegmenter(replace(params, max_seg=10**9))(image), mask.shape)
+                    small = PeakSegmenter(replace(params, min_seg=1))(image)
+                    relaxed = (label_image(small, mask.shape), np.array([g.n_px for g in small]))
+                big = [k for k in np.unique(leaky[obj]) if k and np.sum(leaky == k) > params.max_seg]
+                rl, sizes = relaxed
+                pieces = [k for k in np.unique(rl[obj]) if k and np.mean(obj[rl == k]) >= hit]
+                if big:
+                    reason = "leaked"
+                elif len(pieces) == 1:
+                    reason = "under MinSegSize"
+                elif len(pieces) > 1:
+                    reason = "split" if sizes[np.asarray(pieces) - 1].sum() >= params.min_seg else "under MinSegSize"
+                else:
+                    reason = "too dim"
+        out["objects"].append({"class": c, "px": int(obj.sum()), "found": found, "reason": reason})
+    return out
+
+
+def summarise(frames: list[dict], class_names: dict[int, str]) -> dict:
+    """Recall and precision overall and per class, and the reasons for the misses, per class."""
+    per: dict[str, dict] = {}
+    n_seg = sum(f["segments"] for f in frames)
+    n_ok = sum(f["segments_on_objects"] for f in frames)
+    for f in frames:
+        for o in f["objects"]:
+            d = per.setdefault(class_names.get(o["class"], str(o["class"])), {"objects": 0, "found": 0, "missed": {}})
+            d["objects"] += 1
+            d["found"] += o["found"]
+            if o["reason"]:
+                d["missed"][o["reason"]] = d["missed"].get(o["reason"], 0) + 1
+    n_obj = sum(d["objects"] for d in per.values())
+    return {"objects": n_obj, "object_recall": round(sum(d["found"] for d in per.values()) / max(n_obj, 1), 3),
+            "segments": n_seg, "segment_precision": round(n_ok / max(n_seg, 1), 3),
+            "per_class": {k: {"objects": d["objects"], "recall": round(d["found"] / d["objects"], 3), "missed": d["missed"]}
+                          for k, d in sorted(per.items())}}
