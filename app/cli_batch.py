@@ -36,7 +36,7 @@ def run(args) -> int:
         from .cli_segments import run_evaluate
         return run_evaluate(argparse.Namespace(session=args.sessions, aracati=None, features=args.features, k=10,
                                                splits=args.splits, block=args.block, json=False, model="svm",
-                                               held_out=None, inputs=None, epochs=40))
+                                               held_out=None, inputs=None, epochs=60))
     if args.job == "status":
         rows = campaign_status(args.sessions)
         print_json(rows)

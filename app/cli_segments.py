@@ -34,7 +34,7 @@ def register(sub) -> None:
                        help="the paper's RBF SVM on features, or the CNN on each segment's patch (+ features)")
         t.add_argument("--inputs", choices=["patch+features", "patch", "features"],
                        help="cnn: what it sees (default patch+features; features with --aracati)")
-        t.add_argument("--epochs", type=int, default=40, help="cnn: training epochs")
+        t.add_argument("--epochs", type=int, default=60, help="cnn: training epochs")
         t.set_defaults(func=fn)
         if name == "train":
             t.add_argument("--out", required=True, help="model file (svm: JSON data; cnn: safetensors; never code)")

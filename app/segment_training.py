@@ -16,7 +16,7 @@ from sonardesk.core.segments.semantic_map import build_semantic_map
 from sonardesk.widgets.plots import ConfusionTable, DecisionRegions
 
 
-def cnn_train_job(session_path: str, epochs: int = 40):
+def cnn_train_job(session_path: str, epochs: int = 60):
     """The CNN: scored on the later frames by a model trained on the earlier ones, then trained on all."""
     def job(progress):
         from sonardesk.core.segments.cnn import CNNConfig

@@ -28,7 +28,7 @@ from _util import emit  # noqa: E402
 ap = argparse.ArgumentParser()
 ap.add_argument("--frames", type=int, default=600)
 ap.add_argument("--search-frames", type=int, default=100, help="frames of the first half the search scores on")
-ap.add_argument("--epochs", type=int, default=40)
+ap.add_argument("--epochs", type=int, default=60)
 ap.add_argument("--skip-search", action="store_true")
 args = ap.parse_args()
 
@@ -90,7 +90,7 @@ with tempfile.TemporaryDirectory() as d:
         chosen = base
         if not args.skip_search:
             sub = first[:: max(1, len(first) // args.search_frames)]
-            grid = itertools.product((50.0, 70.0, 90.0, 110.0), (0.25, 0.5, 0.75), (20, 40, 80), (8, 14, 20), (3, 5))
+            grid = itertools.product((70.0, 90.0, 110.0, 130.0), (0.5, 0.75, 1.0), (40, 80), (14, 20), (3,))
             t0, trials = time.perf_counter(), []
             for h, g, w, ms, dseg in grid:
                 p = replace(base, h_peak=h, grow_fraction=g, win_sz=w, min_seg=ms, d_seg=dseg)
@@ -98,6 +98,7 @@ with tempfile.TemporaryDirectory() as d:
                 trials.append((score(r), p, r))
             trials.sort(key=lambda t: -t[0])
             chosen = trials[0][1]
+            wide = max(trials, key=lambda t: (t[2]["object_recall"], t[2]["segment_precision"]))[1]
             out["search"] = {"trials": len(trials), "frames": len(sub), "seconds": round(time.perf_counter() - t0, 1),
                              "best": [{"params": {k: t[1].to_dict()[k] for k in ("h_peak", "grow_fraction", "win_sz", "min_seg", "d_seg")},
                                        "recall": t[2]["object_recall"], "precision": t[2]["segment_precision"]} for t in trials[:5]]}
@@ -135,6 +136,48 @@ with tempfile.TemporaryDirectory() as d:
         cfg = ClassifierConfig.named("best", 5)
         ev = evaluate({k: D.X[:, names.index(k)] for k in cfg.features}, D.y, cfg, splits=3)
         out["naming"]["within_set_cv_svm"] = {k: round(v["mean"], 3) for k, v in ev["hit_rate"].items()}
+
+        # 2b. segments as object proposals: the rule set for recall, then the CNN trained (first half) with
+        # the floor's segments as one more class; on the second half a segment the CNN calls floor is dropped
+        if not args.skip_search:
+            segw = PeakSegmenter(wide)
+            Pw, Sw, Fw, yw, frw, per_frame = [], [], [], [], [], {}
+            for i in range(n):
+                segs = segw(images[i])
+                if not segs:
+                    continue
+                desc = describe_all(s.frames[i], segs)
+                p_, s_ = cut_patches(images[i], ((g.bbox, g.mask_patch()) for g in segs))
+                Pw.append(p_)
+                Sw.append(s_)
+                Fw += desc
+                for g in segs:
+                    under = masks[i][g.bins, g.beams]
+                    yw.append(NAMES[int(np.bincount(under[under > 0]).argmax())] if np.mean(under > 0) >= 0.5 else "floor")
+                frw += [i] * len(segs)
+                per_frame[i] = segs
+            W = SegmentData(feature_matrix(Fw, names), np.array(yw), np.array(frw), names, np.concatenate(Pw), np.concatenate(Sw))
+            tr = np.flatnonzero(W.frames < n // 2)
+            te = np.flatnonzero(W.frames >= n // 2)
+            gate = train_model("cnn", W.take(tr), cnn_config=cnn_cfg)
+            from sonardesk.core.segments.held_out import predict as predict_data
+            pred, _ = predict_data(gate, W.take(te))
+            kept: dict = {}
+            for k, pcls in zip(te, pred):
+                if pcls != "floor":
+                    kept.setdefault(int(W.frames[k]), []).append(k)
+            offsets = {i: int(np.flatnonzero(W.frames == i)[0]) for i in per_frame}
+            frames_out = []
+            for i in second:
+                segs = per_frame.get(i, [])
+                keep = [segs[k - offsets[i]] for k in kept.get(i, [])]
+                frames_out.append(diagnose(images[i], masks[i], wide, segments=keep))
+            yt = W.y[te]
+            out["proposals_with_cnn_gate"] = {"params": wide.to_dict(), "rule_alone": recall_on(second, images, masks, wide),
+                                              "after_gate": summarise(frames_out, NAMES),
+                                              "floor_segments_test": int(np.sum(yt == "floor")),
+                                              "floor_kept": int(np.sum((yt == "floor") & (pred != "floor"))),
+                                              "object_segments_dropped": int(np.sum((yt != "floor") & (pred == "floor")))}
 
         # 4. time per frame, one core: segmentation + naming (SVM on features, CNN on patches)
         svm = train_model("svm", D)

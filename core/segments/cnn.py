@@ -33,12 +33,18 @@ class CNNConfig:
     inputs: str = "patch+features"
     features: tuple[str, ...] = tuple(FEATURE_SETS["10d"])
     width: int = 16                 # channels of the first convolution (then 2x, 4x)
-    epochs: int = 40
+    epochs: int = 60
     batch: int = 64
     lr: float = 3e-3
     weight_decay: float = 1e-4
     val_fraction: float = 0.15
     augment: bool = True
+    # augmentation: random shifts (the crop inside the context patch) always; gain, speckle and the
+    # bearing mirror are there but off: on the real watertank frames each cost held-out accuracy
+    # (shifts alone 0.87-0.89; + gain 0.86; + mirror 0.80; + 6-look speckle 0.62)
+    gain_sigma: float = 0.0         # log-normal gain between frames
+    speckle_looks: float = 0.0      # Gamma speckle of this many looks (0: none)
+    mirror: bool = False            # mirror in bearing
     seed: int = 0
 
     def __post_init__(self):
@@ -143,7 +149,8 @@ class SegmentCNN:
                 b = order[k * config.batch:(k + 1) * config.batch]
                 if len(b) < 2:
                     continue
-                xb = patches[b] if not use_patch else augment(patches[b], rng) if config.augment else centre(patches[b])
+                xb = patches[b] if not use_patch else augment(patches[b], rng, gain_sigma=config.gain_sigma, looks=config.speckle_looks,
+                                                                    mirror=config.mirror) if config.augment else centre(patches[b])
                 out = m.net(torch.from_numpy(np.ascontiguousarray(xb)), torch.from_numpy(S[b]))
                 loss = loss_fn(out, torch.from_numpy(yi[b]).long())
                 opt.zero_grad()

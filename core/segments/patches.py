@@ -4,10 +4,10 @@ box). Intensities are divided by the frame's floor level (the median of its non-
 changes between dives are a shift the network learns to ignore, not a new image.
 
 Patches are cut CONTEXT x CONTEXT; training crops PATCH x PATCH at random inside them (small range and
-bearing shifts), use crops the centre. Augmentation follows how sonar varies: gain, speckle (a
-multiplicative Gamma field, as fully developed speckle is), shifts and a mirror in bearing (an object
-mirrored across the beam axis is still an object with its shadow behind it along range); never a flip
-in range, which would put the shadow in front.
+bearing shifts), use crops the centre. Augmentation follows how sonar varies: shifts, and optionally
+gain, speckle (a multiplicative Gamma field, as fully developed speckle is) and a mirror in bearing (an
+object mirrored across the beam axis is still an object with its shadow behind it along range); never a
+flip in range, which would put the shadow in front. (The CNN's defaults keep shifts only: measured.)
 """
 
 from __future__ import annotations
@@ -68,7 +68,7 @@ def centre(patches: np.ndarray, size: int = PATCH) -> np.ndarray:
 
 
 def augment(patches: np.ndarray, rng: np.random.Generator, size: int = PATCH, gain_sigma: float = 0.25,
-            looks: float = 6.0) -> np.ndarray:
+            looks: float = 6.0, mirror: bool = True) -> np.ndarray:
     """A randomly varied PATCH crop of each CONTEXT patch: gain, speckle, shift, bearing mirror."""
     n, _, S, _ = patches.shape
     out = np.empty((n, 2, size, size), np.float32)
@@ -76,8 +76,10 @@ def augment(patches: np.ndarray, rng: np.random.Generator, size: int = PATCH, ga
     for k in range(n):
         out[k] = patches[k, :, off[k, 0]:off[k, 0] + size, off[k, 1]:off[k, 1] + size]
     gain = np.exp(rng.normal(0.0, gain_sigma, size=(n, 1, 1))).astype(np.float32)
-    speckle = rng.gamma(looks, 1.0 / looks, size=(n, size, size)).astype(np.float32)
-    out[:, 0] *= gain * speckle
-    flip = rng.random(n) < 0.5
-    out[flip] = out[flip][..., ::-1]
+    out[:, 0] *= gain
+    if looks > 0:
+        out[:, 0] *= rng.gamma(looks, 1.0 / looks, size=(n, size, size)).astype(np.float32)
+    if mirror:
+        flip = rng.random(n) < 0.5
+        out[flip] = out[flip][..., ::-1]
     return out
