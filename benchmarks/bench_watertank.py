@@ -132,6 +132,7 @@ with tempfile.TemporaryDirectory() as d:
         t0 = time.perf_counter()
         out["naming"]["held_out_svm"] = held_out("svm", D, 0.33)
         out["naming"]["held_out_cnn"] = held_out("cnn", D, 0.33, cnn_config=cnn_cfg)
+        out["naming"]["held_out_cnn_ensemble3"] = held_out("cnn", D, 0.33, cnn_config=replace(cnn_cfg, members=3))
         out["naming"]["seconds"] = round(time.perf_counter() - t0, 1)
         cfg = ClassifierConfig.named("best", 5)
         ev = evaluate({k: D.X[:, names.index(k)] for k in cfg.features}, D.y, cfg, splits=3)
@@ -182,7 +183,8 @@ with tempfile.TemporaryDirectory() as d:
         # 4. time per frame, one core: segmentation + naming (SVM on features, CNN on patches)
         svm = train_model("svm", D)
         cnn = train_model("cnn", D, cnn_config=replace(cnn_cfg, epochs=2))
-        seg_ms, svm_ms, cnn_ms, n_segs = [], [], [], []
+        cnn3 = train_model("cnn", D, cnn_config=replace(cnn_cfg, epochs=2, members=3))
+        seg_ms, svm_ms, cnn_ms, cnn3_ms, n_segs = [], [], [], [], []
         for i in second[:100]:
             t = time.perf_counter()
             segs = seg(images[i])
@@ -194,10 +196,14 @@ with tempfile.TemporaryDirectory() as d:
             t = time.perf_counter()
             name_segments(cnn, images[i], segs, desc)
             cnn_ms.append((time.perf_counter() - t) * 1e3)
+            t = time.perf_counter()
+            name_segments(cnn3, images[i], segs, desc)
+            cnn3_ms.append((time.perf_counter() - t) * 1e3)
             n_segs.append(len(segs))
         out["time_one_core_ms"] = {"polar_frame": polar, "segments_per_frame_median": float(np.median(n_segs)),
                                    "segment_and_describe": round(float(np.median(seg_ms)), 2),
                                    "svm_naming": round(float(np.median(svm_ms)), 2), "cnn_naming": round(float(np.median(cnn_ms)), 2),
+                                   "cnn_ensemble3_naming": round(float(np.median(cnn3_ms)), 2),
                                    "segment_describe_cnn": round(float(np.median(np.add(seg_ms, cnn_ms))), 2)}
 
 # 3. ARACATI 2014: features only

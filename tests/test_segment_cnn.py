@@ -82,8 +82,8 @@ def test_cnn_learns_shapes_from_patches_and_round_trips_as_safetensors(tmp_path)
     assert r["test_segments"] > 10 and r["hit_rate"]["all"] >= 0.9, r["hit_rate"]
     tr, te = split_by_frame(d.frames, 0.3)
     assert d.frames[tr].max() < d.frames[te].min()           # held out by frame index
-    m = SegmentCNN.train(d.patches, d.scale, d.X, d.y, CNNConfig(epochs=20, width=8), frames=d.frames)
-    assert m.history["held_back"] > 0 and 0.05 <= m.temperature <= 20
+    m = SegmentCNN.train(d.patches, d.scale, d.X, d.y, CNNConfig(epochs=20, width=8, members=2), frames=d.frames)
+    assert m.history["held_back"] > 0 and m.history["members"] == len(m.nets) == 2 and 0.05 <= m.temperature <= 20
     p = tmp_path / "m.safetensors"
     save_file(m, p)
     blob = p.read_bytes()

@@ -38,6 +38,7 @@ class CNNConfig:
     lr: float = 3e-3
     weight_decay: float = 1e-4
     val_fraction: float = 0.15
+    members: int = 1                # an ensemble of this many (seeds seed, seed+1, ...): mean logits
     augment: bool = True
     # augmentation: random shifts (the crop inside the context patch) always; gain, speckle and the
     # bearing mirror are there but off: on the real watertank frames each cost held-out accuracy
@@ -97,7 +98,7 @@ class SegmentCNN:
     feat_std: np.ndarray | None = None
     history: dict = field(default_factory=dict)
     data_hash: str = ""
-    net: object = None
+    nets: list = field(default_factory=list)     # the ensemble's members (config.members)
     needs_image = True              # naming a segment needs its frame (the SVM needs only its features)
 
     # --- inputs -------------------------------------------------------------------------------
@@ -117,7 +118,6 @@ class SegmentCNN:
               frames: np.ndarray | None = None, progress: Callable[[int, int], bool | None] | None = None) -> "SegmentCNN":
         """patches (N, 2, CONTEXT, CONTEXT) and scale (N, 2) from patches.cut_patches; X (N, F) the
         features in config.features order; frames: each segment's frame (the held-back split)."""
-        import torch
         y = np.asarray(y).astype(str)
         classes = sorted(set(y.tolist()))
         if len(classes) < 2:
@@ -127,62 +127,29 @@ class SegmentCNN:
         m.feat_mean, m.feat_std = raw.mean(0), raw.std(0) + 1e-6
         yi = np.searchsorted(classes, y)
         tr, va = _split(yi, frames, config.val_fraction, config.seed)
-        torch.manual_seed(config.seed)
-        rng = np.random.default_rng(config.seed)
         S = m._scalars(scale, X)
-        m.net = _net(config, S.shape[1], len(classes))
-        opt = torch.optim.AdamW(m.net.parameters(), lr=config.lr, weight_decay=config.weight_decay)
-        per_epoch = max(-(-len(tr) // config.batch), 4)      # small sets: a few passes an epoch all the same
-        sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, config.epochs * per_epoch)
-        counts = np.bincount(yi[tr], minlength=len(classes)).astype(np.float32)
-        weight = torch.tensor(np.where(counts > 0, counts.sum() / np.maximum(counts, 1) / len(classes), 0.0), dtype=torch.float32)
-        loss_fn = torch.nn.CrossEntropyLoss(weight=weight)
-        best, best_state, hist = np.inf, None, []
         use_patch = config.inputs != "features"
         if not use_patch:                    # the head alone: no image goes in
             patches = np.zeros((len(yi), 2, 1, 1), np.float32)
         Pv, Sv, yv = (centre(patches[va]) if use_patch else patches[va]), S[va], yi[va]
-        for ep in range(config.epochs):
-            m.net.train()
-            order = np.concatenate([rng.permutation(tr) for _ in range(-(-per_epoch * config.batch // len(tr)))])
-            for k in range(per_epoch):
-                b = order[k * config.batch:(k + 1) * config.batch]
-                if len(b) < 2:
-                    continue
-                xb = patches[b] if not use_patch else augment(patches[b], rng, gain_sigma=config.gain_sigma, looks=config.speckle_looks,
-                                                                    mirror=config.mirror) if config.augment else centre(patches[b])
-                out = m.net(torch.from_numpy(np.ascontiguousarray(xb)), torch.from_numpy(S[b]))
-                loss = loss_fn(out, torch.from_numpy(yi[b]).long())
-                opt.zero_grad()
-                loss.backward()
-                opt.step()
-                sched.step()
-            if len(va):
-                logits = m._logits(Pv, Sv)
-                vl = float(torch.nn.functional.cross_entropy(torch.from_numpy(logits), torch.from_numpy(yv).long()))
-                acc = float(np.mean(logits.argmax(1) == yv))
-                hist.append({"epoch": ep + 1, "val_loss": round(vl, 4), "val_acc": round(acc, 4)})
-                if vl < best:
-                    best, best_state = vl, {k: v.detach().clone() for k, v in m.net.state_dict().items()}
-            if progress is not None and progress(ep + 1, config.epochs) is False:
-                from .errors import TrainingCancelled
-                raise TrainingCancelled("training cancelled")
-        if best_state is not None:
-            m.net.load_state_dict(best_state)
-        m.net.eval()
+        m.nets, hists = [], []
+        for k in range(max(config.members, 1)):
+            def step(ep, _k=k):
+                return progress(_k * config.epochs + ep, config.members * config.epochs) if progress is not None else None
+            net, hist = _train_member(config, config.seed + k, patches, S, yi, tr, (Pv, Sv, yv), len(classes), step)
+            m.nets.append(net)
+            hists.append(hist)
         if len(va) >= 5:
             m.temperature = _temperature(m._logits(Pv, Sv), yv)
-        m.history = {"train": int(len(tr)), "held_back": int(len(va)), "epochs": hist,
-                     "best_epoch": int(min(hist, key=lambda h: h["val_loss"])["epoch"]) if hist else config.epochs}
+        m.history = {"train": int(len(tr)), "held_back": int(len(va)), "members": len(m.nets), "epochs": hists[0],
+                     "best_epoch": [int(min(h, key=lambda e: e["val_loss"])["epoch"]) if h else config.epochs for h in hists]}
         m.data_hash = _hash(patches, scale, np.asarray(X, np.float64), yi)
         return m
 
     # --- use ----------------------------------------------------------------------------------
     def _logits(self, P: np.ndarray, S: np.ndarray) -> np.ndarray:
-        import torch
-        self.net.eval()
-        with torch.inference_mode():
-            return self.net(torch.from_numpy(np.ascontiguousarray(P, np.float32)), torch.from_numpy(S)).numpy()
+        """The members' mean logits (one member: its logits)."""
+        return _logits(self.nets, P, S)
 
     def predict_proba(self, patches: np.ndarray, scale: np.ndarray, X: np.ndarray | None) -> np.ndarray:
         if len(scale) == 0:
@@ -208,7 +175,9 @@ class SegmentCNN:
                 "temperature": repr(self.temperature), "feat_mean": json.dumps(self.feat_mean.tolist()),
                 "feat_std": json.dumps(self.feat_std.tolist()), "history": json.dumps(self.history),
                 "data_hash": self.data_hash}
-        return save({k: v.contiguous() for k, v in self.net.state_dict().items()}, metadata=meta)
+        meta["members"] = str(len(self.nets))
+        return save({f"{i}.{k}": v.contiguous() for i, net in enumerate(self.nets) for k, v in net.state_dict().items()},
+                    metadata=meta)
 
     @classmethod
     def from_bytes(cls, blob: bytes, where: str = "model") -> "SegmentCNN":
@@ -226,12 +195,15 @@ class SegmentCNN:
                 np.asarray(json.loads(meta["feat_std"])), json.loads(meta["history"]), meta["data_hash"])
         state = load(blob)
         n_s = (0 if cfg.inputs == "features" else 2) + (0 if cfg.inputs == "patch" else len(cfg.features))
-        m.net = _net(cfg, n_s, len(m.classes))
-        try:
-            m.net.load_state_dict(state)
-        except RuntimeError as e:
-            raise InputError(f"{where}: segment CNN weights do not fit its configuration ({str(e).splitlines()[0]})") from None
-        m.net.eval()
+        m.nets = []
+        for i in range(int(meta.get("members", "1"))):
+            net = _net(cfg, n_s, len(m.classes))
+            own = {k.split(".", 1)[1]: v for k, v in state.items() if k.split(".", 1)[0] == str(i)}
+            try:
+                net.load_state_dict(own)
+            except RuntimeError as e:
+                raise InputError(f"{where}: segment CNN weights do not fit its configuration ({str(e).splitlines()[0]})") from None
+            m.nets.append(net.eval())
         return m
 
     def save(self, path) -> None:
@@ -242,6 +214,57 @@ class SegmentCNN:
     def load(cls, path) -> "SegmentCNN":
         with open(path, "rb") as f:
             return cls.from_bytes(f.read(), str(path))
+
+
+def _logits(nets: list, P: np.ndarray, S: np.ndarray) -> np.ndarray:
+    import torch
+    with torch.inference_mode():
+        x, s = torch.from_numpy(np.ascontiguousarray(P, np.float32)), torch.from_numpy(S)
+        return np.mean([net.eval()(x, s).numpy() for net in nets], axis=0)
+
+
+def _train_member(config: CNNConfig, seed: int, patches, S, yi, tr, val, n_classes: int, step):
+    """One network: AdamW, cosine schedule, class-balanced loss; the epoch with the lowest held-back loss."""
+    import torch
+    torch.manual_seed(seed)
+    rng = np.random.default_rng(seed)
+    use_patch = config.inputs != "features"
+    net = _net(config, S.shape[1], n_classes)
+    opt = torch.optim.AdamW(net.parameters(), lr=config.lr, weight_decay=config.weight_decay)
+    per_epoch = max(-(-len(tr) // config.batch), 4)      # small sets: a few passes an epoch all the same
+    sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, config.epochs * per_epoch)
+    counts = np.bincount(yi[tr], minlength=n_classes).astype(np.float32)
+    weight = torch.tensor(np.where(counts > 0, counts.sum() / np.maximum(counts, 1) / n_classes, 0.0), dtype=torch.float32)
+    loss_fn = torch.nn.CrossEntropyLoss(weight=weight)
+    Pv, Sv, yv = val
+    best, best_state, hist = np.inf, None, []
+    for ep in range(config.epochs):
+        net.train()
+        order = np.concatenate([rng.permutation(tr) for _ in range(-(-per_epoch * config.batch // len(tr)))])
+        for k in range(per_epoch):
+            b = order[k * config.batch:(k + 1) * config.batch]
+            if len(b) < 2:
+                continue
+            xb = patches[b] if not use_patch else augment(patches[b], rng, gain_sigma=config.gain_sigma, looks=config.speckle_looks,
+                                                            mirror=config.mirror) if config.augment else centre(patches[b])
+            out = net(torch.from_numpy(np.ascontiguousarray(xb)), torch.from_numpy(S[b]))
+            loss = loss_fn(out, torch.from_numpy(yi[b]).long())
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+            sched.step()
+        if len(yv):
+            logits = _logits([net], Pv, Sv)
+            vl = float(torch.nn.functional.cross_entropy(torch.from_numpy(logits), torch.from_numpy(yv).long()))
+            hist.append({"epoch": ep + 1, "val_loss": round(vl, 4), "val_acc": round(float(np.mean(logits.argmax(1) == yv)), 4)})
+            if vl < best:
+                best, best_state = vl, {k: v.detach().clone() for k, v in net.state_dict().items()}
+        if step(ep + 1) is False:
+            from .errors import TrainingCancelled
+            raise TrainingCancelled("training cancelled")
+    if best_state is not None:
+        net.load_state_dict(best_state)
+    return net.eval(), hist
 
 
 def _split(yi: np.ndarray, frames, fraction: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
