@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 
+from sonardesk.core.errors import InputError
 from sonardesk.core.sim import SCENARIOS, simulate
 
 from .cli import print_json
@@ -11,10 +12,14 @@ from .progress import TextProgress
 
 
 def register(sub) -> None:
-    p = sub.add_parser("simulate", help="write a simulated session with ground truth",
-                       description="Scenarios: " + "; ".join(f"{k}: {v.description}" for k, v in SCENARIOS.items()))
-    p.add_argument("scenario", choices=sorted(SCENARIOS))
-    p.add_argument("--out", required=True, help="session file to write")
+    p = sub.add_parser("simulate", help="write a simulated session with ground truth (or: simulate realism --real DIR)",
+                       description="Scenarios: " + "; ".join(f"{k}: {v.description}" for k, v in SCENARIOS.items())
+                       + ". `simulate realism --real DIR` measures how like real sonar pictures the simulator is.")
+    p.add_argument("scenario", choices=sorted(SCENARIOS) + ["realism"])
+    p.add_argument("--out", help="session file to write")
+    p.add_argument("--real", metavar="DIR", help="realism: a folder of real 8-bit fan pictures (watertank-fls)")
+    p.add_argument("--preset", default="aris-3000", help="realism: the sonar preset simulated")
+    p.add_argument("--json", action="store_true", help="realism: everything, range profiles included")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--frames", type=int)
     p.add_argument("--beams", type=int)
@@ -24,6 +29,10 @@ def register(sub) -> None:
 
 
 def run_simulate(args) -> int:
+    if args.scenario == "realism":
+        return run_realism(args)
+    if not args.out:
+        raise InputError("simulate: --out SESSION is required")
     if os.path.exists(args.out):
         if not args.force:
             raise FileExistsError(17, "already exists (use --force to overwrite)", args.out)
@@ -32,4 +41,16 @@ def run_simulate(args) -> int:
                  progress=TextProgress(f"simulate {args.scenario}"))
     with s:
         print_json(s.summary())
+    return 0
+
+
+def run_realism(args) -> int:
+    """Discriminator AUCs (0.5: simulated and real cannot be told apart) and the statistics side by side."""
+    from sonardesk.core.sim.realism import realism
+    if not args.real:
+        raise InputError("simulate realism: give --real DIR (a folder of real fan pictures)")
+    r = realism(args.real, n_frames=args.frames or 60, seed=args.seed, sonar=args.preset)
+    if not args.json:
+        r.pop("range_profile")
+    print_json(r)
     return 0

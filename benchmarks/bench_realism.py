@@ -1,0 +1,28 @@
+"""How like the real ARIS watertank frames the simulated ARIS 3000 is (issue 16's measurement): held-out
+ROC AUC of two discriminators (patch statistics; a small CNN), and the statistics side by side. Also the
+same measurement of real against real (the floor every figure is read against).
+
+    .venv/bin/python benchmarks/bench_realism.py [--frames 60]
+"""
+
+import argparse
+import os
+import sys
+import time
+
+sys.path.insert(0, os.path.dirname(__file__))
+from _util import emit  # noqa: E402
+
+from sonardesk.core.sim.realism import compare, read_real_fans, realism  # noqa: E402
+
+ap = argparse.ArgumentParser()
+ap.add_argument("--frames", type=int, default=60)
+a = ap.parse_args()
+src = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "shared", "data", "watertank-fls")
+t0 = time.perf_counter()
+sim = realism(src, n_frames=a.frames)
+sim.pop("range_profile")
+real = read_real_fans(src, 2 * a.frames)
+rr = compare(real[0::2], real[1::2])
+rr.pop("range_profile")
+emit("realism", {"simulated_vs_real": sim, "real_vs_real": rr, "seconds": round(time.perf_counter() - t0, 1)})

@@ -1,0 +1,197 @@
+"""How like real sonar the simulator is, measured: discriminators trained to tell simulated from real fan
+pictures (held-out ROC AUC by frame: 0.5 means they cannot), and the statistics a sonar engineer compares,
+real beside simulated.
+
+Both sides go through the same chain: 8-bit fan pictures (the real ones as the sonar wrote them, the
+simulated ones by tank.display_fan), resampled to polar by the fan importer's own resampler, so no
+difference comes from the pipeline. Patches (32 x 32) are drawn inside the fan. Discriminators: a
+logistic regression on patch statistics (mean, spread, skew, percentiles, lag-1 correlation along range
+and bearing, gradient energy) and a small CNN; 3 folds grouped by frame, never a frame on both sides.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+
+PATCH = 32
+
+
+def read_real_fans(folder, n: int, seed: int = 0) -> list[np.ndarray]:
+    """n 8-bit fan pictures from a folder of them (or its images/ subfolder), evenly spread over it."""
+    from ..io.fan_images import read_image
+    from ..io.folder import list_images
+    d = Path(folder)
+    if (d / "images").is_dir():
+        d = d / "images"
+    if not d.is_dir():
+        raise InputError(f"{folder}: not a folder of fan images")
+    files = list_images(d)
+    if len(files) < 4:
+        raise InputError(f"{folder}: {len(files)} fan images; at least 4 are needed")
+    pick = np.linspace(0, len(files) - 1, min(n, len(files))).astype(int)
+    out = []
+    for i in pick:
+        a = read_image(files[i])
+        if a.dtype != np.uint8:
+            a = (a / 257).astype(np.uint8)
+        out.append(a)
+    return out
+
+
+def to_polar(fan: np.ndarray, n_beams: int = 128) -> np.ndarray:
+    from ..io.fan_images import FanResampler, detect_fan
+    return FanResampler(detect_fan(fan), n_beams)(fan)
+
+
+def sample_patches(fans: list[np.ndarray], per_frame: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """(N, 32, 32) float32 patches wholly inside each fan, and the frame of each."""
+    import cv2
+    P, g = [], []
+    for k, f in enumerate(fans):
+        inside = cv2.erode((f > 0).astype(np.uint8), np.ones((PATCH + 3, PATCH + 3), np.uint8))
+        v, u = np.nonzero(inside)
+        if v.size == 0:
+            continue
+        for j in rng.choice(v.size, size=min(per_frame, v.size), replace=False):
+            r, c = v[j] - PATCH // 2, u[j] - PATCH // 2
+            P.append(f[r:r + PATCH, c:c + PATCH].astype(np.float32))
+            g.append(k)
+    return np.array(P), np.array(g)
+
+
+def patch_statistics(P: np.ndarray) -> np.ndarray:
+    """Per patch: mean, std, skewness, 10/50/90th percentiles, lag-1 correlations, gradient energy."""
+    x = P.reshape(len(P), -1)
+    m, s = x.mean(1), x.std(1) + 1e-6
+    z = (P - m[:, None, None]) / s[:, None, None]
+    skew = (z ** 3).mean((1, 2))
+    c_r = (z[:, 1:, :] * z[:, :-1, :]).mean((1, 2))
+    c_b = (z[:, :, 1:] * z[:, :, :-1]).mean((1, 2))
+    grad = np.abs(np.diff(P, axis=1)).mean((1, 2)) + np.abs(np.diff(P, axis=2)).mean((1, 2))
+    q = np.percentile(x, [10, 50, 90], axis=1).T
+    return np.column_stack([m, s, skew, q, c_r, c_b, grad])
+
+
+def _folds(groups: np.ndarray, y: np.ndarray, k: int = 3, seed: int = 0):
+    from sklearn.model_selection import StratifiedGroupKFold
+    return StratifiedGroupKFold(n_splits=k, shuffle=True, random_state=seed).split(groups, y, groups)
+
+
+def auc_statistics(P: np.ndarray, y: np.ndarray, groups: np.ndarray) -> float:
+    from sklearn.linear_model import LogisticRegression
+    from sklearn.metrics import roc_auc_score
+    from sklearn.pipeline import make_pipeline
+    from sklearn.preprocessing import StandardScaler
+    X = patch_statistics(P)
+    score = np.zeros(len(y))
+    for tr, te in _folds(groups, y):
+        clf = make_pipeline(StandardScaler(), LogisticRegression(max_iter=2000)).fit(X[tr], y[tr])
+        score[te] = clf.predict_proba(X[te])[:, 1]
+    return float(roc_auc_score(y, score))
+
+
+def auc_cnn(P: np.ndarray, y: np.ndarray, groups: np.ndarray, epochs: int = 8, seed: int = 0) -> float:
+    import torch
+    from sklearn.metrics import roc_auc_score
+    from torch import nn
+    torch.manual_seed(seed)
+    X = torch.from_numpy((P / 255.0)[:, None].astype(np.float32))
+    Y = torch.from_numpy(y.astype(np.float32))
+    score = np.zeros(len(y))
+    rng = np.random.default_rng(seed)
+    for tr, te in _folds(groups, y, seed=seed):
+        net = nn.Sequential(nn.Conv2d(1, 16, 3, padding=1), nn.ReLU(), nn.MaxPool2d(2),
+                            nn.Conv2d(16, 32, 3, padding=1), nn.ReLU(), nn.MaxPool2d(2),
+                            nn.Conv2d(32, 32, 3, padding=1), nn.ReLU(), nn.AdaptiveAvgPool2d(1), nn.Flatten(), nn.Linear(32, 1))
+        opt = torch.optim.Adam(net.parameters(), 2e-3)
+        for _ in range(epochs):
+            order = rng.permutation(tr)
+            for k in range(0, len(order), 64):
+                b = order[k:k + 64]
+                loss = nn.functional.binary_cross_entropy_with_logits(net(X[b])[:, 0], Y[b])
+                opt.zero_grad()
+                loss.backward()
+                opt.step()
+        with torch.inference_mode():
+            score[te] = net(X[te])[:, 0].numpy()
+    return float(roc_auc_score(y, score))
+
+
+def _acf_length(polar: np.ndarray, axis: int) -> float:
+    """Lag (pixels) where the normalised autocorrelation of the speckle along `axis` first falls below 1/e
+    (the frame minus its local 15 x 15 mean: the grain, not the range profile or the objects' layout)."""
+    from scipy.ndimage import uniform_filter
+    a = polar.astype(np.float64)
+    valid = a > 0
+    w = uniform_filter(valid.astype(np.float64), 15)
+    local = uniform_filter(np.where(valid, a, 0), 15) / np.maximum(w, 1e-9)
+    a = np.where(valid & (w > 0.99), a - local, 0)
+    n = a.shape[axis]
+    F = np.fft.rfft(a, n=2 * n, axis=axis)
+    acf = np.fft.irfft(F * np.conj(F), axis=axis).take(range(n), axis=axis).sum(axis=1 - axis)
+    acf = acf / max(acf[0], 1e-12)
+    below = np.nonzero(acf < np.exp(-1))[0]
+    if not below.size:
+        return float(n)
+    k = int(below[0])
+    return float(k - 1 + (acf[k - 1] - np.exp(-1)) / max(acf[k - 1] - acf[k], 1e-12))
+
+
+def frame_statistics(polars: list[np.ndarray]) -> dict:
+    """Medians over frames of what a sonar engineer compares (8-bit polar frames)."""
+    floor_px, ar, ab, contrast, band, prof = [], [], [], [], [], []
+    for p in polars:
+        v = p[p > 0].astype(np.float64)
+        if v.size < 100:
+            continue
+        cut = np.percentile(v, 90)
+        floor_px.append(v[v <= cut][:: max(1, v.size // 2000)])
+        ar.append(_acf_length(p, 0))
+        ab.append(_acf_length(p, 1))
+        contrast.append(np.percentile(v, 99.5) / max(np.median(v), 1.0))
+        beam = np.array([c[c > 0].mean() if np.any(c > 0) else np.nan for c in p.T])
+        band.append(np.nanstd(np.diff(beam)) / max(np.nanmean(beam), 1e-9))
+        rows = np.array([r[r > 0].mean() if np.any(r > 0) else np.nan for r in p])
+        prof.append(np.interp(np.linspace(0, 1, 50), np.linspace(0, 1, rows.size), np.nan_to_num(rows / np.nanmean(rows))))
+    return {"floor": np.concatenate(floor_px), "speckle_range_px": float(np.median(ar)), "speckle_bearing_px": float(np.median(ab)),
+            "object_floor_contrast": float(np.median(contrast)), "banding": float(np.median(band)),
+            "floor_mean": float(np.mean(np.concatenate(floor_px))), "range_profile": np.median(prof, axis=0)}
+
+
+def compare(real: list[np.ndarray], sim: list[np.ndarray], per_frame: int = 24, seed: int = 0, cnn_epochs: int = 8) -> dict:
+    """Discriminator AUCs and the statistics side by side (with relative differences to the real)."""
+    from scipy.stats import ks_2samp
+    rng = np.random.default_rng(seed)
+    Pr, gr = sample_patches(real, per_frame, rng)
+    Ps, gs = sample_patches(sim, per_frame, rng)
+    P = np.concatenate([Pr, Ps])
+    y = np.r_[np.zeros(len(Pr)), np.ones(len(Ps))]
+    groups = np.r_[gr, gs + len(real)]
+    sr = frame_statistics([to_polar(f) for f in real])
+    ss = frame_statistics([to_polar(f) for f in sim])
+    stats = {}
+    for k in ("floor_mean", "speckle_range_px", "speckle_bearing_px", "object_floor_contrast", "banding"):
+        stats[k] = {"real": round(sr[k], 4), "simulated": round(ss[k], 4),
+                    "relative_difference": round((ss[k] - sr[k]) / max(abs(sr[k]), 1e-9), 3)}
+    prof = float(np.mean(np.abs(ss["range_profile"] - sr["range_profile"])))
+    ks = ks_2samp(sr["floor"], ss["floor"]).statistic
+    within = [abs(v["relative_difference"]) <= 0.2 for v in stats.values()]
+    return {"frames": {"real": len(real), "simulated": len(sim)}, "patches": {"real": int(len(Pr)), "simulated": int(len(Ps))},
+            "auc_patch_statistics": round(auc_statistics(P, y, groups), 3),
+            "auc_cnn": round(auc_cnn(P, y, groups, cnn_epochs, seed), 3),
+            "floor_histogram_ks": round(float(ks), 3), "range_profile_mean_abs_difference": round(prof, 3),
+            "statistics": stats, "statistics_within_20pct": int(sum(within)), "statistics_compared": len(within),
+            "range_profile": {"real": [round(float(v), 3) for v in sr["range_profile"]],
+                              "simulated": [round(float(v), 3) for v in ss["range_profile"]]}}
+
+
+def realism(real_dir, n_frames: int = 60, seed: int = 0, sonar: str = "aris-3000", cnn_epochs: int = 8) -> dict:
+    """The whole measurement: n_frames real pictures from real_dir against as many simulated ones."""
+    from .tank import simulated_tank_fans
+    real = read_real_fans(real_dir, n_frames, seed)
+    sim = simulated_tank_fans(len(real), seed, sonar, size=(real[0].shape[1], real[0].shape[0]))
+    return {"sonar": sonar, "real": str(real_dir), **compare(real, sim, seed=seed, cnn_epochs=cnn_epochs)}
