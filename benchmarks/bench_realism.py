@@ -1,6 +1,7 @@
 """How like the real ARIS watertank frames the simulated ARIS 3000 is (issue 16's measurement): held-out
-ROC AUC of two discriminators (patch statistics; a small CNN), and the statistics side by side. Also the
-same measurement of real against real (the floor every figure is read against).
+ROC AUC of two discriminators (patch statistics; a small CNN), and the statistics side by side: with the
+fitted 8-bit log chain, with the old linear stretch, and real against real (the floor every figure is
+read against).
 
     .venv/bin/python benchmarks/bench_realism.py [--frames 60]
 """
@@ -22,7 +23,9 @@ src = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "shar
 t0 = time.perf_counter()
 sim = realism(src, n_frames=a.frames)
 sim.pop("range_profile")
+linear = realism(src, n_frames=a.frames, chain=None)       # before: the linear display stretch
+linear.pop("range_profile")
 real = read_real_fans(src, 2 * a.frames)
 rr = compare(real[0::2], real[1::2])
 rr.pop("range_profile")
-emit("realism", {"simulated_vs_real": sim, "real_vs_real": rr, "seconds": round(time.perf_counter() - t0, 1)})
+emit("realism", {"simulated_vs_real": sim, "simulated_linear_stretch_vs_real": linear, "real_vs_real": rr, "seconds": round(time.perf_counter() - t0, 1)})

@@ -53,6 +53,8 @@ def sample_patches(fans: list[np.ndarray], per_frame: int, rng: np.random.Genera
     P, g = [], []
     for k, f in enumerate(fans):
         inside = cv2.erode((f > 0).astype(np.uint8), np.ones((PATCH + 3, PATCH + 3), np.uint8))
+        h = PATCH // 2 + 1                      # erosion leaves the picture's own border: cut it off
+        inside[:h], inside[-h:], inside[:, :h], inside[:, -h:] = 0, 0, 0, 0
         v, u = np.nonzero(inside)
         if v.size == 0:
             continue
@@ -189,9 +191,34 @@ def compare(real: list[np.ndarray], sim: list[np.ndarray], per_frame: int = 24, 
                               "simulated": [round(float(v), 3) for v in ss["range_profile"]]}}
 
 
-def realism(real_dir, n_frames: int = 60, seed: int = 0, sonar: str = "aris-3000", cnn_epochs: int = 8) -> dict:
-    """The whole measurement: n_frames real pictures from real_dir against as many simulated ones."""
-    from .tank import simulated_tank_fans
+FITTED = ("floor_mean", "object_floor_contrast", "speckle_range_px", "speckle_bearing_px")
+
+
+def fit_eight_bit_chain(real: list[np.ndarray], pings: list[np.ndarray], g,
+                        floor_pcts=(0.5, 1.0, 2.0, 5.0), dynamic_dbs=(30.0, 35.0, 40.0, 45.0, 50.0)) -> dict:
+    """The sonar's 8-bit log compression fitted to real pictures: the (floor percentile, dB range) whose
+    simulated statistics are closest to the real ones (smallest worst relative difference over FITTED)."""
+    from .tank import EightBitChain, display_fan
+    sr = frame_statistics([to_polar(f) for f in real])
+    trials = []
+    for fp in floor_pcts:
+        for dyn in dynamic_dbs:
+            ss = frame_statistics([to_polar(display_fan(p, g, EightBitChain(fp, dyn))) for p in pings])
+            worst = max(abs(ss[k] - sr[k]) / abs(sr[k]) for k in FITTED)
+            trials.append((worst, fp, dyn))
+    worst, fp, dyn = min(trials)
+    return {"floor_pct": fp, "dynamic_db": dyn, "worst_relative_difference": round(float(worst), 3), "trials": len(trials)}
+
+
+def realism(real_dir, n_frames: int = 60, seed: int = 0, sonar: str = "aris-3000", cnn_epochs: int = 8,
+            chain="fitted") -> dict:
+    """The whole measurement: n_frames real pictures from real_dir against as many simulated ones, written
+    by the sonar's 8-bit chain ("fitted": tank.ARIS_8BIT; None: the old linear stretch)."""
+    from .tank import ARIS_8BIT, display_fan, simulated_tank_pings
     real = read_real_fans(real_dir, n_frames, seed)
-    sim = simulated_tank_fans(len(real), seed, sonar, size=(real[0].shape[1], real[0].shape[0]))
-    return {"sonar": sonar, "real": str(real_dir), **compare(real, sim, seed=seed, cnn_epochs=cnn_epochs)}
+    pings, g = simulated_tank_pings(len(real), seed, sonar, size=(real[0].shape[1], real[0].shape[0]))
+    ch = ARIS_8BIT if chain == "fitted" else chain
+    sim = [display_fan(p, g, ch) for p in pings]
+    out = {"sonar": sonar, "real": str(real_dir),
+           "eight_bit_chain": None if ch is None else {"floor_pct": ch.floor_pct, "dynamic_db": ch.dynamic_db}}
+    return {**out, **compare(real, sim, seed=seed, cnn_epochs=cnn_epochs)}

@@ -5,7 +5,7 @@ side-by-side picture (tools/sim_vs_real.py) and the realism measurement (realism
 
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -35,9 +35,32 @@ def tank_simulator(sonar: str = "aris-3000", seed: int = 2) -> SonarSimulator:
                           AcousticParams(r_ref=3.0, noise_floor=3e-4, psf_beams=0.8, tvg_exponent=3.8), seed=seed)
 
 
-def display_fan(polar: np.ndarray, g: FanGeometry) -> np.ndarray:
-    """Polar intensities -> the 8-bit fan picture (2nd-99.7th percentile stretch over the fan)."""
+@dataclass(frozen=True)
+class EightBitChain:
+    """How an imaging sonar writes its 8-bit pictures: intensity in dB, `dynamic_db` of it mapped onto
+    0-255 from the frame's `floor_pct` percentile up (ARIS software writes log-compressed 8-bit frames;
+    a linear stretch instead leaves the floor black under bright objects). Fitted to the real watertank
+    frames by realism.fit_eight_bit_chain; None of it is a pasted texture."""
+    floor_pct: float = 1.0
+    dynamic_db: float = 40.0
+
+    def __call__(self, f: np.ndarray, valid: np.ndarray) -> np.ndarray:
+        db = 10 * np.log10(np.maximum(f, 1e-12))
+        lo = np.percentile(db[valid], self.floor_pct)
+        out = np.clip((db - lo) / self.dynamic_db * 255, 0, 255).astype(np.uint8)
+        out[~valid] = 0
+        return out
+
+
+ARIS_8BIT = EightBitChain(1.0, 40.0)      # fitted: see realism.fit_eight_bit_chain and the issue-16 note
+
+
+def display_fan(polar: np.ndarray, g: FanGeometry, chain: EightBitChain | None = ARIS_8BIT) -> np.ndarray:
+    """Polar intensities -> the 8-bit fan picture: the sonar's log compression, or (chain None) the old
+    linear 2nd-99.7th percentile stretch."""
     f = g.remap(polar.astype(np.float32))
+    if chain is not None:
+        return chain(f, g.valid_mask)
     v = f[g.valid_mask]
     lo, hi = np.percentile(v, 2), np.percentile(v, 99.7)
     out = np.clip((f - lo) / max(hi - lo, 1e-9) * 255, 0, 255).astype(np.uint8)
@@ -45,14 +68,21 @@ def display_fan(polar: np.ndarray, g: FanGeometry) -> np.ndarray:
     return out
 
 
-def simulated_tank_fans(n: int, seed: int = 0, sonar: str = "aris-3000", size: tuple[int, int] = (320, 480)) -> list[np.ndarray]:
-    """n fan pictures (height x width = 480 x 320, like the dataset) from poses moving over the debris."""
+def simulated_tank_pings(n: int, seed: int = 0, sonar: str = "aris-3000", size: tuple[int, int] = (320, 480)):
+    """n rendered pings (polar intensities) from poses moving over the debris, and the fan geometry of
+    pictures of `size` (width, height; the dataset's 320 x 480)."""
     sim = tank_simulator(sonar, seed + 2)
     g = FanGeometry.fit(sim.bearings, sim.ranges, width=size[0], height=size[1])
     rng = np.random.default_rng(seed)
     out = []
     for k in range(n):
         pose = Pose(0, (rng.uniform(-0.4, 1.0), rng.uniform(-0.4, 0.4), 3.0), (0, 0, rng.uniform(-0.12, 0.12)))
-        img, _ = sim.render(0.1 * k, pose)
-        out.append(display_fan(img, g))
-    return out
+        out.append(sim.render(0.1 * k, pose)[0])
+    return out, g
+
+
+def simulated_tank_fans(n: int, seed: int = 0, sonar: str = "aris-3000", size: tuple[int, int] = (320, 480),
+                        chain: EightBitChain | None = ARIS_8BIT) -> list[np.ndarray]:
+    """n 8-bit fan pictures like the dataset's."""
+    pings, g = simulated_tank_pings(n, seed, sonar, size)
+    return [display_fan(p, g, chain) for p in pings]
