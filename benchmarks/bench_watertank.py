@@ -81,7 +81,8 @@ with tempfile.TemporaryDirectory() as d:
             images.append(p.apply(s.frames[i].intensity) if p is not None else s.frames[i].intensity.astype(np.float32))
         polar = list(s.frames[0].intensity.shape)
         first, second = list(range(n // 2)), list(range(n // 2, n))
-        base = PRESETS["ARIS Explorer 3000"]
+        # "before": the preset as it was (a sweep on frames 100-159); the search starts from it
+        base = replace(PRESETS["ARIS Explorer 3000"], h_peak=110.0, grow_fraction=0.75)
         out["frames"] = {"all": n, "search_on": [0, n // 2 - 1], "reported_on": [n // 2, n - 1], "polar_bins_beams": polar,
                          "fan_geometries": rep["geometries"]}
         before = recall_on(second, images, masks, base)
@@ -103,6 +104,7 @@ with tempfile.TemporaryDirectory() as d:
                              "best": [{"params": {k: t[1].to_dict()[k] for k in ("h_peak", "grow_fraction", "win_sz", "min_seg", "d_seg")},
                                        "recall": t[2]["object_recall"], "precision": t[2]["segment_precision"]} for t in trials[:5]]}
         out["recall_after"] = {"params": chosen.to_dict(), **recall_on(second, images, masks, chosen)}
+        out["preset_now"] = PRESETS["ARIS Explorer 3000"].to_dict()
 
         # 2. naming: segments labelled from the masks (majority class, >= half on objects)
         seg = PeakSegmenter(chosen)

@@ -40,11 +40,13 @@ PRESETS: dict[str, SegmentationParams] = {
     "BlueView P900-130": SegmentationParams(),
     "BlueView P900-130 (simulated)": SegmentationParams(h_peak=8000.0, grow_fraction=0.3),
     "Gemini 720i": SegmentationParams(h_peak=6000.0, win_sz=60, d_seg=3, min_seg=12, max_seg=6000, grow_fraction=0.3),
-    # 8-bit ARIS fans (the watertank data): chosen on frames 100-159 by a small sweep of h_peak x grow_fraction
-    "ARIS Explorer 3000": SegmentationParams(h_peak=110.0, win_sz=40, d_seg=3, min_seg=20, max_seg=9000, bit_depth=8,
-                                             grow_fraction=0.75),
-    "fan images": SegmentationParams(h_peak=110.0, win_sz=40, d_seg=3, min_seg=20, max_seg=9000, bit_depth=8,
-                                     grow_fraction=0.75),
+    # 8-bit ARIS fans (the watertank data): chosen by benchmarks/bench_watertank.py's search (48 settings)
+    # on frames 0-299; on frames 300-599, never searched on: object recall 0.806, segment precision 0.533
+    # (the earlier h_peak 110 / grow 0.75, from a sweep on frames 100-159: 0.773 and 0.506)
+    "ARIS Explorer 3000": SegmentationParams(h_peak=90.0, win_sz=40, d_seg=3, min_seg=20, max_seg=9000, bit_depth=8,
+                                             grow_fraction=1.0),
+    "fan images": SegmentationParams(h_peak=90.0, win_sz=40, d_seg=3, min_seg=20, max_seg=9000, bit_depth=8,
+                                     grow_fraction=1.0),
 }
 
 
