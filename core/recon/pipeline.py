@@ -21,7 +21,7 @@ import numpy as np
 from ..errors import InputError
 from ..session.ground_truth import GroundTruth
 from ..session.session import Session
-from .association import jcbb, predict
+from .association import gate, jcbb, predict
 from .graph import Click, IncrementalRecon, ReconParams, ReconResult, elevation_extent, solve_batch
 
 MIN_CLICKS = 3
@@ -35,6 +35,7 @@ class ReconReport:
     clicks: list[Click] = field(default_factory=list)
     association_ms: list[float] = field(default_factory=list)
     single_view: int = 0                                  # clicks on landmarks no other frame saw (left out)
+    outlier_clicks: int = 0                               # clicks the batch solve could not explain (left out)
     isam_ms: list[float] = field(default_factory=list)
     total_ms: float = 0.0
     truth: dict = field(default_factory=dict)             # against ground truth, when the session has it
@@ -44,6 +45,7 @@ class ReconReport:
                 "landmarks": len(self.result.landmarks), "sigma_m": {str(k): round(self.result.sigma(k), 4)
                                                                       for k in self.result.landmarks},
                 "unconstrained": self.result.unconstrained, "single_view_clicks_left_out": self.single_view,
+                "outlier_clicks_left_out": self.outlier_clicks,
                 "solve_ms": round(self.result.solve_ms, 2),
                 "total_ms": round(self.total_ms, 2), "iterations": self.result.iterations,
                 "association_ms_median": float(np.median(self.association_ms)) if self.association_ms else None,
@@ -157,6 +159,25 @@ def associate(poses: dict[int, np.ndarray], clicks: list[Click], params: ReconPa
     return inc
 
 
+def residual_outliers(result, clicks: list[Click], params: ReconParams, confidence: float = 0.999) -> set[int]:
+    """ids of the clicks whose whitened (r, theta) residual at the solution exceeds the chi2 gate; only the
+    worst click of each landmark, so a landmark is never emptied at once."""
+    worst: dict[int, tuple[float, int]] = {}
+    g = gate(confidence, 2)
+    for c in clicks:
+        T = result.poses.get(c.frame)
+        p = result.landmarks.get(c.landmark)
+        if T is None or p is None:
+            continue
+        q = (p - T[:3, 3]) @ T[:3, :3]
+        dr = (np.linalg.norm(q) - c.r) / params.sigma_r
+        dt = ((np.arctan2(q[1], q[0]) - c.theta + np.pi) % (2 * np.pi) - np.pi) / params.sigma_theta
+        d2 = float(dr * dr + dt * dt)
+        if d2 > g and d2 > worst.get(c.landmark, (0.0, 0))[0]:
+            worst[c.landmark] = (d2, id(c))
+    return {i for _, i in worst.values()}
+
+
 def reconstruct(session: Session, frames: list[int] | str = "annotated", params: ReconParams | None = None) -> ReconReport:
     t0 = time.perf_counter()
     if params is None:
@@ -191,6 +212,22 @@ def reconstruct(session: Session, frames: list[int] | str = "annotated", params:
     if why:
         raise InputError(f"{session.path}: cannot reconstruct: {why}")
     report.result = solve_batch(poses, used, params, covs=covs)
+    for _ in range(3):
+        # a click the joint solution cannot explain (a mis-association JCBB let through, across a long gap
+        # of drifting navigation) is left out and the rest solved again, so it cannot drag its landmark
+        bad = residual_outliers(report.result, used, params)
+        if not bad:
+            break
+        keep = [c for c in used if id(c) not in bad]
+        views = {}
+        for c in keep:
+            views.setdefault(c.landmark, set()).add(c.frame)
+        keep = [c for c in keep if len(views[c.landmark]) >= 2]
+        if observability(poses, keep):
+            break
+        report.outlier_clicks += len(used) - len(keep)
+        used = keep
+        report.result = solve_batch(poses, used, params, covs=covs)
     report.frames_used = report.result.frames
     report.clicks = used
     report.total_ms = (time.perf_counter() - t0) * 1e3
