@@ -50,6 +50,11 @@ class ReconParams:
     use_aperture: bool = True
     init: str = "arc"                      # or "zero-elevation" (the paper's); see benchmarks/bench_recon.py
     max_iterations: int = 100
+    # association gates: the iSAM2 marginals of a landmark seen from a few views are linearised at one point
+    # of its curved elevation arc and come out overconfident; JCBB uses every covariance (landmark, pose,
+    # click) times this. On bay-cinder (400 frames, every informative frame, seeds 51-53) 4 cuts the true
+    # corners' fragmentation from 25-33 landmarks to 10-12 and the SSE 10-50 fold (see issue 13's note)
+    association_inflation: float = 4.0
 
     @property
     def noise(self) -> SonarNoise:

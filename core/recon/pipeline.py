@@ -139,8 +139,10 @@ def associate(poses: dict[int, np.ndarray], clicks: list[Click], params: ReconPa
             lids = sorted(inc.known)
             prev = inc.poses[inc.frames[-1]]
             pose_cov = association_pose_cov(prev, poses[f], params, (covs or {}).get(inc.frames[-1]), (covs or {}).get(f))
-            preds = predict(poses[f], {j: inc.landmark(j) for j in lids}, {j: inc.covariance(j) for j in lids}, R, pose_cov)
-            h, _ = jcbb(np.array([[c.r, c.theta] for c in cs]), preds, confidence, pose_cov=pose_cov)
+            k = params.association_inflation
+            preds = predict(poses[f], {j: inc.landmark(j) for j in lids}, {j: k * inc.covariance(j) for j in lids}, k * R,
+                            k * pose_cov)
+            h, _ = jcbb(np.array([[c.r, c.theta] for c in cs]), preds, confidence, pose_cov=k * pose_cov)
             if not any(x is not None for x in h):
                 if report is not None:
                     report.frames_rejected[f] = "no click could be associated with the landmarks so far"
