@@ -52,9 +52,11 @@ class ReconParams:
     max_iterations: int = 100
     # association gates: the iSAM2 marginals of a landmark seen from a few views are linearised at one point
     # of its curved elevation arc and come out overconfident; JCBB uses every covariance (landmark, pose,
-    # click) times this. On bay-cinder (400 frames, every informative frame, seeds 51-53) 4 cuts the true
-    # corners' fragmentation from 25-33 landmarks to 10-12 and the SSE 10-50 fold (see issue 13's note)
+    # click) times this in the individual gates. On bay-cinder (400 frames, every informative frame, seeds 51-53) 4 cuts the true
+    # corners' fragmentation from 25-33 landmarks to 10-12 and the SSE 7-50 fold (see issue 13's note); the joint
+    # test's shared pose term stays as the navigation says
     association_inflation: float = 4.0
+    merge_landmarks: bool = True          # join fragments of one feature after the batch solve (pipeline.py)
 
     @property
     def noise(self) -> SonarNoise:

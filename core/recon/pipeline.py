@@ -36,6 +36,7 @@ class ReconReport:
     association_ms: list[float] = field(default_factory=list)
     single_view: int = 0                                  # clicks on landmarks no other frame saw (left out)
     outlier_clicks: int = 0                               # clicks the batch solve could not explain (left out)
+    merged_landmarks: int = 0                             # fragments of one feature joined after the solve
     isam_ms: list[float] = field(default_factory=list)
     total_ms: float = 0.0
     truth: dict = field(default_factory=dict)             # against ground truth, when the session has it
@@ -45,7 +46,7 @@ class ReconReport:
                 "landmarks": len(self.result.landmarks), "sigma_m": {str(k): round(self.result.sigma(k), 4)
                                                                       for k in self.result.landmarks},
                 "unconstrained": self.result.unconstrained, "single_view_clicks_left_out": self.single_view,
-                "outlier_clicks_left_out": self.outlier_clicks,
+                "outlier_clicks_left_out": self.outlier_clicks, "merged_landmarks": self.merged_landmarks,
                 "solve_ms": round(self.result.solve_ms, 2),
                 "total_ms": round(self.total_ms, 2), "iterations": self.result.iterations,
                 "association_ms_median": float(np.median(self.association_ms)) if self.association_ms else None,
@@ -142,7 +143,7 @@ def associate(poses: dict[int, np.ndarray], clicks: list[Click], params: ReconPa
             k = params.association_inflation
             preds = predict(poses[f], {j: inc.landmark(j) for j in lids}, {j: k * inc.covariance(j) for j in lids}, k * R,
                             k * pose_cov)
-            h, _ = jcbb(np.array([[c.r, c.theta] for c in cs]), preds, confidence, pose_cov=k * pose_cov)
+            h, _ = jcbb(np.array([[c.r, c.theta] for c in cs]), preds, confidence, pose_cov=pose_cov)
             if not any(x is not None for x in h):
                 if report is not None:
                     report.frames_rejected[f] = "no click could be associated with the landmarks so far"
@@ -178,6 +179,38 @@ def residual_outliers(result, clicks: list[Click], params: ReconParams, confiden
         if d2 > g and d2 > worst.get(c.landmark, (0.0, 0))[0]:
             worst[c.landmark] = (d2, id(c))
     return {i for _, i in worst.values()}
+
+
+def _merge_fragments(poses, used: list[Click], params: ReconParams, report: ReconReport, covs, rounds: int = 12) -> list[Click]:
+    """Landmarks no frame saw together whose estimates are compatible (chi2(0.99, 3) on the difference,
+    with both marginals inflated as the association's are) are one feature the association split: the
+    closest such pair is merged and the whole solved again, until none is left."""
+    k = params.association_inflation
+    g3 = gate(0.99, 3)
+    for _ in range(rounds):
+        res = report.result
+        seen: dict[int, set[int]] = {}
+        for c in used:
+            seen.setdefault(c.landmark, set()).add(c.frame)
+        ids = sorted(res.landmarks)
+        best = None
+        for i, a in enumerate(ids):
+            for b in ids[i + 1:]:
+                if seen.get(a, set()) & seen.get(b, set()):
+                    continue
+                d = res.landmarks[a] - res.landmarks[b]
+                d2 = float(d @ np.linalg.solve(k * (res.covariances[a] + res.covariances[b]), d))
+                if d2 <= g3 and (best is None or d2 < best[0]):
+                    best = (d2, a, b)
+        if best is None:
+            break
+        _, a, b = best
+        for c in used:
+            if c.landmark == b:
+                c.landmark = a
+        report.merged_landmarks += 1
+        report.result = solve_batch(poses, used, params, covs=covs)
+    return used
 
 
 def reconstruct(session: Session, frames: list[int] | str = "annotated", params: ReconParams | None = None) -> ReconReport:
@@ -230,6 +263,8 @@ def reconstruct(session: Session, frames: list[int] | str = "annotated", params:
         report.outlier_clicks += len(used) - len(keep)
         used = keep
         report.result = solve_batch(poses, used, params, covs=covs)
+    if params.merge_landmarks:
+        used = _merge_fragments(poses, used, params, report, covs)
     report.frames_used = report.result.frames
     report.clicks = used
     report.total_ms = (time.perf_counter() - t0) * 1e3
