@@ -108,8 +108,7 @@ def _segment_data(args):
     from sonardesk.core.segments.held_out import SegmentData
     names = list(FEATURE_SETS["10d"])
     if args.aracati or (args.inputs == "features"):
-        _, X, y, frames = _dataset(args, names)
-        return SegmentData(X, np.asarray(y), np.asarray(frames), names)
+        return _segment_data_features(args, names)
     if not args.session:
         raise InputError("give SESSIONS or --aracati DIR")
     from sonardesk.core.batch.training import SESSION_STRIDE

@@ -41,6 +41,13 @@ def split_by_frame(frames: np.ndarray, test_fraction: float = 0.3) -> tuple[np.n
     return idx[f < cut], idx[f >= cut]
 
 
+def _images(d: SegmentData) -> tuple[np.ndarray, np.ndarray]:
+    """Patches and box scales; placeholders for features-only data (the CNN's head then ignores them)."""
+    P = d.patches if d.patches is not None else np.zeros((len(d.y), 2, 1, 1), np.float32)
+    S = d.scale if d.scale is not None else np.zeros((len(d.y), 2), np.float32)
+    return P, S
+
+
 def train_model(kind: str, d: SegmentData, svm_config=None, cnn_config=None, progress=None):
     if kind == "svm":
         from .classifier import ClassifierConfig, SegmentClassifier
@@ -53,8 +60,7 @@ def train_model(kind: str, d: SegmentData, svm_config=None, cnn_config=None, pro
         if cfg.inputs != "features" and d.patches is None:
             raise InputError("the segment CNN on patches needs frames; these segments have features only")
         cols = [d.names.index(n) for n in cfg.features]
-        P = d.patches if d.patches is not None else np.zeros((len(d.y), 2, 1, 1), np.float32)
-        S = d.scale if d.scale is not None else np.zeros((len(d.y), 2), np.float32)
+        P, S = _images(d)
         return SegmentCNN.train(P, S, d.X[:, cols], d.y, cfg, frames=d.frames, progress=progress)
     raise InputError(f"unknown segment model {kind!r} (svm, cnn)")
 
@@ -62,9 +68,7 @@ def train_model(kind: str, d: SegmentData, svm_config=None, cnn_config=None, pro
 def predict(model, d: SegmentData) -> tuple[np.ndarray, np.ndarray]:
     cols = [d.names.index(n) for n in model.config.features]
     if getattr(model, "needs_image", False):
-        P = d.patches if d.patches is not None else np.zeros((len(d.y), 2, 1, 1), np.float32)
-        S = d.scale if d.scale is not None else np.zeros((len(d.y), 2), np.float32)
-        return model.predict_with_confidence(P, S, d.X[:, cols])
+        return model.predict_with_confidence(*_images(d), d.X[:, cols])
     return model.predict_with_confidence(d.X[:, cols])
 
 
