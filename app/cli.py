@@ -12,7 +12,8 @@ from sonardesk.core import __version__
 # modules that add subcommands: each has register(subparsers)
 COMMAND_MODULES = ["sonardesk.app.cli_session", "sonardesk.app.cli_sim"]
 OPTIONAL_COMMAND_MODULES = ["sonardesk.app.cli_io", "sonardesk.app.cli_segments", "sonardesk.app.cli_informative",
-                            "sonardesk.app.cli_labels", "sonardesk.app.cli_recon", "sonardesk.app.cli_map", "sonardesk.app.cli_batch"]
+                            "sonardesk.app.cli_labels", "sonardesk.app.cli_recon", "sonardesk.app.cli_map", "sonardesk.app.cli_batch",
+                            "sonardesk.app.cli_live"]
 
 
 class CliError(Exception):

@@ -198,13 +198,13 @@ def test_sessions_that_cannot_be_mapped_say_why(sim_pool_x, oilfield_mini_copy, 
 
 
 def test_v4_sessions_migrate_to_field_maps(tmp_path, mini_report):
-    """A schema-4 file opens as 5 (a backup kept) and takes a field map."""
+    """A schema-4 file opens as the current schema (a backup kept) and takes a field map."""
     from sonardesk.core.session import Session
-    from sonardesk.core.session.store import SessionStore, backup_path
+    from sonardesk.core.session.store import SCHEMA_VERSION, SessionStore, backup_path
     p = tmp_path / "old.sonardesk"
     SessionStore.create(p, version=4).close()
     with Session.open(p) as s:
-        assert s.store.schema_version == 5 and backup_path(p, 4).exists()
+        assert s.store.schema_version == SCHEMA_VERSION and backup_path(p, 4).exists()
         assert s.field_maps() == []
         rid = store(s, mini_report[0])
         assert s.cad_fits(rid)[0]["model"] == "manifold"

@@ -80,9 +80,9 @@ def test_bag_with_duplicate_and_zero_nav_stamps_imports(tmp_path):
 
 # --- 4. the live child's pipe --------------------------------------------------------------------------------
 def test_live_child_survives_large_messages_from_two_threads():
-    from sonardesk.core.live_process import LiveProcess
+    from sonardesk.core.live.process import LiveProcess
     got = []
-    lp = LiveProcess("sonardesk.core.live_process:echo_worker", (), lambda i, r, lat: got.append((i, r)))
+    lp = LiveProcess("sonardesk.core.live.process:echo_worker", (), lambda i, r, lat: got.append((i, r)))
     assert lp.ready.wait(20)
     big = "x" * 300_000                                  # > 64 kB: one write() is not atomic
     stop = threading.Event()
@@ -109,7 +109,7 @@ def test_live_child_survives_large_messages_from_two_threads():
 
 
 def test_an_unusable_model_does_not_kill_the_live_child(sim_pool_x):
-    from sonardesk.core.live_process import LiveProcess
+    from sonardesk.core.live.process import LiveProcess
     got = []
     lp = LiveProcess("sonardesk.core.segments.live:open_live_classifier", (str(sim_pool_x), '{"format": "bogus"}', 0.5, 0),
                      lambda i, r, lat: got.append(i))

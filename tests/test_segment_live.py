@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from PySide6 import QtCore
 
-from sonardesk.core.live import LiveWorker
+from sonardesk.core.live.worker import LiveWorker
 from sonardesk.core.segments.classifier import ClassifierConfig, SegmentClassifier
 from sonardesk.core.segments.live import LiveClassifier
 from sonardesk.core.segments.pipeline import ensure_frame_segments, labelled_training_set, save_model, segment_frame, \
@@ -103,7 +103,7 @@ def test_live_process_classifies_in_a_child_and_reports_bad_frames(marina_live):
 def test_messages_larger_than_a_pipe_arrive_whole():
     """A pipe hands out at most what it holds (64 kB): a live result of a big frame is read until complete."""
     import os
-    from sonardesk.core.live_process import read_message, write_message
+    from sonardesk.core.live.process import read_message, write_message
     r, w = os.pipe()
     big = {"mask": np.arange(3_000_000, dtype=np.int16), "n": 7}
     with os.fdopen(r, "rb", buffering=0) as rf, os.fdopen(w, "wb", buffering=0) as wf:

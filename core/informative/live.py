@@ -1,4 +1,4 @@
-"""Live scoring: each arriving frame's informative-frame score from a bounded worker (core/live.py) that
+"""Live scoring: each arriving frame's informative-frame score from a bounded worker (core/live/worker.py) that
 drops and counts frames when it is behind instead of lagging."""
 
 from __future__ import annotations
@@ -7,7 +7,7 @@ from typing import Callable
 
 import numpy as np
 
-from ..live import LiveWorker
+from ..live.worker import LiveWorker
 
 
 class LiveScorer(LiveWorker):

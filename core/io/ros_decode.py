@@ -112,3 +112,17 @@ def pose_from_msg(msg, msgtype: str) -> tuple[int, np.ndarray, np.ndarray, np.nd
         J[3:, 3:] = _FLU_FRD
         cov = J @ cov @ J.T
     return _stamp_ns(msg.header), pos, rpy, cov
+
+
+def spec_from_projected(msg, f: PolarFrame, base: SonarSpec) -> SonarSpec:
+    """The sonar described by a ProjectedSonarImage (what it leaves out stays base's and is named unknown)."""
+    tx = np.asarray(msg.ping_info.tx_beamwidths, float)
+    ap = float(np.mean(tx)) if tx.size and np.all(np.isfinite(tx)) and tx.mean() > 0 else base.aperture_v
+    unknown = tuple(k for k, ok in (("frequency_hz", float(msg.ping_info.frequency) > 0),
+                                    ("sound_speed", float(msg.ping_info.sound_speed) > 0),
+                                    ("aperture_v", ap != base.aperture_v)) if not ok)
+    return SonarSpec(model=base.model, fov_h=float(f.bearings[-1] - f.bearings[0]), aperture_v=ap, unknown=unknown,
+                     frequency_hz=float(msg.ping_info.frequency) or base.frequency_hz,
+                     sound_speed=float(msg.ping_info.sound_speed) or base.sound_speed,
+                     max_range=float(f.ranges[-1]), frame_rate=base.frame_rate, n_beams=f.n_beams, n_bins=f.n_bins,
+                     min_range=float(f.ranges[0]), kind=base.kind)

@@ -26,7 +26,7 @@ from ..sources.ros2_sqlite import KIND as ROS2_SQLITE, sqlite_messages
 from .errors import FrameSkip, ImportProblem, SkipReport
 from .fan_images import ASSUMED_RANGE_WARNING, FanResampler, FanSpec, detect_fan, with_user_geometry
 from .importer import Progress, new_session, tick
-from .ros_decode import _stamp_ns, decode_image, pose_from_msg, projected_to_frame
+from .ros_decode import _stamp_ns, decode_image, pose_from_msg, projected_to_frame, spec_from_projected
 from .ros_types import PSI, normalize_msgtype, typestore
 
 SONAR_TYPES = {PSI, "sensor_msgs/msg/Image", "sensor_msgs/msg/CompressedImage"}
@@ -120,7 +120,7 @@ def import_bag(source, out, topic: str | None = None, nav_topic: str | None = No
                             report.add(where, ZERO_STAMP, warning=True)
                             f = replace(f, t_ns=int(t_bag))
                         if not first_spec_set:
-                            spec = _spec_from_projected(msg, f, spec)
+                            spec = spec_from_projected(msg, f, spec)
                             s.frames.set_sonar(spec, s.mounting)
                             first_spec_set = True
                     else:
@@ -179,19 +179,6 @@ def _default_mounting(profiler: bool = False):
         from ..sonar.presets import MOUNTINGS
         return MOUNTINGS["profiler-down"]
     return Mounting()
-
-
-def _spec_from_projected(msg, f: PolarFrame, base: SonarSpec) -> SonarSpec:
-    tx = np.asarray(msg.ping_info.tx_beamwidths, float)
-    ap = float(np.mean(tx)) if tx.size and np.all(np.isfinite(tx)) and tx.mean() > 0 else base.aperture_v
-    unknown = tuple(k for k, ok in (("frequency_hz", float(msg.ping_info.frequency) > 0),
-                                    ("sound_speed", float(msg.ping_info.sound_speed) > 0),
-                                    ("aperture_v", ap != base.aperture_v)) if not ok)
-    return SonarSpec(model=base.model, fov_h=float(f.bearings[-1] - f.bearings[0]), aperture_v=ap, unknown=unknown,
-                     frequency_hz=float(msg.ping_info.frequency) or base.frequency_hz,
-                     sound_speed=float(msg.ping_info.sound_speed) or base.sound_speed,
-                     max_range=float(f.ranges[-1]), frame_rate=base.frame_rate, n_beams=f.n_beams, n_bins=f.n_bins,
-                     min_range=float(f.ranges[0]), kind=base.kind)
 
 
 ZERO_STAMP = "header stamp 0: the bag's receive time used"

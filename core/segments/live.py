@@ -16,7 +16,7 @@ from typing import Callable
 
 import numpy as np
 
-from ..live_process import LiveProcess
+from ..live.process import LiveProcess
 from ..session.session import Session
 from .enhance import InsonificationPattern
 from .features import describe_all

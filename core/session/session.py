@@ -21,6 +21,8 @@ from .frames import FrameStore
 from .operator_commands import AddClass
 from .provenance import LabelSource, WeightsId
 from .field_maps import FieldMapsMixin
+from .live_recording import LiveRecordingMixin
+from .marks import MarksMixin
 from .results import ResultsMixin
 from .store import SessionError, SessionStore, now_ns
 
@@ -52,6 +54,7 @@ class SessionEvents(SignalGroup):
     ground_truth_changed = Signal()
     insonification_changed = Signal()
     semantic_map_changed = Signal()
+    marks_changed = Signal()               # the pilot's target marks
     live_map_changed = Signal()            # session.live_map: objects named on the live view (not stored)
 
 
@@ -63,7 +66,7 @@ class ClassDef:
     dynamic: bool = False        # moving objects: sightings tracked, never merged into map objects
 
 
-class Session(ResultsMixin, FieldMapsMixin):
+class Session(ResultsMixin, FieldMapsMixin, LiveRecordingMixin, MarksMixin):
     """A session file opened for work."""
 
     def __init__(self, store: SessionStore):

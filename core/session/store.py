@@ -19,7 +19,7 @@ from typing import Iterator
 from ..errors import UserError
 
 APP_ID = "sonardesk-session"
-SCHEMA_VERSION = 5
+SCHEMA_VERSION = 6
 SQLITE_MAGIC = b"SQLite format 3\x00"
 
 
@@ -117,7 +117,14 @@ ALTER TABLE cad_fits ADD COLUMN run_id INTEGER REFERENCES map_runs(id);
 ALTER TABLE cad_models ADD COLUMN sha256 TEXT NOT NULL DEFAULT '';
 """
 
-MIGRATIONS: dict[int, object] = {1: _V1, 2: _V2, 3: _V3, 4: _v4, 5: _V5}
+# v6: the pilot's target marks (a name, a note, where on which ping, and the world position from nav and
+# mounting at the time it was dropped).
+_V6 = """
+CREATE TABLE marks (id INTEGER PRIMARY KEY, frame_idx INTEGER NOT NULL, r REAL NOT NULL, theta REAL NOT NULL,
+    x REAL, y REAL, z REAL, name TEXT NOT NULL, note TEXT NOT NULL DEFAULT '', t_made INTEGER NOT NULL);
+"""
+
+MIGRATIONS: dict[int, object] = {1: _V1, 2: _V2, 3: _V3, 4: _v4, 5: _V5, 6: _V6}
 
 
 def _apply(conn: sqlite3.Connection, script) -> None:

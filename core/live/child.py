@@ -1,4 +1,4 @@
-"""The child side of core/live_process.py: `python -m sonardesk.core.live_child MODULE:BUILDER`."""
+"""The child side of core/live/process.py: `python -m sonardesk.core.live.child MODULE:BUILDER`."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import traceback
 
 
 def main() -> int:
-    from sonardesk.core.live_process import read_message, write_message
+    from sonardesk.core.live.process import read_message, write_message
     out = os.fdopen(os.dup(1), "wb", buffering=0)   # the channel; stray prints go to stderr instead
     sys.stdout = sys.stderr
     inp = sys.stdin.buffer

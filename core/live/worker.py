@@ -7,6 +7,7 @@ what the operator sees next is as fresh as possible)."""
 from __future__ import annotations
 
 import queue
+from collections import deque
 import threading
 import time
 from typing import Any, Callable
@@ -25,7 +26,7 @@ class LiveWorker:
         self.q: queue.Queue = queue.Queue(maxsize=maxsize)
         self.dropped = 0
         self.done = 0
-        self.latencies: list[float] = []
+        self.latencies: deque[float] = deque(maxlen=20_000)     # bounded: a dive runs for hours
         self.errors: list[str] = []
         self._stop = threading.Event()
         self._t = threading.Thread(target=self._run, name=name, daemon=True)

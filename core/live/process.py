@@ -3,7 +3,7 @@ the display: the live segment classifier runs 15-30 ms of segmentation per frame
 numpy calls that hold the GIL; in a thread that took the display from 9 to 17-20 ms a frame played
 back to back (benchmarks/bench_playback.py). In its own process it only competes for a core.
 
-The child is `python -m sonardesk.core.live_child MODULE:BUILDER` (a clean interpreter: nothing of the
+The child is `python -m sonardesk.core.live.child MODULE:BUILDER` (a clean interpreter: nothing of the
 parent's __main__ is re-run). It builds its worker once from picklable arguments, says it is ready, and
 then answers ("work", idx, item) messages one at a time. This side keeps at most one frame in flight and
 one waiting: a newer offer replaces the waiting one (counted as dropped), so results are never more
@@ -19,6 +19,7 @@ import subprocess
 import sys
 import threading
 import time
+from collections import deque
 from typing import Any, Callable, BinaryIO
 
 import numpy as np
@@ -53,7 +54,7 @@ def read_message(stream: BinaryIO) -> Any | None:
 
 
 class EchoWorker:
-    """A diagnostic worker (`sonardesk.core.live_process:echo_worker`): answers each frame with (the
+    """A diagnostic worker (`sonardesk.core.live.process:echo_worker`): answers each frame with (the
     item's first value, how many control messages arrived whole). It checks the channel itself."""
 
     def __init__(self):
@@ -80,7 +81,7 @@ class LiveProcess:
         self.failed: str | None = None
         self.done = 0
         self.dropped = 0
-        self.latencies: list[float] = []
+        self.latencies: deque[float] = deque(maxlen=20_000)     # bounded: a dive runs for hours
         self.errors: list[str] = []
         self.warnings: list[str] = []           # the child runs, but something it was given is unusable
         self._lock = threading.Lock()
@@ -88,7 +89,7 @@ class LiveProcess:
         self._busy = False
         self._pending: tuple[int, Any] | None = None
         self._sent_at: dict[int, float] = {}
-        self._p = subprocess.Popen([sys.executable, "-m", "sonardesk.core.live_child", builder],
+        self._p = subprocess.Popen([sys.executable, "-m", "sonardesk.core.live.child", builder],
                                    stdin=subprocess.PIPE, stdout=subprocess.PIPE, bufsize=0)
         self._send(("build", args))
         self._reader = threading.Thread(target=self._read, name=f"{name}-reader", daemon=True)

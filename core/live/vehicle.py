@@ -1,0 +1,125 @@
+"""A simulated vehicle on the wire: a session's pings and navigation published in real time on Zenoh as
+a ROS 2 vehicle running rmw_zenoh would (ProjectedSonarImage on /sonar/image, Odometry on /nav/odom).
+
+The acoustic simulator renders a Gemini ping in ~0.2 s on one core, slower than 20 Hz, so a scenario is
+rendered once into a cached session and then replayed: stamps are the wall clock at sending, the
+navigation is the recorded track re-stamped with it. Past the end it loops (the track jumps back)."""
+
+from __future__ import annotations
+
+import os
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..io.ros_encode import ODOMETRY, cdr, odometry, projected_sonar_image
+from ..io.ros_types import PSI, typestore
+from ..session.session import Session
+from ..sonar.nav import Pose
+from .rmw_zenoh import DEFAULT_ENDPOINT, check_endpoint, encode_attachment, liveliness_key, topic_key, zenoh_config
+
+SONAR_TOPIC = "/sonar/image"
+NAV_TOPIC = "/nav/odom"
+
+
+def cache_dir() -> Path:
+    d = Path(os.environ.get("SONARDESK_CACHE", Path.home() / ".cache" / "sonardesk")) / "vehicle"
+    d.mkdir(parents=True, exist_ok=True)
+    return d
+
+
+def scenario_session(name: str, frames: int = 100, beams: int | None = None, bins: int | None = None,
+                     seed: int = 0, progress=None) -> Path:
+    """The rendered dive a simulated vehicle replays (made once, then reused)."""
+    from ..sim.runner import simulate
+    p = cache_dir() / f"{name}-s{seed}-f{frames}-b{beams or 0}x{bins or 0}.sonardesk"
+    if not p.exists():
+        simulate(name, p, seed=seed, frames=frames, beams=beams, bins=bins, progress=progress).close()
+    return p
+
+
+@dataclass
+class VehicleStats:
+    pings: int = 0
+    poses: int = 0
+    bytes: int = 0
+    late: int = 0          # pings sent more than one period after their slot (the publisher fell behind)
+
+
+class Vehicle:
+    """Publishes a session's dive at `rate` Hz on a Zenoh peer listening at `endpoint`."""
+
+    def __init__(self, session_path: str | os.PathLike, endpoint: str = DEFAULT_ENDPOINT, rate: float | None = None,
+                 node: str = "sonardesk_vehicle", loop: bool = True):
+        import zenoh
+        self.session = Session.open(session_path)
+        if not len(self.session):
+            raise ValueError(f"{session_path}: no frames to publish")
+        self.rate = float(rate or self.session.spec.frame_rate or 10.0)
+        self.loop = loop
+        self.endpoint = check_endpoint(endpoint)
+        self.z = zenoh.open(zenoh_config(listen=[self.endpoint]))
+        ts = typestore(True)
+        zid = str(self.z.info.zid())
+        self._gid = bytes.fromhex(zid.rjust(32, "0"))[:16]
+        self._pubs, self._tokens = {}, []
+        for k, (topic, msgtype) in enumerate(((SONAR_TOPIC, PSI), (NAV_TOPIC, ODOMETRY))):
+            h = ts.hash_rihs01(msgtype)
+            self._pubs[topic] = self.z.declare_publisher(topic_key(topic, msgtype, h))
+            self._tokens.append(self.z.liveliness().declare_token(liveliness_key(zid, node, topic, msgtype, h, k + 1)))
+        self._seq = {t: 0 for t in self._pubs}
+        self.stats = VehicleStats()
+        self.stop_event = threading.Event()
+
+    def put(self, topic: str, payload: bytes, t_ns: int) -> None:
+        self._seq[topic] += 1
+        self._pubs[topic].put(payload, attachment=encode_attachment(self._seq[topic], t_ns, self._gid))
+        self.stats.bytes += len(payload)
+
+    def publish_ping(self, i: int, t_ns: int) -> None:
+        s = self.session
+        pose = s.pose_of_frame(i)
+        if pose is not None:
+            p = Pose(t_ns, pose.xyz, pose.rpy)
+            cov = s.nav.cov[min(int(s.nav.t_ns.searchsorted(s.frames.timestamps[i])), len(s.nav) - 1)] \
+                if s.nav.cov is not None else None
+            self.put(NAV_TOPIC, cdr(odometry(p, cov), ODOMETRY), t_ns)
+            self.stats.poses += 1
+        self.put(SONAR_TOPIC, cdr(projected_sonar_image(s.frames[i], s.spec, t_ns=t_ns), PSI), t_ns)
+        self.stats.pings += 1
+
+    def run(self, seconds: float | None = None, on_ping=None) -> VehicleStats:
+        """Publish until `seconds` pass, stop() is called, or (loop=False) the dive ends."""
+        period = 1.0 / self.rate
+        n = len(self.session)
+        t0 = time.perf_counter()
+        k = 0
+        while not self.stop_event.is_set():
+            slot = t0 + k * period
+            if seconds is not None and slot - t0 >= seconds:
+                break
+            if not self.loop and k >= n:
+                break
+            wait = slot - time.perf_counter()
+            if wait > 0:
+                self.stop_event.wait(wait)
+            elif -wait > period:
+                self.stats.late += 1
+            self.publish_ping(k % n, time.time_ns())
+            if on_ping is not None:
+                on_ping(k)
+            k += 1
+        return self.stats
+
+    def stop(self) -> None:
+        self.stop_event.set()
+
+    def close(self) -> None:
+        self.stop_event.set()
+        for t in self._tokens:
+            t.undeclare()
+        for p in self._pubs.values():
+            p.undeclare()
+        self.z.close()
+        self.session.close()

@@ -1,0 +1,193 @@
+"""A live dive against a real Zenoh peer on 127.0.0.1: the simulated vehicle publishes, the laptop records."""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from sonardesk.core.io.ros_types import PSI, typestore
+from sonardesk.core.live.dive import LiveDive, new_live_session, record
+from sonardesk.core.live.rmw_zenoh import decode_attachment, encode_attachment, parse_topic_key, topic_key
+from sonardesk.core.live.vehicle import SONAR_TOPIC, Vehicle
+from sonardesk.core.session import Session
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def wait_for(cond, timeout=10.0, step=0.02) -> bool:
+    deadline = time.time() + timeout
+    while time.time() < deadline:
+        if cond():
+            return True
+        time.sleep(step)
+    return cond()
+
+
+class RunningVehicle:
+    def __init__(self, path, endpoint, rate=20.0):
+        self.v = Vehicle(path, endpoint, rate)
+        self.t = threading.Thread(target=self.v.run, kwargs={"seconds": 30}, daemon=True)
+        self.t.start()
+
+    def close(self):
+        self.v.stop()
+        self.t.join(timeout=3)
+        self.v.close()
+
+
+def test_rmw_zenoh_keys_and_attachments_round_trip():
+    h = typestore(True).hash_rihs01(PSI)
+    k = parse_topic_key(topic_key("/sonar/image", PSI, h))
+    assert (k.topic, k.msgtype, k.type_hash) == ("/sonar/image", PSI, h)
+    assert k.type_hash.startswith("RIHS01_") and len(k.type_hash) == 7 + 64
+    assert decode_attachment(encode_attachment(41, 123, bytes(range(16)))) == (41, 123, bytes(range(16)))
+    assert decode_attachment(b"\x03abc") is None and decode_attachment(None) is None
+    with pytest.raises(ValueError):
+        parse_topic_key("sonar/image")
+
+
+def test_pings_arrive_in_order_are_recorded_and_match_what_was_sent(sim_pool_x, tmp_path):
+    ep = f"tcp/127.0.0.1:{free_port()}"
+    veh = RunningVehicle(sim_pool_x, ep)
+    s = new_live_session(tmp_path / "live.sonardesk")
+    dive = LiveDive(s, ep)
+    try:
+        assert wait_for(lambda: len(s) >= 30, 15), dive.state()
+    finally:
+        veh.close()
+        rec = dive.close()
+    st = dive.link.state()
+    assert rec["dropped"] == 0 and rec["stopped"] is None and st["skipped"] == 0
+    assert st["sonar_topic"] == "/sonar/image" and st["nav_topic"] == "/nav/odom"
+    assert {t["topic"]: t["gaps"] for t in st["topics"]} == {"/sonar/image": 0, "/nav/odom": 0}
+    t = s.frames.timestamps
+    assert np.all(np.diff(t) > 0)                                     # in order
+    src = Session.open(sim_pool_x)
+    # the recording starts wherever the looping vehicle was: find the offset, then every ping matches
+    first = s.frames[0].intensity
+    off = next(i for i in range(len(src)) if np.array_equal(src.frames[i].intensity, first))
+    for k in range(len(s)):
+        a, b = s.frames[k], src.frames[(off + k) % len(src)]
+        assert np.array_equal(a.intensity, b.intensity) and np.allclose(a.bearings, b.bearings)
+        pa, pb = s.pose_of_frame(k), src.pose_of_frame((off + k) % len(src))
+        assert np.allclose(pa.xyz, pb.xyz, atol=1e-6) and np.allclose(pa.rpy, pb.rpy, atol=1e-6)
+    assert s.spec.n_beams == src.spec.n_beams and abs(s.spec.aperture_v - src.spec.aperture_v) < 1e-6
+    src.close()
+    s.close()
+
+
+def test_reconnects_after_the_publisher_restarts_and_topics_are_discovered(sim_pool_x, tmp_path):
+    ep = f"tcp/127.0.0.1:{free_port()}"
+    s = new_live_session(tmp_path / "live.sonardesk")
+    dive = LiveDive(s, ep)                                    # the laptop first: nobody there yet
+    try:
+        assert wait_for(lambda: "link" in dive.link.problems, 3)
+        assert "no vehicle at" in dive.link.problems["link"]
+        veh = RunningVehicle(sim_pool_x, ep)
+        assert wait_for(lambda: len(s) >= 5, 10), dive.state()
+        found = {t["topic"]: t["type"] for t in dive.link.discover()}
+        assert found["/sonar/image"] == PSI and found["/nav/odom"] == "nav_msgs/msg/Odometry"
+        veh.close()
+        assert wait_for(lambda: not dive.link.connected, 10)
+        assert "lost" in dive.link.problems.get("link", "")
+        n_before = len(s)
+        veh = RunningVehicle(sim_pool_x, ep)                  # the vehicle comes back on the same address
+        assert wait_for(lambda: len(s) >= n_before + 5, 15), dive.state()
+        assert dive.link.reconnects >= 1 and "link" not in dive.link.problems
+        assert any("reconnected" in e for e in dive.state()["events"])
+        veh.close()
+    finally:
+        dive.close()
+        s.close()
+
+
+def test_malformed_and_wrong_type_messages_are_counted_and_skipped(sim_pool_x, tmp_path):
+    ep = f"tcp/127.0.0.1:{free_port()}"
+    veh = RunningVehicle(sim_pool_x, ep)
+    s = new_live_session(tmp_path / "live.sonardesk")
+    dive = LiveDive(s, ep, sonar_topic="/sonar/image", nav_topic="/nav/odom")
+    try:
+        assert wait_for(lambda: len(s) >= 3, 10)
+        good = _one_ping(sim_pool_x)
+        veh.v.put(SONAR_TOPIC, good[: len(good) // 3], time.time_ns())      # truncated on the wire
+        veh.v.put(SONAR_TOPIC, b"\x00\x01\x00\x00garbage", time.time_ns())  # not a ping at all
+        assert wait_for(lambda: dive.link.decoder.report.total >= 2, 5), dive.state()
+        n = len(s)
+        assert wait_for(lambda: len(s) >= n + 5, 5)             # the link lived on
+        st = dive.state()
+        assert all("cannot decode as ProjectedSonarImage" in r for r in st["skip_reasons"]), st["skip_reasons"]
+        assert any("/sonar/image message" in r for r in st["recent_skips"])
+        # a topic of the wrong type where the sonar was asked for: the link panel says so
+        wrong = veh.v.z.declare_publisher(topic_key("/nav/odom_typo", "std_msgs/msg/String", "RIHS01_" + "0" * 64))
+        dive.link.nav_topic = "/nav/odom_typo"
+        wrong.put(b"\x00\x01\x00\x00\x01\x00\x00\x00\x00")
+        assert wait_for(lambda: "nav" in dive.link.problems, 5)
+        assert dive.link.problems["nav"] == "topic /nav/odom_typo has type std_msgs/msg/String, not navigation"
+        wrong.undeclare()
+    finally:
+        veh.close()
+        dive.close()
+        s.close()
+
+
+def _one_ping(path) -> bytes:
+    from sonardesk.core.io.ros_encode import cdr, projected_sonar_image
+    with Session.open(path) as s:
+        return cdr(projected_sonar_image(s.frames[0], s.spec), PSI)
+
+
+def test_record_reports_an_unreachable_address_in_one_line(tmp_path):
+    rep = record(tmp_path / "x.sonardesk", f"tcp/127.0.0.1:{free_port()}", seconds=1.0)
+    assert rep["frames"] == 0 and "no vehicle at" in rep["problem"]
+    r = subprocess.run([sys.executable, "-m", "sonardesk.app", "record", "nowhere", "--out", str(tmp_path / "y.sonardesk")],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "not a Zenoh endpoint" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_kill_9_during_a_live_recording_loses_at_most_the_ping_in_flight(sim_pool_x, tmp_path):
+    ep = f"tcp/127.0.0.1:{free_port()}"
+    out = tmp_path / "killed.sonardesk"
+    rec = subprocess.Popen([sys.executable, "-m", "sonardesk.app", "record", ep, "--out", str(out), "--seconds", "60"],
+                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        v = Vehicle(sim_pool_x, ep, rate=20.0, loop=True)
+        try:
+            # the recorder connects within a few seconds; then 2 s of pings, then kill -9 right after a ping
+            assert wait_for(lambda: out.exists(), 20)
+            seen = []
+            t0 = time.time()
+            while time.time() - t0 < 25 and not seen:
+                v.publish_ping(0, time.time_ns())
+                time.sleep(0.05)
+                with Session.open(out, check=False) as s:
+                    if len(s):
+                        seen.append(len(s))
+            assert seen, "the recorder never got a ping"
+            sent_before = v.stats.pings
+            for k in range(40):
+                v.publish_ping(k % 40, time.time_ns())
+                time.sleep(0.05)
+            sent = v.stats.pings
+            os.kill(rec.pid, signal.SIGKILL)
+            rec.wait(timeout=10)
+        finally:
+            v.close()
+    finally:
+        if rec.poll() is None:
+            rec.kill()
+    with Session.open(out) as s:                               # reopens; the WAL is replayed
+        n = len(s)
+        assert n >= seen[0] + (sent - sent_before) - 1, (n, seen, sent, sent_before)
+        assert s.frames[n - 1].intensity.size > 0 and len(s.nav) >= n - 1
