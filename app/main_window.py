@@ -74,6 +74,8 @@ class MainWindow(FileActions, InformativeActions, QtWidgets.QMainWindow):
         self.recon.message.connect(lambda m: self.statusBar().showMessage(m, 10000))
         from .mapping import install as install_mapping
         self.mapping = install_mapping(self)
+        from .live import install as install_live
+        install_live(self)
         self.docks["Frame"].raise_()          # the light panel in front; the heavy ones work when shown
         self.scene3d = None
         if with_3d:
@@ -223,7 +225,8 @@ class MainWindow(FileActions, InformativeActions, QtWidgets.QMainWindow):
         fm.addAction("Session &info", lambda: self.docks["Session"].raise_())
         fm.addAction("&Campaign…", self.campaign_dialog)
         fm.addSeparator()
-        fm.addAction("&Quit", self.close, QtGui.QKeySequence.Quit)
+        from .live import build_menu
+        build_menu(self, fm, fm.addAction("&Quit", self.close, QtGui.QKeySequence.Quit))
         em = mb.addMenu("&Edit")
         self.act_undo = em.addAction("&Undo", self.undo, QtGui.QKeySequence("Ctrl+Z"))
         self.act_redo = em.addAction("&Redo", self.redo, QtGui.QKeySequence("Ctrl+Shift+Z"))
@@ -255,32 +258,15 @@ class MainWindow(FileActions, InformativeActions, QtWidgets.QMainWindow):
         self._refresh_recent()
 
     def _build_shortcuts(self) -> None:
-        def sc(key, fn):
-            s = QtGui.QShortcut(QtGui.QKeySequence(key), self)
-            s.setContext(QtCore.Qt.WindowShortcut)
-            s.activated.connect(fn)
-            return s
-        sc("Space", self.timeline.toggle_play)
-        sc("Right", lambda: self.timeline.step(1))
-        sc("Left", lambda: self.timeline.step(-1))
-        sc("Shift+Right", lambda: self.timeline.step(10))
-        sc("Shift+Left", lambda: self.timeline.step(-10))
-        sc("Home", lambda: self.session and setattr(self.session, "current_index", 0))
-        sc("End", lambda: self.session and setattr(self.session, "current_index", len(self.session) - 1))
-        sc("?", self.help.toggle)
-        sc("Tab", lambda: self.segment_panel.select_next(1))
-        sc("Shift+Tab", lambda: self.segment_panel.select_next(-1))
-        sc("Return", self.enter_pressed)
-        sc("Enter", self.enter_pressed)
-        sc("Escape", self.escape_pressed)
-        sc("G", self.annotator.back_to_frame)
-        for k in range(1, 10):
-            sc(str(k), lambda k=k: self.number_key.emit(k))
+        from .shortcuts import install
+        install(self)
 
     def _route_click(self, r: float, theta: float, modifiers=None) -> None:
         """A click on the view is a feature while a frame is being annotated, else it selects a segment
         (never both: a feature click must not also select the segment under it)."""
-        if self.annotator.active_frame is None:
+        if self.annotator.active_frame is None and self.measure.active:
+            self.measure.add_point(r, theta)
+        elif self.annotator.active_frame is None:
             self.segment_panel.click_at(r, theta, modifiers)
 
     def _view_menu_at(self, r: float, theta: float) -> None:
@@ -412,6 +398,7 @@ class MainWindow(FileActions, InformativeActions, QtWidgets.QMainWindow):
             w.cancel()
             w.wait(5000)
         self.save_layout()
+        self.live.stop()
         self.proposal_panel.close_live()
         self.segment_panel.close_live()
         self.set_session(None)   # views let go first, then the session file is closed

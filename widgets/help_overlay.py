@@ -6,11 +6,12 @@ from PySide6 import QtCore, QtGui, QtWidgets
 
 SHORTCUTS = [
     ("Space", "play / pause"), ("← / →", "previous / next frame"), ("Shift+← / →", "10 frames back / forward"),
-    ("Home / End", "first / last frame"), ("Ctrl+Z", "undo"), ("Ctrl+Shift+Z", "redo"), ("1 … 9", "assign class (labelling)"),
+    ("Home / End", "first / last frame (End: back to the live head)"), ("Ctrl+Z", "undo"), ("Ctrl+Shift+Z", "redo"), ("1 … 9", "assign class (labelling)"),
     ("Tab", "next segment"), ("Enter", "accept"), ("Esc", "skip frame / close this help"), ("P", "polar / fan view"),
     ("L", "log / linear intensity"), ("G", "back to the frame being annotated"), ("Ctrl+O", "open session"),
     ("Ctrl+I", "import a log"), ("Ctrl+Shift+S", "save a copy"), ("Ctrl+1 / 2 / 3", "Pilot / Labelling / Review layout"),
-    ("F1 or ?", "this help"),
+    ("Ctrl+L", "connect to a vehicle (live dive)"), ("M", "drop a target mark at the cursor"),
+    ("D", "measure on / off (Esc ends)"), ("Ctrl+Shift+P", "snapshot to PNG"), ("F1 or ?", "this help"),
 ]
 
 

@@ -249,6 +249,8 @@ class SegmentPanel(LiveOverlayMixin, QtWidgets.QWidget):
             return
         idx = s.current_index
         prev = self._last_frame
+        if s.recording and idx >= len(s) - 2:
+            return          # the live head: the live overlay names it; stored segments wait for the pilot to stop
         if not frame_segments_ready(s, idx):
             # the first stop on a geometry estimates its insonification pattern from many frames: off the GUI thread
             self.pattern_job.start(s, idx)

@@ -8,6 +8,7 @@ navigation is the recorded track re-stamped with it. Past the end it loops (the 
 from __future__ import annotations
 
 import os
+import struct
 import threading
 import time
 from dataclasses import dataclass
@@ -69,6 +70,7 @@ class Vehicle:
             self._pubs[topic] = self.z.declare_publisher(topic_key(topic, msgtype, h))
             self._tokens.append(self.z.liveliness().declare_token(liveliness_key(zid, node, topic, msgtype, h, k + 1)))
         self._seq = {t: 0 for t in self._pubs}
+        self._encoded: dict[int, bytearray] = {}
         self.stats = VehicleStats()
         self.stop_event = threading.Event()
 
@@ -86,8 +88,20 @@ class Vehicle:
                 if s.nav.cov is not None else None
             self.put(NAV_TOPIC, cdr(odometry(p, cov), ODOMETRY), t_ns)
             self.stats.poses += 1
-        self.put(SONAR_TOPIC, cdr(projected_sonar_image(s.frames[i], s.spec, t_ns=t_ns), PSI), t_ns)
+        self.put(SONAR_TOPIC, self._ping_bytes(i, t_ns), t_ns)
         self.stats.pings += 1
+
+    def _ping_bytes(self, i: int, t_ns: int) -> bytes:
+        """The ping's CDR, serialized once per recorded ping (rosbags takes ~0.1 s for a 1.5 MB Gemini
+        ping), then re-stamped in place: header.stamp is the first field, at bytes 4-12 after the
+        encapsulation header (little-endian CDR: int32 sec, uint32 nanosec)."""
+        raw = self._encoded.get(i)
+        if raw is None:
+            raw = self._encoded[i] = bytearray(cdr(projected_sonar_image(self.session.frames[i], self.session.spec), PSI))
+            if raw[:2] != b"\x00\x01":
+                raise ValueError("expected little-endian CDR")
+        raw[4:12] = struct.pack("<iI", t_ns // 1_000_000_000, t_ns % 1_000_000_000)
+        return bytes(raw)
 
     def run(self, seconds: float | None = None, on_ping=None) -> VehicleStats:
         """Publish until `seconds` pass, stop() is called, or (loop=False) the dive ends."""

@@ -61,6 +61,8 @@ class LiveClassifier:
 
     def classify(self, idx: int) -> LiveSegments:
         t0, c0 = time.perf_counter(), time.thread_time()
+        if idx >= len(self.session.frames):
+            self.session.frames.sync()               # a live recording: the window's recorder appended it
         f = self.session.frames[idx]
         pattern = self._pattern(idx)
         img = pattern.apply(f.intensity) if pattern is not None else f.intensity

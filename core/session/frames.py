@@ -61,6 +61,14 @@ class FrameStore:
     def __len__(self) -> int:
         return self._n
 
+    def sync(self) -> int:
+        """Take in frames another process appended since this store was opened (a live recording read
+        by the segment child); returns the frame count."""
+        n = self.store.count("frames")
+        if n != self._n:
+            self._n, self._t = n, None
+        return n
+
     def reload(self) -> None:
         """Forget cached frames and geometries (after their axes were edited in the store)."""
         with self._lock:
@@ -108,9 +116,10 @@ class FrameStore:
         """
         refs_it = iter(refs) if refs is not None else None
         rows = []
+        frames_list = list(frames)
         with self.store.transaction() as c:
             idx = self._n
-            for f in frames:
+            for f in frames_list:
                 gid = self._geom_id(c, f.bearings, f.ranges)
                 if refs_it is not None:
                     rows.append((idx, f.t_ns, gid, f.intensity.dtype.str, f.n_bins, f.n_beams, "ref", None,
@@ -121,6 +130,12 @@ class FrameStore:
                 idx += 1
             c.executemany("INSERT INTO frames(idx, t_ns, geom_id, dtype, n_bins, n_beams, codec, data, source_id, ref)"
                           " VALUES (?,?,?,?,?,?,?,?,?,?)", rows)
+        if len(rows) <= 4 and refs_it is None:       # a live ping: the display asks for it next
+            with self._lock:
+                for f, r in zip(frames_list, rows):
+                    self._cache[r[0]] = PolarFrame(f.intensity, f.bearings, f.ranges, f.t_ns, self.spec, self.mounting, r[0])
+                while len(self._cache) > self._cache_size:
+                    self._cache.popitem(last=False)
         self._n += len(rows)
         if self._t is not None:
             self._t = np.concatenate([self._t, np.array([r[1] for r in rows], dtype=np.int64)])

@@ -10,6 +10,8 @@ from ..sonar.frame import PolarFrame
 
 
 class LiveRecordingMixin:
+    recording: bool = False            # a live source is appending to this session now (a view state, not stored)
+
     def record_live(self, frames: list[PolarFrame], nav: list[tuple[int, np.ndarray, np.ndarray, np.ndarray | None]]
                     ) -> int:
         """Append pings and nav samples (t_ns, xyz NED, rpy, cov 6x6 or None) in one transaction; no events."""
@@ -20,12 +22,26 @@ class LiveRecordingMixin:
                     for t, xyz, rpy, cov in nav])
             n = self.frames.append(frames) if frames else len(self.frames)
         if nav:
-            self._nav = None
+            self._extend_nav(nav)
         return n
+
+    def _extend_nav(self, nav) -> None:
+        """Extend the cached track in memory instead of re-reading the whole table for every ping."""
+        from ..sonar.nav import NavTrack
+        old = self._nav
+        if old is None or not len(old) or any(t <= old.t_ns[-1] for t, *_ in nav) or \
+                (old.cov is None) != any(c is None for *_, c in nav) and len(old):
+            self._nav = None                           # out of order or mixed covariance: read it again when asked
+            return
+        t = np.array([r[0] for r in nav], np.int64)
+        xyz = np.array([r[1] for r in nav], float).reshape(-1, 3)
+        rpy = np.array([r[2] for r in nav], float).reshape(-1, 3)
+        cov = None if old.cov is None else np.concatenate([old.cov, np.stack([np.asarray(r[3], float) for r in nav])])
+        self._nav = NavTrack(np.concatenate([old.t_ns, t]), np.concatenate([old.xyz, xyz]),
+                             np.concatenate([old.rpy, rpy]), cov)
 
     def announce_live(self, n_frames: int, nav_changed: bool) -> None:
         """Tell the views what the recorder added (call on the thread that owns the views)."""
         if nav_changed:
-            self._nav = None
             self.events.nav_changed.emit()
         self.events.frames_appended.emit(n_frames)

@@ -1,0 +1,143 @@
+"""A live dive on one machine, every live consumer on: a simulated vehicle (its own process) publishes
+20 Hz Gemini pings of 512 beams x 1500 bins on Zenoh; the window records each ping, shows the newest,
+scores it with the informative CNN (thread) and segments it (child process). Prints arrival-to-display
+latency p50/p99, pings shown vs arrived, each consumer's drops, CPU use and resident memory over time.
+
+    xvfb-run -a -s "-screen 0 1920x1200x24" .venv/bin/python benchmarks/bench_live.py [--seconds 60]
+    (--seconds 3600 is the one-hour soak: memory at 5 min vs the end, VTK objects, display rate)
+"""
+
+import argparse
+import os
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+
+os.environ.setdefault("QT_API", "pyside6")
+sys.path.insert(0, os.path.dirname(__file__))
+import numpy as np  # noqa: E402
+from _util import emit, wait_while  # noqa: E402
+
+ap = argparse.ArgumentParser()
+ap.add_argument("--seconds", type=float, default=40.0)
+ap.add_argument("--rate", type=float, default=20.0)
+ap.add_argument("--beams", type=int, default=512)
+ap.add_argument("--bins", type=int, default=1500)
+ap.add_argument("--render", type=int, default=12, help="pings rendered for the vehicle (looped)")
+ap.add_argument("--with-3d", action="store_true", help="the 3D pane too (needs OpenGL)")
+args = ap.parse_args()
+
+import torch  # noqa: E402  (before Qt, as the app does)
+from PySide6 import QtCore, QtWidgets  # noqa: E402
+
+app = QtWidgets.QApplication(sys.argv)
+from sonardesk.app.main_window import MainWindow  # noqa: E402
+from sonardesk.core.informative.live import LiveScorer  # noqa: E402
+from sonardesk.core.informative.scoring import FrameScorer  # noqa: E402
+from sonardesk.core.live.vehicle import scenario_session  # noqa: E402
+from sonardesk.core.segments.live import start_live_classifier  # noqa: E402
+
+
+class ByIndex:
+    """The segment child reads the ping from the session file: it is offered the index, not the pixels."""
+
+    def __init__(self, proc):
+        self.proc = proc
+
+    def offer(self, idx, _item):
+        return self.proc.offer(idx, idx)
+
+    def stats(self):
+        return self.proc.stats()
+
+    def stop(self):
+        self.proc.stop()
+
+
+def rss_mb(pid="self") -> float:
+    with open(f"/proc/{pid}/status") as f:
+        return next(int(l.split()[1]) for l in f if l.startswith("VmRSS")) / 1024
+
+
+def cpu_s(pid) -> float:
+    with open(f"/proc/{pid}/stat") as f:
+        v = f.read().rsplit(")", 1)[1].split()
+    return (int(v[11]) + int(v[12])) / os.sysconf("SC_CLK_TCK")
+
+
+src = scenario_session("pool-x", args.render, args.beams, args.bins)
+with socket.socket() as s_:
+    s_.bind(("127.0.0.1", 0))
+    port = s_.getsockname()[1]
+ep = f"tcp/127.0.0.1:{port}"
+tmp = tempfile.mkdtemp(prefix="bench-live-")
+w = MainWindow(QtCore.QSettings(os.path.join(tmp, "s.ini"), QtCore.QSettings.IniFormat), with_3d=args.with_3d)
+w.resize(1600, 1000)
+w.show()
+w.live.start(os.path.join(tmp, "dive.sonardesk"), ep)
+dive = w.live.dive
+scorer = FrameScorer.load()
+torch.set_num_threads(1)                      # one core for live scoring on a 2-core laptop, as the segment child
+dive.pipeline.attach("informative", LiveScorer(lambda f: scorer.score_one(f.intensity), lambda *a: None))
+seg = start_live_classifier(w.session, None, 0.0, lambda r: None)
+wait_while(lambda: not seg.ready.is_set(), 60)
+if seg.failed:
+    sys.exit(f"the segment child failed: {seg.failed}")
+dive.pipeline.attach("segments", ByIndex(seg))
+veh = subprocess.Popen([sys.executable, "-m", "sonardesk.app", "vehicle", str(src), "--rate", str(args.rate),
+                        "--seconds", str(args.seconds + 15), "--publish", ep],
+                       stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
+wait_while(lambda: len(w.session) < 60, 60)            # warm-up: caches, first allocations
+w.live.display_latency_ms.clear()
+n0, shown0 = dive.recorder.pings, w.live.shown
+c0 = {"window": cpu_s(os.getpid()), "segments child": cpu_s(seg._p.pid), "vehicle": cpu_s(veh.pid)}
+t0 = time.perf_counter()
+mem = []
+vtk0 = None
+try:
+    import vtk
+    vtk0 = vtk.vtkObject.GetGlobalWarningDisplay()   # noqa: F841  (import only: counts below)
+except ImportError:
+    pass
+
+
+def sample():
+    mem.append((round(time.perf_counter() - t0, 1), round(rss_mb(), 1)))
+
+
+timer = QtCore.QTimer(interval=10_000, timeout=sample)
+timer.start()
+sample()
+wait_while(lambda: True, args.seconds)
+wall = time.perf_counter() - t0
+sample()
+cpu = {k: round((cpu_s(p) - c0[k]) / wall, 3)
+       for k, p in (("window", os.getpid()), ("segments child", seg._p.pid), ("vehicle", veh.pid))}
+st = w.live.state()
+errors = {"segments": seg.errors[:3], "informative": dive.pipeline.consumers["informative"].errors[:3]}
+lat = np.array(w.live.display_latency_ms)
+print("following", w.live.following, "shown", w.live.shown, "len", len(w.session), "cur", w.session.current_index,
+      file=sys.stderr)
+if not lat.size:
+    lat = np.array([np.nan])
+arrived = dive.recorder.pings - n0
+shown = w.live.shown - shown0
+rate = next((t["rate_hz"] for t in st["topics"] if t["topic"] == st["sonar_topic"]), None)
+w.live.stop()
+veh.terminate()
+veh.wait(10)
+late5 = [m for t, m in mem if t >= min(300, wall / 2)]
+emit("live_dive", {
+    "frames": f"{args.beams} beams x {args.bins} bins uint16 at {args.rate:g} Hz (Gemini-size), Zenoh on loopback",
+    "seconds": round(wall, 1), "arrived": arrived, "shown": shown, "shown_fraction": round(shown / max(arrived, 1), 4),
+    "arrival_rate_hz": rate,
+    "arrival_to_display_ms": {"p50": round(float(np.percentile(lat, 50)), 1), "p99": round(float(np.percentile(lat, 99)), 1),
+                              "max": round(float(lat.max()), 1), "n": int(lat.size)},
+    "consumers": st["consumers"], "recorder": {k: st["recording"][k] for k in ("recorded", "dropped", "size_bytes")},
+    "link": {"gaps": sum(t["gaps"] for t in st["topics"]), "skipped": st["skipped"]},
+    "cpu_cores": cpu, "errors": errors, "rss_mb": mem,
+    "rss_growth_after_first_half_or_5min_pct": round(100 * (late5[-1] - late5[0]) / late5[0], 2) if len(late5) > 1 else None,
+})
+w.close()

@@ -1,0 +1,87 @@
+"""The pilot's window during a live dive: a real vehicle on 127.0.0.1 publishes, the window records and
+follows the newest ping, the pilot scrubs back and returns, drops marks, measures, and sees the HUD."""
+
+from __future__ import annotations
+
+import csv
+import json
+import threading
+
+import numpy as np
+from PySide6 import QtCore, QtWidgets
+
+from sonardesk.core.live.vehicle import Vehicle
+from sonardesk.core.session import Session, mounting_from_user
+
+from test_live_link import free_port
+
+
+def test_live_window_records_follows_marks_and_measures(qtbot, sim_pool_x, make_window, tmp_path, artifacts):
+    ep = f"tcp/127.0.0.1:{free_port()}"
+    v = Vehicle(sim_pool_x, ep, rate=20.0)
+    t = threading.Thread(target=v.run, kwargs={"seconds": 60}, daemon=True)
+    t.start()
+    w = make_window(sim_pool_x)
+    w.resize(1500, 950)
+    out = tmp_path / "dive.sonardesk"
+    try:
+        w.live.start(str(out), ep, mounting=mounting_from_user((0.3, 0, 0.1), 20.0))
+        s = w.session
+        assert s.path == out and abs(s.mounting.rpy[1] + np.radians(20)) < 1e-9
+        qtbot.waitUntil(lambda: len(s) >= 25, timeout=20000)
+        qtbot.waitUntil(lambda: s.current_index >= len(s) - 3, timeout=3000)       # following the live head
+        assert "● LIVE" in w.live.status.text() and "Hz" in w.live.status.text()
+        # the pilot scrubs back: the recording goes on, the view stays where the pilot is
+        w.activateWindow()
+        qtbot.waitUntil(lambda: QtWidgets.QApplication.activeWindow() is w, timeout=3000)
+        for _ in range(5):
+            qtbot.keyClick(w.sonar_view.glw, QtCore.Qt.Key_Left)
+        held = s.current_index
+        n = len(s)
+        qtbot.waitUntil(lambda: len(s) >= n + 10, timeout=10000)
+        assert s.current_index == held and not w.live.following
+        qtbot.wait(600)
+        assert "reviewing" in w.live.status.text()
+        qtbot.keyClick(w.sonar_view.glw, QtCore.Qt.Key_End)
+        assert w.live.following
+        qtbot.waitUntil(lambda: s.current_index >= len(s) - 3, timeout=3000)
+        # pause on a ping to work on it: a mark at the cursor, a measurement
+        w.live.following = False
+        f = s.current_frame()
+        r, th = float(f.ranges[len(f.ranges) // 2]), float(f.bearings[len(f.bearings) // 2 + 5])
+        w.sonar_view.hovered.emit(r, th)
+        qtbot.keyClick(w.sonar_view.glw, QtCore.Qt.Key_M)
+        marks = s.marks()
+        assert len(marks) == 1 and marks[0].xyz is not None and marks[0].frame_idx == s.current_index
+        pose = s.pose_of_frame(s.current_index)
+        assert np.hypot(marks[0].xyz[0] - pose.xyz[0], marks[0].xyz[1] - pose.xyz[1]) < r + 0.5
+        assert w.marks_panel.table.rowCount() == 1 and w.marks_overlay.shown == ["M1"]
+        w.marks_panel.table.item(0, 0).setText("tyre")                 # renamed in place: an undoable command
+        assert s.marks()[0].name == "tyre"
+        qtbot.keyClick(w.sonar_view.glw, QtCore.Qt.Key_D)
+        assert w.measure.active
+        w.sonar_view.clicked.emit(float(f.ranges[20]), float(f.bearings[10]), QtCore.Qt.NoModifier)
+        w.sonar_view.clicked.emit(float(f.ranges[100]), float(f.bearings[50]), QtCore.Qt.NoModifier)
+        assert " m, bearing " in w.measure.text and w.measure.text.endswith("°")
+        assert not s.segment_labels()                                   # the clicks measured, they labelled nothing
+        qtbot.wait(600)
+        hud = w.hud.text()
+        assert "HDG" in hud and "DEPTH" in hud and "LINK" in hud and "DROPS" in hud, hud
+        w.grab().save(str(artifacts / "live_window.png"))
+        st = w.live.state()
+        assert st["recording"]["dropped"] == 0 and st["skipped"] == 0 and st["latency_ms_p50"] is not None
+        # exports
+        w.marks_panel.export(str(tmp_path / "marks.csv"))
+        w.marks_panel.export(str(tmp_path / "marks.geojson"))
+        rows = list(csv.DictReader(open(tmp_path / "marks.csv")))
+        assert rows[0]["name"] == "tyre" and abs(float(rows[0]["range_m"]) - r) < 1e-6
+        gj = json.loads((tmp_path / "marks.geojson").read_text())
+        assert gj["features"][0]["geometry"]["coordinates"][:2] == [marks[0].xyz[1], marks[0].xyz[0]]
+        rec = w.live.stop()
+        assert "recording ended" in w.live.status.text() and rec["recorded"] == len(s)
+    finally:
+        v.stop()
+        t.join(timeout=3)
+        v.close()
+    with Session.open(out) as s2:                   # everything is in the file
+        assert len(s2) >= 35 and s2.marks()[0].name == "tyre" and len(s2.nav) >= len(s2) - 1
