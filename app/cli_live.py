@@ -29,6 +29,8 @@ def register(sub) -> None:
     r.add_argument("--seconds", type=float, help="stop after this long (default: until interrupted)")
     r.add_argument("--sonar-topic", help="default: the first sonar topic that appears")
     r.add_argument("--nav-topic", help="default: the first navigation topic that appears")
+    r.add_argument("--sonar", help="the sonar model, a preset (gemini-720i, p900-130, aris-3000, mb2250): the stream "
+                                   "does not name it, and it picks the segmentation and display presets")
     _mount_args(r)
     r.set_defaults(func=run_record)
     m = sub.add_parser("mount", help="set where the sonar sits on the vehicle (offset, tilt) for a session")
@@ -63,6 +65,15 @@ def _mounting(args, required: bool = False):
         except (ValueError, AssertionError):
             raise InputError(f"--offset {args.offset!r}: expected forward,starboard,down in metres") from None
     return mounting_from_user(xyz, args.tilt or 0.0, args.roll, args.yaw)
+
+
+def _sonar(name: str | None):
+    from sonardesk.core.sonar.presets import PRESETS
+    if name is None:
+        return None
+    if name not in PRESETS:
+        raise InputError(f"--sonar {name!r}: known sonars are {', '.join(PRESETS)}")
+    return PRESETS[name]
 
 
 def run_vehicle(args) -> int:
@@ -100,7 +111,8 @@ def run_record(args) -> int:
         addr = check_endpoint(args.address or DEFAULT_ENDPOINT)
     except ValueError as e:
         raise InputError(str(e)) from None
-    rep = record(args.out, addr, args.seconds, args.sonar_topic, args.nav_topic, _mounting(args))
+    rep = record(args.out, addr, args.seconds, args.sonar_topic, args.nav_topic, _mounting(args),
+                 sonar=_sonar(args.sonar))
     print_json(rep)
     if rep["frames"] == 0:
         raise InputError(rep["problem"])

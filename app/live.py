@@ -19,6 +19,19 @@ from sonardesk.core.live.rmw_zenoh import DEFAULT_ENDPOINT, check_endpoint
 from sonardesk.core.session import AddMark, mounting_from_user
 
 
+class ViewFeeder(LatestOnly):
+    """The display's consumer: keeps the newest ping for the GUI thread and starts mapping it for the view
+    on the view's own pool at once (on the recorder's thread), so the GUI thread only uploads and paints."""
+
+    def __init__(self, notify, view, session):
+        super().__init__(notify)
+        self.view, self.session = view, session
+
+    def offer(self, frame_idx: int, item) -> bool:
+        self.view.prefetch_frame(self.session.frames[frame_idx])
+        return super().offer(frame_idx, item)
+
+
 class LiveController(QtCore.QObject):
     poke = QtCore.Signal()                   # from the recorder's thread: a ping is ready for the display
     state_changed = QtCore.Signal(str)
@@ -42,13 +55,13 @@ class LiveController(QtCore.QObject):
 
     # --- start / stop ------------------------------------------------------------------
     def start(self, out: str, address: str = DEFAULT_ENDPOINT, sonar_topic: str | None = None,
-              nav_topic: str | None = None, mounting=None) -> None:
+              nav_topic: str | None = None, mounting=None, sonar=None) -> None:
         self.stop()
         address = check_endpoint(address)
-        s = new_live_session(out, mounting=mounting)
+        s = new_live_session(out, mounting=mounting, sonar=sonar)
         self.window.set_session(s)
-        self.display = LatestOnly(self.poke.emit)
-        self.dive = LiveDive(s, address, sonar_topic or None, nav_topic or None, mounting)
+        self.display = ViewFeeder(self.poke.emit, self.window.sonar_view, s)
+        self.dive = LiveDive(s, address, sonar_topic or None, nav_topic or None, mounting, sonar=sonar)
         s.recording = True
         self.dive.pipeline.attach("display", self.display)
         s.events.current_frame.connect(self._on_scrub)
@@ -171,6 +184,11 @@ class ConnectDialog(QtWidgets.QDialog):
         for c in (self.sonar, self.nav):
             c.addItem("")
             c.lineEdit().setPlaceholderText("the first that appears")
+        from sonardesk.core.sonar.presets import PRESETS
+        self.sonar_model = QtWidgets.QComboBox()
+        self.sonar_model.addItem("unknown (from the stream)", None)
+        for k, spec in PRESETS.items():
+            self.sonar_model.addItem(spec.model, k)
         self.tilt = QtWidgets.QDoubleSpinBox(minimum=-90, maximum=90, decimals=1, suffix=" ° down")
         self.offset = QtWidgets.QLineEdit("0, 0, 0")
         self.out = QtWidgets.QLineEdit(default_out)
@@ -184,6 +202,7 @@ class ConnectDialog(QtWidgets.QDialog):
         form.addRow("", self.found)
         form.addRow("Sonar topic", self.sonar)
         form.addRow("Navigation topic", self.nav)
+        form.addRow("Sonar", self.sonar_model)
         form.addRow("Sonar tilt", self.tilt)
         form.addRow("Sonar offset (fwd, stbd, down m)", self.offset)
         form.addRow("Record into", self.out)
@@ -226,7 +245,12 @@ class ConnectDialog(QtWidgets.QDialog):
             raise ValueError(f"sonar offset {self.offset.text()!r}: expected forward, starboard, down in metres") from None
         return {"address": self.address.text(), "sonar_topic": self.sonar.currentText().strip() or None,
                 "nav_topic": self.nav.currentText().strip() or None, "out": self.out.text(),
-                "mounting": mounting_from_user(xyz, self.tilt.value())}
+                "mounting": mounting_from_user(xyz, self.tilt.value()), "sonar": self.sonar()}
+
+    def sonar(self):
+        from sonardesk.core.sonar.presets import PRESETS
+        k = self.sonar_model.currentData()
+        return PRESETS[k] if k else None
 
 
 def install(window) -> LiveController:
@@ -268,7 +292,7 @@ def connect_dialog(window) -> None:
         return
     try:
         v = d.values()
-        window.live.start(v["out"], v["address"], v["sonar_topic"], v["nav_topic"], v["mounting"])
+        window.live.start(v["out"], v["address"], v["sonar_topic"], v["nav_topic"], v["mounting"], v["sonar"])
     except (ValueError, OSError) as e:
         window.show_error(e)
 

@@ -27,6 +27,7 @@ ap.add_argument("--beams", type=int, default=512)
 ap.add_argument("--bins", type=int, default=1500)
 ap.add_argument("--render", type=int, default=12, help="pings rendered for the vehicle (looped)")
 ap.add_argument("--with-3d", action="store_true", help="the 3D pane too (needs OpenGL)")
+ap.add_argument("--display-only", action="store_true", help="no scorer, no segment child: the display's own cost")
 args = ap.parse_args()
 
 import torch  # noqa: E402  (before Qt, as the app does)
@@ -76,23 +77,28 @@ tmp = tempfile.mkdtemp(prefix="bench-live-")
 w = MainWindow(QtCore.QSettings(os.path.join(tmp, "s.ini"), QtCore.QSettings.IniFormat), with_3d=args.with_3d)
 w.resize(1600, 1000)
 w.show()
-w.live.start(os.path.join(tmp, "dive.sonardesk"), ep)
+from sonardesk.core.sonar.presets import PRESETS  # noqa: E402
+w.live.start(os.path.join(tmp, "dive.sonardesk"), ep, sonar=PRESETS["gemini-720i"])   # the pilot names the sonar
 dive = w.live.dive
 scorer = FrameScorer.load()
 torch.set_num_threads(1)                      # one core for live scoring on a 2-core laptop, as the segment child
-dive.pipeline.attach("informative", LiveScorer(lambda f: scorer.score_one(f.intensity), lambda *a: None))
-seg = start_live_classifier(w.session, None, 0.0, lambda r: None)
-wait_while(lambda: not seg.ready.is_set(), 60)
-if seg.failed:
-    sys.exit(f"the segment child failed: {seg.failed}")
-dive.pipeline.attach("segments", ByIndex(seg))
+seg = None
+if not args.display_only:
+    dive.pipeline.attach("informative", LiveScorer(lambda f: scorer.score_one(f.intensity), lambda *a: None))
+    seg = start_live_classifier(w.session, None, 0.0, lambda r: None)
+    wait_while(lambda: not seg.ready.is_set(), 60)
+    if seg.failed:
+        sys.exit(f"the segment child failed: {seg.failed}")
+    dive.pipeline.attach("segments", ByIndex(seg))
 veh = subprocess.Popen([sys.executable, "-m", "sonardesk.app", "vehicle", str(src), "--rate", str(args.rate),
                         "--seconds", str(args.seconds + 15), "--publish", ep],
                        stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
 wait_while(lambda: len(w.session) < 60, 60)            # warm-up: caches, first allocations
 w.live.display_latency_ms.clear()
+dive.commit_ms.clear()
 n0, shown0 = dive.recorder.pings, w.live.shown
-c0 = {"window": cpu_s(os.getpid()), "segments child": cpu_s(seg._p.pid), "vehicle": cpu_s(veh.pid)}
+procs = {"window": os.getpid(), "vehicle": veh.pid, **({"segments child": seg._p.pid} if seg else {})}
+c0 = {k: cpu_s(p) for k, p in procs.items()}
 t0 = time.perf_counter()
 mem = []
 vtk0 = None
@@ -113,10 +119,10 @@ sample()
 wait_while(lambda: True, args.seconds)
 wall = time.perf_counter() - t0
 sample()
-cpu = {k: round((cpu_s(p) - c0[k]) / wall, 3)
-       for k, p in (("window", os.getpid()), ("segments child", seg._p.pid), ("vehicle", veh.pid))}
+cpu = {k: round((cpu_s(p) - c0[k]) / wall, 3) for k, p in procs.items()}
 st = w.live.state()
-errors = {"segments": seg.errors[:3], "informative": dive.pipeline.consumers["informative"].errors[:3]}
+errors = {k: c.errors[:3] for k, c in (("segments", seg), ("informative", dive.pipeline.consumers.get("informative")))
+          if c is not None}
 lat = np.array(w.live.display_latency_ms)
 print("following", w.live.following, "shown", w.live.shown, "len", len(w.session), "cur", w.session.current_index,
       file=sys.stderr)
@@ -135,6 +141,7 @@ emit("live_dive", {
     "arrival_rate_hz": rate,
     "arrival_to_display_ms": {"p50": round(float(np.percentile(lat, 50)), 1), "p99": round(float(np.percentile(lat, 99)), 1),
                               "max": round(float(lat.max()), 1), "n": int(lat.size)},
+    "arrival_to_committed_ms": {"p50": round(st["commit_ms_p50"], 1), "p99": round(st["commit_ms_p99"], 1)},
     "consumers": st["consumers"], "recorder": {k: st["recording"][k] for k in ("recorded", "dropped", "size_bytes")},
     "link": {"gaps": sum(t["gaps"] for t in st["topics"]), "skipped": st["skipped"]},
     "cpu_cores": cpu, "errors": errors, "rss_mb": mem,

@@ -138,8 +138,13 @@ class FrameInfoPanel(QtWidgets.QWidget):
                 self.show_frame(session.current_index)
 
     def _refresh(self, *_) -> None:
-        if self.session is not None and len(self.session):
-            self.show_frame(self.session.current_index)
+        """Frames were appended (a live recording, an import): only the count changes for the frame shown."""
+        s = self.session
+        if s is not None and len(s):
+            if self.values["frame"].text() == "—":
+                self.show_frame(s.current_index)
+            else:
+                self.values["frame"].setText(frame_label(s.current_index, len(s)))
 
     def ask_range(self) -> None:
         s = self.session

@@ -277,6 +277,12 @@ class SonarView(QtWidgets.QWidget):
             self.prefetch_hits += 1
         return out
 
+    def prefetch_frame(self, frame: PolarFrame) -> None:
+        """Map a frame about to be shown (a live ping) on the view's pool; safe from any thread."""
+        if frame.index is not None:
+            key = self._render_key()
+            self._prefetch = ((frame.index, key), self._pool.submit(self._prepare, frame, key))
+
     def _schedule_prefetch(self, frame: PolarFrame) -> None:
         s = self.session
         if s is None or frame.index is None or frame.index + 1 >= len(s):

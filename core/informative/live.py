@@ -13,7 +13,7 @@ from ..live.worker import LiveWorker
 class LiveScorer(LiveWorker):
     def __init__(self, score_fn: Callable[[np.ndarray], float], on_score: Callable[[int, float, float], None],
                  maxsize: int = 2):
-        super().__init__(score_fn, on_score, maxsize=maxsize, keep="oldest", name="live-scorer")
+        super().__init__(score_fn, on_score, maxsize=maxsize, keep="oldest", name="live-scorer", nice=10)
 
     @property
     def scored(self) -> int:

@@ -14,7 +14,7 @@ def main() -> int:
     sys.stdout = sys.stderr
     inp = sys.stdin.buffer
     try:
-        os.nice(5)                                   # the display process wins when the cores are busy
+        os.nice(10)                                  # the display and the recorder win when the cores are busy
     except (AttributeError, OSError):
         pass
     msg = read_message(inp)

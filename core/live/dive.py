@@ -5,8 +5,11 @@ from __future__ import annotations
 
 import os
 import time
+from collections import deque
 from pathlib import Path
 from typing import Callable
+
+import numpy as np
 
 from ..session.session import Session
 from ..sonar.frame import Mounting, PolarFrame, SonarSpec
@@ -22,21 +25,25 @@ class LiveDive:
     def __init__(self, session: Session, endpoint: str = DEFAULT_ENDPOINT, sonar_topic: str | None = None,
                  nav_topic: str | None = None, mounting: Mounting | None = None,
                  on_recorded: Callable[[int, PolarFrame, int], None] | None = None,
-                 min_free_bytes: int | None = None):
+                 min_free_bytes: int | None = None, sonar: SonarSpec | None = None):
+        """sonar: what the pilot says the sonar is (a preset): the stream gives geometry, frequency and
+        beam widths but not the model, which picks the segmentation preset and the display defaults."""
         self.session = session
         self.pipeline = LivePipeline()
         self._user_on_recorded = on_recorded
         self.arrivals: dict[int, int] = {}      # frame index -> arrival ns (the display latency's start)
+        self.commit_ms: deque[float] = deque(maxlen=5000)   # arrival -> committed to the session
         kw = {} if min_free_bytes is None else {"min_free_bytes": min_free_bytes}
         self.link = None
         self.recorder = LiveRecorder(session, lambda: self.link.decoder.spec if self.link else None, mounting,
                                      self._recorded, **kw)
         self.link = ZenohLink(endpoint, sonar_topic, nav_topic, on_ping=self.recorder.ping, on_pose=self.recorder.pose,
-                              base_spec=session.spec if len(session) else None)
+                              base_spec=sonar or (session.spec if len(session) else None))
         self.started = time.time()
 
     def _recorded(self, idx: int, frame: PolarFrame, arrival_ns: int) -> None:
         self.arrivals[idx] = arrival_ns
+        self.commit_ms.append((time.time_ns() - arrival_ns) / 1e6)
         if len(self.arrivals) > 4096:                  # bounded: keep the recent ones
             for k in sorted(self.arrivals)[:2048]:
                 del self.arrivals[k]
@@ -49,6 +56,9 @@ class LiveDive:
         st["recording"] = self.recorder.stats()
         st["consumers"] = self.pipeline.stats()
         st["seconds"] = round(time.time() - self.started, 1)
+        c = np.array(self.commit_ms)
+        st["commit_ms_p50"] = float(np.percentile(c, 50)) if c.size else None
+        st["commit_ms_p99"] = float(np.percentile(c, 99)) if c.size else None
         return st
 
     def close(self) -> dict:
@@ -59,18 +69,20 @@ class LiveDive:
         return rec
 
 
-def new_live_session(out: str | os.PathLike, name: str | None = None, mounting: Mounting | None = None) -> Session:
+def new_live_session(out: str | os.PathLike, name: str | None = None, mounting: Mounting | None = None,
+                     sonar: SonarSpec | None = None) -> Session:
     out = Path(out)
     if out.exists():
         raise FileExistsError(17, "already exists (record into a new file)", str(out))
-    return Session.create(out, SonarSpec(model="live"), mounting or Mounting(), name=name or out.stem)
+    return Session.create(out, sonar or SonarSpec(model="live"), mounting or Mounting(), name=name or out.stem)
 
 
 def record(out, endpoint: str = DEFAULT_ENDPOINT, seconds: float | None = None, sonar_topic: str | None = None,
-           nav_topic: str | None = None, mounting: Mounting | None = None, on_tick=None, first_ping_s: float = 20.0) -> dict:
+           nav_topic: str | None = None, mounting: Mounting | None = None, on_tick=None, first_ping_s: float = 20.0,
+           sonar: SonarSpec | None = None) -> dict:
     """Record a live dive into a new session until `seconds` pass (or Ctrl-C); returns the summary."""
-    s = new_live_session(out, mounting=mounting)
-    dive = LiveDive(s, endpoint, sonar_topic, nav_topic, mounting)
+    s = new_live_session(out, mounting=mounting, sonar=sonar)
+    dive = LiveDive(s, endpoint, sonar_topic, nav_topic, mounting, sonar=sonar)
     t0 = time.time()
     try:
         while seconds is None or time.time() - t0 < seconds:

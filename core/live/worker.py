@@ -6,6 +6,7 @@ what the operator sees next is as fresh as possible)."""
 
 from __future__ import annotations
 
+import os
 import queue
 from collections import deque
 import threading
@@ -17,12 +18,13 @@ import numpy as np
 
 class LiveWorker:
     def __init__(self, work: Callable[[Any], Any], on_result: Callable[[int, Any, float], None],
-                 maxsize: int = 2, keep: str = "oldest", name: str = "live-worker"):
+                 maxsize: int = 2, keep: str = "oldest", name: str = "live-worker", nice: int = 0):
         if keep not in ("oldest", "newest"):
             raise ValueError(f"keep must be 'oldest' or 'newest', not {keep!r}")
         self.work = work
         self.on_result = on_result           # (frame index, result, latency s), called on the worker thread
         self.keep = keep
+        self.nice = nice                     # > 0: this thread yields the cores to the display and the recorder
         self.q: queue.Queue = queue.Queue(maxsize=maxsize)
         self.dropped = 0
         self.done = 0
@@ -53,6 +55,11 @@ class LiveWorker:
             return False
 
     def _run(self) -> None:
+        if self.nice:
+            try:                              # Linux schedules threads: the niceness is this thread's alone
+                os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), self.nice)
+            except (AttributeError, OSError):
+                pass
         while not self._stop.is_set():
             try:
                 idx, item, t0 = self.q.get(timeout=0.1)

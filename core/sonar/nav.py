@@ -74,6 +74,15 @@ class NavTrack:
         xyz = np.stack([np.interp(tc, tf, self.xyz[:, k]) for k in range(3)], axis=-1)
         if len(self) == 1:
             return xyz, np.repeat(self.rpy, len(t), axis=0)
+        if tc.size <= 4 and self._slerp is None and len(self) > 64:
+            # a few times on a track that was just extended (a live dive): slerp the bracketing samples only,
+            # instead of building the whole track's interpolator again for every new pose
+            i = np.clip(np.searchsorted(tf, tc, side="right"), 1, len(self) - 1)
+            out = []
+            for k, ti in zip(i, tc):
+                rot = Rotation.from_euler("ZYX", self.rpy[k - 1:k + 1, ::-1])
+                out.append(Slerp(tf[k - 1:k + 1], rot)([ti]).as_euler("ZYX")[0, ::-1])
+            return xyz, np.array(out)
         rpy = self._rotations()(tc).as_euler("ZYX")[:, ::-1]
         return xyz, rpy
 
