@@ -9,7 +9,7 @@ $(STAMP): pyproject.toml constraints.txt
 	$(VENV)/bin/python -m pip install -q --disable-pip-version-check -c constraints.txt -e '.[test]'
 	touch $(STAMP)
 
-.PHONY: setup sysdeps demo test bench weights
+.PHONY: setup sysdeps demo live-demo test bench weights
 setup: $(STAMP)
 
 sysdeps:
@@ -17,6 +17,12 @@ sysdeps:
 
 demo: sysdeps $(STAMP)
 	$(VENV)/bin/sonardesk
+
+# a simulated vehicle publishing on tcp/127.0.0.1:7447 and the window recording it (the vehicle stops with the window)
+live-demo: sysdeps $(STAMP)
+	$(VENV)/bin/sonardesk vehicle pool-x --frames 100 & VEH=$$!; \
+	trap "kill $$VEH 2>/dev/null" EXIT; \
+	$(VENV)/bin/sonardesk --connect tcp/127.0.0.1:7447 --record live-demo-$$(date +%Y%m%d-%H%M%S).sonardesk
 
 test: sysdeps $(STAMP)
 	QT_QPA_PLATFORM=xcb $(XVFB) $(VENV)/bin/python -m pytest -q -p no:cacheprovider

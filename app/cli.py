@@ -53,7 +53,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str]) -> int:
     parser = build_parser()
     commands = set(parser._subparsers._group_actions[0].choices) if parser._subparsers else set()
-    if not argv or (argv[0] not in commands and not argv[0].startswith("-")):
+    if not argv or (argv[0] not in commands and not argv[0].startswith("-")) or argv[0] in ("--connect", "--record"):
         return _open_window(argv)
     args = parser.parse_args(argv)
     try:
@@ -73,7 +73,9 @@ def main(argv: list[str]) -> int:
 def _open_window(argv: list[str]) -> int:
     gp = argparse.ArgumentParser(prog="sonardesk")
     gp.add_argument("session", nargs="?", help="session file to open (default: the demo dive)")
+    gp.add_argument("--connect", metavar="ADDRESS", help="start a live dive: a vehicle's Zenoh endpoint or a growing bag")
+    gp.add_argument("--record", metavar="S.sonardesk", help="with --connect: the new session to record into")
     args = gp.parse_args(argv)
     import torch  # noqa: F401  (torch before Qt: one OpenMP runtime, one libstdc++)
     from .main_window import run_app
-    return run_app(args.session)
+    return run_app(args.session, args.connect, args.record)

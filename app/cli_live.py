@@ -23,8 +23,9 @@ def register(sub) -> None:
     p.add_argument("--bins", type=int)
     p.add_argument("--once", action="store_true", help="stop at the end of the dive instead of looping")
     p.set_defaults(func=run_vehicle)
-    r = sub.add_parser("record", help="record a live dive from a vehicle on Zenoh into a new session")
-    r.add_argument("address", nargs="?", default=None, help="tcp/HOST:PORT of the vehicle (default tcp/127.0.0.1:7447)")
+    r = sub.add_parser("record", help="record a live dive (a vehicle on Zenoh, or a bag being written) into a new session")
+    r.add_argument("address", nargs="?", default=None, help="tcp/HOST:PORT of the vehicle (default tcp/127.0.0.1:7447), "
+                                                            "or a ROS 2 sqlite3 bag still being recorded, to follow")
     r.add_argument("--out", required=True, help="the new session file")
     r.add_argument("--seconds", type=float, help="stop after this long (default: until interrupted)")
     r.add_argument("--sonar-topic", help="default: the first sonar topic that appears")
@@ -107,8 +108,9 @@ def run_vehicle(args) -> int:
 def run_record(args) -> int:
     from sonardesk.core.live.dive import record
     from sonardesk.core.live.rmw_zenoh import DEFAULT_ENDPOINT, check_endpoint
+    from sonardesk.core.live.dive import is_bag_path
     try:
-        addr = check_endpoint(args.address or DEFAULT_ENDPOINT)
+        addr = args.address if args.address and is_bag_path(args.address) else check_endpoint(args.address or DEFAULT_ENDPOINT)
     except ValueError as e:
         raise InputError(str(e)) from None
     rep = record(args.out, addr, args.seconds, args.sonar_topic, args.nav_topic, _mounting(args),

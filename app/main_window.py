@@ -407,13 +407,17 @@ class MainWindow(FileActions, InformativeActions, QtWidgets.QMainWindow):
         super().closeEvent(ev)
 
 
-def run_app(path: str | None) -> int:
+def run_app(path: str | None, connect: str | None = None, record: str | None = None) -> int:
     app = QtWidgets.QApplication.instance() or QtWidgets.QApplication(sys.argv)
     app.setOrganizationName(st.ORG)
     app.setApplicationName(st.APP)
     win = MainWindow()
     win.show()
-    if path:
+    app.aboutToQuit.connect(win.live.stop)      # the recording ends cleanly however the app quits
+    if connect:            # a live dive from the start (`make live-demo`)
+        import time
+        win.live.start(record or f"dive-{time.strftime('%Y%m%d-%H%M%S')}.sonardesk", connect)
+    elif path:
         win.open_path(path)
     else:
         from .demo import demo_path, ensure_demo

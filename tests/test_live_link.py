@@ -191,3 +191,87 @@ def test_kill_9_during_a_live_recording_loses_at_most_the_ping_in_flight(sim_poo
         n = len(s)
         assert n >= seen[0] + (sent - sent_before) - 1, (n, seen, sent, sent_before)
         assert s.frames[n - 1].intensity.size > 0 and len(s.nav) >= n - 1
+
+
+def test_a_bag_still_being_recorded_is_followed_within_a_ping(sim_pool_x, tmp_path):
+    """rosbag2's sqlite3 storage commits as it records; rosbags' writer commits at close, so the writer's
+    connection is committed after each message here, as rosbag2 does."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+
+    from sonardesk.core.io.ros_encode import ODOMETRY, cdr, odometry, projected_sonar_image
+    from sonardesk.core.sonar.nav import Pose
+    bag = tmp_path / "growing"
+    ts = typestore(True)
+    src = Session.open(sim_pool_x)
+    s = new_live_session(tmp_path / "followed.sonardesk")
+    with Writer(bag, version=9, storage_plugin=StoragePlugin.SQLITE3) as w:
+        ci = w.add_connection("/sonar/image", PSI, typestore=ts)
+        cn = w.add_connection("/nav/odom", ODOMETRY, typestore=ts)
+        w.storage.conn.commit()
+        dive = LiveDive(s, str(bag))
+        try:
+            delays = []
+            for i in range(12):
+                t = time.time_ns()
+                p = src.pose_of_frame(i)
+                w.write(cn, t, cdr(odometry(Pose(t, p.xyz, p.rpy)), ODOMETRY))
+                w.write(ci, t, cdr(projected_sonar_image(src.frames[i], src.spec, t_ns=t), PSI))
+                w.storage.conn.commit()
+                t0 = time.perf_counter()
+                assert wait_for(lambda: len(s) == i + 1, 5), dive.state()
+                delays.append(time.perf_counter() - t0)
+            assert np.median(delays) < 0.05                         # within one ping period at 20 Hz
+            for i in range(12):
+                assert np.array_equal(s.frames[i].intensity, src.frames[i].intensity)
+            assert np.allclose(s.pose_of_frame(5).xyz, src.pose_of_frame(5).xyz, atol=1e-6)
+            assert dive.state()["transport"] == "bag" and dive.state()["skipped"] == 0
+        finally:
+            dive.close()
+    src.close()
+    s.close()
+
+
+def test_bad_input_mid_dive_is_reported_and_the_recording_keeps_what_is_valid(sim_pool_x, tmp_path):
+    """A ping whose beam count changes (stored with its own geometry), a navigation stream that stops (said),
+    and a disk that fills up (recording stops with a message, nothing before it lost)."""
+    from sonardesk.core.io.ros_encode import cdr, projected_sonar_image
+    from sonardesk.core.sim import simulate
+    wide = tmp_path / "wide.sonardesk"
+    simulate("pool-x", wide, seed=4, frames=3, beams=96, bins=128).close()
+    ep = f"tcp/127.0.0.1:{free_port()}"
+    v = Vehicle(sim_pool_x, ep, rate=20.0)
+    s = new_live_session(tmp_path / "live.sonardesk")
+    dive = LiveDive(s, ep)
+    dive.link.silent_s = 0.5
+    try:
+        assert wait_for(lambda: dive.link.connected, 10)
+        for k in range(5):
+            v.publish_ping(k, time.time_ns())
+            time.sleep(0.05)
+        assert wait_for(lambda: len(s) == 5, 5)
+        with Session.open(wide) as w:                         # the sonar switches to 96 beams
+            v.put(SONAR_TOPIC, cdr(projected_sonar_image(w.frames[0], w.spec, t_ns=time.time_ns()), PSI), time.time_ns())
+        assert wait_for(lambda: len(s) == 6, 5)
+        assert s.frames[5].n_beams == 96 and s.frames[4].n_beams == 64
+        assert any("beam count changed from 64 to 96" in x for x in dive.state()["warnings"])
+        # navigation stops while pings go on: the link panel says so
+        for k in range(12):
+            v.put(SONAR_TOPIC, _one_ping(sim_pool_x), time.time_ns())
+            time.sleep(0.08)
+        assert wait_for(lambda: "nav silent" in dive.link.problems, 3), dive.link.problems
+        assert "/nav/odom: nothing for" in dive.link.problems["nav silent"]
+        # the disk fills up: recording stops with a clear message; the pings before stay
+        n = len(s)
+        dive.recorder.min_free = 10**18
+        dive.recorder._last_disk_check = 0.0
+        v.publish_ping(0, time.time_ns())
+        assert wait_for(lambda: dive.recorder.stopped is not None, 5)
+        assert dive.recorder.stopped.startswith(f"disk full: recording stopped at ping {n}")
+        v.publish_ping(1, time.time_ns())
+        time.sleep(0.3)
+        assert len(s) == n
+    finally:
+        dive.close()
+        v.close()
+    with Session.open(tmp_path / "live.sonardesk") as again:
+        assert len(again) == n and again.frames[n - 1].intensity.size

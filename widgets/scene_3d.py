@@ -50,6 +50,7 @@ class Scene3D(QtWidgets.QWidget):
         lay.addLayout(bar)
         lay.addWidget(self.plotter.interactor, 1)
         self._render_timer = QtCore.QTimer(self, singleShot=True, interval=30, timeout=self._render_now)
+        self._frame_timer = QtCore.QTimer(self, singleShot=True, interval=100, timeout=self._follow_frame)
         self._vehicle_actor = None
         self._fan_actor = None
         self.layers: dict[str, object] = {}
@@ -184,10 +185,16 @@ class Scene3D(QtWidgets.QWidget):
 
     # --- per frame -------------------------------------------------------------------
     def _on_frame(self, _idx: int) -> None:
+        # the vehicle and fan follow the shown frame at most 10 times a second: at 20 Hz (playback, a live
+        # dive) a software-rendered 3D pane would otherwise take the display's time
+        if not self._frame_timer.isActive():
+            self._frame_timer.start()
+
+    def _follow_frame(self) -> None:
         self._update_vehicle()
         if self.camera_box.currentText() == "follow vehicle":
             self._place_camera()
-        self.request_render()
+        self._render_now()
 
     def fan_polygon(self) -> np.ndarray | None:
         """World points (NED) of the imaging-plane fan at the current frame: apex, then the far arc."""

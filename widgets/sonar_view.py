@@ -17,6 +17,7 @@ from sonardesk.core.session import Session
 from sonardesk.core.sonar import PolarFrame
 from sonardesk.core.sonar.geometry import FanGeometry, fan_geometry_for, polar_to_sonar, sonar_to_world
 
+from .overlay_layer import OverlayLayer  # noqa: F401  (overlays import it from here)
 from .display import CENTI_DB, DisplayMapper, auto_levels, display_values, nice_step, to_display_unit
 
 pg.setConfigOptions(imageAxisOrder="row-major", antialias=False)
@@ -30,30 +31,6 @@ LEGEND = ("<b>Segments</b>: <span style='color:#ddd'>━</span> class colour = l
           "<span style='color:#009e73'>✕</span> accepted.")
 COLORMAPS = ["grey", "inferno", "viridis", "CET-L3"]   # CET-L3: the orange/copper "sonar" look
 MAX_FAN_PIXELS = 1_500_000
-
-
-class OverlayLayer:
-    """Something drawn over the frame. Subclasses add items to `view.plot` in attach() and redraw in update()."""
-
-    name = "overlay"
-
-    def __init__(self):
-        self.view: SonarView | None = None
-        self.visible = True
-
-    def attach(self, view: "SonarView") -> None:
-        self.view = view
-
-    def detach(self) -> None:
-        self.view = None
-
-    def update(self, frame: PolarFrame | None) -> None:
-        """Redraw for this frame (also called when the view mode or geometry changes)."""
-
-    def set_visible(self, on: bool) -> None:
-        self.visible = on
-        if self.view is not None:
-            self.update(self.view.frame)
 
 
 class SonarView(QtWidgets.QWidget):
@@ -281,7 +258,10 @@ class SonarView(QtWidgets.QWidget):
         """Map a frame about to be shown (a live ping) on the view's pool; safe from any thread."""
         if frame.index is not None:
             key = self._render_key()
-            self._prefetch = ((frame.index, key), self._pool.submit(self._prepare, frame, key))
+            try:
+                self._prefetch = ((frame.index, key), self._pool.submit(self._prepare, frame, key))
+            except RuntimeError:                  # the view is closing: its pool is shut down
+                pass
 
     def _schedule_prefetch(self, frame: PolarFrame) -> None:
         s = self.session

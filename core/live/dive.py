@@ -16,7 +16,15 @@ from ..sonar.frame import Mounting, PolarFrame, SonarSpec
 from .pipeline import LivePipeline
 from .recorder import LiveRecorder
 from .rmw_zenoh import DEFAULT_ENDPOINT
+from .bag_follow import BagFollower
 from .zenoh_link import ZenohLink
+
+
+def is_bag_path(address: str) -> bool:
+    """A path (a ROS 2 bag folder or .db3 being written) rather than a Zenoh endpoint."""
+    a = str(address)
+    return a.endswith(".db3") or os.path.sep in a and not a.startswith(("tcp/", "udp/", "quic/", "tls/")) \
+        or Path(a).exists()
 
 
 class LiveDive:
@@ -37,8 +45,9 @@ class LiveDive:
         self.link = None
         self.recorder = LiveRecorder(session, lambda: self.link.decoder.spec if self.link else None, mounting,
                                      self._recorded, **kw)
-        self.link = ZenohLink(endpoint, sonar_topic, nav_topic, on_ping=self.recorder.ping, on_pose=self.recorder.pose,
-                              base_spec=sonar or (session.spec if len(session) else None))
+        link = BagFollower if is_bag_path(endpoint) else ZenohLink
+        self.link = link(endpoint, sonar_topic, nav_topic, on_ping=self.recorder.ping, on_pose=self.recorder.pose,
+                         base_spec=sonar or (session.spec if len(session) else None))
         self.started = time.time()
 
     def _recorded(self, idx: int, frame: PolarFrame, arrival_ns: int) -> None:
