@@ -269,6 +269,8 @@ def install(window) -> LiveController:
     window.marks_overlay = view.add_overlay(MarksOverlay())
     window.marks_panel = MarksPanel()
     window.add_panel("Marks", window.marks_panel)
+    window.marks_panel.measure_mode_changed.connect(lambda m: toggle_measure(window, m))
+    window.marks_panel.altitude_changed.connect(lambda a: setattr(window.measure, "altitude", a))
     window.hud = SonarHud(view.glw)
     window.hud.live_state = live.state
     window.hud.show()

@@ -64,9 +64,24 @@ def test_live_window_records_follows_marks_and_measures(qtbot, sim_pool_x, make_
         w.sonar_view.clicked.emit(float(f.ranges[100]), float(f.bearings[50]), QtCore.Qt.NoModifier)
         assert " m, bearing " in w.measure.text and w.measure.text.endswith("°")
         assert not s.segment_labels()                                   # the clicks measured, they labelled nothing
+        w.marks_panel.measure_mode.setCurrentText("area")                # a polygon
+        for b, k in ((10, 20), (50, 20), (50, 60), (10, 60)):
+            w.sonar_view.clicked.emit(float(f.ranges[k]), float(f.bearings[b]), QtCore.Qt.NoModifier)
+        assert w.measure.text.startswith("area ") and "(4 points)" in w.measure.text
+        w.marks_panel.altitude.setValue(3.0)
+        w.marks_panel.measure_mode.setCurrentText("shadow height")
+        for k in (60, 90):
+            w.sonar_view.clicked.emit(float(f.ranges[k]), float(f.bearings[30]), QtCore.Qt.NoModifier)
+        assert w.measure.text.startswith("height ") and "altitude 3.0 m" in w.measure.text
+        w.marks_panel.measure_mode.setCurrentText("distance")
+        w.sonar_view.clicked.emit(float(f.ranges[20]), float(f.bearings[10]), QtCore.Qt.NoModifier)
+        w.sonar_view.clicked.emit(float(f.ranges[100]), float(f.bearings[50]), QtCore.Qt.NoModifier)
         qtbot.wait(600)
         hud = w.hud.text()
         assert "HDG" in hud and "DEPTH" in hud and "LINK" in hud and "DROPS" in hud, hud
+        w.docks["Marks"].show()
+        w.docks["Marks"].raise_()
+        qtbot.waitUntil(lambda: "marks (1)" in [it.name() for it in w.panels["Map"].plot.getPlotItem().listDataItems()], timeout=3000)
         w.grab().save(str(artifacts / "live_window.png"))
         st = w.live.state()
         assert st["recording"]["dropped"] == 0 and st["skipped"] == 0 and st["latency_ms_p50"] is not None
@@ -85,3 +100,15 @@ def test_live_window_records_follows_marks_and_measures(qtbot, sim_pool_x, make_
         v.close()
     with Session.open(out) as s2:                   # everything is in the file
         assert len(s2) >= 35 and s2.marks()[0].name == "tyre" and len(s2.nav) >= len(s2) - 1
+
+
+def test_marks_appear_in_the_3d_pane_and_on_the_map(qtbot, pool_x_copy, make_window, artifacts):
+    from sonardesk.core.session import AddMark
+    w = make_window(pool_x_copy, with_3d=True)
+    s = w.session
+    f = s.frames[10]
+    s.commands.push(AddMark(10, float(f.ranges[60]), 0.1, name="cone"))
+    assert "marks" in w.scene3d.layers and "mark names" in w.scene3d.layers
+    assert any(it.name() == "marks (1)" for it in w.panels["Map"].plot.getPlotItem().listDataItems())
+    s.commands.undo()
+    assert "marks" not in w.scene3d.layers

@@ -275,3 +275,29 @@ def test_bad_input_mid_dive_is_reported_and_the_recording_keeps_what_is_valid(si
         v.close()
     with Session.open(tmp_path / "live.sonardesk") as again:
         assert len(again) == n and again.frames[n - 1].intensity.size
+
+
+def test_measurements_on_the_imaging_plane():
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+
+    from sonardesk.core.sonar.measure import distance_bearing, height_from_shadow, polygon_area
+    d, b = distance_bearing((10.0, 0.0), (10.0, np.pi / 2))
+    assert abs(d - np.sqrt(200)) < 1e-9 and abs(np.degrees(b) - 135) < 1e-9
+    # a 2 m square in front of the sonar, its corners given as (r, theta)
+    sq = [(np.hypot(x, y), np.arctan2(y, x)) for x, y in ((4, -1), (6, -1), (6, 1), (4, 1))]
+    assert abs(polygon_area(sq) - 4.0) < 1e-9
+    # a 1 m object seen from 5 m altitude: its shadow on flat ground ends at ground range g2 = g1 * 5 / 4
+    a, g1 = 5.0, 20.0
+    g2 = g1 * a / (a - 1.0)
+    assert abs(height_from_shadow(np.hypot(g1, a), np.hypot(g2, a), a) - 1.0) < 1e-9
+    with pytest.raises(ValueError):
+        height_from_shadow(10.0, 9.0, 2.0)
+
+    @settings(max_examples=60, deadline=None)
+    @given(st.floats(1, 50), st.floats(-1, 1), st.floats(1, 50), st.floats(-1, 1))
+    def symmetric(r1, t1, r2, t2):
+        d1, _ = distance_bearing((r1, t1), (r2, t2))
+        d2, _ = distance_bearing((r2, t2), (r1, t1))
+        assert abs(d1 - d2) < 1e-9 and d1 >= 0
+    symmetric()

@@ -14,8 +14,21 @@ COLUMNS = ("Name", "Ping", "Range m", "Bearing °", "North m", "East m", "Depth 
 
 
 class MarksPanel(QtWidgets.QWidget):
+    """Also the measure tool's settings (D toggles it): what a click pair measures and the altitude used
+    for heights from shadows; the window hands them to the measure overlay."""
+
+    measure_mode_changed = QtCore.Signal(str)
+    altitude_changed = QtCore.Signal(float)
+
     def __init__(self, parent=None):
         super().__init__(parent)
+        from .pilot_tools import MEASURE_MODES
+        self.measure_mode = QtWidgets.QComboBox()
+        self.measure_mode.addItems(MEASURE_MODES)
+        self.altitude = QtWidgets.QDoubleSpinBox(minimum=0.1, maximum=500.0, value=2.0, decimals=1, suffix=" m")
+        self.altitude.setToolTip("the sonar's height above the seabed, for heights from shadows")
+        self.measure_mode.currentTextChanged.connect(self.measure_mode_changed)
+        self.altitude.valueChanged.connect(self.altitude_changed)
         self.session: Session | None = None
         self.table = QtWidgets.QTableWidget(0, len(COLUMNS))
         self.table.setHorizontalHeaderLabels(COLUMNS)
@@ -31,6 +44,11 @@ class MarksPanel(QtWidgets.QWidget):
         for b in (self.jump_btn, self.delete_btn, self.export_btn):
             bar.addWidget(b)
         lay = QtWidgets.QVBoxLayout(self)
+        meas = QtWidgets.QHBoxLayout()
+        for w in (QtWidgets.QLabel("Measure (D)"), self.measure_mode, QtWidgets.QLabel("altitude"), self.altitude):
+            meas.addWidget(w)
+        meas.addStretch(1)
+        lay.addLayout(meas)
         lay.addWidget(self.table, 1)
         lay.addLayout(bar)
         lay.addWidget(self.info)

@@ -64,6 +64,7 @@ class Scene3D(QtWidgets.QWidget):
             self.session.events.semantic_map_changed.disconnect(self._draw_semantic_map)
             self.session.events.reconstructions_changed.disconnect(self._latest_reconstruction)
             self.session.events.field_maps_changed.disconnect(self._latest_field_map)
+            self.session.events.marks_changed.disconnect(self.draw_marks)
         self.session = session
         if session is not None:
             session.events.current_frame.connect(self._on_frame)
@@ -71,6 +72,7 @@ class Scene3D(QtWidgets.QWidget):
             session.events.semantic_map_changed.connect(self._draw_semantic_map)
             session.events.reconstructions_changed.connect(self._latest_reconstruction)
             session.events.field_maps_changed.connect(self._latest_field_map)
+            session.events.marks_changed.connect(self.draw_marks)
         self.field_run: int | None = None
         self.field_before = False
         self.rebuild()
@@ -114,9 +116,25 @@ class Scene3D(QtWidgets.QWidget):
             self.layers["true trajectory"] = pl.add_mesh(pv.lines_from_points(to_display(truth.xyz)), color="white",
                                                          line_width=1, opacity=0.5, name="true trajectory")
         pl.add_axes()
+        self.draw_marks()
         self._draw_semantic_map()
         self.draw_reconstruction()
         self.draw_field_map(self.field_run, self.field_before)
+
+    def draw_marks(self) -> None:
+        """The pilot's target marks: magenta spheres with their names."""
+        for k in ("marks", "mark names"):
+            if k in self.layers:
+                self.plotter.remove_actor(self.layers.pop(k))
+        marks = [m for m in self.session.marks() if m.xyz is not None] if self.session is not None else []
+        if marks:
+            pts = to_display(np.array([m.xyz for m in marks]))
+            self.layers["marks"] = self.plotter.add_mesh(pv.PolyData(pts), color="magenta", point_size=14,
+                                                         render_points_as_spheres=True, name="marks")
+            self.layers["mark names"] = self.plotter.add_point_labels(pts, [m.name for m in marks], font_size=12,
+                                                                      text_color="magenta", shape=None,
+                                                                      always_visible=True, name="mark names")
+        self.request_render()
 
     def _latest_reconstruction(self) -> None:
         self.draw_reconstruction()

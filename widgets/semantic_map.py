@@ -39,8 +39,12 @@ class SemanticMapView(QtWidgets.QWidget):
             self.session.events.semantic_map_changed.disconnect(self.redraw)
             self.session.events.current_frame.disconnect(self._on_frame)
             self.session.events.live_map_changed.disconnect(self._draw_live)
+            self.session.events.nav_changed.disconnect(self.redraw)
+            self.session.events.marks_changed.disconnect(self.redraw)
         self.session = session
         if session is not None:
+            session.events.nav_changed.connect(self.redraw)        # a live dive's track grows; a new mounting
+            session.events.marks_changed.connect(self.redraw)
             session.events.semantic_map_changed.connect(self.redraw)
             session.events.current_frame.connect(self._on_frame)
             session.events.live_map_changed.connect(self._draw_live)
@@ -91,6 +95,15 @@ class SemanticMapView(QtWidgets.QWidget):
         if m:
             self._stored_info = f"{n_static} static objects, {len(m.get('dynamic', []))} dynamic sightings"
             self.info.setText(self._stored_info)
+        marks = [m for m in s.marks() if m.xyz is not None]
+        if marks:
+            self.plot.plot([m.xyz[1] for m in marks], [m.xyz[0] for m in marks], pen=None, symbol="t1", symbolSize=14,
+                           symbolBrush=(255, 80, 200, 120), symbolPen=pg.mkPen((255, 80, 200), width=2),
+                           name=f"marks ({len(marks)})")
+            for m in marks:
+                t = pg.TextItem(m.name, color=(255, 120, 220), anchor=(0.5, 1.5))
+                t.setPos(m.xyz[1], m.xyz[0])
+                self.plot.addItem(t)
         self._on_frame(s.current_index if len(s) else 0)
         if s.live_map["static"] or s.live_map["dynamic"]:
             self._draw_live()
