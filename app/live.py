@@ -342,7 +342,9 @@ def build_menu(window, fm: QtWidgets.QMenu, before: QtGui.QAction) -> None:
     b = QtGui.QAction("&Disconnect (end recording)", window, triggered=window.live.stop)
     c = QtGui.QAction("S&napshot to PNG…", window, shortcut=QtGui.QKeySequence("Ctrl+Shift+P"),
                       triggered=lambda: snapshot(window))
-    for act in (a, b, c):
+    from .video_export import export_dialog
+    d = QtGui.QAction("Export &video (MP4)…", window, triggered=lambda: export_dialog(window))
+    for act in (a, b, c, d):
         fm.insertAction(before, act)
     fm.insertSeparator(before)
     window.act_connect, window.act_disconnect = a, b

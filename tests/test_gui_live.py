@@ -112,3 +112,29 @@ def test_marks_appear_in_the_3d_pane_and_on_the_map(qtbot, pool_x_copy, make_win
     assert any(it.name() == "marks (1)" for it in w.panels["Map"].plot.getPlotItem().listDataItems())
     s.commands.undo()
     assert "marks" not in w.scene3d.layers
+
+
+def test_a_frame_range_exports_to_mp4_with_the_overlays(qtbot, pool_x_copy, make_window, tmp_path):
+    import cv2
+
+    from sonardesk.app.video_export import export_video
+    w = make_window(pool_x_copy)
+    w.resize(1200, 800)
+    out = tmp_path / "clip.mp4"
+    rep = export_video(w, str(out), 5, 14)
+    assert rep["frames"] == 10 and out.exists() and w.session.current_index == 0
+    cap = cv2.VideoCapture(str(out))
+    n, first = 0, None
+    while True:
+        ok, img = cap.read()
+        if not ok:
+            break
+        first = img if first is None else first
+        n += 1
+    assert n == 10 and (first.shape[1], first.shape[0]) == tuple(rep["size"])
+    assert first.std() > 5                                # a picture, not a blank frame
+    import pytest
+    with pytest.raises(ValueError):
+        export_video(w, str(tmp_path / "clip.avi"), 0, 3)
+    assert export_video(w, str(tmp_path / "c2.mp4"), 0, 9, progress=lambda d, t: d < 3)["cancelled"]
+    assert not (tmp_path / "c2.mp4").exists()
