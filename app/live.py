@@ -64,6 +64,7 @@ class LiveController(QtCore.QObject):
         self.display = ViewFeeder(self.poke.emit, self.window.sonar_view, s)
         self.dive = LiveDive(s, address, sonar_topic or None, nav_topic or None, mounting, sonar=sonar)
         s.recording = True
+        s.live_pipeline = self.dive.pipeline      # the panels' live workers attach here (every ping, not every shown one)
         self.dive.pipeline.attach("display", self.display)
         s.events.current_frame.connect(self._on_scrub)
         self.following = True
@@ -79,6 +80,7 @@ class LiveController(QtCore.QObject):
         rec = self.dive.close()
         s = self.dive.session
         s.recording = False
+        s.live_pipeline = None
         st = self.dive.link.state()
         s.store.set_json("live", {"address": st["address"], "sonar_topic": st["sonar_topic"], "nav_topic": st["nav_topic"],
                                   "skipped": st["skip_reasons"], "gaps": {t["topic"]: t["gaps"] for t in st["topics"]}})

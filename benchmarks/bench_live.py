@@ -27,34 +27,16 @@ ap.add_argument("--beams", type=int, default=512)
 ap.add_argument("--bins", type=int, default=1500)
 ap.add_argument("--render", type=int, default=12, help="pings rendered for the vehicle (looped)")
 ap.add_argument("--with-3d", action="store_true", help="the 3D pane too (needs OpenGL)")
+ap.add_argument("--every", type=float, default=10.0, help="seconds between samples of memory and display rate")
 ap.add_argument("--display-only", action="store_true", help="no scorer, no segment child: the display's own cost")
 args = ap.parse_args()
 
-import torch  # noqa: E402  (before Qt, as the app does)
+import torch  # noqa: E402,F401  (before Qt, as the app does)
 from PySide6 import QtCore, QtWidgets  # noqa: E402
 
 app = QtWidgets.QApplication(sys.argv)
 from sonardesk.app.main_window import MainWindow  # noqa: E402
-from sonardesk.core.informative.live import LiveScorer  # noqa: E402
-from sonardesk.core.informative.scoring import FrameScorer  # noqa: E402
 from sonardesk.core.live.vehicle import scenario_session  # noqa: E402
-from sonardesk.core.segments.live import start_live_classifier  # noqa: E402
-
-
-class ByIndex:
-    """The segment child reads the ping from the session file: it is offered the index, not the pixels."""
-
-    def __init__(self, proc):
-        self.proc = proc
-
-    def offer(self, idx, _item):
-        return self.proc.offer(idx, idx)
-
-    def stats(self):
-        return self.proc.stats()
-
-    def stop(self):
-        self.proc.stop()
 
 
 def rss_mb(pid="self") -> float:
@@ -80,20 +62,21 @@ w.show()
 from sonardesk.core.sonar.presets import PRESETS  # noqa: E402
 w.live.start(os.path.join(tmp, "dive.sonardesk"), ep, sonar=PRESETS["gemini-720i"])   # the pilot names the sonar
 dive = w.live.dive
-scorer = FrameScorer.load()
-torch.set_num_threads(1)                      # one core for live scoring on a 2-core laptop, as the segment child
 seg = None
 if not args.display_only:
-    dive.pipeline.attach("informative", LiveScorer(lambda f: scorer.score_one(f.intensity), lambda *a: None))
-    seg = start_live_classifier(w.session, None, 0.0, lambda r: None)
-    wait_while(lambda: not seg.ready.is_set(), 60)
-    if seg.failed:
-        sys.exit(f"the segment child failed: {seg.failed}")
-    dive.pipeline.attach("segments", ByIndex(seg))
+    # the product's own consumers: the queue's live scorer (Proposals: Start queue) and the Segments panel's
+    # live classifier; both attach to the dive's pipeline when the first ping arrives
+    w.proposal_panel.reset()
+    w.docks["Segments"].show()
+    w.docks["Segments"].raise_()
 veh = subprocess.Popen([sys.executable, "-m", "sonardesk.app", "vehicle", str(src), "--rate", str(args.rate),
                         "--seconds", str(args.seconds + 15), "--publish", ep],
                        stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
 wait_while(lambda: len(w.session) < 60, 60)            # warm-up: caches, first allocations
+if not args.display_only:
+    wait_while(lambda: w.segment_panel.live is None or not w.segment_panel.live.ready.is_set(), 60)
+    seg = w.segment_panel.live
+    wait_while(lambda: len(w.session) < 120, 60)
 w.live.display_latency_ms.clear()
 dive.commit_ms.clear()
 n0, shown0 = dive.recorder.pings, w.live.shown
@@ -101,19 +84,23 @@ procs = {"window": os.getpid(), "vehicle": veh.pid, **({"segments child": seg._p
 c0 = {k: cpu_s(p) for k, p in procs.items()}
 t0 = time.perf_counter()
 mem = []
-vtk0 = None
-try:
-    import vtk
-    vtk0 = vtk.vtkObject.GetGlobalWarningDisplay()   # noqa: F841  (import only: counts below)
-except ImportError:
-    pass
+series = []                 # every `--every` s: t, RSS MB, shown / arrived in the window, VTK actors in the 3D pane
+_last = {"shown": w.live.shown, "arrived": dive.recorder.pings}
+
+
+def actors() -> int | None:
+    return len(w.scene3d.plotter.renderer.actors) if w.scene3d is not None else None
 
 
 def sample():
-    mem.append((round(time.perf_counter() - t0, 1), round(rss_mb(), 1)))
+    t = round(time.perf_counter() - t0, 1)
+    mem.append((t, round(rss_mb(), 1)))
+    shown, arrived = w.live.shown - _last["shown"], dive.recorder.pings - _last["arrived"]
+    _last.update(shown=w.live.shown, arrived=dive.recorder.pings)
+    series.append({"t": t, "rss_mb": mem[-1][1], "shown": shown, "arrived": arrived, "vtk_actors": actors()})
 
 
-timer = QtCore.QTimer(interval=10_000, timeout=sample)
+timer = QtCore.QTimer(interval=int(args.every * 1000), timeout=sample)
 timer.start()
 sample()
 wait_while(lambda: True, args.seconds)
@@ -121,8 +108,7 @@ wall = time.perf_counter() - t0
 sample()
 cpu = {k: round((cpu_s(p) - c0[k]) / wall, 3) for k, p in procs.items()}
 st = w.live.state()
-errors = {k: c.errors[:3] for k, c in (("segments", seg), ("informative", dive.pipeline.consumers.get("informative")))
-          if c is not None}
+errors = {k: c.consumer.errors[:3] for k, c in dive.pipeline.consumers.items() if hasattr(c, "consumer")}
 lat = np.array(w.live.display_latency_ms)
 print("following", w.live.following, "shown", w.live.shown, "len", len(w.session), "cur", w.session.current_index,
       file=sys.stderr)
@@ -144,7 +130,8 @@ emit("live_dive", {
     "arrival_to_committed_ms": {"p50": round(st["commit_ms_p50"], 1), "p99": round(st["commit_ms_p99"], 1)},
     "consumers": st["consumers"], "recorder": {k: st["recording"][k] for k in ("recorded", "dropped", "size_bytes")},
     "link": {"gaps": sum(t["gaps"] for t in st["topics"]), "skipped": st["skipped"]},
-    "cpu_cores": cpu, "errors": errors, "rss_mb": mem,
+    "cpu_cores": cpu, "errors": errors,
     "rss_growth_after_first_half_or_5min_pct": round(100 * (late5[-1] - late5[0]) / late5[0], 2) if len(late5) > 1 else None,
+    "series": series if len(series) <= 40 else series[:: max(1, len(series) // 40)] + series[-1:],
 })
 w.close()

@@ -31,6 +31,17 @@ def test_live_window_records_follows_marks_and_measures(qtbot, sim_pool_x, make_
         qtbot.waitUntil(lambda: len(s) >= 25, timeout=20000)
         qtbot.waitUntil(lambda: s.current_index >= len(s) - 3, timeout=3000)       # following the live head
         assert "● LIVE" in w.live.status.text() and "Hz" in w.live.status.text()
+        # the live methods are consumers of the dive's one pipeline: every recorded ping, not every shown one
+        w.proposal_panel.reset()                                          # Start queue: live scoring
+        w.docks["Segments"].show()
+        w.docks["Segments"].raise_()                                      # live segment naming
+        pipe = w.live.dive.pipeline
+        qtbot.waitUntil(lambda: {"display", "informative", "segments"} <= set(pipe.consumers), timeout=10000)
+        qtbot.waitUntil(lambda: pipe.stats()["informative"]["scored"] >= 10, timeout=10000)
+        qtbot.waitUntil(lambda: pipe.stats()["segments"]["done"] >= 3, timeout=30000)
+        st = pipe.stats()
+        assert st["informative"]["scored"] + st["informative"]["dropped"] >= len(s) - 30    # offered every ping
+        w.docks["Frame"].raise_()
         # the pilot scrubs back: the recording goes on, the view stays where the pilot is
         w.activateWindow()
         qtbot.waitUntil(lambda: QtWidgets.QApplication.activeWindow() is w, timeout=3000)

@@ -141,10 +141,11 @@ class FrameInfoPanel(QtWidgets.QWidget):
         """Frames were appended (a live recording, an import): only the count changes for the frame shown."""
         s = self.session
         if s is not None and len(s):
-            if self.values["frame"].text() == "—":
-                self.show_frame(s.current_index)
+            if getattr(self, "_shown_n", None) not in (None, len(s)) and self.values["frame"].text() != "—":
+                self.values["frame"].setText(frame_label(s.current_index, len(s)))     # only more frames
             else:
-                self.values["frame"].setText(frame_label(s.current_index, len(s)))
+                self.show_frame(s.current_index)             # the same frames, changed (a range set, a reload)
+            self._shown_n = len(s)
 
     def ask_range(self) -> None:
         s = self.session
@@ -157,6 +158,7 @@ class FrameInfoPanel(QtWidgets.QWidget):
 
     def show_frame(self, i: int) -> None:
         s = self.session
+        self._shown_n = len(s)
         f = s.frames[i]
         t = s.frames.timestamps
         v = self.values

@@ -185,7 +185,9 @@ class ProposalPanel(QtWidgets.QWidget):
             return
         sc = self.scores()
         if not (idx < sc.size and np.isfinite(sc[idx])):
-            if self.live_box.isChecked():
+            if self.live_box.isChecked() and s.live_pipeline is not None:
+                self._live()                        # a live dive: the pipeline offers every recorded ping
+            elif self.live_box.isChecked():
                 self._live().offer(idx, s.frames[idx].intensity)
             return
         self._offer(idx, float(sc[idx]))
@@ -195,6 +197,9 @@ class ProposalPanel(QtWidgets.QWidget):
             from sonardesk.core.informative.live import LiveScorer
             self.live_scorer = weights_choice.scorer(self.session, self.network)
             self.live = LiveScorer(self.live_scorer.score_one, lambda i, v, lat: self._scored.emit(i, v))
+            if self.session.live_pipeline is not None:
+                from sonardesk.core.live.pipeline import IntensityFeed
+                self.session.live_pipeline.attach("informative", IntensityFeed(self.live))
         return self.live
 
     def _on_live_score(self, idx: int, value: float) -> None:
@@ -209,6 +214,8 @@ class ProposalPanel(QtWidgets.QWidget):
 
     def close_live(self) -> None:
         if self.live is not None:
+            if self.session is not None and self.session.live_pipeline is not None:
+                self.session.live_pipeline.release("informative")
             self.live.stop()
             self.live = None
 

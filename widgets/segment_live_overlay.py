@@ -16,6 +16,9 @@ class LiveOverlayMixin:
         if self.live is None:
             from sonardesk.core.segments.live import start_live_classifier
             self.live = start_live_classifier(self.session, self.model, self.live_conf.value(), self._live_ready.emit)
+            if self.session.live_pipeline is not None:      # a live dive: every recorded ping, from the pipeline
+                from sonardesk.core.live.pipeline import IndexFeed
+                self.session.live_pipeline.attach("segments", IndexFeed(self.live))
         return self.live
 
     def _live_conf_changed(self, v: float) -> None:
@@ -24,6 +27,8 @@ class LiveOverlayMixin:
 
     def close_live(self) -> None:
         if self.live is not None:
+            if self.session is not None and self.session.live_pipeline is not None:
+                self.session.live_pipeline.release("segments")
             self.live.stop()
             self.live = None
 

@@ -238,6 +238,8 @@ class SegmentPanel(LiveOverlayMixin, QtWidgets.QWidget):
         if self.live is not None and (self.live.failed or not self.live.alive):
             self.live_label.setText(f"live classifier stopped ({self.live.failed or 'process ended'}); restarting")
             self.close_live()                 # the next frame starts a fresh one
+        elif self.live_box.isChecked() and self.session.live_pipeline is not None:
+            self._live_classifier()                 # a live dive: the pipeline offers every recorded ping
         elif self.live_box.isChecked() and len(self.session) and now - self._live_offered_at >= LIVE_MIN_INTERVAL_S:
             self._live_offered_at = now
             self._live_classifier().offer(idx, idx)

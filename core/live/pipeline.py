@@ -55,23 +55,55 @@ class LatestOnly:
         return {"offered": self.offered, "done": self.taken, "dropped": self.dropped}
 
 
+class IndexFeed:
+    """For a consumer that reads the ping from the session file itself (the segment child): offered the index."""
+
+    def __init__(self, consumer):
+        self.consumer = consumer
+
+    def offer(self, frame_idx: int, _frame) -> bool:
+        return self.consumer.offer(frame_idx, frame_idx)
+
+    def stats(self) -> dict:
+        return self.consumer.stats()
+
+
+class IntensityFeed(IndexFeed):
+    """For a consumer of the ping's intensities (the informative scorer)."""
+
+    def offer(self, frame_idx: int, frame) -> bool:
+        return self.consumer.offer(frame_idx, frame.intensity)
+
+
 class LivePipeline:
+    """Consumers made here (`add`) are stopped with the pipeline; consumers attached by their owner (a
+    panel's scorer or classifier) are only let go: their owner stops them."""
+
     def __init__(self):
         self.consumers: dict[str, Consumer] = {}
+        self._owned: set[str] = set()
 
     def attach(self, name: str, consumer: Consumer) -> Consumer:
-        """An existing bounded consumer (LiveWorker, LiveScorer, LiveProcess, LatestOnly)."""
+        """An existing bounded consumer (LiveWorker, LiveScorer, LiveProcess, LatestOnly, a feed of one)."""
         self.consumers[name] = consumer
         return consumer
 
     def add(self, name: str, work: Callable[[Any], Any], on_result: Callable[[int, Any, float], None] | None = None,
             maxsize: int = 1, keep: str = "newest") -> LiveWorker:
+        self._owned.add(name)
         return self.attach(name, LiveWorker(work, on_result or (lambda *a: None), maxsize=maxsize, keep=keep,
                                             name=f"live-{name}"))
 
+    def release(self, name: str) -> None:
+        """Stop offering to `name` (its owner keeps it)."""
+        self.consumers.pop(name, None)
+        self._owned.discard(name)
+
     def detach(self, name: str) -> None:
         c = self.consumers.pop(name, None)
-        if c is not None and hasattr(c, "stop"):
+        owned = name in self._owned
+        self._owned.discard(name)
+        if c is not None and owned and hasattr(c, "stop"):
             c.stop()
 
     def publish(self, frame_idx: int, item: Any) -> None:

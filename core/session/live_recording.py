@@ -11,6 +11,7 @@ from ..sonar.frame import PolarFrame
 
 class LiveRecordingMixin:
     recording: bool = False            # a live source is appending to this session now (a view state, not stored)
+    live_pipeline = None               # while recording: core.live.pipeline.LivePipeline, where live workers attach
 
     def record_live(self, frames: list[PolarFrame], nav: list[tuple[int, np.ndarray, np.ndarray, np.ndarray | None]]
                     ) -> int:
