@@ -149,3 +149,31 @@ def test_a_frame_range_exports_to_mp4_with_the_overlays(qtbot, pool_x_copy, make
         export_video(w, str(tmp_path / "clip.avi"), 0, 3)
     assert export_video(w, str(tmp_path / "c2.mp4"), 0, 9, progress=lambda d, t: d < 3)["cancelled"]
     assert not (tmp_path / "c2.mp4").exists()
+
+
+def test_ping_filters_and_auto_gain_on_the_view(qtbot, pool_x_copy, make_window):
+    from sonardesk.core.sonar.ping_filters import PingFilter
+    w = make_window(pool_x_copy)
+    v, s = w.sonar_view, w.session
+    s.current_index = 12
+    qtbot.wait(50)
+    plain = v.image.image.copy()
+    v.filter_box.setCurrentIndex(1)                            # average 4 pings
+    assert v.ping_filter == PingFilter("average", 4)
+    averaged = v.image.image.copy()
+    assert averaged.shape == plain.shape and not np.array_equal(averaged, plain)
+    expect = np.rint(np.mean([s.frames[i].intensity.astype(np.float32) for i in (9, 10, 11, 12)], axis=0))
+    mine = PingFilter("average", 4).apply(PingFilter("average", 4).window(s.frames, 12))
+    assert np.array_equal(mine, expect.astype(np.uint16))
+    cv = lambda a: a.astype(float).std() / a.astype(float).mean()   # noqa: E731
+    assert cv(mine) < 0.8 * cv(s.frames[12].intensity)         # speckle averaged down
+    v.filter_box.setCurrentIndex(2)                            # persistence: never darker than the ping itself
+    pers = PingFilter("persistence", 8).apply(PingFilter("persistence", 8).window(s.frames, 12))
+    assert np.all(pers >= s.frames[12].intensity)
+    v.filter_box.setCurrentIndex(0)
+    assert np.array_equal(v.image.image, plain)
+    levels = v.mapper.levels
+    v.gain_box.setChecked(True)
+    s.current_index = 30
+    qtbot.wait(50)
+    assert v.auto_gain and v.mapper.levels != levels           # the gain followed the new ping

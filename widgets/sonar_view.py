@@ -15,6 +15,7 @@ from PySide6 import QtCore, QtGui, QtWidgets
 
 from sonardesk.core.session import Session
 from sonardesk.core.sonar import PolarFrame
+from sonardesk.core.sonar.ping_filters import PingFilter
 from sonardesk.core.sonar.geometry import FanGeometry, fan_geometry_for, polar_to_sonar, sonar_to_world
 
 from .overlay_layer import OverlayLayer  # noqa: F401  (overlays import it from here)
@@ -94,8 +95,16 @@ class SonarView(QtWidgets.QWidget):
         self.cmap_box = QtWidgets.QComboBox()
         self.cmap_box.addItems(COLORMAPS)
         self.auto_btn = QtWidgets.QPushButton("Auto levels")
+        self.ping_filter, self.auto_gain = PingFilter(), False
+        self.filter_box = QtWidgets.QComboBox()
+        self.filter_box.addItems(["no filter", "average 4 pings", "persistence 8 pings"])
+        self.filter_box.currentIndexChanged.connect(lambda i: self.set_ping_filter(
+            PingFilter(("none", "average", "persistence")[i], (1, 4, 8)[i])))
+        self.gain_box = QtWidgets.QCheckBox("Auto gain")
+        self.gain_box.toggled.connect(lambda on: (setattr(self, "auto_gain", on), self.auto_levels()))
         bar = QtWidgets.QHBoxLayout()
-        for w in (self.mode_box, self.log_box, self.grid_box, QtWidgets.QLabel("Colormap"), self.cmap_box, self.auto_btn):
+        for w in (self.mode_box, self.log_box, self.grid_box, QtWidgets.QLabel("Colormap"), self.cmap_box, self.auto_btn,
+                  self.filter_box, self.gain_box):
             bar.addWidget(w)
         bar.addStretch(1)
         lay = QtWidgets.QVBoxLayout(self)
@@ -192,6 +201,8 @@ class SonarView(QtWidgets.QWidget):
             for ov in self.overlays:
                 ov.update(None)
             return
+        if self.auto_gain:
+            self._levels_set = False                 # each ping sets its own levels (the gain follows the scene)
         if not self._levels_set or self._proxy_age >= 10:
             vals = display_values(frame.intensity[::2, ::2], self.log_scale)
             if not self._levels_set:
@@ -230,12 +241,19 @@ class SonarView(QtWidgets.QWidget):
 
     # --- prefetch of the next frame ---------------------------------------------------------
     def _render_key(self) -> tuple:
-        return (self.polar_mode, id(self.geometry), self.mapper.log, self.mapper.levels)
+        return (self.polar_mode, id(self.geometry), self.mapper.log, self.mapper.levels, self.ping_filter)
+
+    def set_ping_filter(self, f: PingFilter) -> None:
+        self.ping_filter = f
+        self.show_frame(self.frame)
 
     def _prepare(self, frame: PolarFrame, key: tuple) -> np.ndarray | None:
         if key != self._render_key():
             return None
-        idx8 = self.mapper(frame.intensity)
+        pf, s = key[-1], self.session
+        a = frame.intensity if not (pf.active and s is not None and frame.index is not None) else \
+            pf.apply(pf.window(s.frames, frame.index))
+        idx8 = self.mapper(a)
         return idx8 if key[0] else self.geometry.remap(idx8)
 
     def _take_prefetched(self, frame: PolarFrame) -> np.ndarray | None:
