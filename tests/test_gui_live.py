@@ -37,10 +37,12 @@ def test_live_window_records_follows_marks_and_measures(qtbot, sim_pool_x, make_
         w.docks["Segments"].raise_()                                      # live segment naming
         pipe = w.live.dive.pipeline
         qtbot.waitUntil(lambda: {"display", "informative", "segments"} <= set(pipe.consumers), timeout=10000)
-        qtbot.waitUntil(lambda: pipe.stats()["informative"]["scored"] >= 10, timeout=10000)
+        n_attached = len(s)
+        qtbot.waitUntil(lambda: pipe.stats()["informative"]["done"] >= 10, timeout=40000)   # the child starts first
         qtbot.waitUntil(lambda: pipe.stats()["segments"]["done"] >= 3, timeout=30000)
         st = pipe.stats()
-        assert st["informative"]["scored"] + st["informative"]["dropped"] >= len(s) - 30    # offered every ping
+        offered = st["informative"]["done"] + st["informative"]["dropped"] + 2           # + in flight, waiting
+        assert offered >= len(s) - n_attached, (st, len(s), n_attached)                  # offered every ping since
         w.docks["Frame"].raise_()
         # the pilot scrubs back: the recording goes on, the view stays where the pilot is
         w.activateWindow()

@@ -95,13 +95,13 @@ class ProposalPanel(QtWidgets.QWidget):
         lay.addWidget(self.recon_label)
         lay.addWidget(QtWidgets.QLabel("Precision-recall on labelled frames (pick T_info)"))
         lay.addWidget(self.pr)
-        self.live = None                  # LiveScorer, made when unscored frames arrive
+        self.live = None                  # the live scorer's child process, made when unscored frames arrive
         self.live_box = QtWidgets.QCheckBox("Score unscored frames live (drops frames if behind)")
         self.live_box.setChecked(True)
         lay.insertWidget(2, self.live_box)
         self._scored.connect(self._on_live_score)
         self.network = None
-        self.live_scorer = None
+        self.live_weights = None          # the WeightsId the live scores are stored under
         self._pr_timer = QtCore.QTimer(self, singleShot=True, interval=500, timeout=self.draw_pr)
         if annotator is not None:
             annotator.accepted.connect(lambda f, n: self._done(True))
@@ -188,18 +188,19 @@ class ProposalPanel(QtWidgets.QWidget):
             if self.live_box.isChecked() and s.live_pipeline is not None:
                 self._live()                        # a live dive: the pipeline offers every recorded ping
             elif self.live_box.isChecked():
-                self._live().offer(idx, s.frames[idx].intensity)
+                self._live().offer(idx, idx)
             return
         self._offer(idx, float(sc[idx]))
 
     def _live(self):
         if self.live is None:
-            from sonardesk.core.informative.live import LiveScorer
-            self.live_scorer = weights_choice.scorer(self.session, self.network)
-            self.live = LiveScorer(self.live_scorer.score_one, lambda i, v, lat: self._scored.emit(i, v))
+            # a child process: the network's Python and torch share neither the window's GIL nor its core
+            from sonardesk.core.informative.live import start_live_scorer
+            self.live, self.live_weights = start_live_scorer(self.session, self.network,
+                                                             lambda i, v, lat: self._scored.emit(i, v))
             if self.session.live_pipeline is not None:
-                from sonardesk.core.live.pipeline import IntensityFeed
-                self.session.live_pipeline.attach("informative", IntensityFeed(self.live))
+                from sonardesk.core.live.pipeline import IndexFeed
+                self.session.live_pipeline.attach("informative", IndexFeed(self.live))
         return self.live
 
     def _on_live_score(self, idx: int, value: float) -> None:
@@ -208,7 +209,7 @@ class ProposalPanel(QtWidgets.QWidget):
             return
         if self.live is None:
             return                          # the scorer was closed (network changed) while this was in flight
-        s.set_scores(self.live_scorer.weights, np.array([idx]), np.array([value]))
+        s.set_scores(self.live_weights, np.array([idx]), np.array([value]))
         if self.policy is not None and not self.policy.stopped:
             self._offer(idx, value)
 
