@@ -179,3 +179,32 @@ def test_ping_filters_and_auto_gain_on_the_view(qtbot, pool_x_copy, make_window)
     s.current_index = 30
     qtbot.wait(50)
     assert v.auto_gain and v.mapper.levels != levels           # the gain followed the new ping
+
+
+def test_north_up_turns_the_fan_and_everything_drawn_on_it(qtbot, pool_x_copy, make_window, artifacts):
+    from PySide6 import QtCore as QC, QtGui as QG
+    w = make_window(pool_x_copy)
+    v, s = w.sonar_view, w.session
+    s.current_index = 20
+    qtbot.wait(50)
+    v.north_box.setChecked(True)
+    pose = s.pose_of_frame(20)
+    psi = pose.rpy[2] + s.mounting.rpy[2]
+    assert abs(v._psi - psi) < 1e-9 and v.plot.getAxis("left").labelText == "north"
+    r, th = 6.0, 0.3
+    x, y = v.to_view(r, th)
+    az = psi + th                                             # the return's azimuth from north, clockwise
+    assert abs(float(x) - r * np.sin(az)) < 1e-9 and abs(float(y) - r * np.cos(az)) < 1e-9
+    rr, tt = v.from_view(x, y)
+    assert abs(float(rr) - r) < 1e-9 and abs(float(tt) - th) < 1e-9
+    g = v.geometry                                            # the image turned the same way as the overlays
+    px = QG.QTransform(g.resolution, 0, 0, -g.resolution, g.y_min, g.x_max).inverted()[0].map(
+        QC.QPointF(r * np.sin(th), r * np.cos(th)))
+    q = v.image.transform().map(px)
+    assert abs(q.x() - float(x)) < 1e-6 and abs(q.y() - float(y)) < 1e-6
+    w.gt_overlay.set_visible(True)
+    qtbot.wait(100)
+    v.grab().save(str(artifacts / "north_up.png"))
+    v.north_box.setChecked(False)
+    x0, y0 = v.to_view(r, th)
+    assert abs(float(x0) - r * np.sin(th)) < 1e-9 and v.plot.getAxis("left").labelText == "forward"

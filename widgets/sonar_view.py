@@ -19,7 +19,7 @@ from sonardesk.core.sonar.ping_filters import PingFilter
 from sonardesk.core.sonar.geometry import FanGeometry, fan_geometry_for, polar_to_sonar, sonar_to_world
 
 from .overlay_layer import OverlayLayer  # noqa: F401  (overlays import it from here)
-from .display import CENTI_DB, DisplayMapper, auto_levels, display_values, nice_step, to_display_unit
+from .display import CENTI_DB, DisplayMapper, auto_levels, display_values, to_display_unit
 
 pg.setConfigOptions(imageAxisOrder="row-major", antialias=False)
 
@@ -100,16 +100,23 @@ class SonarView(QtWidgets.QWidget):
         self.filter_box.addItems(["no filter", "average 4 pings", "persistence 8 pings"])
         self.filter_box.currentIndexChanged.connect(lambda i: self.set_ping_filter(
             PingFilter(("none", "average", "persistence")[i], (1, 4, 8)[i])))
+        self.north_up, self._psi = False, 0.0
+        self.north_box = QtWidgets.QCheckBox("North up")       # off: heading up (the boresight points up)
+        self.north_box.toggled.connect(self.set_north_up)
         self.gain_box = QtWidgets.QCheckBox("Auto gain")
         self.gain_box.toggled.connect(lambda on: (setattr(self, "auto_gain", on), self.auto_levels()))
         bar = QtWidgets.QHBoxLayout()
-        for w in (self.mode_box, self.log_box, self.grid_box, QtWidgets.QLabel("Colormap"), self.cmap_box, self.auto_btn,
-                  self.filter_box, self.gain_box):
+        for w in (self.mode_box, self.log_box, self.grid_box, QtWidgets.QLabel("Colormap"), self.cmap_box, self.auto_btn):
             bar.addWidget(w)
         bar.addStretch(1)
+        bar2 = QtWidgets.QHBoxLayout()              # a second row: the window stays laptop-narrow
+        for w in (self.filter_box, self.gain_box, self.north_box):
+            bar2.addWidget(w)
+        bar2.addStretch(1)
         lay = QtWidgets.QVBoxLayout(self)
         lay.setContentsMargins(0, 0, 0, 0)
         lay.addLayout(bar)
+        lay.addLayout(bar2)
         lay.addWidget(self.glw, 1)
         self.legend = QtWidgets.QLabel(LEGEND)
         self.legend.setObjectName("overlayLegend")
@@ -171,13 +178,20 @@ class SonarView(QtWidgets.QWidget):
         if self.polar_mode and self.frame is not None:
             beam = np.interp(theta, self.frame.bearings, np.arange(self.frame.n_beams))
             return beam + 0.5, r
-        return r * np.sin(theta), r * np.cos(theta)
+        x, y = r * np.sin(theta), r * np.cos(theta)
+        if self.north_up:          # the boresight's heading psi: x east, y north
+            c, s = np.cos(self._psi), np.sin(self._psi)
+            return x * c + y * s, -x * s + y * c
+        return x, y
 
     def from_view(self, x, y) -> tuple[np.ndarray, np.ndarray]:
         x, y = np.asarray(x, float), np.asarray(y, float)
         if self.polar_mode and self.frame is not None:
             theta = np.interp(x - 0.5, np.arange(self.frame.n_beams), self.frame.bearings)
             return y, theta
+        if self.north_up:
+            c, s = np.cos(self._psi), np.sin(self._psi)
+            x, y = x * c - y * s, x * s + y * c
         return np.hypot(x, y), np.arctan2(x, y)
 
     def inside(self, r: float, theta: float) -> bool:
@@ -230,7 +244,15 @@ class SonarView(QtWidgets.QWidget):
         else:
             g = self.geometry
             self.image.setImage(shown, autoLevels=False, levels=(0, 255))
-            self.image.setTransform(QtGui.QTransform(g.resolution, 0, 0, -g.resolution, g.y_min, g.x_max))
+            T = QtGui.QTransform(g.resolution, 0, 0, -g.resolution, g.y_min, g.x_max)
+            psi = self._heading(frame)
+            if self.north_up:
+                c, s_ = np.cos(psi), np.sin(psi)
+                T = T * QtGui.QTransform(c, -s_, s_, c, 0, 0)
+                if psi != self._psi:
+                    self._psi = psi
+                    self._draw_grid()                 # the rings' labels and bearing lines turn with the fan
+            self.image.setTransform(T)
         self._schedule_prefetch(frame)
         if new_axes or fit:
             self._draw_grid()
@@ -238,6 +260,18 @@ class SonarView(QtWidgets.QWidget):
         for ov in self.overlays:
             ov.update(frame)
         self.frame_cost_ms = t0.nsecsElapsed() / 1e6
+
+    def _heading(self, frame: PolarFrame) -> float:
+        """The boresight's heading (rad, clockwise from north): vehicle yaw plus the mounting's yaw."""
+        s = self.session
+        pose = s.pose_of_frame(frame.index) if self.north_up and s is not None and frame.index is not None else None
+        return 0.0 if pose is None else float(pose.rpy[2] + frame.mounting.rpy[2])
+
+    def set_north_up(self, on: bool) -> None:
+        self.north_up, self._psi = bool(on), 0.0
+        self.plot.setLabel("bottom", "east" if on else "starboard", units="m")
+        self.plot.setLabel("left", "north" if on else "forward", units="m")
+        self.show_frame(self.frame, fit=True)
 
     # --- prefetch of the next frame ---------------------------------------------------------
     def _render_key(self) -> tuple:
@@ -342,41 +376,8 @@ class SonarView(QtWidgets.QWidget):
         self.show_frame(self.frame)
 
     def _draw_grid(self) -> None:
-        for it in self._grid_items:
-            self.plot.removeItem(it)
-        self._grid_items = []
-        f = self.frame
-        if f is None or not self.grid_box.isChecked():
-            return
-        pen = pg.mkPen((80, 200, 255, 110), width=1, style=QtCore.Qt.DashLine)
-        r0, r1 = float(f.ranges[0]), float(f.ranges[-1])
-        b0, b1 = float(f.bearings[0]), float(f.bearings[-1])
-        step = nice_step(r1 - 0.0, 5)
-        th = np.linspace(b0, b1, 90)
-        for r in np.arange(step, r1 + 1e-9, step):
-            if r < r0:
-                continue
-            x, y = self.to_view(np.full_like(th, r), th)
-            self._add_grid(pg.PlotCurveItem(x, y, pen=pen))
-            tx, ty = self.to_view(r, b1)
-            self._add_grid(self._label(f"{r:g} m", tx, ty))
-        bstep = np.radians(15 if (b1 - b0) > np.radians(50) else 5)
-        for b in np.arange(np.ceil(b0 / bstep) * bstep, b1 + 1e-9, bstep):
-            rr = np.array([r0, r1])
-            x, y = self.to_view(rr, np.full(2, b))
-            self._add_grid(pg.PlotCurveItem(x, y, pen=pen))
-            tx, ty = self.to_view(r1 * 1.02, b)
-            deg = int(round(np.degrees(b)))
-            self._add_grid(self._label(f"{deg:+d}°" if deg else "0°", tx, ty))
-
-    def _label(self, text, x, y):
-        t = pg.TextItem(text, color=(120, 210, 255), anchor=(0.5, 1.0))
-        t.setPos(float(x), float(y))
-        return t
-
-    def _add_grid(self, item) -> None:
-        self.plot.addItem(item)
-        self._grid_items.append(item)
+        from .sonar_grid import draw_grid
+        draw_grid(self)
 
     # --- display budget: never remap at more pixels than are shown -----------------------
     def resizeEvent(self, ev) -> None:
