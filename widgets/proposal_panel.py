@@ -291,8 +291,11 @@ class ProposalPanel(QtWidgets.QWidget):
             return
         sc = self.scores()
         y = GroundTruth(s).informative() if GroundTruth(s) else np.full(len(s), -1)
+        n = min(len(sc), len(y))                  # a live recording may add a ping between the two reads
+        sc, y = sc[:n], np.asarray(y[:n]).copy()
         for f, v in s.frame_labels().items():
-            y[f] = int(v)
+            if f < n:
+                y[f] = int(v)
         ok = (y >= 0) & np.isfinite(sc)
         if ok.sum() < 2 or len(set(y[ok])) < 2:
             return
