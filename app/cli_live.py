@@ -58,14 +58,18 @@ def _mounting(args, required: bool = False):
         if required:
             raise InputError("give --tilt and/or --offset")
         return None
-    xyz = (0.0, 0.0, 0.0)
-    if args.offset:
-        try:
-            xyz = tuple(float(v) for v in args.offset.split(","))
-            assert len(xyz) == 3
-        except (ValueError, AssertionError):
-            raise InputError(f"--offset {args.offset!r}: expected forward,starboard,down in metres") from None
+    xyz = _floats(args.offset, 3, "--offset", "forward,starboard,down in metres") if args.offset else (0.0, 0.0, 0.0)
     return mounting_from_user(xyz, args.tilt or 0.0, args.roll, args.yaw)
+
+
+def _floats(text: str, n: int, option: str, expected: str) -> tuple[float, ...]:
+    try:
+        out = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        out = ()
+    if len(out) != n:
+        raise InputError(f"{option} {text!r}: expected {expected}")
+    return out
 
 
 def _sonar(name: str | None):
@@ -133,13 +137,7 @@ def run_mount(args) -> int:
 def run_marks(args) -> int:
     from sonardesk.core.session import Session
     from sonardesk.core.session.marks import write_marks
-    origin = None
-    if args.origin:
-        try:
-            origin = tuple(float(v) for v in args.origin.split(","))
-            assert len(origin) == 2
-        except (ValueError, AssertionError):
-            raise InputError(f"--origin {args.origin!r}: expected LAT,LON in degrees") from None
+    origin = _floats(args.origin, 2, "--origin", "LAT,LON in degrees") if args.origin else None
     with Session.open(args.session) as s:
         marks = s.marks()
         if args.export:

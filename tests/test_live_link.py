@@ -301,3 +301,30 @@ def test_measurements_on_the_imaging_plane():
         d2, _ = distance_bearing((r2, t2), (r1, t1))
         assert abs(d1 - d2) < 1e-9 and d1 >= 0
     symmetric()
+
+
+def test_mount_and_marks_from_the_command_line(sim_pool_x, tmp_path):
+    import json
+    import shutil
+    p = tmp_path / "s.sonardesk"
+    shutil.copy(sim_pool_x, p)
+
+    def cli(*a):
+        return subprocess.run([sys.executable, "-m", "sonardesk.app", *map(str, a)], capture_output=True, text=True,
+                              timeout=120)
+    r = cli("mount", p, "--tilt", "25", "--offset", "0.4,0,0.2")
+    assert r.returncode == 0, r.stderr
+    m = json.loads(r.stdout)["mounting"]
+    assert np.allclose(m["xyz"], [0.4, 0, 0.2]) and abs(m["rpy"][1] + np.radians(25)) < 1e-9
+    bad = cli("mount", p, "--offset", "1,2")
+    assert bad.returncode == 2 and "--offset '1,2': expected forward,starboard,down" in bad.stderr
+    from sonardesk.core.session import AddMark
+    with Session.open(p) as s:
+        s.commands.push(AddMark(3, 5.0, 0.2, name="anchor", note="chain, 2 m"))
+    r = cli("marks", p, "--export", tmp_path / "m.geojson", "--origin", "43.1,5.9")
+    assert r.returncode == 0, r.stderr
+    gj = json.loads((tmp_path / "m.geojson").read_text())
+    lon, lat, up = gj["features"][0]["geometry"]["coordinates"]
+    assert abs(lat - 43.1) < 0.01 and abs(lon - 5.9) < 0.01 and "sonardesk_crs" not in gj
+    assert gj["features"][0]["properties"]["name"] == "anchor"
+    assert cli("marks", p, "--export", tmp_path / "m.txt").returncode == 2
