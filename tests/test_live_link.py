@@ -328,3 +328,36 @@ def test_mount_and_marks_from_the_command_line(sim_pool_x, tmp_path):
     assert abs(lat - 43.1) < 0.01 and abs(lon - 5.9) < 0.01 and "sonardesk_crs" not in gj
     assert gj["features"][0]["properties"]["name"] == "anchor"
     assert cli("marks", p, "--export", tmp_path / "m.txt").returncode == 2
+
+
+def test_an_mcap_bag_being_written_is_followed_chunk_by_chunk(tmp_path):
+    """rosbags' MCAP writer closes a chunk past 1 MiB: a Gemini-size ping (1.2 MB) is one chunk, so each ping
+    is followed as it is written; the footer, written at close, ends nothing that was already read."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+
+    from sonardesk.core.io.ros_encode import cdr, projected_sonar_image
+    from sonardesk.core.sonar.frame import PolarFrame, SonarSpec
+    rng = np.random.default_rng(0)
+    spec = SonarSpec(n_beams=500, n_bins=1200)
+    bearings, ranges = np.linspace(-1, 1, 500), np.linspace(0.5, 30, 1200)
+    pings = [PolarFrame(rng.integers(0, 4000, (1200, 500), dtype=np.uint16), bearings, ranges, 0, spec) for _ in range(6)]
+    bag = tmp_path / "growing_mcap"
+    s = new_live_session(tmp_path / "followed.sonardesk")
+    ts = typestore(True)
+    with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as w:
+        ci = w.add_connection("/sonar/image", PSI, typestore=ts)
+        dive = LiveDive(s, str(bag))
+        delays = []
+        for i, f in enumerate(pings):
+            t = time.time_ns()
+            w.write(ci, t, cdr(projected_sonar_image(f, spec, t_ns=t), PSI))
+            t0 = time.perf_counter()
+            assert wait_for(lambda: len(s) == i + 1, 5), dive.state()
+            delays.append(time.perf_counter() - t0)
+        assert np.median(delays) < 0.05, delays                       # within one ping period at 20 Hz
+    time.sleep(0.2)                                                   # the footer and summary, written at close
+    st = dive.state()
+    dive.close()
+    assert len(s) == 6 and st["skipped"] == 0 and "link" not in st["problems"], st
+    assert all(np.array_equal(s.frames[i].intensity, pings[i].intensity) for i in range(6))
+    s.close()

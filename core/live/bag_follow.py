@@ -1,26 +1,31 @@
-"""Following a ROS 2 bag while the vehicle records it (sqlite3 storage): each committed message is read
-within a poll period (20 ms, under one 20 Hz ping) and goes through the same decoder, statistics and
-callbacks as the Zenoh link, so the recorder and the window cannot tell the two apart.
-MCAP is not followed: its writer buffers whole chunks, so messages appear seconds late, not per ping."""
+"""Following a ROS 2 bag while the vehicle records it: sqlite3 storage (each committed message, read
+within a poll period of 20 ms, under one 20 Hz ping) or MCAP (each chunk as its writer closes it, see
+core/io/mcap_stream.py). Messages go through the same router as the Zenoh link (core/live/routing.py),
+so the recorder and the window cannot tell the sources apart."""
 
 from __future__ import annotations
 
+import struct
 import threading
 import time
 from pathlib import Path
 from typing import Callable
 
 from ..sonar.frame import PolarFrame, SonarSpec
+from ..io.mcap_stream import GrowingMcap
 from ..sources.ros2_sqlite import GrowingBag
 from .routing import TopicRouter
 from .stream_decoder import NavSample
 from .topic_stats import TopicStats
 
 
-def find_db3(path: Path) -> Path | None:
-    if path.suffix == ".db3":
+def find_storage(path: Path) -> Path | None:
+    """The bag's storage file (.db3 or .mcap), given it or its folder."""
+    if path.suffix in (".db3", ".mcap"):
         return path if path.exists() else None
-    return next(iter(sorted(path.glob("*.db3"))), None) if path.is_dir() else None
+    if not path.is_dir():
+        return None
+    return next(iter(sorted(path.glob("*.db3")) + sorted(path.glob("*.mcap"))), None)
 
 
 class BagFollower(TopicRouter):
@@ -42,16 +47,21 @@ class BagFollower(TopicRouter):
     def _run(self) -> None:
         while not self._stop.is_set():
             if self.bag is None:
-                db = find_db3(self.path)
+                db = find_storage(self.path)
                 if db is None:
-                    self.problems["link"] = f"no ROS 2 sqlite3 bag at {self.path} yet; waiting"
+                    self.problems["link"] = f"no ROS 2 bag (.db3 or .mcap) at {self.path} yet; waiting"
                     self._stop.wait(0.2)
                     continue
-                self.bag = GrowingBag(db)
+                self.bag = GrowingMcap(db) if db.suffix == ".mcap" else GrowingBag(db)
                 self.connected = True
                 self.problems.pop("link", None)
                 self._log(f"following {db}")
-            msgs = self.bag.new_messages()
+            try:
+                msgs = self.bag.new_messages()
+            except (ValueError, struct.error) as e:     # not a bag, or damaged where it was written
+                self.problems["link"] = f"{self.bag.path if hasattr(self.bag, 'path') else self.path}: {e}"
+                self._stop.wait(0.5)
+                continue
             now = time.time_ns()
             for _rid, topic, typ, _t, raw in msgs:
                 self.route(topic, typ, raw, now)

@@ -23,7 +23,7 @@ from .zenoh_link import ZenohLink
 def is_bag_path(address: str) -> bool:
     """A path (a ROS 2 bag folder or .db3 being written) rather than a Zenoh endpoint."""
     a = str(address)
-    return a.endswith(".db3") or os.path.sep in a and not a.startswith(("tcp/", "udp/", "quic/", "tls/")) \
+    return a.endswith((".db3", ".mcap")) or os.path.sep in a and not a.startswith(("tcp/", "udp/", "quic/", "tls/")) \
         or Path(a).exists()
 
 
