@@ -271,6 +271,9 @@ def install(window) -> LiveController:
     window.marks_overlay = view.add_overlay(MarksOverlay())
     window.marks_panel = MarksPanel()
     window.add_panel("Marks", window.marks_panel)
+    from sonardesk.widgets.link_panel import LinkPanel
+    window.link_panel = LinkPanel(live.state)
+    window.add_panel("Link", window.link_panel)
     window.marks_panel.measure_mode_changed.connect(lambda m: toggle_measure(window, m))
     window.marks_panel.altitude_changed.connect(lambda a: setattr(window.measure, "altitude", a))
     window.hud = SonarHud(view.glw)

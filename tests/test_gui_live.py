@@ -92,6 +92,14 @@ def test_live_window_records_follows_marks_and_measures(qtbot, sim_pool_x, make_
         qtbot.wait(600)
         hud = w.hud.text()
         assert "HDG" in hud and "DEPTH" in hud and "LINK" in hud and "DROPS" in hud, hud
+        w.docks["Link"].show()
+        w.docks["Link"].raise_()
+        qtbot.waitUntil(lambda: w.link_panel.topics.rowCount() == 2, timeout=3000)
+        assert "● connected" in w.link_panel.head.text() and "zenoh" in w.link_panel.head.text()
+        rows = {w.link_panel.topics.item(r, 0).text(): w.link_panel.topics.item(r, 2).text() for r in range(2)}
+        assert rows == {"/sonar/image": "sonar", "/nav/odom": "navigation"}
+        assert "consumer display" in w.link_panel.log.toPlainText()
+        w.docks["Link"].grab().save(str(artifacts / "live_link_panel.png"))
         w.docks["Marks"].show()
         w.docks["Marks"].raise_()
         qtbot.waitUntil(lambda: "marks (1)" in [it.name() for it in w.panels["Map"].plot.getPlotItem().listDataItems()], timeout=3000)
