@@ -17,15 +17,16 @@ def register(sub) -> None:
     p.add_argument("source", help="a scenario name (rendered once, then cached) or a .sonardesk session to replay")
     p.add_argument("--rate", type=float, help="pings per second (default: the sonar's frame rate)")
     p.add_argument("--seconds", type=float, help="stop after this long (default: run until interrupted)")
-    p.add_argument("--publish", default=None, help="listen here: tcp/HOST:PORT (default tcp/127.0.0.1:7447)")
+    p.add_argument("--publish", default=None, help="serve here: tcp/HOST:PORT on Zenoh (default tcp/127.0.0.1:7447), "
+                                                    "or ws://HOST:PORT as a Foxglove WebSocket server")
     p.add_argument("--frames", type=int, default=100, help="scenario: pings rendered (looped)")
     p.add_argument("--beams", type=int)
     p.add_argument("--bins", type=int)
     p.add_argument("--once", action="store_true", help="stop at the end of the dive instead of looping")
     p.set_defaults(func=run_vehicle)
     r = sub.add_parser("record", help="record a live dive (a vehicle on Zenoh, or a bag being written) into a new session")
-    r.add_argument("address", nargs="?", default=None, help="tcp/HOST:PORT of the vehicle (default tcp/127.0.0.1:7447), "
-                                                            "or a ROS 2 sqlite3 bag still being recorded, to follow")
+    r.add_argument("address", nargs="?", default=None, help="the vehicle: tcp/HOST:PORT on Zenoh (default "
+                   "tcp/127.0.0.1:7447) or ws://HOST:PORT (foxglove_bridge); or a ROS 2 bag still being recorded")
     r.add_argument("--out", required=True, help="the new session file")
     r.add_argument("--seconds", type=float, help="stop after this long (default: until interrupted)")
     r.add_argument("--sonar-topic", help="default: the first sonar topic that appears")
@@ -111,10 +112,10 @@ def run_vehicle(args) -> int:
 
 def run_record(args) -> int:
     from sonardesk.core.live.dive import record
-    from sonardesk.core.live.rmw_zenoh import DEFAULT_ENDPOINT, check_endpoint
-    from sonardesk.core.live.dive import is_bag_path
+    from sonardesk.core.live.rmw_zenoh import DEFAULT_ENDPOINT
+    from sonardesk.core.live.dive import check_address
     try:
-        addr = args.address if args.address and is_bag_path(args.address) else check_endpoint(args.address or DEFAULT_ENDPOINT)
+        addr = check_address(args.address or DEFAULT_ENDPOINT)
     except ValueError as e:
         raise InputError(str(e)) from None
     rep = record(args.out, addr, args.seconds, args.sonar_topic, args.nav_topic, _mounting(args),

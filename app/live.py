@@ -15,7 +15,7 @@ from PySide6 import QtCore, QtGui, QtWidgets
 
 from sonardesk.core.live.dive import LiveDive, new_live_session
 from sonardesk.core.live.pipeline import LatestOnly
-from sonardesk.core.live.rmw_zenoh import DEFAULT_ENDPOINT, check_endpoint
+from sonardesk.core.live.rmw_zenoh import DEFAULT_ENDPOINT
 from sonardesk.core.session import AddMark, mounting_from_user
 
 
@@ -57,8 +57,8 @@ class LiveController(QtCore.QObject):
     def start(self, out: str, address: str = DEFAULT_ENDPOINT, sonar_topic: str | None = None,
               nav_topic: str | None = None, mounting=None, sonar=None) -> None:
         self.stop()
-        from sonardesk.core.live.dive import is_bag_path
-        address = address if is_bag_path(address) else check_endpoint(address)
+        from sonardesk.core.live.dive import check_address
+        address = check_address(address)
         s = new_live_session(out, mounting=mounting, sonar=sonar)
         self.window.set_session(s)
         self.display = ViewFeeder(self.poke.emit, self.window.sonar_view, s)
@@ -201,7 +201,7 @@ class ConnectDialog(QtWidgets.QDialog):
         row = QtWidgets.QHBoxLayout()
         row.addWidget(self.address, 1)
         row.addWidget(self.find_btn)
-        form.addRow("Vehicle (Zenoh) or bag", row)
+        form.addRow("Vehicle (tcp/… Zenoh, ws://… Foxglove) or bag", row)
         form.addRow("", self.found)
         form.addRow("Sonar topic", self.sonar)
         form.addRow("Navigation topic", self.nav)
@@ -217,11 +217,9 @@ class ConnectDialog(QtWidgets.QDialog):
         self.find_btn.clicked.connect(self.find_topics)
 
     def find_topics(self) -> list[dict]:
-        from sonardesk.core.live.bag_follow import BagFollower
-        from sonardesk.core.live.dive import is_bag_path
-        from sonardesk.core.live.zenoh_link import ZenohLink
+        from sonardesk.core.live.dive import link_for
         try:
-            link = (BagFollower if is_bag_path(self.address.text()) else ZenohLink)(self.address.text())
+            link = link_for(self.address.text())(self.address.text())
         except ValueError as e:
             self.found.setText(str(e))
             return []

@@ -81,8 +81,11 @@ def test_pings_arrive_in_order_are_recorded_and_match_what_was_sent(sim_pool_x, 
     for k in range(len(s)):
         a, b = s.frames[k], src.frames[(off + k) % len(src)]
         assert np.array_equal(a.intensity, b.intensity) and np.allclose(a.bearings, b.bearings)
+        if t[k] not in set(s.nav.t_ns):
+            continue            # joined between a ping's navigation and the ping: its pose is the next one's
         pa, pb = s.pose_of_frame(k), src.pose_of_frame((off + k) % len(src))
         assert np.allclose(pa.xyz, pb.xyz, atol=1e-6) and np.allclose(pa.rpy, pb.rpy, atol=1e-6)
+    assert len(s.nav) >= len(s) - 1
     assert s.spec.n_beams == src.spec.n_beams and abs(s.spec.aperture_v - src.spec.aperture_v) < 1e-6
     src.close()
     s.close()
@@ -361,3 +364,36 @@ def test_an_mcap_bag_being_written_is_followed_chunk_by_chunk(tmp_path):
     assert len(s) == 6 and st["skipped"] == 0 and "link" not in st["problems"], st
     assert all(np.array_equal(s.frames[i].intensity, pings[i].intensity) for i in range(6))
     s.close()
+
+
+def test_a_vehicle_served_as_foxglove_bridge_serves_one_is_recorded_and_reconnects(sim_pool_x, tmp_path):
+    """The Foxglove WebSocket protocol (foxglove-sdk's server, as foxglove_bridge serves a ROS 2 vehicle)."""
+    ep = f"ws://127.0.0.1:{free_port()}"
+    veh = RunningVehicle(sim_pool_x, ep)
+    s = new_live_session(tmp_path / "live.sonardesk")
+    dive = LiveDive(s, ep)
+    try:
+        assert wait_for(lambda: len(s) >= 20, 15), dive.state()
+        st = dive.state()
+        assert st["transport"] == "foxglove" and st["sonar_topic"] == "/sonar/image" and st["nav_topic"] == "/nav/odom"
+        found = {t["topic"]: t["type"] for t in dive.link.discover()}
+        assert found == {"/sonar/image": PSI, "/nav/odom": "nav_msgs/msg/Odometry"}
+        src = Session.open(sim_pool_x)
+        first = s.frames[0].intensity
+        off = next(i for i in range(len(src)) if np.array_equal(src.frames[i].intensity, first))
+        assert all(np.array_equal(s.frames[k].intensity, src.frames[(off + k) % len(src)].intensity) for k in range(20))
+        assert np.allclose(s.pose_of_frame(5).xyz, src.pose_of_frame((off + 5) % len(src)).xyz, atol=1e-6)
+        src.close()
+        veh.close()
+        assert wait_for(lambda: not dive.link.connected, 10)
+        n = len(s)
+        veh = RunningVehicle(sim_pool_x, ep)
+        assert wait_for(lambda: len(s) >= n + 5, 15), dive.state()
+        assert dive.link.reconnects >= 1 and st["skipped"] == 0
+    finally:
+        veh.close()
+        dive.close()
+        s.close()
+    bad = subprocess.run([sys.executable, "-m", "sonardesk.app", "record", "ws://nowhere", "--out", str(tmp_path / "z")],
+                         capture_output=True, text=True, timeout=60)
+    assert bad.returncode == 2 and "not a Foxglove WebSocket address" in bad.stderr

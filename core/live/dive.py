@@ -17,14 +17,31 @@ from .pipeline import LivePipeline
 from .recorder import LiveRecorder
 from .rmw_zenoh import DEFAULT_ENDPOINT
 from .bag_follow import BagFollower
+from .foxglove_link import FoxgloveLink
 from .zenoh_link import ZenohLink
 
 
 def is_bag_path(address: str) -> bool:
     """A path (a ROS 2 bag folder or .db3 being written) rather than a Zenoh endpoint."""
     a = str(address)
-    return a.endswith((".db3", ".mcap")) or os.path.sep in a and not a.startswith(("tcp/", "udp/", "quic/", "tls/")) \
-        or Path(a).exists()
+    if a.startswith(("tcp/", "udp/", "quic/", "tls/", "ws://")):
+        return False
+    return a.endswith((".db3", ".mcap")) or os.path.sep in a or Path(a).exists()
+
+
+def link_for(address: str):
+    """The source class for an address: a growing bag, a Foxglove WebSocket server, or a Zenoh peer."""
+    return BagFollower if is_bag_path(address) else FoxgloveLink if str(address).startswith("ws://") else ZenohLink
+
+
+def check_address(address: str) -> str:
+    """A Zenoh endpoint (tcp/HOST:PORT), a Foxglove WebSocket (ws://HOST:PORT) or a bag path; ValueError else."""
+    from .foxglove_link import check_ws
+    from .rmw_zenoh import check_endpoint
+    a = str(address).strip()
+    if is_bag_path(a):
+        return a
+    return check_ws(a) if a.startswith("ws://") else check_endpoint(a)
 
 
 class LiveDive:
@@ -45,8 +62,7 @@ class LiveDive:
         self.link = None
         self.recorder = LiveRecorder(session, lambda: self.link.decoder.spec if self.link else None, mounting,
                                      self._recorded, **kw)
-        link = BagFollower if is_bag_path(endpoint) else ZenohLink
-        self.link = link(endpoint, sonar_topic, nav_topic, on_ping=self.recorder.ping, on_pose=self.recorder.pose,
+        self.link = link_for(endpoint)(endpoint, sonar_topic, nav_topic, on_ping=self.recorder.ping, on_pose=self.recorder.pose,
                          base_spec=sonar or (session.spec if len(session) else None))
         self.started = time.time()
 

@@ -1,5 +1,6 @@
 """A simulated vehicle on the wire: a session's pings and navigation published in real time on Zenoh as
-a ROS 2 vehicle running rmw_zenoh would (ProjectedSonarImage on /sonar/image, Odometry on /nav/odom).
+a ROS 2 vehicle running rmw_zenoh would, or served over the Foxglove WebSocket protocol as foxglove_bridge
+serves one (ProjectedSonarImage on /sonar/image, Odometry on /nav/odom, CDR either way).
 
 The acoustic simulator renders a Gemini ping in ~0.2 s on one core, slower than 20 Hz, so a scenario is
 rendered once into a cached session and then replayed: stamps are the wall clock at sending, the
@@ -53,12 +54,22 @@ class Vehicle:
 
     def __init__(self, session_path: str | os.PathLike, endpoint: str = DEFAULT_ENDPOINT, rate: float | None = None,
                  node: str = "sonardesk_vehicle", loop: bool = True):
-        import zenoh
         self.session = Session.open(session_path)
         if not len(self.session):
             raise ValueError(f"{session_path}: no frames to publish")
         self.rate = float(rate or self.session.spec.frame_rate or 10.0)
         self.loop = loop
+        self._encoded: dict[int, bytearray] = {}
+        self.stats = VehicleStats()
+        self.stop_event = threading.Event()
+        self.z = self._server = None
+        if endpoint.startswith("ws://"):
+            self._open_foxglove(endpoint)
+        else:
+            self._open_zenoh(endpoint, node)
+
+    def _open_zenoh(self, endpoint: str, node: str) -> None:
+        import zenoh
         self.endpoint = check_endpoint(endpoint)
         self.z = zenoh.open(zenoh_config(listen=[self.endpoint]))
         ts = typestore(True)
@@ -70,13 +81,30 @@ class Vehicle:
             self._pubs[topic] = self.z.declare_publisher(topic_key(topic, msgtype, h))
             self._tokens.append(self.z.liveliness().declare_token(liveliness_key(zid, node, topic, msgtype, h, k + 1)))
         self._seq = {t: 0 for t in self._pubs}
-        self._encoded: dict[int, bytearray] = {}
-        self.stats = VehicleStats()
-        self.stop_event = threading.Event()
+
+    def _open_foxglove(self, endpoint: str) -> None:
+        """As foxglove_bridge serves a ROS 2 vehicle: one channel per topic, schema = the ROS type and its
+        message definition (ros2msg), messages in CDR."""
+        import foxglove
+        from foxglove import Channel, Schema
+
+        from .foxglove_link import check_ws
+        self.endpoint = check_ws(endpoint)
+        host, port = self.endpoint[len("ws://"):].rstrip("/").rsplit(":", 1)
+        self._server = foxglove.start_server(name="sonardesk vehicle", host=host, port=int(port),
+                                             supported_encodings=["cdr"])
+        ts = typestore(True)
+        self._pubs = {topic: Channel(topic, message_encoding="cdr",
+                                     schema=Schema(name=msgtype, encoding="ros2msg", data=ts.generate_msgdef(msgtype)[0].encode()))
+                      for topic, msgtype in ((SONAR_TOPIC, PSI), (NAV_TOPIC, ODOMETRY))}
+        self._tokens, self._seq = [], {t: 0 for t in self._pubs}
 
     def put(self, topic: str, payload: bytes, t_ns: int) -> None:
         self._seq[topic] += 1
-        self._pubs[topic].put(payload, attachment=encode_attachment(self._seq[topic], t_ns, self._gid))
+        if self._server is not None:
+            self._pubs[topic].log(payload, log_time=t_ns)
+        else:
+            self._pubs[topic].put(payload, attachment=encode_attachment(self._seq[topic], t_ns, self._gid))
         self.stats.bytes += len(payload)
 
     def publish_ping(self, i: int, t_ns: int) -> None:
@@ -131,9 +159,14 @@ class Vehicle:
 
     def close(self) -> None:
         self.stop_event.set()
-        for t in self._tokens:
-            t.undeclare()
-        for p in self._pubs.values():
-            p.undeclare()
-        self.z.close()
+        if self._server is not None:
+            for ch in self._pubs.values():
+                ch.close()
+            self._server.stop()
+        else:
+            for t in self._tokens:
+                t.undeclare()
+            for p in self._pubs.values():
+                p.undeclare()
+            self.z.close()
         self.session.close()
