@@ -183,14 +183,14 @@ class ProposalPanel(QtWidgets.QWidget):
         s = self.session
         if self.policy is None or self.policy.stopped or s is None:
             return
-        sc = self.scores()
-        if not (idx < sc.size and np.isfinite(sc[idx])):
+        v = s.score_of(self.network.id, idx) if self.network is not None else None   # one row: runs per shown ping
+        if v is None or not np.isfinite(v):
             if self.live_box.isChecked() and s.live_pipeline is not None:
                 self._live()                        # a live dive: the pipeline offers every recorded ping
             elif self.live_box.isChecked():
                 self._live().offer(idx, idx)
             return
-        self._offer(idx, float(sc[idx]))
+        self._offer(idx, float(v))
 
     def _live(self):
         if self.live is None:

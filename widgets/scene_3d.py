@@ -60,7 +60,7 @@ class Scene3D(QtWidgets.QWidget):
     def set_session(self, session: Session | None) -> None:
         if self.session is not None:
             self.session.events.current_frame.disconnect(self._on_frame)
-            self.session.events.nav_changed.disconnect(self.rebuild)
+            self.session.events.nav_changed.disconnect(self._nav_changed)
             self.session.events.semantic_map_changed.disconnect(self._draw_semantic_map)
             self.session.events.reconstructions_changed.disconnect(self._latest_reconstruction)
             self.session.events.field_maps_changed.disconnect(self._latest_field_map)
@@ -68,7 +68,7 @@ class Scene3D(QtWidgets.QWidget):
         self.session = session
         if session is not None:
             session.events.current_frame.connect(self._on_frame)
-            session.events.nav_changed.connect(self.rebuild)
+            session.events.nav_changed.connect(self._nav_changed)
             session.events.semantic_map_changed.connect(self._draw_semantic_map)
             session.events.reconstructions_changed.connect(self._latest_reconstruction)
             session.events.field_maps_changed.connect(self._latest_field_map)
@@ -106,11 +106,7 @@ class Scene3D(QtWidgets.QWidget):
                 mesh = pv.PolyData(to_display(m[f"v{k}"]), faces)
                 self.layers[f"object {k}"] = pl.add_mesh(mesh, color=CLASS_COLORS.get(o["class"], "white"),
                                                          name=f"object {k}")
-        nav = s.nav
-        if len(nav) > 1:
-            pts = to_display(nav.xyz)
-            self.layers["trajectory"] = pl.add_mesh(pv.lines_from_points(pts), color="cyan", line_width=2,
-                                                    name="trajectory")
+        self._draw_track()
         truth = s.nav_truth()
         if len(truth) > 1:
             self.layers["true trajectory"] = pl.add_mesh(pv.lines_from_points(to_display(truth.xyz)), color="white",
@@ -120,6 +116,21 @@ class Scene3D(QtWidgets.QWidget):
         self._draw_semantic_map()
         self.draw_reconstruction()
         self.draw_field_map(self.field_run, self.field_before)
+
+    def _draw_track(self) -> None:
+        """The navigation track, at most 5,000 points drawn (a long live dive would otherwise cost O(n) a time)."""
+        nav = self.session.nav
+        if len(nav) > 1:
+            xyz = nav.xyz if len(nav) <= 5000 else np.vstack([nav.xyz[::len(nav) // 5000 + 1], nav.xyz[-1:]])
+            self.layers["trajectory"] = self.plotter.add_mesh(pv.lines_from_points(to_display(xyz)), color="cyan",
+                                                              line_width=2, name="trajectory")
+
+    def _nav_changed(self) -> None:
+        if self.session is not None and self.session.recording:
+            self._draw_track()                  # a live dive: only the track grew (not a full rebuild every second)
+            self.request_render()
+        else:
+            self.rebuild()
 
     def draw_marks(self) -> None:
         """The pilot's target marks: magenta spheres with their names."""

@@ -80,7 +80,8 @@ class SemanticMapView(QtWidgets.QWidget):
         if s is None:
             return
         if len(s.nav):
-            self.plot.plot(s.nav.xyz[:, 1], s.nav.xyz[:, 0], pen=pg.mkPen("#00d0ff", width=1), name="track")
+            xyz = s.nav.xyz[:: len(s.nav) // 5000 + 1]          # at most ~5,000 points: a long live dive stays cheap
+            self.plot.plot(xyz[:, 1], xyz[:, 0], pen=pg.mkPen("#00d0ff", width=1), name="track")
         m = s.store.get_json("semantic_map") or {}
         colors = class_colors(s)
         n_static = len(m.get("static", []))

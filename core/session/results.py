@@ -50,6 +50,12 @@ class ResultsMixin:
                 out[f] = v
         return out
 
+    def score_of(self, weights: "WeightsId | str", frame_idx: int) -> float | None:
+        """One frame's n_info by these weights, or None (one row read: for code that runs per shown ping)."""
+        row = self.store.reader().execute("SELECT n_info FROM scores WHERE model=? AND frame_idx=?",
+                                          (self._score_key(weights), int(frame_idx))).fetchone()
+        return None if row is None else float(row[0])
+
     def set_scores(self, weights: WeightsId, frame_idx, n_info) -> None:
         """Store scores for exactly the frames given (a cancelled job passes only what it finished)."""
         if not isinstance(weights, WeightsId):
