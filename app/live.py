@@ -23,12 +23,13 @@ class ViewFeeder(LatestOnly):
     """The display's consumer: keeps the newest ping for the GUI thread and starts mapping it for the view
     on the view's own pool at once (on the recorder's thread), so the GUI thread only uploads and paints."""
 
-    def __init__(self, notify, view, session):
+    def __init__(self, notify, view, session, following=lambda: True):
         super().__init__(notify)
-        self.view, self.session = view, session
+        self.view, self.session, self.following = view, session, following
 
     def offer(self, frame_idx: int, item) -> bool:
-        self.view.prefetch_frame(self.session.frames[frame_idx])
+        if self.following():                  # reviewing an older ping: the newest is not shown, not mapped
+            self.view.prefetch_frame(self.session.frames[frame_idx])
         return super().offer(frame_idx, item)
 
 
@@ -61,7 +62,7 @@ class LiveController(QtCore.QObject):
         address = check_address(address)
         s = new_live_session(out, mounting=mounting, sonar=sonar)
         self.window.set_session(s)
-        self.display = ViewFeeder(self.poke.emit, self.window.sonar_view, s)
+        self.display = ViewFeeder(self.poke.emit, self.window.sonar_view, s, lambda: self.following)
         self.dive = LiveDive(s, address, sonar_topic or None, nav_topic or None, mounting, sonar=sonar)
         s.recording = True
         s.live_pipeline = self.dive.pipeline      # the panels' live workers attach here (every ping, not every shown one)

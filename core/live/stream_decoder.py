@@ -11,7 +11,7 @@ import numpy as np
 
 from ..io.errors import FrameSkip
 from ..io.fan_images import FanResampler, detect_fan
-from ..io.ros_decode import decode_image, pose_from_msg, projected_to_frame, spec_from_projected
+from ..io.ros_decode import _stamp_ns, decode_image, pose_from_msg, projected_to_frame, spec_from_projected
 from ..io.ros_types import PSI, normalize_msgtype, typestore
 from ..sonar.frame import PolarFrame, SonarSpec
 
@@ -53,16 +53,22 @@ class StreamDecoder:
         self._resampler: FanResampler | None = None
         self._beam_count: int | None = None
 
+    def _message(self, where: str, msgtype: str, raw: bytes, kinds: tuple, what: str):
+        """The deserialized message, or None with the reason counted (wrong kind, truncated, not this type)."""
+        if msgtype not in kinds:
+            self.report.skip(where, f"type {msgtype} is not {what}")
+            return None
+        try:
+            return self.ts.deserialize_cdr(raw, msgtype)
+        except Exception as e:                   # truncated or not this type: rosbags raises several kinds
+            self.report.skip(where, f"cannot decode as {msgtype.rsplit('/', 1)[-1]} ({type(e).__name__})")
+            return None
+
     def ping(self, topic: str, msgtype: str, raw: bytes, k: int) -> PolarFrame | None:
         where = f"{topic} message {k}"
         msgtype = normalize_msgtype(msgtype)
-        if msgtype not in SONAR_TYPES:
-            self.report.skip(where, f"type {msgtype} is not a sonar image")
-            return None
-        try:
-            msg = self.ts.deserialize_cdr(raw, msgtype)
-        except Exception as e:                   # truncated or not this type: rosbags raises several kinds
-            self.report.skip(where, f"cannot decode as {msgtype.rsplit('/', 1)[-1]} ({type(e).__name__})")
+        msg = self._message(where, msgtype, raw, SONAR_TYPES, "a sonar image")
+        if msg is None:
             return None
         try:
             if msgtype == PSI:
@@ -76,8 +82,7 @@ class StreamDecoder:
                     self._resampler = FanResampler(fan, self.n_beams)
                     self._resampler.shape = img.shape
                 r = self._resampler
-                t = int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
-                f = PolarFrame(r(img), r.bearings, r.ranges, t, self.spec or self.base)
+                f = PolarFrame(r(img), r.bearings, r.ranges, _stamp_ns(msg.header), self.spec or self.base)
                 if self.spec is None:
                     self.spec = SonarSpec(model="live fan images", fov_h=float(r.bearings[-1] - r.bearings[0]),
                                           n_beams=self.n_beams, n_bins=f.n_bins, max_range=float(r.ranges[-1]),
@@ -89,7 +94,7 @@ class StreamDecoder:
         except Exception as e:
             self.report.skip(where, f"cannot decode message ({type(e).__name__})")
             return None
-        if self._beam_count is not None and f.n_beams != self._beam_count:
+        if self._beam_count is not None and f.n_beams != self._beam_count and len(self.report.warnings) < 100:
             self.report.warnings.append(f"{where}: beam count changed from {self._beam_count} to {f.n_beams} "
                                         f"(kept: each geometry is stored with its pings)")
         self._beam_count = f.n_beams
@@ -98,11 +103,11 @@ class StreamDecoder:
     def pose(self, topic: str, msgtype: str, raw: bytes, k: int) -> NavSample | None:
         where = f"{topic} message {k}"
         msgtype = normalize_msgtype(msgtype)
-        if msgtype not in NAV_TYPES:
-            self.report.skip(where, f"type {msgtype} is not navigation")
+        msg = self._message(where, msgtype, raw, NAV_TYPES, "navigation")
+        if msg is None:
             return None
         try:
-            t, xyz, rpy, cov = pose_from_msg(self.ts.deserialize_cdr(raw, msgtype), msgtype)
+            t, xyz, rpy, cov = pose_from_msg(msg, msgtype)
         except Exception as e:
             self.report.skip(where, f"cannot decode as {msgtype.rsplit('/', 1)[-1]} ({type(e).__name__})")
             return None
