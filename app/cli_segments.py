@@ -1,4 +1,4 @@
-"""`sonardesk segments extract|train|evaluate|classify|live`."""
+"""`sonardesk segments extract|train|evaluate|classify|live` (and the learned segmenter: cli_segmenter.py)."""
 
 from __future__ import annotations
 
@@ -59,6 +59,8 @@ def register(sub) -> None:
     v.add_argument("--min-confidence", type=float, default=0.5, help="name a segment only if at least this sure")
     v.add_argument("--json", action="store_true", help="every frame (default: a summary)")
     v.set_defaults(func=run_live)
+    from . import cli_segmenter
+    cli_segmenter.register(ss)
 
 
 def _dataset(args, names):

@@ -47,8 +47,9 @@ class MainWindow(FileActions, InformativeActions, QtWidgets.QMainWindow):
         self.segment_panel = SegmentPanel(sonar_view=self.sonar_view, connect_clicks=False)
         self.add_panel("Segments", self.segment_panel)
         self.number_key.connect(self.segment_panel.assign_number)
-        from .segment_training import run_training
+        from .segment_training import run_segmenter_training, run_training
         self.segment_panel.train_requested.connect(lambda: run_training(self, self.segment_panel.model_kind.currentData()))
+        self.segment_panel.segmenter_box.train_requested.connect(lambda: run_segmenter_training(self))
         from sonardesk.widgets.feature_annotator import FeatureAnnotator
         from sonardesk.widgets.proposal_panel import ProposalPanel
         self.annotator = FeatureAnnotator()

@@ -123,3 +123,43 @@ def run_training(window, kind: str = "svm") -> None:
         window.run_job("Training the segment CNN…", cnn_train_job(str(s.path)), done)
     else:
         window.run_job("Training the segment classifier…", train_job(str(s.path)), done)
+
+
+def segmenter_train_job(session_path: str, epochs: int = 80):
+    """The learned segmenter from the session's masked frames; stored and made the session's segmenter."""
+    def job(progress):
+        from sonardesk.core.segments.learned import SegmenterConfig
+        from sonardesk.core.segments.segmenters import choose, train_segmenter
+        from sonardesk.core.session import Session
+        with Session.open(session_path) as s:
+            seg, mid = train_segmenter(s, None, SegmenterConfig(epochs=epochs), progress=progress)
+            choose(s, "learned", mid)
+            return {"model_id": mid, "threshold": seg.threshold, "min_px": seg.min_px, "trained_on": seg.trained_on,
+                    "validation": seg.history[-1] if seg.history else None}
+    return job
+
+
+def segmenter_summary(r: dict) -> str:
+    t, v = r["trained_on"], r["validation"]
+    text = (f"Learned segmenter #{r['model_id']} trained on frames {t['train_frames'][0] + 1}-{t['train_frames'][1] + 1} "
+            f"and now the session's segmenter (probability > {r['threshold']:.2f}, at least {r['min_px']} pixels).")
+    if v:
+        text += (f"\nOn the later frames {t['val_frames'][0] + 1}-{t['val_frames'][1] + 1} it never trained on: "
+                 f"object recall {v['val_recall'] * 100:.1f} %, segment precision {v['val_precision'] * 100:.1f} %.")
+    return text + "\nFrames already segmented keep their segments until re-segmented (Apply to unlabelled frames)."
+
+
+def run_segmenter_training(window) -> None:
+    s = window.session
+    if s is None:
+        return window.show_error("open a session first")
+
+    def done(result):
+        window.session.events.models_changed.emit()
+        box = QtWidgets.QMessageBox(QtWidgets.QMessageBox.Information, "Learned segmenter", segmenter_summary(result),
+                                    parent=window)
+        box.setObjectName("segmenterResults")
+        box.show()
+        window._segmenter_results = box
+        window.segment_panel.apply_params()
+    window.run_job("Training the learned segmenter…", segmenter_train_job(str(s.path)), done)

@@ -25,6 +25,7 @@ from .class_editor import ClassEditor
 from .insonification_job import PatternJob
 from .segment_live_overlay import LiveOverlayMixin
 from .segment_overlay import SegmentOverlay
+from .segmenter_box import SegmenterBox
 
 
 # the live overlay follows at most 30 frames a second: at 1x every ping of a 20 Hz sonar (with room for
@@ -135,6 +136,9 @@ class SegmentPanel(LiveOverlayMixin, QtWidgets.QWidget):
         for w in (accept, clear, self.model_kind, self.train_btn):
             row2.addWidget(w)
         lay.addLayout(row2)
+        self.segmenter_box = SegmenterBox(self)
+        self.segmenter_box.changed.connect(self.apply_params)
+        lay.addWidget(self.segmenter_box)
         lay.addWidget(self.params_box)
         self._previewing = False
         self._last_frame: int | None = None
@@ -153,6 +157,7 @@ class SegmentPanel(LiveOverlayMixin, QtWidgets.QWidget):
             ev.models_changed.disconnect(self._model_changed)
         self.session = session
         self.class_list.set_session(session)
+        self.segmenter_box.set_session(session)
         self.pattern_job.cancel()
         self.model_loader.cancel()
         self.segments, self.selected, self.model, self._last_frame = [], None, None, None
@@ -429,11 +434,10 @@ class SegmentPanel(LiveOverlayMixin, QtWidgets.QWidget):
 
     def apply_params(self) -> None:
         s = self.session
-        p = self.current_params()
-        set_params(s, p)
+        set_params(s, self.current_params())    # the peak rule's; the session's segmenter (segmenter_box) segments
         self.close_live()                       # the next shown frame starts one with these parameters
         idx = s.current_index
-        segs, feats = segment_frame(s, idx, p, pattern_for(s, idx))
+        segs, feats = segment_frame(s, idx, None, pattern_for(s, idx))
         store_segments(s, idx, segs, feats)
         self._load_frame()
 

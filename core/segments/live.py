@@ -22,7 +22,7 @@ from .enhance import InsonificationPattern
 from .features import describe_all
 from .naming import dump, load, name_segments
 from .pipeline import StoredSegment, latest_model, params_for_session, pattern_for
-from .segmenter import PeakSegmenter
+from .segmenters import segmenter_for_session
 
 
 @dataclass
@@ -46,7 +46,7 @@ class LiveClassifier:
     def __init__(self, session: Session, model=LATEST, min_confidence: float = 0.0, estimate_pattern: bool = True):
         self.session = session
         self.params = params_for_session(session)
-        self.segmenter = PeakSegmenter(self.params)
+        self.segmenter = segmenter_for_session(session)
         self.model = latest_model(session) if model is LATEST else model
         self.min_confidence = min_confidence
         self.estimate_pattern = estimate_pattern      # False where another process owns writing the session

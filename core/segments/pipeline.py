@@ -18,7 +18,8 @@ from .enhance import InsonificationPattern
 from .features import describe_all, feature_matrix
 from .params import PRESETS, SegmentationParams, params_for
 from .naming import SVM_KIND
-from .segmenter import PeakSegmenter, Segment
+from .segmenter import Segment
+from .segmenters import describe_choice, segmenter_for_session
 
 
 @dataclass
@@ -70,9 +71,8 @@ def segment_frame(session: Session, idx: int, params: SegmentationParams | None 
                   pattern: InsonificationPattern | None = None) -> tuple[list[Segment], list[dict]]:
     """Segments and their descriptions for one frame (nothing stored): the instant preview."""
     f = session.frames[idx]
-    params = params or params_for_session(session)
     img = pattern.apply(f.intensity) if pattern is not None else f.intensity
-    segs = PeakSegmenter(params)(img)
+    segs = segmenter_for_session(session, params)(img)
     return segs, describe_all(f, segs)
 
 
@@ -118,17 +118,21 @@ def ensure_frame_segments(session: Session, idx: int, pattern: InsonificationPat
 def extract(session: Session, frames=None, params: SegmentationParams | None = None, progress=None) -> dict:
     """Segment every frame (or the given ones) and store segments + features."""
     frames = list(range(len(session))) if frames is None else list(frames)
+    explicit = params is not None
     params = params or params_for_session(session)
     set_params(session, params)
+    seg = segmenter_for_session(session, params if explicit else None)
     t0 = time.perf_counter()
     n = 0
     for k, i in enumerate(frames):
-        s, d = segment_frame(session, i, params, pattern_for(session, i))
-        n += len(store_segments(session, i, s, d))
+        f = session.frames[i]
+        pattern = pattern_for(session, i)
+        s = seg(pattern.apply(f.intensity) if pattern is not None else f.intensity)
+        n += len(store_segments(session, i, s, describe_all(f, s)))
         if progress is not None and progress(k + 1, len(frames)) is False:
             break
     return {"frames": len(frames), "segments": n, "seconds": round(time.perf_counter() - t0, 2),
-            "params": params.to_dict()}
+            "params": params.to_dict(), "segmenter": "peak rule (paper)" if explicit else describe_choice(session)}
 
 
 def labelled_training_set(session: Session, names: list[str]) -> tuple[np.ndarray, np.ndarray, list[int]]:

@@ -21,7 +21,7 @@ import numpy as np
 from .params import SegmentationParams
 from .segmenter import PeakSegmenter, Segment, label_image
 
-REASONS = ("merged", "leaked", "under MinSegSize", "split", "too dim")
+REASONS = ("merged", "leaked", "under MinSegSize", "split", "too dim", "not found")
 
 
 def mask_objects(mask: np.ndarray, min_object_px: int = 20) -> list[tuple[int, np.ndarray]]:
@@ -52,9 +52,26 @@ def _hits(lab: np.ndarray, obj: np.ndarray, hit: float) -> tuple[bool, float]:
     return found, covered_off
 
 
-def diagnose(image: np.ndarray, mask: np.ndarray, params: SegmentationParams, segments: list[Segment] | None = None,
+def object_scores(frames: list[tuple[list[Segment], np.ndarray]], hit: float = 0.3, min_object_px: int = 20) -> dict:
+    """Object recall, segment precision and their F1 over (segments, mask) pairs, without the reasons."""
+    n_obj = n_found = n_seg = n_on = 0
+    for segs, mask in frames:
+        lab = label_image(segs, mask.shape)
+        for _, obj in mask_objects(mask, min_object_px):
+            n_obj += 1
+            n_found += _hits(lab, obj, hit)[0]
+        n_seg += len(segs)
+        n_on += sum(bool(np.mean(mask[g.bins, g.beams] > 0) >= 0.5) for g in segs)
+    r, p = n_found / max(n_obj, 1), n_on / max(n_seg, 1)
+    return {"recall": round(r, 4), "precision": round(p, 4), "f1": round(2 * r * p / max(r + p, 1e-9), 4),
+            "objects": n_obj, "segments": n_seg}
+
+
+def diagnose(image: np.ndarray, mask: np.ndarray, params: SegmentationParams | None, segments: list[Segment] | None = None,
              hit: float = 0.3, min_object_px: int = 20) -> dict:
-    """Objects, found or missed (with the reason), and segments on or off objects, for one frame."""
+    """Objects, found or missed (with the reason), and segments on or off objects, for one frame.
+    With params None (segments from another segmenter, given) a miss is "merged" or "not found": the
+    other reasons are the peak rule's."""
     segs = PeakSegmenter(params)(image) if segments is None else segments
     lab = label_image(segs, mask.shape)
     objs = mask_objects(mask, min_object_px)
@@ -67,6 +84,8 @@ def diagnose(image: np.ndarray, mask: np.ndarray, params: SegmentationParams, se
         if not found:
             if off >= 0.3:
                 reason = "merged"
+            elif params is None:
+                reason = "not found"
             else:
                 if leaky is None:        # the diagnostic re-runs, only for frames that miss something
                     leaky = label_image(PeakSegmenter(replace(params, max_seg=10**9))(image), mask.shape)

@@ -1,0 +1,146 @@
+"""The learned segmenter against the peak rule on the real ARIS watertank frames (JSON):
+
+1. Object recall and segment precision per class on frames the network never saw: trained on the first
+   half of the 600 frames (its last 15 % pick the epoch and threshold), both segmenters scored on the
+   second half (core/segments/segmenter_eval.py, the same definitions as bench_watertank.py).
+2. Naming on top of each segmenter: segments labelled from the masks (majority class, >= half on
+   objects), the CNN and the SVM trained on the earlier frames and tested on the later ones.
+3. Time per frame on one core: learned segmentation, + description, + CNN naming.
+
+    .venv/bin/python benchmarks/bench_learned_segmenter.py [--frames 600] [--epochs 80] [--width 8] [--seeds 1]
+"""
+
+import argparse
+import os
+import sys
+import tempfile
+import time
+
+sys.path.insert(0, os.path.dirname(__file__))
+import numpy as np  # noqa: E402
+from _util import emit  # noqa: E402
+
+ap = argparse.ArgumentParser()
+ap.add_argument("--frames", type=int, default=600)
+ap.add_argument("--epochs", type=int, default=80)
+ap.add_argument("--width", type=int, default=8)
+ap.add_argument("--seeds", type=int, default=1, help="train this many segmenters (seeds 0..N-1); figures per seed")
+ap.add_argument("--naming-epochs", type=int, default=60)
+ap.add_argument("--threads", type=int, default=2, help="torch threads for training (timing is always one)")
+args = ap.parse_args()
+
+import cv2  # noqa: E402
+import torch  # noqa: E402
+
+torch.set_num_threads(args.threads)
+from sonardesk.core.io import import_folder  # noqa: E402
+from sonardesk.core.segments.cnn import CNNConfig  # noqa: E402
+from sonardesk.core.segments.features import FEATURE_SETS, describe_all, feature_matrix  # noqa: E402
+from sonardesk.core.segments.held_out import SegmentData, held_out  # noqa: E402
+from sonardesk.core.segments.learned import SegmenterConfig  # noqa: E402
+from sonardesk.core.segments.naming import name_segments  # noqa: E402
+from sonardesk.core.segments.patches import cut_patches  # noqa: E402
+from sonardesk.core.segments.segmenter import PeakSegmenter  # noqa: E402
+from sonardesk.core.segments.segmenter_eval import class_names, evaluate_segmenters  # noqa: E402
+from sonardesk.core.segments.segmenters import masked_frames, training_data  # noqa: E402
+from sonardesk.core.segments.pipeline import params_for_session  # noqa: E402
+from sonardesk.core.session import Session  # noqa: E402
+
+here = os.path.dirname(os.path.abspath(__file__))
+data = os.path.join(here, "..", "..", "shared", "data")
+out: dict = {"config": vars(args)}
+
+
+def brief(d):
+    return {"object_recall": d["object_recall"], "segment_precision": d["segment_precision"], "objects": d["objects"],
+            "segments": d["segments"], "per_class": {k: {"recall": v["recall"], "objects": v["objects"], "missed": v["missed"]}
+                                                     for k, v in d["per_class"].items()}}
+
+
+def naming_data(s, frames, images, masks, seg, names_map):
+    """Segments of each frame labelled from its mask, as SegmentData (patches + 10D)."""
+    P, S, F, y, fr = [], [], [], [], []
+    for i, im, m in zip(frames, images, masks):
+        keep = []
+        for g in seg(im):
+            under = m[g.bins, g.beams]
+            if np.mean(under > 0) >= 0.5:
+                keep.append((g, names_map[int(np.bincount(under[under > 0]).argmax())]))
+        if keep:
+            desc = describe_all(s.frames[i], [g for g, _ in keep])
+            p_, s_ = cut_patches(im, ((g.bbox, g.mask_patch()) for g, _ in keep))
+            P.append(p_)
+            S.append(s_)
+            F += desc
+            y += [c for _, c in keep]
+            fr += [i] * len(keep)
+    names = list(FEATURE_SETS["10d"])
+    y = np.array(y)
+    cls, cnt = np.unique(y, return_counts=True)
+    ok = np.isin(y, cls[cnt >= 8])
+    return SegmentData(feature_matrix(F, names)[ok], y[ok], np.array(fr)[ok], names, np.concatenate(P)[ok], np.concatenate(S)[ok])
+
+
+with tempfile.TemporaryDirectory() as d:
+    path = os.path.join(d, "wt.sonardesk")
+    import_folder(os.path.join(data, "watertank-fls"), path, limit=args.frames)
+    with Session.open(path) as s:
+        runs = []
+        for seed in range(args.seeds):
+            t0 = time.perf_counter()
+            cfg = SegmenterConfig(width=args.width, epochs=args.epochs, seed=seed)
+            r = evaluate_segmenters(s, 0.5, cfg)
+            model = r.pop("model")
+            runs.append({"seed": seed, "train_seconds": round(time.perf_counter() - t0, 1), "threshold": model.threshold,
+                         "min_px": model.min_px, "validation": r["learned"]["validation"], "learned": brief(r["learned"])})
+            if seed == 0:
+                out["split"] = {k: r[k] for k in ("train_frames", "test_frames", "n_train", "n_test")}
+                out["peak_rule"] = brief(r["peak_rule"])
+                best = model
+        out["learned_runs"] = runs
+        rec = [x["learned"]["object_recall"] for x in runs]
+        pre = [x["learned"]["segment_precision"] for x in runs]
+        out["learned_median"] = {"object_recall": float(np.median(rec)), "segment_precision": float(np.median(pre))}
+
+        # 2. naming on each segmenter's segments, held out by frame (the same split)
+        frames = masked_frames(s)
+        images, masks = training_data(s, frames)
+        names_map = class_names(s)
+        cnn_cfg = CNNConfig(epochs=args.naming_epochs)
+        n = len(frames)
+        test_fraction = (n - n // 2) / n
+        out["naming"] = {}
+        for label, seg in (("peak_rule", PeakSegmenter(params_for_session(s))), ("learned", best)):
+            D = naming_data(s, frames, images, masks, seg, names_map)
+            sv = held_out("svm", D, test_fraction)
+            cn = held_out("cnn", D, test_fraction, cnn_config=cnn_cfg)
+            out["naming"][label] = {"segments": int(len(D.y)), "test_segments": cn["test_segments"],
+                                    "svm": {"mean_per_class": round(sv["mean_class_hit_rate"], 3), "per_class": sv["hit_rate"]},
+                                    "cnn": {"mean_per_class": round(cn["mean_class_hit_rate"], 3), "per_class": cn["hit_rate"]}}
+            for k, h in (("svm", sv), ("cnn", cn)):
+                cm = np.array(h["confusion"]["matrix"])
+                out["naming"][label][k]["all"] = round(float(np.trace(cm) / max(cm.sum(), 1)), 3)
+            if label == "learned":
+                from sonardesk.core.segments.held_out import train_model
+                cnn = train_model("cnn", D, cnn_config=CNNConfig(epochs=2))
+
+        # 3. time per frame on one core
+        torch.set_num_threads(1)
+        cv2.setNumThreads(1)
+        seg_ms, desc_ms, name_ms = [], [], []
+        for k in range(n // 2, min(n, n // 2 + 100)):
+            i, im = frames[k], images[k]
+            t = time.perf_counter()
+            g = best(im)
+            seg_ms.append((time.perf_counter() - t) * 1e3)
+            t = time.perf_counter()
+            desc = describe_all(s.frames[i], g)
+            desc_ms.append((time.perf_counter() - t) * 1e3)
+            t = time.perf_counter()
+            if g:
+                name_segments(cnn, im, g, desc)
+            name_ms.append((time.perf_counter() - t) * 1e3)
+        out["time_one_core_ms"] = {"polar_frame": list(images[n // 2].shape), "learned_segmentation": round(float(np.median(seg_ms)), 2),
+                                   "description": round(float(np.median(desc_ms)), 2), "cnn_naming": round(float(np.median(name_ms)), 2),
+                                   "total": round(float(np.median(np.add(np.add(seg_ms, desc_ms), name_ms))), 2)}
+emit("learned_segmenter", out)

@@ -1,0 +1,267 @@
+"""A learned segmenter beside the paper's peak rule: a compact encoder-decoder (U-Net, Ronneberger et al.
+2015, two poolings) on the whole polar frame, trained from per-pixel object masks, whose connected
+components are segments the rest of the pipeline takes unchanged (description, naming, labels, maps).
+
+Why: on the real ARIS watertank frames the peak rule cannot hold 70 % segment precision at any recall the
+search found (best 57 %), because dim objects need a low h_peak and a low h_peak seeds the floor's speckle.
+A network sees an object's shape and its shadow, not only a peak above a running mean.
+
+Input: the insonification-corrected frame divided by its floor level (the median of the fan), log1p;
+so gain and source level cancel and one network serves frames of any brightness. Training: random crops
+of `crop_bins` bins over all beams from the training frames, log-normal gain between crops, BCE + soft
+Dice (objects are ~6 % of the pixels). The last `val_fraction` of the training frames (by frame index,
+never a frame on both sides) picks the epoch and the probability threshold and minimum size: the
+highest object recall whose segment precision holds `target_precision`, else the best F1.
+Stored as safetensors with a JSON header (no pickle; nothing in the file can run).
+"""
+
+from __future__ import annotations
+
+import json
+import struct
+from dataclasses import asdict, dataclass
+from typing import Callable, Sequence
+
+import cv2
+import numpy as np
+
+from ..errors import InputError
+from .segmenter import Segment
+
+FORMAT = "sonardesk-learned-segmenter/1"
+KIND = "learned-segmenter"
+
+
+@dataclass(frozen=True)
+class SegmenterConfig:
+    width: int = 8                  # channels at full resolution (then 2x, 4x)
+    epochs: int = 80
+    steps_per_epoch: int = 20
+    batch: int = 16
+    crop_bins: int = 128            # training crops: this many bins, every beam
+    lr: float = 3e-3
+    weight_decay: float = 1e-4
+    pos_weight: float = 1.0         # BCE weight of object pixels
+    gain_sigma: float = 0.15        # log-normal gain between crops
+    val_fraction: float = 0.15
+    target_precision: float = 0.7   # the threshold search: best recall that keeps this precision
+    eval_every: int = 5             # epochs between validations (the kept network is the best validated)
+    seed: int = 0
+
+
+def floor_ratio(image: np.ndarray) -> np.ndarray:
+    """The network's input: log1p of the frame over its floor level (the median of the lit fan)."""
+    I = np.maximum(np.asarray(image, np.float32), 0)
+    lit = I[I > 0]
+    floor = float(np.median(lit)) if lit.size else 1.0
+    return np.log1p(I / max(floor, 1e-6)).astype(np.float32)
+
+
+def _net(width: int):
+    import torch
+    from torch import nn
+    from torch.nn import functional as F
+
+    def block(a, b):
+        return nn.Sequential(nn.Conv2d(a, b, 3, padding=1), nn.BatchNorm2d(b), nn.ReLU(),
+                             nn.Conv2d(b, b, 3, padding=1), nn.BatchNorm2d(b), nn.ReLU())
+
+    class PolarUNet(nn.Module):
+        """Encoder 1 -> w -> 2w -> 4w with 2x2 pooling, decoder with skip connections, one logit per pixel."""
+
+        def __init__(self):
+            super().__init__()
+            w = width
+            self.e1, self.e2, self.e3 = block(1, w), block(w, 2 * w), block(2 * w, 4 * w)
+            self.u2, self.d2 = nn.ConvTranspose2d(4 * w, 2 * w, 2, 2), block(4 * w, 2 * w)
+            self.u1, self.d1 = nn.ConvTranspose2d(2 * w, w, 2, 2), block(2 * w, w)
+            self.out = nn.Conv2d(w, 1, 1)
+
+        def forward(self, x):
+            a = self.e1(x)
+            b = self.e2(F.max_pool2d(a, 2))
+            c = self.e3(F.max_pool2d(b, 2))
+            b = self.d2(torch.cat([self.u2(c), b], 1))
+            a = self.d1(torch.cat([self.u1(b), a], 1))
+            return self.out(a)
+
+    return PolarUNet()
+
+
+def _pad4(x: np.ndarray) -> np.ndarray:
+    """Pad bins and beams up to multiples of 4 (two poolings)."""
+    h, w = x.shape[-2:]
+    return np.pad(x, [(0, 0)] * (x.ndim - 2) + [(0, -h % 4), (0, -w % 4)])
+
+
+def components(prob: np.ndarray, threshold: float, min_px: int) -> list[Segment]:
+    """The 8-connected regions above threshold, at least min_px each, as segments (peak: most probable pixel)."""
+    n, lab, stats, _ = cv2.connectedComponentsWithStats((prob > threshold).astype(np.uint8), connectivity=8)
+    out = []
+    for k in range(1, n):
+        if stats[k, cv2.CC_STAT_AREA] < min_px:
+            continue
+        x, y, w, h = stats[k, :4]
+        b, m = np.nonzero(lab[y:y + h, x:x + w] == k)
+        b, m = (b + y).astype(np.int32), (m + x).astype(np.int32)
+        j = int(np.argmax(prob[b, m]))
+        out.append(Segment(b, m, (int(b[j]), int(m[j])), float(threshold)))
+    return out
+
+
+class LearnedSegmenter:
+    """Callable like PeakSegmenter: polar frame (bins x beams, insonification-corrected) -> segments."""
+
+    def __init__(self, config: SegmenterConfig, net, threshold: float = 0.5, min_px: int = 20,
+                 history: list | None = None, trained_on: dict | None = None):
+        self.config, self.net = config, net.eval()
+        self.threshold, self.min_px = float(threshold), int(min_px)
+        self.history, self.trained_on = history or [], trained_on or {}
+
+    def probability(self, image: np.ndarray) -> np.ndarray:
+        import torch
+        x = floor_ratio(image)
+        with torch.inference_mode():
+            p = torch.sigmoid(self.net(torch.from_numpy(_pad4(x)[None, None])))[0, 0].numpy()
+        return p[: x.shape[0], : x.shape[1]]
+
+    def __call__(self, image: np.ndarray) -> list[Segment]:
+        return components(self.probability(image), self.threshold, self.min_px)
+
+    # --- training ------------------------------------------------------------------------------
+    @classmethod
+    def train(cls, images: Sequence[np.ndarray], masks: Sequence[np.ndarray], frames: Sequence[int] | None = None,
+              config: SegmenterConfig | None = None, progress: Callable[[int, int], bool | None] | None = None
+              ) -> "LearnedSegmenter":
+        """Train on frames (images with object masks, mask > 0 is an object). The last val_fraction of the
+        frames, by index, picks the epoch, the threshold and the minimum size."""
+        import torch
+        from torch.nn import functional as F
+
+        cfg = config or SegmenterConfig()
+        n = len(images)
+        if n != len(masks) or n < 2:
+            raise InputError(f"learned segmenter: needs at least 2 frames with masks (got {n} frames, {len(masks)} masks)")
+        frames = np.arange(n) if frames is None else np.asarray(frames)
+        order = np.argsort(frames, kind="stable")
+        n_val = int(round(n * cfg.val_fraction)) if n >= 10 else 0
+        tr, va = order[: n - n_val], order[n - n_val:]
+        X = [floor_ratio(im) for im in images]
+        Y = [(np.asarray(m) > 0).astype(np.float32) for m in masks]
+        for i, (x, y) in enumerate(zip(X, Y)):
+            if x.shape != y.shape:
+                raise InputError(f"learned segmenter: frame {int(frames[i])} mask {y.shape} does not match its image {x.shape}")
+        torch.manual_seed(cfg.seed)
+        rng = np.random.default_rng(cfg.seed)
+        net = _net(cfg.width)
+        opt = torch.optim.AdamW(net.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+        sched = torch.optim.lr_scheduler.OneCycleLR(opt, cfg.lr, total_steps=cfg.epochs * cfg.steps_per_epoch)
+        pw = torch.tensor(cfg.pos_weight)
+        best, best_state, hist = -np.inf, None, []
+        for ep in range(cfg.epochs):
+            net.train()
+            for _ in range(cfg.steps_per_epoch):
+                xb, yb = _batch(X, Y, tr, cfg, rng)
+                logit = net(torch.from_numpy(xb))
+                yt = torch.from_numpy(yb)
+                p = torch.sigmoid(logit)
+                dice = 1 - (2 * (p * yt).sum() + 1) / (p.sum() + yt.sum() + 1)
+                loss = F.binary_cross_entropy_with_logits(logit, yt, pos_weight=pw) + dice
+                opt.zero_grad()
+                loss.backward()
+                opt.step()
+                sched.step()
+            last = ep + 1 == cfg.epochs
+            if len(va) and ((ep + 1) % cfg.eval_every == 0 or last):
+                model = cls(cfg, net)
+                thr, mp, s = choose_threshold([model.probability(images[i]) for i in va], [masks[i] for i in va],
+                                              cfg.target_precision)
+                hist.append({"epoch": ep + 1, "loss": round(float(loss.detach()), 4), "val_recall": s["recall"],
+                             "val_precision": s["precision"], "threshold": thr, "min_px": mp})
+                key = s["recall"] if s["precision"] >= cfg.target_precision else s["f1"] - 1
+                if key > best:
+                    best, best_state = key, ({k: v.detach().clone() for k, v in net.state_dict().items()}, thr, mp)
+            if progress is not None and progress(ep + 1, cfg.epochs) is False:
+                from .errors import TrainingCancelled
+                raise TrainingCancelled("training cancelled")
+        thr, mp = 0.5, 20
+        if best_state is not None:
+            net.load_state_dict(best_state[0])
+            thr, mp = best_state[1], best_state[2]
+        trained_on = {"train_frames": [int(frames[tr].min()), int(frames[tr].max())],
+                      "n_train": int(len(tr)), "n_val": int(len(va)),
+                      "val_frames": [int(frames[va].min()), int(frames[va].max())] if len(va) else []}
+        return cls(cfg, net, thr, mp, hist, trained_on)
+
+    # --- storage: safetensors, never pickle ----------------------------------------------------
+    def to_bytes(self) -> bytes:
+        from safetensors.torch import save
+        meta = {"format": FORMAT, "config": json.dumps(asdict(self.config)), "threshold": repr(self.threshold),
+                "min_px": str(self.min_px), "history": json.dumps(self.history), "trained_on": json.dumps(self.trained_on)}
+        return save({k: v.contiguous() for k, v in self.net.state_dict().items()}, metadata=meta)
+
+    @classmethod
+    def from_bytes(cls, blob: bytes, where: str = "segmenter") -> "LearnedSegmenter":
+        from safetensors.torch import load
+        try:
+            (n,) = struct.unpack("<Q", blob[:8])
+            meta = json.loads(blob[8:8 + n]).get("__metadata__") or {}
+        except Exception:                   # noqa: BLE001  (anything unreadable is the same message)
+            raise InputError(f"{where}: not a SonarDesk learned segmenter (no safetensors header)") from None
+        if meta.get("format") != FORMAT:
+            raise InputError(f"{where}: not a SonarDesk learned segmenter (format {meta.get('format')!r})")
+        cfg = SegmenterConfig(**json.loads(meta["config"]))
+        net = _net(cfg.width)
+        try:
+            net.load_state_dict(load(blob))
+        except RuntimeError as e:
+            raise InputError(f"{where}: segmenter weights do not fit its configuration ({str(e).splitlines()[0]})") from None
+        return cls(cfg, net, float(meta["threshold"]), int(meta["min_px"]), json.loads(meta["history"]),
+                   json.loads(meta["trained_on"]))
+
+    def save(self, path) -> None:
+        with open(path, "wb") as f:
+            f.write(self.to_bytes())
+
+    @classmethod
+    def load(cls, path) -> "LearnedSegmenter":
+        try:
+            with open(path, "rb") as f:
+                blob = f.read()
+        except OSError as e:
+            raise InputError(f"{path}: cannot read the segmenter ({e.strerror})") from None
+        return cls.from_bytes(blob, str(path))
+
+
+def _batch(X, Y, frames, cfg: SegmenterConfig, rng) -> tuple[np.ndarray, np.ndarray]:
+    """Random crops of crop_bins bins (every beam), a log-normal gain each; padded to a common size."""
+    xs, ys = [], []
+    for _ in range(cfg.batch):
+        i = int(frames[rng.integers(len(frames))])
+        h = X[i].shape[0]
+        c = min(cfg.crop_bins, h)
+        r0 = int(rng.integers(0, h - c + 1))
+        x = X[i][r0:r0 + c]
+        if cfg.gain_sigma:
+            x = np.log1p(np.expm1(x) * np.exp(rng.normal(0, cfg.gain_sigma)))
+        xs.append(x)
+        ys.append(Y[i][r0:r0 + c])
+    H = max(x.shape[0] for x in xs)
+    Wd = max(x.shape[1] for x in xs)
+    xb = np.stack([np.pad(x, ((0, H - x.shape[0]), (0, Wd - x.shape[1]))) for x in xs])[:, None]
+    yb = np.stack([np.pad(y, ((0, H - y.shape[0]), (0, Wd - y.shape[1]))) for y in ys])[:, None]
+    return _pad4(xb).astype(np.float32), _pad4(yb).astype(np.float32)
+
+
+def choose_threshold(probs: list[np.ndarray], masks: list[np.ndarray], target_precision: float,
+                     thresholds=(0.5, 0.6, 0.7, 0.8, 0.9, 0.95), min_sizes=(20, 40, 80, 120, 160)) -> tuple[float, int, dict]:
+    """(threshold, min_px, scores) with the best object recall at target precision (else the best F1)."""
+    from .recall import object_scores
+    best = None
+    for t in thresholds:
+        for mp in min_sizes:
+            s = object_scores([(components(p, t, mp), m) for p, m in zip(probs, masks)])
+            key = (s["precision"] >= target_precision, s["recall"] if s["precision"] >= target_precision else s["f1"])
+            if best is None or key > best[0]:
+                best = (key, t, mp, s)
+    return best[1], best[2], best[3]

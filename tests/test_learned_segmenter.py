@@ -1,0 +1,138 @@
+"""The learned segmenter (core/segments/learned.py): it learns objects from masks on synthetic polar frames
+and is scored on frames it never saw; components are exact; the file is safetensors and a damaged one is
+one line; on real watertank frames it becomes the session's segmenter for extraction, the live
+classifier and the CLI."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from sonardesk.core.errors import InputError
+from sonardesk.core.segments.learned import LearnedSegmenter, SegmenterConfig, components, floor_ratio
+from sonardesk.core.segments.recall import object_scores
+
+from conftest import watertank_slice
+
+TINY = SegmenterConfig(width=4, epochs=2, steps_per_epoch=2, batch=4, crop_bins=64, eval_every=1)
+
+
+def _scene(rng, n_bins: int = 96, n_beams: int = 48):
+    """Speckled floor with 2 objects: a bright blob and, beside it, a dim bar the rule would need low h for;
+    the mask marks both. Bright speckle spots (not objects) are sprinkled as false seeds."""
+    img = rng.gamma(2.0, 30 / 2.0, size=(n_bins, n_beams)).astype(np.float32)
+    mask = np.zeros((n_bins, n_beams), np.int16)
+    yy, xx = np.ogrid[:n_bins, :n_beams]
+    b, m = int(rng.integers(15, n_bins - 15)), int(rng.integers(8, n_beams // 2 - 6))
+    blob = (yy - b) ** 2 + (xx - m) ** 2 <= 20
+    img[blob] *= 6
+    mask[blob] = 1
+    b2, m2 = int(rng.integers(15, n_bins - 15)), int(rng.integers(n_beams // 2 + 8, n_beams - 8))
+    bar = (np.abs(yy - b2) <= 1) & (np.abs(xx - m2) <= 6)
+    img[bar] *= 3
+    mask[bar] = 2
+    for _ in range(6):
+        img[rng.integers(n_bins), rng.integers(n_beams)] *= 8
+    return img, mask
+
+
+def test_it_learns_objects_from_masks_and_finds_them_in_frames_it_never_saw(tmp_path):
+    rng = np.random.default_rng(0)
+    train = [_scene(rng) for _ in range(24)]
+    test = [_scene(rng) for _ in range(8)]
+    cfg = SegmenterConfig(width=8, epochs=25, steps_per_epoch=8, batch=8, crop_bins=64, eval_every=5, seed=1)
+    seg = LearnedSegmenter.train([i for i, _ in train], [m for _, m in train], config=cfg)
+    s = object_scores([(seg(i), m) for i, m in test])
+    assert s["recall"] >= 0.85 and s["precision"] >= 0.7, s
+    assert seg.trained_on["val_frames"] and seg.trained_on["train_frames"][1] < seg.trained_on["val_frames"][0]
+    # the file: safetensors, the same probabilities after a round trip; a damaged one is one line naming it
+    f = tmp_path / "seg.safetensors"
+    seg.save(f)
+    back = LearnedSegmenter.load(f)
+    assert np.allclose(back.probability(test[0][0]), seg.probability(test[0][0]), atol=1e-6)
+    assert (back.threshold, back.min_px) == (seg.threshold, seg.min_px)
+    f.write_bytes(b"\x10\x00\x00\x00\x00\x00\x00\x00{not json}" + b"\0" * 40)
+    with pytest.raises(InputError, match=str(f)) as e:
+        LearnedSegmenter.load(f)
+    assert "\n" not in str(e.value)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.floats(0.1, 0.9), st.integers(1, 30))
+def test_components_are_the_connected_regions_above_threshold(seed, thr, min_px):
+    rng = np.random.default_rng(seed)
+    p = rng.random((40, 24)).astype(np.float32)
+    segs = components(p, thr, min_px)
+    seen = np.zeros(p.shape, int)
+    for g in segs:
+        assert g.n_px >= min_px and np.all(p[g.bins, g.beams] > thr)
+        assert p[g.peak] == p[g.bins, g.beams].max()
+        seen[g.bins, g.beams] += 1
+    assert seen.max(initial=0) <= 1                       # no pixel in two segments
+    import cv2
+    n, lab = cv2.connectedComponents((p > thr).astype(np.uint8), connectivity=8)
+    sizes = np.bincount(lab.ravel())[1:]
+    assert len(segs) == int(np.sum(sizes >= min_px))
+
+
+def test_floor_ratio_cancels_gain():
+    rng = np.random.default_rng(2)
+    img, _ = _scene(rng)
+    assert np.allclose(floor_ratio(img), floor_ratio(img * 7.5), atol=1e-5)
+
+
+def test_bad_training_input_is_one_line():
+    img = np.ones((64, 32), np.float32)
+    with pytest.raises(InputError, match="at least 2 frames"):
+        LearnedSegmenter.train([img], [np.zeros((64, 32))], config=TINY)
+    with pytest.raises(InputError, match="does not match"):
+        LearnedSegmenter.train([img, img], [np.zeros((64, 32)), np.zeros((60, 32))], config=TINY)
+
+
+def test_real_watertank_session_uses_the_learned_segmenter_everywhere(tmp_path, capsys):
+    from sonardesk.app.cli import main
+    from sonardesk.core.io import import_folder
+    from sonardesk.core.segments.learned import KIND
+    from sonardesk.core.segments.live import LiveClassifier
+    from sonardesk.core.segments.pipeline import extract, segment_frame
+    from sonardesk.core.segments.segmenters import choose, chosen, segmenter_for_session
+    from sonardesk.core.segments.segmenter import PeakSegmenter
+    from sonardesk.core.session import Session
+    src = watertank_slice(tmp_path, 12, start=200, step=20)
+    path = tmp_path / "wt.sonardesk"
+    import_folder(src, path)
+    out = tmp_path / "seg.safetensors"
+    assert main(["segments", "train-segmenter", str(path), "--epochs", "2", "--width", "4", "--out", str(out), "--use"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert info["in_use"] and out.stat().st_size > 1000
+    assert info["trained_on"]["n_train"] + info["trained_on"]["n_val"] == 12
+    with Session.open(path) as s:
+        assert chosen(s) == {"kind": "learned", "model_id": info["model_id"]}
+        seg = segmenter_for_session(s)
+        assert isinstance(seg, LearnedSegmenter)
+        segs, feats = segment_frame(s, 3)
+        assert [g.threshold for g in segs] == [seg.threshold] * len(segs) and len(feats) == len(segs)
+        assert isinstance(LiveClassifier(s, model=None).segmenter, LearnedSegmenter)
+        assert extract(s, [0, 1])["segmenter"] == f"learned segmenter {info['model_id']}"
+        choose(s, "peak")
+        assert isinstance(segmenter_for_session(s), PeakSegmenter)
+        with pytest.raises(InputError, match="no learned segmenter with id 999"):
+            choose(s, "learned", 999)
+        n_before = len(s.models(KIND))
+    # a segmenter file from elsewhere: stored in the session and used
+    assert main(["segments", "segmenter", str(path), "--file", str(out)]) == 0
+    shown = json.loads(capsys.readouterr().out)
+    assert shown["segmenter"].startswith("learned segmenter") and len(shown["stored"]) == n_before + 1
+    assert main(["segments", "evaluate-segmenter", str(path), "--epochs", "2", "--width", "4", "--held-out", "0.34"]) == 0
+    ev = json.loads(capsys.readouterr().out)
+    assert ev["train_frames"][1] < ev["test_frames"][0]
+    for k in ("peak_rule", "learned"):
+        assert 0 <= ev[k]["object_recall"] <= 1 and 0 <= ev[k]["segment_precision"] <= 1
+    bad = tmp_path / "bad.safetensors"
+    bad.write_bytes(b"junk")
+    assert main(["segments", "segmenter", str(path), "--file", str(bad)]) != 0
+    assert str(bad) in capsys.readouterr().err
