@@ -125,14 +125,14 @@ def run_training(window, kind: str = "svm") -> None:
         window.run_job("Training the segment classifier…", train_job(str(s.path)), done)
 
 
-def segmenter_train_job(session_path: str, epochs: int = 80):
+def segmenter_train_job(session_path: str, config=None):
     """The learned segmenter from the session's masked frames; stored and made the session's segmenter."""
     def job(progress):
         from sonardesk.core.segments.learned import SegmenterConfig
         from sonardesk.core.segments.segmenters import choose, train_segmenter
         from sonardesk.core.session import Session
         with Session.open(session_path) as s:
-            seg, mid = train_segmenter(s, None, SegmenterConfig(epochs=epochs), progress=progress)
+            seg, mid = train_segmenter(s, None, config or SegmenterConfig(), progress=progress)
             choose(s, "learned", mid)
             return {"model_id": mid, "threshold": seg.threshold, "min_px": seg.min_px, "trained_on": seg.trained_on,
                     "validation": seg.history[-1] if seg.history else None}
@@ -149,7 +149,7 @@ def segmenter_summary(r: dict) -> str:
     return text + "\nFrames already segmented keep their segments until re-segmented (Apply to unlabelled frames)."
 
 
-def run_segmenter_training(window) -> None:
+def run_segmenter_training(window, config=None) -> None:
     s = window.session
     if s is None:
         return window.show_error("open a session first")
@@ -162,4 +162,4 @@ def run_segmenter_training(window) -> None:
         box.show()
         window._segmenter_results = box
         window.segment_panel.apply_params()
-    window.run_job("Training the learned segmenter…", segmenter_train_job(str(s.path)), done)
+    window.run_job("Training the learned segmenter…", segmenter_train_job(str(s.path), config), done)

@@ -159,3 +159,41 @@ def test_training_the_cnn_from_the_panel(win, qtbot, artifacts):
     qtbot.waitUntil(lambda: isinstance(p.model, SegmentCNN), timeout=30000)
     p._load_frame()
     assert p.suggestions and all(c in p.model.classes for c, _ in p.suggestions.values())
+
+
+def test_training_and_choosing_the_learned_segmenter_in_the_panel(win, qtbot, artifacts, monkeypatch):
+    """Train from masks (the simulator's truth) in the worker; it becomes the session's segmenter, the
+    current frame is re-segmented with it, and choosing the peak rule again goes back."""
+    import numpy as np
+    from sonardesk.app import segment_training
+    from sonardesk.core.segments.learned import LearnedSegmenter
+    from sonardesk.core.segments.pipeline import frame_segments
+    from sonardesk.core.segments.segmenters import chosen, segmenter_for_session
+    from sonardesk.core.segments.learned import SegmenterConfig
+    tiny = SegmenterConfig(width=4, epochs=10, steps_per_epoch=6, batch=4, eval_every=5)
+    monkeypatch.setattr(segment_training, "segmenter_train_job",
+                        lambda path, config=None, job=segment_training.segmenter_train_job: job(path, tiny))
+    p, s = win.segment_panel, win.session
+    box = p.segmenter_box
+    assert box.combo.count() == 1 and box.combo.currentData() is None        # the peak rule, nothing trained
+    s.current_index = 6
+    qtbot.waitUntil(lambda: p._last_frame == 6, timeout=5000)
+    box.train_btn.click()
+    qtbot.waitUntil(lambda: getattr(win, "_segmenter_results", None) is not None, timeout=120000)
+    msg = win._segmenter_results
+    assert "never trained on" in msg.text() and "session's segmenter" in msg.text()
+    msg.close()
+    c = chosen(s)
+    assert c["kind"] == "learned" and box.combo.currentData() == c["model_id"] and box.combo.count() == 2
+    seg = segmenter_for_session(s)
+    assert isinstance(seg, LearnedSegmenter)
+    from sonardesk.core.segments.pipeline import pattern_for
+    pat = pattern_for(s, 6)
+    want = seg(pat.apply(s.frames[6].intensity) if pat is not None else s.frames[6].intensity)
+    stored = frame_segments(s, 6)
+    assert want and sorted(g.mask.sum() for g in stored) == sorted(g.n_px for g in want)
+    p.grab().save(str(artifacts / "learned_segmenter_panel.png"))
+    win.grab().save(str(artifacts / "learned_segmenter_window.png"))
+    box.combo.setCurrentIndex(0)
+    assert chosen(s) == {"kind": "peak"}
+    assert np.all([g.mask.sum() > 0 for g in frame_segments(s, 6)])

@@ -144,7 +144,7 @@ class LearnedSegmenter:
             raise InputError(f"learned segmenter: needs at least 2 frames with masks (got {n} frames, {len(masks)} masks)")
         frames = np.arange(n) if frames is None else np.asarray(frames)
         order = np.argsort(frames, kind="stable")
-        n_val = int(round(n * cfg.val_fraction)) if n >= 10 else 0
+        n_val = max(1, int(round(n * cfg.val_fraction))) if n >= 5 and cfg.val_fraction > 0 else 0
         tr, va = order[: n - n_val], order[n - n_val:]
         X = [floor_ratio(im) for im in images]
         Y = [(np.asarray(m) > 0).astype(np.float32) for m in masks]
