@@ -11,7 +11,7 @@ so gain and source level cancel and one network serves frames of any brightness.
 of `crop_bins` bins over all beams from the training frames, log-normal gain between crops, BCE + soft
 Dice (objects are ~6 % of the pixels). The last `val_fraction` of the training frames (by frame index,
 never a frame on both sides) picks the epoch and the probability threshold and minimum size: the
-highest object recall whose segment precision holds `target_precision`, else the best F1.
+point deepest inside the recall and precision targets (the largest of its smaller margin to them).
 Stored as safetensors with a JSON header (no pickle; nothing in the file can run).
 """
 
@@ -44,7 +44,8 @@ class SegmenterConfig:
     pos_weight: float = 1.0         # BCE weight of object pixels
     gain_sigma: float = 0.15        # log-normal gain between crops
     val_fraction: float = 0.15
-    target_precision: float = 0.7   # the threshold search: best recall that keeps this precision
+    target_recall: float = 0.9      # the threshold search: the point deepest inside both targets
+    target_precision: float = 0.7   # (the largest worst margin to them) on the validation frames
     eval_every: int = 5             # epochs between validations (the kept network is the best validated)
     seed: int = 0
 
@@ -175,10 +176,10 @@ class LearnedSegmenter:
             if len(va) and ((ep + 1) % cfg.eval_every == 0 or last):
                 model = cls(cfg, net)
                 thr, mp, s = choose_threshold([model.probability(images[i]) for i in va], [masks[i] for i in va],
-                                              cfg.target_precision)
+                                              cfg.target_recall, cfg.target_precision)
                 hist.append({"epoch": ep + 1, "loss": round(float(loss.detach()), 4), "val_recall": s["recall"],
                              "val_precision": s["precision"], "threshold": thr, "min_px": mp})
-                key = s["recall"] if s["precision"] >= cfg.target_precision else s["f1"] - 1
+                key = margin(s, cfg.target_recall, cfg.target_precision)
                 if key > best:
                     best, best_state = key, ({k: v.detach().clone() for k, v in net.state_dict().items()}, thr, mp)
             if progress is not None and progress(ep + 1, cfg.epochs) is False:
@@ -253,15 +254,22 @@ def _batch(X, Y, frames, cfg: SegmenterConfig, rng) -> tuple[np.ndarray, np.ndar
     return _pad4(xb).astype(np.float32), _pad4(yb).astype(np.float32)
 
 
-def choose_threshold(probs: list[np.ndarray], masks: list[np.ndarray], target_precision: float,
+def margin(scores: dict, target_recall: float, target_precision: float) -> float:
+    """How deep inside both targets a result is: the smaller of its two margins (negative: short of one).
+    Picking the largest keeps a validation choice robust on frames it did not see, where picking the
+    best recall at exactly the target precision lands on the edge and falls off it."""
+    return min(scores["recall"] - target_recall, scores["precision"] - target_precision)
+
+
+def choose_threshold(probs: list[np.ndarray], masks: list[np.ndarray], target_recall: float, target_precision: float,
                      thresholds=(0.5, 0.6, 0.7, 0.8, 0.9, 0.95), min_sizes=(20, 40, 80, 120, 160)) -> tuple[float, int, dict]:
-    """(threshold, min_px, scores) with the best object recall at target precision (else the best F1)."""
+    """(threshold, min_px, scores) with the largest margin() to the targets."""
     from .recall import object_scores
     best = None
     for t in thresholds:
         for mp in min_sizes:
             s = object_scores([(components(p, t, mp), m) for p, m in zip(probs, masks)])
-            key = (s["precision"] >= target_precision, s["recall"] if s["precision"] >= target_precision else s["f1"])
+            key = margin(s, target_recall, target_precision)
             if best is None or key > best[0]:
                 best = (key, t, mp, s)
     return best[1], best[2], best[3]

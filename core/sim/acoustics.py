@@ -17,7 +17,8 @@ ambiguity that acoustic structure from motion has to resolve.
   longer range (|SP| + |PS'|)/2, S' the sonar mirrored in the surface.
 - Sonar: per-transducer sensitivity and fan-edge roll-off (the insonification pattern),
   range/azimuth point-spread blur, multiplicative speckle (Gamma with L looks: L = 1 is
-  exponential intensity, i.e. Rayleigh amplitude), additive noise amplified by TVG.
+  exponential intensity, i.e. Rayleigh amplitude; with a grain, coherent_speckle: correlated over
+  the resolution cell as real speckle is), additive noise amplified by TVG.
 Output is the recorded 16-bit polar frame, bins x beams.
 """
 
@@ -52,6 +53,10 @@ class AcousticParams:
     psf_range_bins: float = 1.2
     psf_beams: float = 0.6
     speckle_looks: float = 1.0            # Gamma law; 0 disables speckle
+    # the speckle's grain (coherent_speckle): Gaussian sigma, in bins and beams, of the amplitude point
+    # spread over which neighbouring cells share scatterers; 0 and 0: independent cells (the old law)
+    speckle_grain_bins: float = 0.0
+    speckle_grain_beams: float = 0.0
     noise_floor: float = 1.5e-4           # mean additive noise energy (before gain)
     multipath_gain: float = 0.15
     specular_exponent: float = 60.0
@@ -95,6 +100,23 @@ def sensitivity_pattern(spec: SonarSpec, bearings: np.ndarray, p: AcousticParams
     half = max(spec.fov_h / 2, 1e-6)
     g *= np.cos(np.clip(np.pi / 2 * bearings / (half * 1.15), -1.5, 1.5)) ** p.edge_rolloff
     return np.clip(g, 0.05, None)
+
+
+def coherent_speckle(rng: np.random.Generator, shape: tuple[int, int], looks: float, sigma_bins: float,
+                     sigma_beams: float) -> np.ndarray:
+    """Unit-mean speckle with the grain of the sonar's resolution cell. Each look is the intensity of a
+    circular complex Gaussian field (many random scatterers per cell) smoothed by the amplitude point
+    spread, so neighbouring bins share scatterers: still exponential per look (Rayleigh amplitude), but
+    correlated over the pulse length and the beam width, as a real sonar's is (Goodman, Speckle
+    Phenomena in Optics, 2007, ch. 3-5). Looks are rounded to whole looks and averaged."""
+    from scipy.ndimage import gaussian_filter
+    acc = np.zeros(shape, np.float32)
+    n = max(1, int(round(looks)))
+    for _ in range(n):
+        re = gaussian_filter(rng.standard_normal(shape, dtype=np.float32), (sigma_bins, sigma_beams), mode="wrap")
+        im = gaussian_filter(rng.standard_normal(shape, dtype=np.float32), (sigma_bins, sigma_beams), mode="wrap")
+        acc += re * re + im * im
+    return acc / max(float(acc.mean()), 1e-12)
 
 
 class SonarSimulator:
@@ -148,7 +170,9 @@ class SonarSimulator:
         E = cv2.GaussianBlur(E.astype(np.float32), (0, 0), sigmaX=p.psf_beams, sigmaY=p.psf_range_bins)
         E_obj_b = cv2.GaussianBlur(E_obj.astype(np.float32), (0, 0), sigmaX=p.psf_beams, sigmaY=p.psf_range_bins)
         E *= self.sensitivity[None, :].astype(np.float32)
-        if p.speckle_looks > 0:
+        if p.speckle_looks > 0 and (p.speckle_grain_bins > 0 or p.speckle_grain_beams > 0):
+            E *= coherent_speckle(self.rng, E.shape, p.speckle_looks, p.speckle_grain_bins, p.speckle_grain_beams)
+        elif p.speckle_looks > 0:
             E *= self.rng.gamma(p.speckle_looks, 1.0 / p.speckle_looks, E.shape).astype(np.float32)
         noise_mean = p.noise_floor * (0.3 + self.ranges / max(self.ranges[-1], 1e-6))
         E += (self.rng.exponential(1.0, E.shape) * noise_mean[:, None]).astype(np.float32)

@@ -210,6 +210,39 @@ def fit_eight_bit_chain(real: list[np.ndarray], pings: list[np.ndarray], g,
     return {"floor_pct": fp, "dynamic_db": dyn, "worst_relative_difference": round(float(worst), 3), "trials": len(trials)}
 
 
+def _grain_statistics(fans: list[np.ndarray], rng: np.random.Generator) -> dict:
+    P, _ = sample_patches(fans, 24, rng)
+    S = patch_statistics(P)
+    st = frame_statistics([to_polar(f) for f in fans])
+    return {"lag1_range": float(np.median(S[:, 6])), "lag1_bearing": float(np.median(S[:, 7])),
+            "speckle_range_px": st["speckle_range_px"], "speckle_bearing_px": st["speckle_bearing_px"]}
+
+
+def fit_speckle_grain(real: list[np.ndarray], n_sim: int = 20, sonar: str = "aris-3000",
+                      grains_bins=(0.8, 1.0, 1.2), grains_beams=(0.0, 0.3, 0.5, 0.8), seed: int = 0) -> dict:
+    """The speckle grain (AcousticParams.speckle_grain_bins/beams) fitted to real pictures: the pair whose
+    simulated lag-1 correlations (range, bearing) and 1/e speckle lengths are closest to the real ones
+    (smallest worst relative difference). Lag-1 along range was the patch discriminator's giveaway."""
+    from dataclasses import replace
+
+    from . import tank
+    rng = np.random.default_rng(seed)
+    want = _grain_statistics(real, rng)
+    size = (real[0].shape[1], real[0].shape[0])
+    trials = []
+    for gb in grains_bins:
+        for gm in grains_beams:
+            sim = tank.tank_simulator(sonar, seed + 2)
+            sim.p = replace(sim.p, speckle_grain_bins=gb, speckle_grain_beams=gm)
+            got = _grain_statistics(tank.simulated_tank_fans(n_sim, seed, sonar, size, simulator=sim), rng)
+            worst = max(abs(got[k] - want[k]) / abs(want[k]) for k in want)
+            trials.append((worst, gb, gm, got))
+    worst, gb, gm, got = min(trials, key=lambda t: t[0])
+    return {"speckle_grain_bins": gb, "speckle_grain_beams": gm, "worst_relative_difference": round(float(worst), 3),
+            "real": {k: round(v, 3) for k, v in want.items()}, "simulated": {k: round(v, 3) for k, v in got.items()},
+            "trials": len(trials)}
+
+
 def realism(real_dir, n_frames: int = 60, seed: int = 0, sonar: str = "aris-3000", cnn_epochs: int = 8,
             chain="fitted") -> dict:
     """The whole measurement: n_frames real pictures from real_dir against as many simulated ones, written

@@ -68,10 +68,11 @@ def display_fan(polar: np.ndarray, g: FanGeometry, chain: EightBitChain | None =
     return out
 
 
-def simulated_tank_pings(n: int, seed: int = 0, sonar: str = "aris-3000", size: tuple[int, int] = (320, 480)):
+def simulated_tank_pings(n: int, seed: int = 0, sonar: str = "aris-3000", size: tuple[int, int] = (320, 480),
+                         simulator: SonarSimulator | None = None):
     """n rendered pings (polar intensities) from poses moving over the debris, and the fan geometry of
     pictures of `size` (width, height; the dataset's 320 x 480)."""
-    sim = tank_simulator(sonar, seed + 2)
+    sim = simulator or tank_simulator(sonar, seed + 2)
     g = FanGeometry.fit(sim.bearings, sim.ranges, width=size[0], height=size[1])
     rng = np.random.default_rng(seed)
     out = []
@@ -82,7 +83,7 @@ def simulated_tank_pings(n: int, seed: int = 0, sonar: str = "aris-3000", size: 
 
 
 def simulated_tank_fans(n: int, seed: int = 0, sonar: str = "aris-3000", size: tuple[int, int] = (320, 480),
-                        chain: EightBitChain | None = ARIS_8BIT) -> list[np.ndarray]:
+                        chain: EightBitChain | None = ARIS_8BIT, simulator: SonarSimulator | None = None) -> list[np.ndarray]:
     """n 8-bit fan pictures like the dataset's."""
-    pings, g = simulated_tank_pings(n, seed, sonar, size)
+    pings, g = simulated_tank_pings(n, seed, sonar, size, simulator)
     return [display_fan(p, g, chain) for p in pings]
