@@ -174,3 +174,19 @@ def test_scripted_operator_runs_the_queue(sim_pool_x, tmp_path):
                 assert abs(rr - gt[fid]["r"]) < 0.2 and abs(th - gt[fid]["theta"]) < 0.05
         times = [q["proposed_at_s"] for q in r["proposals"]]
         assert all(b - a >= 0.3 - 1e-9 for a, b in zip(times, times[1:]))   # the operator's delay
+
+
+def test_candidates_stay_bounded_when_nobody_takes_proposals():
+    """An unattended live dive: N never grows past max_candidates; the most informative and, among
+    equals, the newest views are the ones kept, and a later Ready proposes the best of them."""
+    from sonardesk.core.proposal.policy import InformationGreedy
+    pol = InformationGreedy(t_info=0.5, t_motion_s=0.0, max_candidates=50)
+    rng = np.random.default_rng(0)
+    scores = rng.uniform(0.5, 1.0, 5000)
+    scores[1234] = 1.0
+    for i, sc in enumerate(scores):
+        pol.offer(i, int(i * 5e7), float(sc))
+        assert len(pol.candidates) <= 50
+    kept = sorted(c.score for c in pol.candidates)
+    assert kept[0] >= np.sort(scores)[-50] - 1e-12
+    assert pol.propose().frame == 1234

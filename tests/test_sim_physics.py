@@ -93,6 +93,22 @@ def test_speckle_follows_the_gamma_law(looks):
     assert ratio.var() == pytest.approx(1.0 / looks, rel=0.12)
 
 
+@pytest.mark.parametrize("sigma", [0.0, 1.0, 1.5])
+def test_coherent_speckle_has_the_grain_of_its_point_spread(sigma):
+    """Intensity of a Gaussian-smoothed circular complex Gaussian field: unit mean, exponential (variance 1
+    per look), lag-k correlation exp(-k^2 / (2 sigma^2)) along the smoothed axis, none across the other."""
+    from sonardesk.core.sim.acoustics import coherent_speckle
+    S = coherent_speckle(np.random.default_rng(5), (600, 400), 1.0, sigma, 0.0)
+    z = (S - S.mean()) / S.std()
+    lag_r = float((z[1:] * z[:-1]).mean())
+    lag_b = float((z[:, 1:] * z[:, :-1]).mean())
+    assert S.mean() == pytest.approx(1.0, abs=1e-4) and S.var() == pytest.approx(1.0, rel=0.1)
+    assert lag_r == pytest.approx(np.exp(-1 / (2 * sigma ** 2)) if sigma else 0.0, abs=0.03)
+    assert abs(lag_b) < 0.03
+    S4 = coherent_speckle(np.random.default_rng(6), (300, 300), 4.0, sigma, sigma)
+    assert S4.var() == pytest.approx(0.25, rel=0.15)
+
+
 def test_multipath_ghost_lies_beyond_the_object():
     depth = 3.0
     obj_pos = polar_to_sonar(8.0, 0.0, 0.0) + [0, 0, depth]

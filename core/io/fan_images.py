@@ -166,3 +166,14 @@ def read_image(path: Path) -> np.ndarray:
     if a.dtype not in (np.uint8, np.uint16):
         raise FrameSkip(f"{path}: unsupported pixel type {a.dtype}")
     return a
+
+
+def fan_image_spec(model: str, fan: FanSpec, n_beams: int, ranges: np.ndarray, frame_rate: float | None = None):
+    """The SonarSpec of pictures resampled to polar: what the picture tells (span, ranges, beams we chose)
+    and, marked unknown, what it cannot (frequency, aperture, sound speed, the range scale when guessed)."""
+    from ..sonar.frame import SonarSpec
+    unknown = ("frequency_hz", "aperture_v", "sound_speed") + (("frame_rate",) if frame_rate is not None else ()) \
+        + (() if fan.range_known else ("max_range",))
+    extra = {"frame_rate": frame_rate} if frame_rate is not None else {}
+    return SonarSpec(model=model, fov_h=float(fan.span), n_beams=n_beams, n_bins=int(len(ranges)),
+                     max_range=float(ranges[-1]), min_range=float(ranges[0]), unknown=unknown, **extra)

@@ -15,7 +15,7 @@ import numpy as np
 from ..sources import fan_file
 from ..sonar.frame import PolarFrame, SonarSpec
 from .errors import FrameSkip, ImportProblem, SkipReport
-from .fan_images import ASSUMED_RANGE_WARNING, FanResampler, FanSpec, detect_fan, read_image, with_user_geometry
+from .fan_images import ASSUMED_RANGE_WARNING, FanResampler, FanSpec, detect_fan, fan_image_spec, read_image, with_user_geometry
 from .importer import Progress, new_session, tick
 
 IMAGE_EXT = {".png", ".tif", ".tiff"}
@@ -97,10 +97,7 @@ def import_folder(source, out, fan_fov_deg: float | None = None, fan_range_m: fl
             f = PolarFrame(polar, rs.bearings, rs.ranges, t0 + int(k * 1e9 / frame_rate), s.spec)
             if not spec_set:
                 fan = rs.fan
-                spec = SonarSpec(model="fan images", fov_h=fan.span, n_beams=n_beams, n_bins=f.n_bins,
-                                 max_range=float(f.ranges[-1]), min_range=float(f.ranges[0]), frame_rate=frame_rate,
-                                 unknown=("frequency_hz", "aperture_v", "sound_speed", "frame_rate")
-                                 + (() if fan.range_known else ("max_range",)))
+                spec = fan_image_spec("fan images", fan, n_beams, f.ranges, frame_rate)
                 s.frames.set_sonar(spec, s.mounting)
                 s.store.set_json("fan_geometry", fan.to_dict())
                 spec_set = True

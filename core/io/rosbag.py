@@ -24,7 +24,7 @@ from ..sonar.frame import PolarFrame, SonarSpec
 from ..sonar.nav import NavTrack
 from ..sources.ros2_sqlite import KIND as ROS2_SQLITE, sqlite_messages
 from .errors import FrameSkip, ImportProblem, SkipReport
-from .fan_images import ASSUMED_RANGE_WARNING, FanResampler, FanSpec, detect_fan, with_user_geometry
+from .fan_images import ASSUMED_RANGE_WARNING, FanResampler, FanSpec, detect_fan, fan_image_spec, with_user_geometry
 from .importer import Progress, new_session, tick
 from .ros_decode import _stamp_ns, decode_image, pose_from_msg, projected_to_frame, spec_from_projected
 from .ros_types import PSI, normalize_msgtype, typestore
@@ -132,10 +132,7 @@ def import_bag(source, out, topic: str | None = None, nav_topic: str | None = No
                         f = PolarFrame(resampler(img), resampler.bearings, resampler.ranges,
                                        _stamp_ns(msg.header) or int(t_bag), spec)
                         if not first_spec_set:
-                            spec = SonarSpec(model="imported fan images", fov_h=fan.span, n_beams=n_beams,
-                                             n_bins=f.n_bins, max_range=float(f.ranges[-1]), min_range=float(f.ranges[0]),
-                                             unknown=("frequency_hz", "aperture_v", "sound_speed")
-                                             + (() if fan.range_known else ("max_range",)))
+                            spec = fan_image_spec("imported fan images", fan, n_beams, f.ranges)
                             s.frames.set_sonar(spec, s.mounting)
                             s.store.set_json("fan_geometry", fan.to_dict())
                             first_spec_set = True

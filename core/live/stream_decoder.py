@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..io.errors import FrameSkip
-from ..io.fan_images import FanResampler, detect_fan
+from ..io.fan_images import FanResampler, detect_fan, fan_image_spec
 from ..io.ros_decode import _stamp_ns, decode_image, pose_from_msg, projected_to_frame, spec_from_projected
 from ..io.ros_types import PSI, normalize_msgtype, typestore
 from ..sonar.frame import PolarFrame, SonarSpec
@@ -84,9 +84,7 @@ class StreamDecoder:
                 r = self._resampler
                 f = PolarFrame(r(img), r.bearings, r.ranges, _stamp_ns(msg.header), self.spec or self.base)
                 if self.spec is None:
-                    self.spec = SonarSpec(model="live fan images", fov_h=float(r.bearings[-1] - r.bearings[0]),
-                                          n_beams=self.n_beams, n_bins=f.n_bins, max_range=float(r.ranges[-1]),
-                                          min_range=float(r.ranges[0]), unknown=("frequency_hz", "aperture_v", "sound_speed"))
+                    self.spec = fan_image_spec("live fan images", r.fan, self.n_beams, r.ranges)
         except FrameSkip as e:
             msg_ = str(e)
             self.report.skip(where, msg_[len(where) + 2:] if msg_.startswith(where + ": ") else msg_)

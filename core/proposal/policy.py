@@ -5,7 +5,8 @@ has passed since the last proposal; when the operator is ready the best candidat
 cleared of the candidates within T_motion of it (the same view again: the paper's reason to clear N);
 candidates farther away in time stay for the next Ready, so a slow operator loses no informative view.
 Proposing stops after N_thresh annotated frames or at the end of the stream.
-Defaults T_info = 0.99, T_motion = 2 s, N_thresh = 5 (section IV-D).
+Defaults T_info = 0.99, T_motion = 2 s, N_thresh = 5 (section IV-D). N is bounded (max_candidates), which
+the paper does not need: its dives are short and its operator always takes proposals.
 """
 
 from __future__ import annotations
@@ -64,11 +65,16 @@ class InformationGreedy(ProposalPolicy):
     t_info: float = 0.99
     t_motion_s: float = 2.0
     name: str = "atrous"
+    # a long dive with nobody taking proposals keeps at most this many: the least informative (oldest
+    # among equals) goes first, so memory and each Ready stay bounded and the newest views are kept
+    max_candidates: int = 500
 
     def offer(self, frame, t_ns, score):
         last = self.proposed[-1].t_ns if self.proposed else None
         if score >= self.t_info and (last is None or abs(t_ns - last) * 1e-9 >= self.t_motion_s):
             self.candidates.append(Candidate(frame, t_ns, score))
+            if len(self.candidates) > self.max_candidates:
+                self.candidates.remove(min(self.candidates, key=lambda c: (c.score, c.t_ns)))
 
     def propose(self) -> Candidate | None:
         c = super().propose()

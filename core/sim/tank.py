@@ -28,11 +28,18 @@ def tank_scene(rng: np.random.Generator) -> Scene:
     return Scene(bed, objs, surface_z=0.0, volume_scatter=10.0)
 
 
+# the speckle's grain (bins, beams), fitted by realism.fit_speckle_grain on 30 real frames apart from those
+# the realism figures use: worst of lag-1 range/bearing and 1/e lengths 18 % off (white speckle: lag-1
+# along range 0.25 against the real 0.57-0.61, the patch discriminator's giveaway)
+SPECKLE_GRAIN = (0.8, 0.5)
+
+
 def tank_simulator(sonar: str = "aris-3000", seed: int = 2) -> SonarSimulator:
     """The preset over the dataset's range window (2.9-7.2 m, 430 bins)."""
     spec = replace(preset(sonar), min_range=2.9, max_range=7.2, n_bins=430)
     return SonarSimulator(tank_scene(np.random.default_rng(0)), spec, Mounting((0, 0, 0), (0, np.radians(-14), 0)),
-                          AcousticParams(r_ref=3.0, noise_floor=3e-4, psf_beams=0.8, tvg_exponent=3.8), seed=seed)
+                          AcousticParams(r_ref=3.0, noise_floor=3e-4, psf_beams=0.8, tvg_exponent=3.8,
+                                         speckle_grain_bins=SPECKLE_GRAIN[0], speckle_grain_beams=SPECKLE_GRAIN[1]), seed=seed)
 
 
 @dataclass(frozen=True)
