@@ -4,10 +4,11 @@
    half of the 600 frames (its last 15 % pick the epoch and threshold), both segmenters scored on the
    second half (core/segments/segmenter_eval.py, the same definitions as bench_watertank.py).
 2. Naming on top of each segmenter: segments labelled from the masks (majority class, >= half on
-   objects), the CNN and the SVM trained on the earlier frames and tested on the later ones.
+   objects), the SVM, the CNN and a CNN ensemble trained on the earlier frames and tested on the later
+   ones (the last third by default, as bench_watertank.py; the segmenter never saw them either).
 3. Time per frame on one core: learned segmentation, + description, + CNN naming.
 
-    .venv/bin/python benchmarks/bench_learned_segmenter.py [--frames 600] [--epochs 80] [--width 8] [--seeds 1]
+    .venv/bin/python benchmarks/bench_learned_segmenter.py [--frames 600] [--epochs 80] [--width 8] [--seeds 1] [--members 3]
 """
 
 import argparse
@@ -26,6 +27,8 @@ ap.add_argument("--epochs", type=int, default=80)
 ap.add_argument("--width", type=int, default=8)
 ap.add_argument("--seeds", type=int, default=1, help="train this many segmenters (seeds 0..N-1); figures per seed")
 ap.add_argument("--naming-epochs", type=int, default=60)
+ap.add_argument("--naming-test-fraction", type=float, default=0.33, help="later fraction of the frames the namers are tested on")
+ap.add_argument("--members", type=int, default=3, help="also a CNN ensemble of this many (0: none)")
 ap.add_argument("--threads", type=int, default=2, help="torch threads for training (timing is always one)")
 args = ap.parse_args()
 
@@ -108,8 +111,9 @@ with tempfile.TemporaryDirectory() as d:
         names_map = class_names(s)
         cnn_cfg = CNNConfig(epochs=args.naming_epochs)
         n = len(frames)
-        test_fraction = (n - n // 2) / n
-        out["naming"] = {}
+        test_fraction = args.naming_test_fraction
+        out["naming"] = {"test_fraction": test_fraction,
+                         "note": "the segmenter trained on the first half; the namers on the frames before the test fraction"}
         for label, seg in (("peak_rule", PeakSegmenter(params_for_session(s))), ("learned", best)):
             D = naming_data(s, frames, images, masks, seg, names_map)
             sv = held_out("svm", D, test_fraction)
@@ -117,7 +121,14 @@ with tempfile.TemporaryDirectory() as d:
             out["naming"][label] = {"segments": int(len(D.y)), "test_segments": cn["test_segments"],
                                     "svm": {"mean_per_class": round(sv["mean_class_hit_rate"], 3), "per_class": sv["hit_rate"]},
                                     "cnn": {"mean_per_class": round(cn["mean_class_hit_rate"], 3), "per_class": cn["hit_rate"]}}
-            for k, h in (("svm", sv), ("cnn", cn)):
+            kinds = [("svm", sv), ("cnn", cn)]
+            if args.members > 1:
+                from dataclasses import replace as _r
+                en = held_out("cnn", D, test_fraction, cnn_config=_r(cnn_cfg, members=args.members))
+                out["naming"][label]["cnn_ensemble"] = {"members": args.members, "mean_per_class": round(en["mean_class_hit_rate"], 3),
+                                                        "per_class": en["hit_rate"]}
+                kinds.append(("cnn_ensemble", en))
+            for k, h in kinds:
                 cm = np.array(h["confusion"]["matrix"])
                 out["naming"][label][k]["all"] = round(float(np.trace(cm) / max(cm.sum(), 1)), 3)
             if label == "learned":

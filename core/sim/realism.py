@@ -243,6 +243,28 @@ def fit_speckle_grain(real: list[np.ndarray], n_sim: int = 20, sonar: str = "ari
             "trials": len(trials)}
 
 
+def fit_banding(real: list[np.ndarray], n_sim: int = 20, sonar: str = "aris-3000",
+                spreads=(0.08, 0.12, 0.16, 0.2, 0.24, 0.3), seed: int = 0) -> dict:
+    """The per-transducer gain spread (AcousticParams.sensitivity_spread: the per-beam gain steps that
+    show as banding) fitted to real pictures: the spread whose banding statistic is closest to the real."""
+    from dataclasses import replace
+
+    from . import tank
+    from .acoustics import sensitivity_pattern
+    want = frame_statistics([to_polar(f) for f in real])["banding"]
+    size = (real[0].shape[1], real[0].shape[0])
+    trials = []
+    for sp in spreads:
+        sim = tank.tank_simulator(sonar, seed + 2)
+        sim.p = replace(sim.p, sensitivity_spread=sp)
+        sim.sensitivity = sensitivity_pattern(sim.spec, sim.bearings, sim.p)
+        got = frame_statistics([to_polar(f) for f in tank.simulated_tank_fans(n_sim, seed, sonar, size, simulator=sim)])["banding"]
+        trials.append((abs(got - want) / want, sp, got))
+    rel, sp, got = min(trials)
+    return {"sensitivity_spread": sp, "banding_real": round(float(want), 4), "banding_simulated": round(float(got), 4),
+            "relative_difference": round(float(rel), 3), "trials": len(trials)}
+
+
 def realism(real_dir, n_frames: int = 60, seed: int = 0, sonar: str = "aris-3000", cnn_epochs: int = 8,
             chain="fitted") -> dict:
     """The whole measurement: n_frames real pictures from real_dir against as many simulated ones, written

@@ -32,6 +32,9 @@ def tank_scene(rng: np.random.Generator) -> Scene:
 # the realism figures use: worst of lag-1 range/bearing and 1/e lengths 18 % off (white speckle: lag-1
 # along range 0.25 against the real 0.57-0.61, the patch discriminator's giveaway)
 SPECKLE_GRAIN = (0.8, 0.5)
+# the per-transducer gain spread (banding), fitted by realism.fit_banding on the same 30 frames: 0.2 puts
+# the banding statistic 1 % from the real (the default 0.12: 30 % under)
+GAIN_SPREAD = 0.2
 
 
 def tank_simulator(sonar: str = "aris-3000", seed: int = 2) -> SonarSimulator:
@@ -39,7 +42,8 @@ def tank_simulator(sonar: str = "aris-3000", seed: int = 2) -> SonarSimulator:
     spec = replace(preset(sonar), min_range=2.9, max_range=7.2, n_bins=430)
     return SonarSimulator(tank_scene(np.random.default_rng(0)), spec, Mounting((0, 0, 0), (0, np.radians(-14), 0)),
                           AcousticParams(r_ref=3.0, noise_floor=3e-4, psf_beams=0.8, tvg_exponent=3.8,
-                                         speckle_grain_bins=SPECKLE_GRAIN[0], speckle_grain_beams=SPECKLE_GRAIN[1]), seed=seed)
+                                         speckle_grain_bins=SPECKLE_GRAIN[0], speckle_grain_beams=SPECKLE_GRAIN[1],
+                                         sensitivity_spread=GAIN_SPREAD), seed=seed)
 
 
 @dataclass(frozen=True)
