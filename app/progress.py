@@ -7,9 +7,9 @@ import time
 
 
 class TextProgress:
-    def __init__(self, label: str, stream=sys.stderr, enabled: bool | None = None):
+    def __init__(self, label: str, stream=None, enabled: bool | None = None):
         self.label = label
-        self.stream = stream
+        self.stream = stream = sys.stderr if stream is None else stream      # the stderr of now, not of import time
         self.enabled = stream.isatty() if enabled is None else enabled
         self.t0 = time.monotonic()
         self._last = 0.0
