@@ -99,7 +99,7 @@ class SegmentPanel(LiveOverlayMixin, QtWidgets.QWidget):
         self.model_kind.addItem("SVM on features (paper)", "svm")
         self.model_kind.addItem("CNN on segment patches", "cnn")
         # parameters with instant preview
-        self.params_box = QtWidgets.QGroupBox("Segmentation parameters (preview on this frame)")
+        self.params_box = QtWidgets.QGroupBox("Peak rule parameters (preview on this frame)")
         pf = QtWidgets.QFormLayout(self.params_box)
         self.h_peak = QtWidgets.QDoubleSpinBox(maximum=1e6, decimals=1)
         self.win_sz = QtWidgets.QSpinBox(minimum=2, maximum=5000)
