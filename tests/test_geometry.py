@@ -115,3 +115,36 @@ def test_banded_remap_equals_one_full_remap():
     polar = np.random.default_rng(0).integers(0, 60000, (400, 200)).astype(np.uint16)
     full = cv2.remap(polar, m1, m2, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
     assert np.array_equal(g.remap(polar), full)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.integers(1, 40), min_size=1, max_size=12), st.booleans(), st.integers(0, 11))
+def test_appending_navigation_equals_building_it_whole(chunks, with_cov, fork_at):
+    """NavTrack.appended (a live dive's track, grown in place) gives the same track as building it from
+    all samples; an older view keeps its samples, and appending to it again never touches a newer one."""
+    from sonardesk.core.sonar.nav import NavTrack
+    rng = np.random.default_rng(len(chunks))
+    n = sum(chunks)
+    t = np.cumsum(rng.integers(1, 10**8, n)).astype(np.int64)
+    xyz, rpy = rng.normal(size=(n, 3)), rng.uniform(-3, 3, (n, 3))
+    cov = rng.normal(size=(n, 6, 6)) if with_cov else None
+    track, views, k = NavTrack(t[:0], xyz[:0], rpy[:0], None if cov is None else cov[:0]), [], 0
+    for c in chunks:
+        track = track.appended(t[k:k + c], xyz[k:k + c], rpy[k:k + c], None if cov is None else cov[k:k + c])
+        k += c
+        views.append((track, k))
+    whole = NavTrack(t, xyz, rpy, cov)
+    assert np.array_equal(track.t_ns, whole.t_ns) and np.array_equal(track.xyz, whole.xyz)
+    assert np.array_equal(track.rpy, whole.rpy) and (cov is None) == (track.cov is None)
+    if cov is not None:
+        assert np.array_equal(track.cov, whole.cov)
+    old, m = views[min(fork_at, len(views) - 1)]
+    forked = old.appended(t[-1:] + 10**9 + np.arange(3), np.ones((3, 3)), np.zeros((3, 3)),
+                          None if cov is None else np.zeros((3, 6, 6)))
+    assert np.array_equal(forked.t_ns[:m], t[:m]) and len(forked) == m + 3
+    assert np.array_equal(track.t_ns, t) and np.array_equal(track.xyz, xyz)        # the newest view untouched
+    assert np.array_equal(old.t_ns, t[:m])
+    p = track.pose_at(int(t[n // 2]))
+    assert np.allclose(p.xyz, xyz[n // 2])
+    with pytest.raises(ValueError):
+        track.appended(t[:1], xyz[:1], rpy[:1], None if cov is None else cov[:1])     # not later than the last

@@ -28,18 +28,17 @@ class LiveRecordingMixin:
 
     def _extend_nav(self, nav) -> None:
         """Extend the cached track in memory instead of re-reading the whole table for every ping."""
-        from ..sonar.nav import NavTrack
         old = self._nav
         if old is None or not len(old) or any(t <= old.t_ns[-1] for t, *_ in nav) or \
                 (old.cov is None) != any(c is None for *_, c in nav) and len(old):
             self._nav = None                           # out of order or mixed covariance: read it again when asked
             return
         t = np.array([r[0] for r in nav], np.int64)
-        xyz = np.array([r[1] for r in nav], float).reshape(-1, 3)
-        rpy = np.array([r[2] for r in nav], float).reshape(-1, 3)
-        cov = None if old.cov is None else np.concatenate([old.cov, np.stack([np.asarray(r[3], float) for r in nav])])
-        self._nav = NavTrack(np.concatenate([old.t_ns, t]), np.concatenate([old.xyz, xyz]),
-                             np.concatenate([old.rpy, rpy]), cov)
+        if np.any(np.diff(t) <= 0):
+            self._nav = None
+            return
+        cov = None if old.cov is None else np.stack([np.asarray(r[3], float) for r in nav])
+        self._nav = old.appended(t, [r[1] for r in nav], [r[2] for r in nav], cov)      # amortised O(k)
 
     def announce_live(self, n_frames: int, nav_changed: bool) -> None:
         """Tell the views what the recorder added (call on the thread that owns the views)."""

@@ -47,6 +47,39 @@ class NavTrack:
             raise ValueError("navigation arrays differ in length")
         self._slerp = None
 
+    def appended(self, t_ns: np.ndarray, xyz: np.ndarray, rpy: np.ndarray, cov: np.ndarray | None = None) -> "NavTrack":
+        """This track with later samples added, in amortised O(k), not O(n): a live dive extends its track
+        with every ping, and copying an hour of samples (6 x 6 covariances) each time costs milliseconds a
+        ping. The new track shares storage grown by doubling; this one stays a valid view of its own
+        samples. The samples must be in order and later than the last; cov as this track has it."""
+        t_ns = np.asarray(t_ns, np.int64).ravel()
+        k, n = t_ns.size, len(self)
+        if k == 0:
+            return self
+        if (n and t_ns[0] <= self.t_ns[-1]) or np.any(np.diff(t_ns) <= 0):
+            raise ValueError("appended navigation samples must be later than the track's and in order")
+        if (cov is None) != (self.cov is None):
+            raise ValueError("appended navigation samples must have covariances exactly when the track has")
+        st = self.__dict__.get("_store")
+        if st is None or st["n"] != n or st["t"].size < n + k:          # not the newest view, or full
+            cap = max(2 * (n + k), 1024)
+            st = {"n": n, "t": np.empty(cap, np.int64), "xyz": np.empty((cap, 3)), "rpy": np.empty((cap, 3)),
+                  "cov": None if self.cov is None else np.empty((cap, 6, 6))}
+            st["t"][:n], st["xyz"][:n], st["rpy"][:n] = self.t_ns, self.xyz, self.rpy
+            if self.cov is not None:
+                st["cov"][:n] = self.cov
+        st["t"][n:n + k] = t_ns
+        st["xyz"][n:n + k] = np.asarray(xyz, float).reshape(-1, 3)
+        st["rpy"][n:n + k] = np.asarray(rpy, float).reshape(-1, 3)
+        if cov is not None:
+            st["cov"][n:n + k] = np.asarray(cov, float).reshape(-1, 6, 6)
+        st["n"] = n + k
+        out = object.__new__(NavTrack)
+        out.t_ns, out.xyz, out.rpy = st["t"][:n + k], st["xyz"][:n + k], st["rpy"][:n + k]
+        out.cov = None if st["cov"] is None else st["cov"][:n + k]
+        out._slerp, out._store = None, st
+        return out
+
     @classmethod
     def empty(cls) -> "NavTrack":
         return cls(np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros((0, 3)))
