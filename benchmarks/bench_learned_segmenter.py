@@ -29,6 +29,7 @@ ap.add_argument("--seeds", type=int, default=1, help="train this many segmenters
 ap.add_argument("--naming-epochs", type=int, default=60)
 ap.add_argument("--naming-test-fraction", type=float, default=0.33, help="later fraction of the frames the namers are tested on")
 ap.add_argument("--members", type=int, default=3, help="also a CNN ensemble of this many (0: none)")
+ap.add_argument("--skip-naming", action="store_true", help="segmentation and time only")
 ap.add_argument("--threads", type=int, default=2, help="torch threads for training (timing is always one)")
 args = ap.parse_args()
 
@@ -114,7 +115,9 @@ with tempfile.TemporaryDirectory() as d:
         test_fraction = args.naming_test_fraction
         out["naming"] = {"test_fraction": test_fraction,
                          "note": "the segmenter trained on the first half; the namers on the frames before the test fraction"}
-        for label, seg in (("peak_rule", PeakSegmenter(params_for_session(s))), ("learned", best)):
+        from sonardesk.core.segments.held_out import train_model
+        cnn = None
+        for label, seg in () if args.skip_naming else (("peak_rule", PeakSegmenter(params_for_session(s))), ("learned", best)):
             D = naming_data(s, frames, images, masks, seg, names_map)
             sv = held_out("svm", D, test_fraction)
             cn = held_out("cnn", D, test_fraction, cnn_config=cnn_cfg)
@@ -132,7 +135,6 @@ with tempfile.TemporaryDirectory() as d:
                 cm = np.array(h["confusion"]["matrix"])
                 out["naming"][label][k]["all"] = round(float(np.trace(cm) / max(cm.sum(), 1)), 3)
             if label == "learned":
-                from sonardesk.core.segments.held_out import train_model
                 cnn = train_model("cnn", D, cnn_config=CNNConfig(epochs=2))
 
         # 3. time per frame on one core
@@ -148,7 +150,7 @@ with tempfile.TemporaryDirectory() as d:
             desc = describe_all(s.frames[i], g)
             desc_ms.append((time.perf_counter() - t) * 1e3)
             t = time.perf_counter()
-            if g:
+            if g and cnn is not None:
                 name_segments(cnn, im, g, desc)
             name_ms.append((time.perf_counter() - t) * 1e3)
         out["time_one_core_ms"] = {"polar_frame": list(images[n // 2].shape), "learned_segmentation": round(float(np.median(seg_ms)), 2),
