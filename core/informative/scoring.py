@@ -10,6 +10,7 @@ import torch
 from safetensors.torch import save_file
 
 from ..errors import Cancelled, InputError
+from ..io.safetensors_meta import header_metadata
 from ..session.provenance import WeightsId
 from ..session.session import Session
 from .data import prepare, prepare_many
@@ -67,16 +68,12 @@ def load_weights_bytes(data: bytes, where: str):
     from safetensors.torch import load as load_bytes
     try:
         sd = load_bytes(data)
-        md = _metadata(data)
+        md = header_metadata(data)
     except Exception as e:
         raise InputError(f"{where}: not a SonarDesk weights file ({type(e).__name__})") from None
     return _model_from(sd, md, where), md.get("arch"), json.loads(md.get("meta", "{}"))
 
 
-def _metadata(data: bytes) -> dict:
-    """The safetensors header's __metadata__ (8-byte length, then JSON)."""
-    n = int.from_bytes(data[:8], "little")
-    return json.loads(data[8:8 + n]).get("__metadata__", {}) or {}
 
 
 def load_weights(path):

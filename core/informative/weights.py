@@ -25,9 +25,9 @@ class WeightsChoice:
 
 
 def bundled() -> WeightsChoice:
-    from .scoring import _metadata
+    from ..io.safetensors_meta import header_metadata
     data = default_weights_path().read_bytes()
-    return WeightsChoice(WeightsId.of_bytes(_metadata(data).get("arch", "atrous"), data, "bundled"), None)
+    return WeightsChoice(WeightsId.of_bytes(header_metadata(data).get("arch", "atrous"), data, "bundled"), None)
 
 
 def choices(session: Session) -> list[WeightsChoice]:

@@ -13,13 +13,13 @@ from __future__ import annotations
 
 import hashlib
 import json
-import struct
 from dataclasses import asdict, dataclass, field
 from typing import Callable
 
 import numpy as np
 
 from ..errors import InputError
+from ..io.safetensors_meta import checked_metadata
 from .classifier import _transform
 from .features import FEATURE_SETS
 from .patches import augment, centre
@@ -182,13 +182,7 @@ class SegmentCNN:
     @classmethod
     def from_bytes(cls, blob: bytes, where: str = "model") -> "SegmentCNN":
         from safetensors.torch import load
-        try:
-            (n,) = struct.unpack("<Q", blob[:8])
-            meta = json.loads(blob[8:8 + n]).get("__metadata__") or {}
-        except Exception:                   # noqa: BLE001  (anything unreadable is the same message)
-            raise InputError(f"{where}: not a SonarDesk segment CNN (no safetensors header)") from None
-        if meta.get("format") != FORMAT:
-            raise InputError(f"{where}: not a SonarDesk segment CNN (format {meta.get('format')!r})")
+        meta = checked_metadata(blob, where, "segment CNN", FORMAT)
         cfg = json.loads(meta["config"])
         cfg = CNNConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in cfg.items()})
         m = cls(cfg, json.loads(meta["classes"]), float(meta["temperature"]), np.asarray(json.loads(meta["feat_mean"])),

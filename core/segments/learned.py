@@ -18,7 +18,6 @@ Stored as safetensors with a JSON header (no pickle; nothing in the file can run
 from __future__ import annotations
 
 import json
-import struct
 from dataclasses import asdict, dataclass
 from typing import Callable, Sequence
 
@@ -26,6 +25,7 @@ import cv2
 import numpy as np
 
 from ..errors import InputError
+from ..io.safetensors_meta import checked_metadata
 from .segmenter import Segment
 
 FORMAT = "sonardesk-learned-segmenter/1"
@@ -204,13 +204,7 @@ class LearnedSegmenter:
     @classmethod
     def from_bytes(cls, blob: bytes, where: str = "segmenter") -> "LearnedSegmenter":
         from safetensors.torch import load
-        try:
-            (n,) = struct.unpack("<Q", blob[:8])
-            meta = json.loads(blob[8:8 + n]).get("__metadata__") or {}
-        except Exception:                   # noqa: BLE001  (anything unreadable is the same message)
-            raise InputError(f"{where}: not a SonarDesk learned segmenter (no safetensors header)") from None
-        if meta.get("format") != FORMAT:
-            raise InputError(f"{where}: not a SonarDesk learned segmenter (format {meta.get('format')!r})")
+        meta = checked_metadata(blob, where, "learned segmenter", FORMAT)
         cfg = SegmenterConfig(**json.loads(meta["config"]))
         net = _net(cfg.width)
         try:
