@@ -68,11 +68,12 @@ def pattern_for(session: Session, idx: int, estimate: bool = True, max_frames: i
 
 
 def segment_frame(session: Session, idx: int, params: SegmentationParams | None = None,
-                  pattern: InsonificationPattern | None = None) -> tuple[list[Segment], list[dict]]:
-    """Segments and their descriptions for one frame (nothing stored): the instant preview."""
+                  pattern: InsonificationPattern | None = None, segmenter=None) -> tuple[list[Segment], list[dict]]:
+    """Segments and their descriptions for one frame (nothing stored): the instant preview. The session's
+    segmenter unless one is given (or params, which mean the peak rule with them)."""
     f = session.frames[idx]
     img = pattern.apply(f.intensity) if pattern is not None else f.intensity
-    segs = segmenter_for_session(session, params)(img)
+    segs = (segmenter or segmenter_for_session(session, params))(img)
     return segs, describe_all(f, segs)
 
 
@@ -125,10 +126,8 @@ def extract(session: Session, frames=None, params: SegmentationParams | None = N
     t0 = time.perf_counter()
     n = 0
     for k, i in enumerate(frames):
-        f = session.frames[i]
-        pattern = pattern_for(session, i)
-        s = seg(pattern.apply(f.intensity) if pattern is not None else f.intensity)
-        n += len(store_segments(session, i, s, describe_all(f, s)))
+        s, d = segment_frame(session, i, pattern=pattern_for(session, i), segmenter=seg)
+        n += len(store_segments(session, i, s, d))
         if progress is not None and progress(k + 1, len(frames)) is False:
             break
     return {"frames": len(frames), "segments": n, "seconds": round(time.perf_counter() - t0, 2),

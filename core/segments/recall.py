@@ -52,6 +52,11 @@ def _hits(lab: np.ndarray, obj: np.ndarray, hit: float) -> tuple[bool, float]:
     return found, covered_off
 
 
+def _on_objects(segs: list[Segment], mask: np.ndarray) -> list[bool]:
+    """Per segment: at least half of its pixels on labelled objects (a correct segment)."""
+    return [bool(np.mean(mask[g.bins, g.beams] > 0) >= 0.5) for g in segs]
+
+
 def object_scores(frames: list[tuple[list[Segment], np.ndarray]], hit: float = 0.3, min_object_px: int = 20) -> dict:
     """Object recall, segment precision and their F1 over (segments, mask) pairs, without the reasons."""
     n_obj = n_found = n_seg = n_on = 0
@@ -61,7 +66,7 @@ def object_scores(frames: list[tuple[list[Segment], np.ndarray]], hit: float = 0
             n_obj += 1
             n_found += _hits(lab, obj, hit)[0]
         n_seg += len(segs)
-        n_on += sum(bool(np.mean(mask[g.bins, g.beams] > 0) >= 0.5) for g in segs)
+        n_on += sum(_on_objects(segs, mask))
     r, p = n_found / max(n_obj, 1), n_on / max(n_seg, 1)
     return {"recall": round(r, 4), "precision": round(p, 4), "f1": round(2 * r * p / max(r + p, 1e-9), 4),
             "objects": n_obj, "segments": n_seg}
@@ -75,7 +80,7 @@ def diagnose(image: np.ndarray, mask: np.ndarray, params: SegmentationParams | N
     segs = PeakSegmenter(params)(image) if segments is None else segments
     lab = label_image(segs, mask.shape)
     objs = mask_objects(mask, min_object_px)
-    on_objects = [bool(np.mean(mask[g.bins, g.beams] > 0) >= 0.5) for g in segs]
+    on_objects = _on_objects(segs, mask)
     out = {"objects": [], "segments": len(segs), "segments_on_objects": int(sum(on_objects))}
     relaxed = leaky = None
     for c, obj in objs:

@@ -70,10 +70,7 @@ def describe_choice(session: Session) -> str:
 def masked_frames(session: Session) -> list[int]:
     """Frames that carry a per-pixel object mask (the training data of a learned segmenter)."""
     from ..session.ground_truth import GroundTruth
-    gt = GroundTruth(session)
-    if not gt:
-        return []
-    return [i for i in range(len(session)) if (gt.frame(i, with_mask=True) or {}).get("mask") is not None]
+    return [i for i in GroundTruth(session).masked_frames() if i < len(session)]
 
 
 def training_data(session: Session, frames) -> tuple[list[np.ndarray], list[np.ndarray]]:

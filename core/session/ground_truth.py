@@ -26,6 +26,11 @@ class GroundTruth:
                 out[f] = v
         return out
 
+    def masked_frames(self) -> list[int]:
+        """Frames that carry a per-pixel object mask, without decompressing one."""
+        rows = self.store.reader().execute("SELECT frame_idx FROM gt_frames WHERE mask IS NOT NULL ORDER BY frame_idx")
+        return [int(r[0]) for r in rows]
+
     def frame(self, idx: int, with_mask: bool = True) -> dict | None:
         """Truth of one frame; with_mask=False skips decompressing the mask (overlays during playback)."""
         cols = "pose, informative, features, objects, " + ("mask" if with_mask else "NULL")

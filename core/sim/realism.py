@@ -223,8 +223,6 @@ def fit_speckle_grain(real: list[np.ndarray], n_sim: int = 20, sonar: str = "ari
     """The speckle grain (AcousticParams.speckle_grain_bins/beams) fitted to real pictures: the pair whose
     simulated lag-1 correlations (range, bearing) and 1/e speckle lengths are closest to the real ones
     (smallest worst relative difference). Lag-1 along range was the patch discriminator's giveaway."""
-    from dataclasses import replace
-
     from . import tank
     rng = np.random.default_rng(seed)
     want = _grain_statistics(real, rng)
@@ -232,8 +230,7 @@ def fit_speckle_grain(real: list[np.ndarray], n_sim: int = 20, sonar: str = "ari
     trials = []
     for gb in grains_bins:
         for gm in grains_beams:
-            sim = tank.tank_simulator(sonar, seed + 2)
-            sim.p = replace(sim.p, speckle_grain_bins=gb, speckle_grain_beams=gm)
+            sim = tank.tank_simulator(sonar, seed + 2, speckle_grain_bins=gb, speckle_grain_beams=gm)
             got = _grain_statistics(tank.simulated_tank_fans(n_sim, seed, sonar, size, simulator=sim), rng)
             worst = max(abs(got[k] - want[k]) / abs(want[k]) for k in want)
             trials.append((worst, gb, gm, got))
@@ -247,17 +244,12 @@ def fit_banding(real: list[np.ndarray], n_sim: int = 20, sonar: str = "aris-3000
                 spreads=(0.08, 0.12, 0.16, 0.2, 0.24, 0.3), seed: int = 0) -> dict:
     """The per-transducer gain spread (AcousticParams.sensitivity_spread: the per-beam gain steps that
     show as banding) fitted to real pictures: the spread whose banding statistic is closest to the real."""
-    from dataclasses import replace
-
     from . import tank
-    from .acoustics import sensitivity_pattern
     want = frame_statistics([to_polar(f) for f in real])["banding"]
     size = (real[0].shape[1], real[0].shape[0])
     trials = []
     for sp in spreads:
-        sim = tank.tank_simulator(sonar, seed + 2)
-        sim.p = replace(sim.p, sensitivity_spread=sp)
-        sim.sensitivity = sensitivity_pattern(sim.spec, sim.bearings, sim.p)
+        sim = tank.tank_simulator(sonar, seed + 2, sensitivity_spread=sp)
         got = frame_statistics([to_polar(f) for f in tank.simulated_tank_fans(n_sim, seed, sonar, size, simulator=sim)])["banding"]
         trials.append((abs(got - want) / want, sp, got))
     rel, sp, got = min(trials)

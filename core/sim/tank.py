@@ -37,13 +37,14 @@ SPECKLE_GRAIN = (0.8, 0.5)
 GAIN_SPREAD = 0.2
 
 
-def tank_simulator(sonar: str = "aris-3000", seed: int = 2) -> SonarSimulator:
-    """The preset over the dataset's range window (2.9-7.2 m, 430 bins)."""
+def tank_simulator(sonar: str = "aris-3000", seed: int = 2, **acoustics) -> SonarSimulator:
+    """The preset over the dataset's range window (2.9-7.2 m, 430 bins); `acoustics` overrides the fitted
+    AcousticParams (the fits in realism.py try their candidates this way)."""
     spec = replace(preset(sonar), min_range=2.9, max_range=7.2, n_bins=430)
+    params = dict(r_ref=3.0, noise_floor=3e-4, psf_beams=0.8, tvg_exponent=3.8, speckle_grain_bins=SPECKLE_GRAIN[0],
+                  speckle_grain_beams=SPECKLE_GRAIN[1], sensitivity_spread=GAIN_SPREAD) | acoustics
     return SonarSimulator(tank_scene(np.random.default_rng(0)), spec, Mounting((0, 0, 0), (0, np.radians(-14), 0)),
-                          AcousticParams(r_ref=3.0, noise_floor=3e-4, psf_beams=0.8, tvg_exponent=3.8,
-                                         speckle_grain_bins=SPECKLE_GRAIN[0], speckle_grain_beams=SPECKLE_GRAIN[1],
-                                         sensitivity_spread=GAIN_SPREAD), seed=seed)
+                          AcousticParams(**params), seed=seed)
 
 
 @dataclass(frozen=True)
