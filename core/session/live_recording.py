@@ -29,16 +29,16 @@ class LiveRecordingMixin:
     def _extend_nav(self, nav) -> None:
         """Extend the cached track in memory instead of re-reading the whole table for every ping."""
         old = self._nav
-        if old is None or not len(old) or any(t <= old.t_ns[-1] for t, *_ in nav) or \
-                (old.cov is None) != any(c is None for *_, c in nav) and len(old):
-            self._nav = None                           # out of order or mixed covariance: read it again when asked
+        if old is None or not len(old):
+            self._nav = None                           # nothing cached to extend: read it when asked
             return
-        t = np.array([r[0] for r in nav], np.int64)
-        if np.any(np.diff(t) <= 0):
+        covs = [r[3] for r in nav]
+        try:
+            cov = None if all(c is None for c in covs) else np.stack([np.asarray(c, float) for c in covs])
+            self._nav = old.appended(np.array([r[0] for r in nav], np.int64), [r[1] for r in nav],
+                                     [r[2] for r in nav], cov)                     # amortised O(k) a ping
+        except (ValueError, TypeError):    # out of order, or covariance unlike the track's: read it again when asked
             self._nav = None
-            return
-        cov = None if old.cov is None else np.stack([np.asarray(r[3], float) for r in nav])
-        self._nav = old.appended(t, [r[1] for r in nav], [r[2] for r in nav], cov)      # amortised O(k)
 
     def announce_live(self, n_frames: int, nav_changed: bool) -> None:
         """Tell the views what the recorder added (call on the thread that owns the views)."""
