@@ -50,3 +50,30 @@ def test_sigkill_while_labelling(tmp_path, trial):
     feats = s.features(last % 50)
     assert len(feats) == 4 and all(f[1] >= 1.0 + last for f in feats)
     s.close()
+
+
+def _count_elsewhere(p) -> int:
+    """How many frames another process (a helper, the next user of the file) sees in the session."""
+    code = "import sys\nfrom sonardesk.core.session import Session\nwith Session.open(sys.argv[1], check=False) as s: print(len(s))"
+    return int(subprocess.run([sys.executable, "-c", code, str(p)], capture_output=True, text=True, check=True,
+                              timeout=60).stdout)
+
+
+def test_a_worker_opening_the_recording_session_keeps_the_recorders_commits_durable(tmp_path):
+    """The window's worker threads open their own Session on the file the recorder writes into. That
+    must not drop the recorder's SQLite locks: if it did, the next process to close the file would
+    delete the WAL the recorder still commits into, and a kill -9 would lose everything since."""
+    import numpy as np
+    p = tmp_path / "rec.sonardesk"
+    spec = SonarSpec(n_beams=8, n_bins=10)
+    rec = Session.create(p)
+
+    def ping(k):
+        return PolarFrame(np.full((10, 8), k % 250, np.uint8), spec.bearings(), spec.ranges(), 1_000 + k)
+    rec.append_frames([ping(k) for k in range(5)])
+    with Session.open(p, check=False) as worker:                # a worker thread's own session, this process
+        assert len(worker) == 5
+    assert _count_elsewhere(p) == 5                             # another process opens and closes it
+    rec.append_frames([ping(k) for k in range(5, 9)])           # the recorder goes on
+    assert _count_elsewhere(p) == 9, "the recorder's commits are invisible to other processes"
+    rec.close()

@@ -159,19 +159,17 @@ def test_record_reports_an_unreachable_address_in_one_line(tmp_path):
     assert r.returncode == 2 and "not a Zenoh endpoint" in r.stderr and len(r.stderr.strip().splitlines()) == 1
 
 
-def test_kill_9_during_a_live_recording_loses_at_most_the_ping_in_flight(sim_pool_x, tmp_path):
-    ep = f"tcp/127.0.0.1:{free_port()}"
-    out = tmp_path / "killed.sonardesk"
-    rec = subprocess.Popen([sys.executable, "-m", "sonardesk.app", "record", ep, "--out", str(out), "--seconds", "60"],
-                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+def _kill_9_while_recording(cmd: list[str], vehicle_path, ep: str, out, env=None, connect_s: float = 25.0) -> None:
+    """Start a recorder process, publish pings until it has recorded some, 2 s more, kill -9 right after a
+    ping; the session must reopen (the WAL replayed) with at most the ping in flight lost."""
+    rec = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
     try:
-        v = Vehicle(sim_pool_x, ep, rate=20.0, loop=True)
+        v = Vehicle(vehicle_path, ep, rate=20.0, loop=True)
         try:
-            # the recorder connects within a few seconds; then 2 s of pings, then kill -9 right after a ping
-            assert wait_for(lambda: out.exists(), 20)
+            assert wait_for(lambda: out.exists(), connect_s), "the recorder never created its session"
             seen = []
             t0 = time.time()
-            while time.time() - t0 < 25 and not seen:
+            while time.time() - t0 < connect_s and not seen:
                 v.publish_ping(0, time.time_ns())
                 time.sleep(0.05)
                 with Session.open(out, check=False) as s:
@@ -183,6 +181,7 @@ def test_kill_9_during_a_live_recording_loses_at_most_the_ping_in_flight(sim_poo
                 v.publish_ping(k % 40, time.time_ns())
                 time.sleep(0.05)
             sent = v.stats.pings
+            assert rec.poll() is None, "the recorder exited before it was killed"
             os.kill(rec.pid, signal.SIGKILL)
             rec.wait(timeout=10)
         finally:
@@ -194,6 +193,24 @@ def test_kill_9_during_a_live_recording_loses_at_most_the_ping_in_flight(sim_poo
         n = len(s)
         assert n >= seen[0] + (sent - sent_before) - 1, (n, seen, sent, sent_before)
         assert s.frames[n - 1].intensity.size > 0 and len(s.nav) >= n - 1
+
+
+def test_kill_9_during_a_live_recording_loses_at_most_the_ping_in_flight(sim_pool_x, tmp_path):
+    ep = f"tcp/127.0.0.1:{free_port()}"
+    out = tmp_path / "killed.sonardesk"
+    _kill_9_while_recording([sys.executable, "-m", "sonardesk.app", "record", ep, "--out", str(out), "--seconds", "60"],
+                            sim_pool_x, ep, out)
+
+
+def test_kill_9_of_the_window_during_a_dive_loses_at_most_the_ping_in_flight(sim_pool_x, tmp_path):
+    """The pilot's window itself, recording a dive with its panels and consumers running, killed -9."""
+    if not os.environ.get("DISPLAY"):
+        pytest.skip("needs an X display (the test command runs under Xvfb)")
+    ep = f"tcp/127.0.0.1:{free_port()}"
+    out = tmp_path / "window-killed.sonardesk"
+    env = dict(os.environ, QT_QPA_PLATFORM="xcb", XDG_CONFIG_HOME=str(tmp_path / "config"), HOME=str(tmp_path))
+    _kill_9_while_recording([sys.executable, "-m", "sonardesk.app", "--connect", ep, "--record", str(out)],
+                            sim_pool_x, ep, out, env=env, connect_s=60.0)
 
 
 def test_a_bag_still_being_recorded_is_followed_within_a_ping(sim_pool_x, tmp_path):

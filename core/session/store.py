@@ -146,6 +146,43 @@ def now_ns() -> int:
     return time.time_ns()
 
 
+# POSIX advisory locks belong to the process: closing *any* descriptor of a file drops every lock this
+# process holds on it, SQLite's included (sqlite.org/howtocorrupt.html, 2.2). A worker thread opening
+# its own Session on the file the window records into used to read the header with open()/close();
+# that dropped the window's locks, the next reader in another process believed itself the last
+# connection and deleted the WAL the window still wrote into: its commits became invisible to other
+# processes and were lost by a kill -9. So the raw header check runs only on a file this process does
+# not hold open through SQLite (a file already open here was checked when it was first opened).
+_HELD: dict[tuple[int, int], int] = {}
+_HELD_LOCK = threading.Lock()
+
+
+def _file_key(path: Path) -> tuple[int, int] | None:
+    try:
+        st = os.stat(path)
+    except OSError:
+        return None
+    return st.st_dev, st.st_ino
+
+
+def _hold(key: tuple[int, int] | None, delta: int) -> None:
+    if key is None:
+        return
+    with _HELD_LOCK:
+        n = _HELD.get(key, 0) + delta
+        if n > 0:
+            _HELD[key] = n
+        else:
+            _HELD.pop(key, None)
+
+
+def held_open_here(path: str | os.PathLike) -> bool:
+    """Whether this process has the file open through SQLite (then nothing may open() it raw)."""
+    key = _file_key(Path(path))
+    with _HELD_LOCK:
+        return key is not None and key in _HELD
+
+
 def _check_header(path: Path) -> None:
     try:
         with open(path, "rb") as f:
@@ -176,6 +213,8 @@ class SessionStore:
         self.lock = threading.RLock()
         self._local = threading.local()
         self._readers: list[sqlite3.Connection] = []
+        self._key = _file_key(self.path)
+        _hold(self._key, +1)
 
     # --- opening --------------------------------------------------------------------
     @classmethod
@@ -204,7 +243,8 @@ class SessionStore:
             raise SessionError(path, "no such file")
         if path.is_dir():
             raise SessionError(path, "is a folder, not a session file")
-        _check_header(path)
+        if not held_open_here(path):
+            _check_header(path)
         try:
             conn = cls._connect(path)
             report = [r[0] for r in conn.execute("PRAGMA quick_check(1000)")] if check else ["ok"]
@@ -272,6 +312,8 @@ class SessionStore:
         except sqlite3.Error:
             pass
         self.conn.close()
+        _hold(self._key, -1)
+        self._key = None
 
     def backup_to(self, dest: str | os.PathLike) -> Path:
         """A complete, consistent copy of the session with SQLite's online backup API: safe while this
