@@ -9,6 +9,9 @@
 3. Time per frame on one core: learned segmentation, + description, + CNN naming.
 
     .venv/bin/python benchmarks/bench_learned_segmenter.py [--frames 600] [--epochs 80] [--width 8] [--seeds 1] [--members 3]
+        [--save-segmenter SEG.safetensors]
+    .venv/bin/python benchmarks/bench_learned_segmenter.py --segmenter SEG.safetensors --skip-naming --time-frames 200
+        (time only, of a stored segmenter, on a quiet machine)
 """
 
 import argparse
@@ -31,6 +34,10 @@ ap.add_argument("--naming-test-fraction", type=float, default=0.33, help="later 
 ap.add_argument("--members", type=int, default=3, help="also a CNN ensemble of this many (0: none)")
 ap.add_argument("--skip-naming", action="store_true", help="segmentation and time only")
 ap.add_argument("--threads", type=int, default=2, help="torch threads for training (timing is always one)")
+ap.add_argument("--range-step", type=int, default=None, help="the network's range averaging (default: SegmenterConfig's)")
+ap.add_argument("--save-segmenter", help="write the seed-0 segmenter here")
+ap.add_argument("--segmenter", help="time this stored segmenter instead of training one (no segmentation figures)")
+ap.add_argument("--time-frames", type=int, default=100, help="frames timed (from the middle of the set)")
 args = ap.parse_args()
 
 import cv2  # noqa: E402
@@ -90,9 +97,13 @@ with tempfile.TemporaryDirectory() as d:
     import_folder(os.path.join(data, "watertank-fls"), path, limit=args.frames)
     with Session.open(path) as s:
         runs = []
-        for seed in range(args.seeds):
+        from dataclasses import replace as _replace
+        from sonardesk.core.segments.learned import LearnedSegmenter
+        for seed in range(0 if args.segmenter else args.seeds):
             t0 = time.perf_counter()
             cfg = SegmenterConfig(width=args.width, epochs=args.epochs, seed=seed)
+            if args.range_step is not None:
+                cfg = _replace(cfg, range_step=args.range_step)
             r = evaluate_segmenters(s, 0.5, cfg)
             model = r.pop("model")
             runs.append({"seed": seed, "train_seconds": round(time.perf_counter() - t0, 1), "threshold": model.threshold,
@@ -101,10 +112,16 @@ with tempfile.TemporaryDirectory() as d:
                 out["split"] = {k: r[k] for k in ("train_frames", "test_frames", "n_train", "n_test")}
                 out["peak_rule"] = brief(r["peak_rule"])
                 best = model
-        out["learned_runs"] = runs
-        rec = [x["learned"]["object_recall"] for x in runs]
-        pre = [x["learned"]["segment_precision"] for x in runs]
-        out["learned_median"] = {"object_recall": float(np.median(rec)), "segment_precision": float(np.median(pre))}
+        if args.segmenter:
+            best = LearnedSegmenter.load(args.segmenter)
+            out["segmenter"] = {"file": args.segmenter, "config": vars(best.config), "trained_on": best.trained_on}
+        else:
+            out["learned_runs"] = runs
+            rec = [x["learned"]["object_recall"] for x in runs]
+            pre = [x["learned"]["segment_precision"] for x in runs]
+            out["learned_median"] = {"object_recall": float(np.median(rec)), "segment_precision": float(np.median(pre))}
+            if args.save_segmenter:
+                best.save(args.save_segmenter)
 
         # 2. naming on each segmenter's segments, held out by frame (the same split)
         frames = masked_frames(s)
@@ -137,15 +154,20 @@ with tempfile.TemporaryDirectory() as d:
             if label == "learned":
                 cnn = train_model("cnn", D, cnn_config=CNNConfig(epochs=2))
 
+        if cnn is None:      # naming skipped: a short CNN on the learned segments, for its time only
+            cnn = train_model("cnn", naming_data(s, frames[: n // 2], images[: n // 2], masks[: n // 2], best, names_map),
+                              cnn_config=CNNConfig(epochs=2))
+
         # 3. time per frame on one core
         torch.set_num_threads(1)
         cv2.setNumThreads(1)
-        seg_ms, desc_ms, name_ms = [], [], []
-        for k in range(n // 2, min(n, n // 2 + 100)):
+        seg_ms, desc_ms, name_ms, n_segs = [], [], [], []
+        for k in range(n // 2, min(n, n // 2 + args.time_frames)):
             i, im = frames[k], images[k]
             t = time.perf_counter()
             g = best(im)
             seg_ms.append((time.perf_counter() - t) * 1e3)
+            n_segs.append(len(g))
             t = time.perf_counter()
             desc = describe_all(s.frames[i], g)
             desc_ms.append((time.perf_counter() - t) * 1e3)
@@ -155,5 +177,7 @@ with tempfile.TemporaryDirectory() as d:
             name_ms.append((time.perf_counter() - t) * 1e3)
         out["time_one_core_ms"] = {"polar_frame": list(images[n // 2].shape), "learned_segmentation": round(float(np.median(seg_ms)), 2),
                                    "description": round(float(np.median(desc_ms)), 2), "cnn_naming": round(float(np.median(name_ms)), 2),
-                                   "total": round(float(np.median(np.add(np.add(seg_ms, desc_ms), name_ms))), 2)}
+                                   "total": round(float(np.median(np.add(np.add(seg_ms, desc_ms), name_ms))), 2),
+                                   "total_p90": round(float(np.percentile(np.add(np.add(seg_ms, desc_ms), name_ms), 90)), 2),
+                                   "frames_timed": len(seg_ms), "segments_per_frame_median": float(np.median(n_segs))}
 emit("learned_segmenter", out)

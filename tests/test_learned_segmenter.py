@@ -55,6 +55,16 @@ def test_it_learns_objects_from_masks_and_finds_them_in_frames_it_never_saw(tmp_
     back = LearnedSegmenter.load(f)
     assert np.allclose(back.probability(test[0][0]), seg.probability(test[0][0]), atol=1e-6)
     assert (back.threshold, back.min_px) == (seg.threshold, seg.min_px)
+    assert back.config.range_step == 2 and back.probability(test[0][0]).shape == test[0][0].shape
+    # a file from before range_step (its network saw every bin) reads as range_step 1
+    from safetensors.torch import load, save
+    from sonardesk.core.io.safetensors_meta import header_metadata
+    meta = header_metadata(f.read_bytes())
+    old = json.loads(meta["config"])
+    old.pop("range_step")
+    old_file = tmp_path / "old.safetensors"
+    old_file.write_bytes(save(load(f.read_bytes()), metadata={**meta, "config": json.dumps(old)}))
+    assert LearnedSegmenter.load(old_file).config.range_step == 1
     f.write_bytes(b"\x10\x00\x00\x00\x00\x00\x00\x00{not json}" + b"\0" * 40)
     with pytest.raises(InputError, match=str(f)) as e:
         LearnedSegmenter.load(f)

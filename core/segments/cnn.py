@@ -148,8 +148,12 @@ class SegmentCNN:
 
     # --- use ----------------------------------------------------------------------------------
     def _logits(self, P: np.ndarray, S: np.ndarray) -> np.ndarray:
-        """The members' mean logits (one member: its logits)."""
-        return _logits(self.nets, P, S)
+        """The members' mean logits (one member: its logits), from their folded inference copies."""
+        from .torch_infer import inference_copy
+        key = tuple(id(n) for n in self.nets)
+        if self.__dict__.get("_fast_key") != key:
+            self.__dict__["_fast"], self.__dict__["_fast_key"] = [inference_copy(n) for n in self.nets], key
+        return _logits(self.__dict__["_fast"], P, S)
 
     def predict_proba(self, patches: np.ndarray, scale: np.ndarray, X: np.ndarray | None) -> np.ndarray:
         if len(scale) == 0:
@@ -213,7 +217,8 @@ class SegmentCNN:
 def _logits(nets: list, P: np.ndarray, S: np.ndarray) -> np.ndarray:
     import torch
     with torch.inference_mode():
-        x, s = torch.from_numpy(np.ascontiguousarray(P, np.float32)), torch.from_numpy(S)
+        x = torch.from_numpy(np.ascontiguousarray(P, np.float32)).contiguous(memory_format=torch.channels_last)
+        s = torch.from_numpy(S)
         return np.mean([net.eval()(x, s).numpy() for net in nets], axis=0)
 
 

@@ -47,15 +47,28 @@ class SegmenterConfig:
     target_recall: float = 0.9      # the threshold search: the point deepest inside both targets
     target_precision: float = 0.7   # (the largest worst margin to them) on the validation frames
     eval_every: int = 5             # epochs between validations (the kept network is the best validated)
+    range_step: int = 2             # the network sees range averaged over this many bins: the objects are
+    #                                 tens of bins long, and a frame costs a third (measured in the note)
     seed: int = 0
 
 
-def floor_ratio(image: np.ndarray) -> np.ndarray:
-    """The network's input: log1p of the frame over its floor level (the median of the lit fan)."""
+def floor_ratio(image: np.ndarray, range_step: int = 1) -> np.ndarray:
+    """The network's input: log1p of the frame over its floor level (the median of the lit fan),
+    averaged over range_step bins (before the log, so it is the mean intensity of those bins)."""
     I = np.maximum(np.asarray(image, np.float32), 0)
     lit = I[I > 0]
-    floor = float(np.median(lit)) if lit.size else 1.0
-    return np.log1p(I / max(floor, 1e-6)).astype(np.float32)
+    floor = float(np.median(lit[:: max(1, lit.size // 16384)])) if lit.size else 1.0
+    return np.log1p(range_mean(I / max(floor, 1e-6), range_step)).astype(np.float32)
+
+
+def range_mean(a: np.ndarray, step: int) -> np.ndarray:
+    """Mean over blocks of `step` bins along range (axis -2); the last block padded by repeating its edge."""
+    if step <= 1:
+        return a
+    h = a.shape[-2]
+    pad = [(0, 0)] * (a.ndim - 2) + [(0, -h % step), (0, 0)]
+    a = np.pad(a, pad, mode="edge")
+    return a.reshape(a.shape[:-2] + (a.shape[-2] // step, step, a.shape[-1])).mean(-2)
 
 
 def _net(width: int):
@@ -115,16 +128,24 @@ class LearnedSegmenter:
 
     def __init__(self, config: SegmenterConfig, net, threshold: float = 0.5, min_px: int = 20,
                  history: list | None = None, trained_on: dict | None = None):
+        from .torch_infer import inference_copy
         self.config, self.net = config, net.eval()
+        self._fast = inference_copy(self.net)
         self.threshold, self.min_px = float(threshold), int(min_px)
         self.history, self.trained_on = history or [], trained_on or {}
 
     def probability(self, image: np.ndarray) -> np.ndarray:
+        """Object probability per pixel of the full frame (the network's range blocks spread back linearly)."""
         import torch
-        x = floor_ratio(image)
+        step = self.config.range_step
+        x = floor_ratio(image, step)
+        t = torch.from_numpy(_pad4(x)[None, None]).contiguous(memory_format=torch.channels_last)
         with torch.inference_mode():
-            p = torch.sigmoid(self.net(torch.from_numpy(_pad4(x)[None, None])))[0, 0].numpy()
-        return p[: x.shape[0], : x.shape[1]]
+            p = torch.sigmoid(self._fast(t))[0, 0].numpy()[: x.shape[0], : x.shape[1]]
+        h, w = np.shape(image)[-2:]
+        if step > 1:   # block centres -> bins: linear in range, the edge blocks held
+            p = cv2.resize(np.ascontiguousarray(p), (w, p.shape[0] * step), interpolation=cv2.INTER_LINEAR)
+        return np.ascontiguousarray(p[:h])
 
     def __call__(self, image: np.ndarray) -> list[Segment]:
         return components(self.probability(image), self.threshold, self.min_px)
@@ -147,11 +168,11 @@ class LearnedSegmenter:
         order = np.argsort(frames, kind="stable")
         n_val = max(1, int(round(n * cfg.val_fraction))) if n >= 5 and cfg.val_fraction > 0 else 0
         tr, va = order[: n - n_val], order[n - n_val:]
-        X = [floor_ratio(im) for im in images]
-        Y = [(np.asarray(m) > 0).astype(np.float32) for m in masks]
-        for i, (x, y) in enumerate(zip(X, Y)):
-            if x.shape != y.shape:
-                raise InputError(f"learned segmenter: frame {int(frames[i])} mask {y.shape} does not match its image {x.shape}")
+        for i, (im, m) in enumerate(zip(images, masks)):
+            if np.shape(im) != np.shape(m):
+                raise InputError(f"learned segmenter: frame {int(frames[i])} mask {np.shape(m)} does not match its image {np.shape(im)}")
+        X = [floor_ratio(im, cfg.range_step) for im in images]
+        Y = [range_mean((np.asarray(m) > 0).astype(np.float32), cfg.range_step) for m in masks]   # soft targets
         torch.manual_seed(cfg.seed)
         rng = np.random.default_rng(cfg.seed)
         net = _net(cfg.width)
@@ -205,7 +226,9 @@ class LearnedSegmenter:
     def from_bytes(cls, blob: bytes, where: str = "segmenter") -> "LearnedSegmenter":
         from safetensors.torch import load
         meta = checked_metadata(blob, where, "learned segmenter", FORMAT)
-        cfg = SegmenterConfig(**json.loads(meta["config"]))
+        d = json.loads(meta["config"])
+        d.setdefault("range_step", 1)        # files from before range_step saw every bin
+        cfg = SegmenterConfig(**d)
         net = _net(cfg.width)
         try:
             net.load_state_dict(load(blob))
@@ -234,7 +257,7 @@ def _batch(X, Y, frames, cfg: SegmenterConfig, rng) -> tuple[np.ndarray, np.ndar
     for _ in range(cfg.batch):
         i = int(frames[rng.integers(len(frames))])
         h = X[i].shape[0]
-        c = min(cfg.crop_bins, h)
+        c = min(max(cfg.crop_bins // max(cfg.range_step, 1), 4), h)   # crop_bins counts frame bins
         r0 = int(rng.integers(0, h - c + 1))
         x = X[i][r0:r0 + c]
         if cfg.gain_sigma:
