@@ -35,7 +35,8 @@ def register(sub) -> None:
         t.add_argument("--inputs", choices=["patch+features", "patch", "features"],
                        help="cnn: what it sees (default patch+features; features with --aracati)")
         t.add_argument("--epochs", type=int, default=60, help="cnn: training epochs")
-        t.add_argument("--members", type=int, default=1, help="cnn: an ensemble of this many networks (mean logits)")
+        t.add_argument("--members", type=int, default=None,
+                       help="cnn: an ensemble of this many networks (mean logits; default 3, see core/segments/cnn.py)")
         t.set_defaults(func=fn)
         if name == "train":
             t.add_argument("--out", required=True, help="model file (svm: JSON data; cnn: safetensors; never code)")
@@ -99,9 +100,9 @@ def run_extract(args) -> int:
 
 
 def _cnn_config(args):
-    from sonardesk.core.segments.cnn import CNNConfig
+    from sonardesk.core.segments.cnn import PRODUCT_MEMBERS, CNNConfig
     return CNNConfig(inputs=args.inputs or ("features" if args.aracati else "patch+features"), epochs=args.epochs,
-                     members=getattr(args, "members", 1))
+                     members=getattr(args, "members", None) or PRODUCT_MEMBERS)
 
 
 def _segment_data(args):

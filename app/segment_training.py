@@ -16,10 +16,10 @@ from sonardesk.core.segments.semantic_map import build_semantic_map
 from sonardesk.widgets.plots import ConfusionTable, DecisionRegions
 
 
-def cnn_train_job(session_path: str, epochs: int = 60):
+def cnn_train_job(session_path: str, epochs: int = 60, members: int | None = None):
     """The CNN: scored on the later frames by a model trained on the earlier ones, then trained on all."""
     def job(progress):
-        from sonardesk.core.segments.cnn import CNNConfig
+        from sonardesk.core.segments.cnn import PRODUCT_MEMBERS, CNNConfig
         from sonardesk.core.segments.features import FEATURE_SETS
         from sonardesk.core.segments.held_out import SegmentData, held_out, train_model
         from sonardesk.core.segments.naming import cnn_training_set
@@ -30,7 +30,7 @@ def cnn_train_job(session_path: str, epochs: int = 60):
             if len(set(y)) < 2 or len(y) < 20:
                 raise InputError(f"{session_path}: label at least 20 segments of 2 classes before training the CNN")
             d = SegmentData(X, y.astype(str), frames, names, P, S)
-            cfg = CNNConfig(epochs=epochs)
+            cfg = CNNConfig(epochs=epochs, members=members or PRODUCT_MEMBERS)
             r = held_out("cnn", d, 0.3, cnn_config=cfg, progress=lambda a, b: progress(a, 2 * b + 1))
             model = train_model("cnn", d, cnn_config=cfg, progress=lambda a, b: progress(b + a, 2 * b + 1))
             ev = {"hit_rate": {k: {"mean": v, "std": 0.0} for k, v in r["hit_rate"].items()}, "splits": 1,

@@ -133,7 +133,7 @@ with tempfile.TemporaryDirectory() as d:
         out["naming"] = {"test_fraction": test_fraction,
                          "note": "the segmenter trained on the first half; the namers on the frames before the test fraction"}
         from sonardesk.core.segments.held_out import train_model
-        cnn = None
+        timing_data = None
         for label, seg in () if args.skip_naming else (("peak_rule", PeakSegmenter(params_for_session(s))), ("learned", best)):
             D = naming_data(s, frames, images, masks, seg, names_map)
             sv = held_out("svm", D, test_fraction)
@@ -152,16 +152,18 @@ with tempfile.TemporaryDirectory() as d:
                 cm = np.array(h["confusion"]["matrix"])
                 out["naming"][label][k]["all"] = round(float(np.trace(cm) / max(cm.sum(), 1)), 3)
             if label == "learned":
-                cnn = train_model("cnn", D, cnn_config=CNNConfig(epochs=2))
+                timing_data = D
 
-        if cnn is None:      # naming skipped: a short CNN on the learned segments, for its time only
-            cnn = train_model("cnn", naming_data(s, frames[: n // 2], images[: n // 2], masks[: n // 2], best, names_map),
-                              cnn_config=CNNConfig(epochs=2))
+        # short CNNs on the learned segments, for their time only (one network, and the ensemble)
+        if timing_data is None:
+            timing_data = naming_data(s, frames[: n // 2], images[: n // 2], masks[: n // 2], best, names_map)
+        cnn = train_model("cnn", timing_data, cnn_config=CNNConfig(epochs=2))
+        ens = train_model("cnn", timing_data, cnn_config=CNNConfig(epochs=2, members=args.members)) if args.members > 1 else None
 
         # 3. time per frame on one core
         torch.set_num_threads(1)
         cv2.setNumThreads(1)
-        seg_ms, desc_ms, name_ms, n_segs = [], [], [], []
+        seg_ms, desc_ms, name_ms, ens_ms, n_segs = [], [], [], [], []
         for k in range(n // 2, min(n, n // 2 + args.time_frames)):
             i, im = frames[k], images[k]
             t = time.perf_counter()
@@ -172,12 +174,19 @@ with tempfile.TemporaryDirectory() as d:
             desc = describe_all(s.frames[i], g)
             desc_ms.append((time.perf_counter() - t) * 1e3)
             t = time.perf_counter()
-            if g and cnn is not None:
+            if g:
                 name_segments(cnn, im, g, desc)
             name_ms.append((time.perf_counter() - t) * 1e3)
+            if ens is not None:
+                t = time.perf_counter()
+                if g:
+                    name_segments(ens, im, g, desc)
+                ens_ms.append((time.perf_counter() - t) * 1e3)
         out["time_one_core_ms"] = {"polar_frame": list(images[n // 2].shape), "learned_segmentation": round(float(np.median(seg_ms)), 2),
                                    "description": round(float(np.median(desc_ms)), 2), "cnn_naming": round(float(np.median(name_ms)), 2),
                                    "total": round(float(np.median(np.add(np.add(seg_ms, desc_ms), name_ms))), 2),
                                    "total_p90": round(float(np.percentile(np.add(np.add(seg_ms, desc_ms), name_ms), 90)), 2),
+                                   "cnn_ensemble_naming": round(float(np.median(ens_ms)), 2) if ens_ms else None,
+                                   "total_with_ensemble": round(float(np.median(np.add(np.add(seg_ms, desc_ms), ens_ms))), 2) if ens_ms else None,
                                    "frames_timed": len(seg_ms), "segments_per_frame_median": float(np.median(n_segs))}
 emit("learned_segmenter", out)

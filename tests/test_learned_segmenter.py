@@ -146,3 +146,15 @@ def test_real_watertank_session_uses_the_learned_segmenter_everywhere(tmp_path, 
     bad.write_bytes(b"junk")
     assert main(["segments", "segmenter", str(path), "--file", str(bad)]) != 0
     assert str(bad) in capsys.readouterr().err
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(1, 40), st.integers(1, 9), st.integers(1, 5), st.integers(0, 2**31 - 1))
+def test_range_blocks_are_the_mean_of_their_bins_the_last_filled_out_with_the_last_bin(h, w, step, seed):
+    from sonardesk.core.segments.learned import range_mean
+    a = np.random.default_rng(seed).random((h, w)).astype(np.float32)
+    out = range_mean(a, step)
+    padded = np.concatenate([a, np.repeat(a[-1:], -h % step, 0)])
+    assert out.shape == (-(-h // step), w)
+    for k in range(out.shape[0]):
+        assert np.allclose(out[k], padded[k * step:(k + 1) * step].mean(0), atol=1e-6)

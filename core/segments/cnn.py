@@ -25,6 +25,11 @@ from .features import FEATURE_SETS
 from .patches import augment, centre
 
 FORMAT = "sonardesk-segment-cnn/1"
+# What the panel and `segments train --model cnn` train: an ensemble of 3. On the real watertank frames
+# held out by frame (segments from the learned segmenter, namers trained on frames 0-401, tested on
+# 402-599), one network: 88.0-91.1 % mean per class over 5 seeds (median 88.7 %); 3 members:
+# 89.5-92.3 % over 4 (median 91.0 %), at 2.4-2.7 ms per frame instead of 1.4 (benchmarks/bench_learned_segmenter.py).
+PRODUCT_MEMBERS = 3
 INPUTS = ("patch", "patch+features", "features")
 
 
@@ -152,7 +157,8 @@ class SegmentCNN:
         from .torch_infer import inference_copy
         key = tuple(id(n) for n in self.nets)
         if self.__dict__.get("_fast_key") != key:
-            self.__dict__["_fast"], self.__dict__["_fast_key"] = [inference_copy(n) for n in self.nets], key
+            self.__dict__["_fast"] = [inference_copy(n, _example(n, P, S)) for n in self.nets]
+            self.__dict__["_fast_key"] = key
         return _logits(self.__dict__["_fast"], P, S)
 
     def predict_proba(self, patches: np.ndarray, scale: np.ndarray, X: np.ndarray | None) -> np.ndarray:
@@ -212,6 +218,13 @@ class SegmentCNN:
     def load(cls, path) -> "SegmentCNN":
         with open(path, "rb") as f:
             return cls.from_bytes(f.read(), str(path))
+
+
+def _example(net, P: np.ndarray, S: np.ndarray) -> tuple:
+    """Two zero rows shaped like the inputs, to trace a member on (any batch size runs afterwards)."""
+    import torch
+    x = torch.zeros((2,) + tuple(np.shape(P)[1:])).contiguous(memory_format=torch.channels_last)
+    return x, torch.zeros((2, np.shape(S)[1]))
 
 
 def _logits(nets: list, P: np.ndarray, S: np.ndarray) -> np.ndarray:

@@ -53,22 +53,31 @@ class SegmenterConfig:
 
 
 def floor_ratio(image: np.ndarray, range_step: int = 1) -> np.ndarray:
-    """The network's input: log1p of the frame over its floor level (the median of the lit fan),
-    averaged over range_step bins (before the log, so it is the mean intensity of those bins)."""
-    I = np.maximum(np.asarray(image, np.float32), 0)
-    lit = I[I > 0]
-    floor = float(np.median(lit[:: max(1, lit.size // 16384)])) if lit.size else 1.0
-    return np.log1p(range_mean(I / max(floor, 1e-6), range_step)).astype(np.float32)
+    """The network's input: log1p of the frame over its floor level (the median of the lit fan, from
+    every third bin and beam), averaged over range_step bins (before the log: the blocks' mean intensity)."""
+    I = np.asarray(image, np.float32)
+    sub = I[::3, ::3]
+    lit = sub[sub > 0]
+    floor = float(np.median(lit)) if lit.size else 1.0
+    a = np.maximum(I, 0)
+    a *= 1.0 / max(floor, 1e-6)
+    a = np.ascontiguousarray(range_mean(a, range_step), dtype=np.float32)
+    return np.log1p(a, out=a)
 
 
 def range_mean(a: np.ndarray, step: int) -> np.ndarray:
-    """Mean over blocks of `step` bins along range (axis -2); the last block padded by repeating its edge."""
+    """Mean over blocks of `step` bins along range (axis -2); a last, partial block is filled out with
+    copies of the last bin."""
     if step <= 1:
         return a
     h = a.shape[-2]
-    pad = [(0, 0)] * (a.ndim - 2) + [(0, -h % step), (0, 0)]
-    a = np.pad(a, pad, mode="edge")
-    return a.reshape(a.shape[:-2] + (a.shape[-2] // step, step, a.shape[-1])).mean(-2)
+    r = h % step
+    q = h - r
+    out = a[..., :q, :].reshape(a.shape[:-2] + (q // step, step, a.shape[-1])).mean(-2)
+    if r:
+        tail = (a[..., q:, :].sum(-2) + (step - r) * a[..., -1, :]) / step
+        out = np.concatenate([out, tail[..., None, :]], -2)
+    return out
 
 
 def _net(width: int):
@@ -128,9 +137,11 @@ class LearnedSegmenter:
 
     def __init__(self, config: SegmenterConfig, net, threshold: float = 0.5, min_px: int = 20,
                  history: list | None = None, trained_on: dict | None = None):
+        import torch
         from .torch_infer import inference_copy
         self.config, self.net = config, net.eval()
-        self._fast = inference_copy(self.net)
+        example = torch.zeros((1, 1, 64, 32)).contiguous(memory_format=torch.channels_last)
+        self._fast = inference_copy(self.net, (example,))
         self.threshold, self.min_px = float(threshold), int(min_px)
         self.history, self.trained_on = history or [], trained_on or {}
 

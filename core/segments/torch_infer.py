@@ -1,12 +1,17 @@
-"""Inference copies of the small segment networks: batch norm folded into the convolution before it and
-the weights laid out channels-last, which is what makes a frame fit a one-core time budget (the U-Net
-on a 440 x 128 ARIS frame on one core: about 31 ms as trained, 16 ms folded and channels-last). The trained
-network is never changed; stored weights stay the trained ones.
+"""Inference copies of the small segment networks, which is what makes a frame fit a one-core time
+budget: batch norm folded into the convolution before it, weights channels-last, and then the network
+traced and frozen by TorchScript (constant weights, convolution + ReLU fused by oneDNN). On one core, the
+U-Net on a 220 x 128 input (an ARIS frame at range_step 2): about 10-13 ms as trained, 7-8 ms folded
+and channels-last, 5.4 ms frozen (measured, medians of 60 runs). The trained network is never changed and
+the stored weights stay the trained ones. `torch.jit.freeze` is deprecated in favour of `torch.compile`,
+which needs a C++ compiler at run time and tens of seconds to start: where freezing is unavailable or
+fails, the folded eager copy is used, with the same outputs.
 """
 
 from __future__ import annotations
 
 import copy
+import warnings
 
 
 def _fold(module) -> None:
@@ -30,8 +35,9 @@ def _fold(module) -> None:
             _fold(child)
 
 
-def inference_copy(net, channels_last: bool = True):
-    """An evaluation-mode copy of net with batch norm folded in (and channels-last weights)."""
+def inference_copy(net, example: tuple | None = None, channels_last: bool = True):
+    """An evaluation-mode copy of net with batch norm folded in (channels-last weights); with example
+    inputs, traced on them and frozen. Inputs to the copy should be channels-last too."""
     import torch
 
     fast = copy.deepcopy(net).eval()
@@ -40,4 +46,13 @@ def inference_copy(net, channels_last: bool = True):
         fast = fast.to(memory_format=torch.channels_last)
     for p in fast.parameters():
         p.requires_grad_(False)
-    return fast
+    if example is None:
+        return fast
+    try:
+        with warnings.catch_warnings(), torch.no_grad():
+            warnings.simplefilter("ignore")
+            frozen = torch.jit.freeze(torch.jit.trace(fast, example, check_trace=False))
+            frozen(*example)                     # the first call specialises; fail here, not in use
+        return frozen
+    except Exception:                            # no TorchScript in this torch: the eager copy
+        return fast
