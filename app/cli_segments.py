@@ -4,8 +4,6 @@ from __future__ import annotations
 
 from sonardesk.core.errors import InputError
 
-import json
-
 import numpy as np
 
 from sonardesk.core.session import Session
