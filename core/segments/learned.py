@@ -6,8 +6,9 @@ Why: on the real ARIS watertank frames the peak rule cannot hold 70 % segment pr
 search found (best 57 %), because dim objects need a low h_peak and a low h_peak seeds the floor's speckle.
 A network sees an object's shape and its shadow, not only a peak above a running mean.
 
-Input: the insonification-corrected frame divided by its floor level (the median of the fan), log1p;
-so gain and source level cancel and one network serves frames of any brightness. Training: random crops
+Input: the insonification-corrected frame divided by its floor level (the median of the fan), averaged
+over `range_step` bins, log1p; so gain and source level cancel and one network serves frames of any
+brightness, and the probabilities are spread back to every bin. Training: random crops
 of `crop_bins` bins over all beams from the training frames, log-normal gain between crops, BCE + soft
 Dice (objects are ~6 % of the pixels). The last `val_fraction` of the training frames (by frame index,
 never a frame on both sides) picks the epoch and the probability threshold and minimum size: the
