@@ -2,7 +2,8 @@
 
 - Table III: reconstruction SSE for every frame, every informative frame (annotated off the clock: they
   cannot be annotated live), naive subsampling to as many frames as ours, Huang and Kaess's random
-  proposal with association rejection, and our atrous proposal with N_thresh = 5.
+  proposal with association rejection, and our atrous proposal with N_thresh = 5. Ours and Huang-Kaess
+  run with the same scripted operators (`hk_runs` of them per dive), so each operator gives a pair.
 - Fig. 9: all k-subsets (k = 3..6) of 7 proposed frames: SSE mean and variance per k.
 
 SSE (cm^2) is the sum over landmarks of the squared 3D error against the simulator's true feature
@@ -85,28 +86,31 @@ def table3_run(seed: int, frames: int = 400, scenario: str = "bay-cinder", score
         y = gt.informative()
         scores = scores_fn(s) if scores_fn else FrameScorer.load().score_session(s)
         t_info = float(load_weights(default_weights_path())[2].get("suggested_t_info", 0.99))
-        op = ScriptedOperator(sigma_px=sigma_px, seed=seed)
         out = {"seed": seed}
-        # ours: the atrous queue live, N_thresh = 5, the operator busy 2.6 s per frame
-        pol = make_policy("atrous", t_info=t_info, t_motion_s=2.0, n_thresh=5)
-        q = run_queue(s, pol, op, scores, write=False)
-        ours = [p["frame"] for p in q["proposals"] if p["accepted"]]
-        _annotate(s, ours, ScriptedOperator(sigma_px=sigma_px, seed=seed))
-        out["atrous (ours)"] = {**_sse(s, ours), "proposed": len(q["proposals"])}
-        _clear(s)
-        n = max(len(ours), 3)
-        sub = np.linspace(0, len(s) - 1, n).astype(int).tolist()
-        _annotate(s, sub, ScriptedOperator(sigma_px=sigma_px, seed=seed))
-        out["subsample"] = _sse(s, s.annotated_frames())
-        _clear(s)
-        hk = []
-        for k in range(hk_runs):
-            pol = make_policy("random", rate=0.05, n_thresh=5, seed=seed * 10 + k)
-            q = run_queue(s, pol, ScriptedOperator(sigma_px=sigma_px, seed=seed * 10 + k), scores, write=False)
+        # ours and Huang-Kaess with the same operators (one per run, paired): the atrous queue live,
+        # N_thresh = 5, the operator busy 2.6 s per frame; random proposal with association rejection
+        ops = [seed * 10 + k for k in range(max(hk_runs, 1))]
+        mine, hk = [], []
+        for k, op_seed in enumerate(ops):
+            pol = make_policy("atrous", t_info=t_info, t_motion_s=2.0, n_thresh=5)
+            q = run_queue(s, pol, ScriptedOperator(sigma_px=sigma_px, seed=op_seed), scores, write=False)
+            ours = [p["frame"] for p in q["proposals"] if p["accepted"]]
+            _annotate(s, ours, ScriptedOperator(sigma_px=sigma_px, seed=op_seed))
+            mine.append({**_sse(s, ours), "proposed": len(q["proposals"])})
+            _clear(s)
+            if k == 0:                         # naive subsampling to as many frames as ours got
+                n = max(len(ours), 3)
+                sub = np.linspace(0, len(s) - 1, n).astype(int).tolist()
+                _annotate(s, sub, ScriptedOperator(sigma_px=sigma_px, seed=op_seed))
+                out["subsample"] = _sse(s, s.annotated_frames())
+                _clear(s)
+            pol = make_policy("random", rate=0.05, n_thresh=5, seed=op_seed)
+            q = run_queue(s, pol, ScriptedOperator(sigma_px=sigma_px, seed=op_seed), scores, write=False)
             fr = [p["frame"] for p in q["proposals"] if p["accepted"]]
-            _annotate(s, fr, ScriptedOperator(sigma_px=sigma_px, seed=seed * 10 + k))
+            _annotate(s, fr, ScriptedOperator(sigma_px=sigma_px, seed=op_seed))
             hk.append({**_sse(s, s.annotated_frames()), "proposed": len(q["proposals"])})
             _clear(s)
+        out["atrous (ours)"] = mine
         out["huang-kaess random"] = hk
         inf = np.flatnonzero(y == 1).tolist()
         _annotate(s, inf, ScriptedOperator(sigma_px=sigma_px, seed=seed))
@@ -136,7 +140,24 @@ def table3(runs: int = 5, frames: int = 400, seed0: int = 51, progress=None) -> 
                       "sse_shape_cm2": _stat([r.get("sse_shape_cm2") for r in rows]),
                       "frames": _stat([r.get("frames") for r in rows]),
                       "failed": sum("failed" in r for r in rows)}
-    return {"table": summary, "paper_sse_cm2": PAPER_TABLE3, "runs": per, "frames_per_dive": frames}
+    return {"table": summary, "paired": _paired(per), "paper_sse_cm2": PAPER_TABLE3, "runs": per, "frames_per_dive": frames}
+
+
+def _paired(per: list[dict]) -> dict:
+    """Ours against Huang-Kaess, operator by operator: where both reconstruct, which is lower; and where
+    only one does."""
+    both = lower = only_ours = only_hk = 0
+    for run in per:
+        for a, b in zip(run["atrous (ours)"], run["huang-kaess random"]):
+            ea, eb = a.get("sse_cm2"), b.get("sse_cm2")
+            if ea is not None and eb is not None:
+                both += 1
+                lower += ea < eb
+            else:
+                only_ours += ea is not None and eb is None
+                only_hk += eb is not None and ea is None
+    return {"pairs_both_reconstructed": both, "ours_lower": lower, "only_ours_reconstructed": only_ours,
+            "only_huang_kaess_reconstructed": only_hk}
 
 
 def fig9(seed: int = 61, frames: int = 400, n_proposed: int = 7, scenario: str = "pool-x", png: str | None = None) -> dict:
