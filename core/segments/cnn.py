@@ -157,7 +157,7 @@ class SegmentCNN:
         from .torch_infer import inference_copy
         key = tuple(id(n) for n in self.nets)
         if self.__dict__.get("_fast_key") != key:
-            self.__dict__["_fast"] = [inference_copy(n, _example(n, P, S)) for n in self.nets]
+            self.__dict__["_fast"] = [inference_copy(n, _example(P, S)) for n in self.nets]
             self.__dict__["_fast_key"] = key
         return _logits(self.__dict__["_fast"], P, S)
 
@@ -220,7 +220,7 @@ class SegmentCNN:
             return cls.from_bytes(f.read(), str(path))
 
 
-def _example(net, P: np.ndarray, S: np.ndarray) -> tuple:
+def _example(P: np.ndarray, S: np.ndarray) -> tuple:
     """Two zero rows shaped like the inputs, to trace a member on (any batch size runs afterwards)."""
     import torch
     x = torch.zeros((2,) + tuple(np.shape(P)[1:])).contiguous(memory_format=torch.channels_last)
