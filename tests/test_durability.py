@@ -77,3 +77,48 @@ def test_a_worker_opening_the_recording_session_keeps_the_recorders_commits_dura
     rec.append_frames([ping(k) for k in range(5, 9)])           # the recorder goes on
     assert _count_elsewhere(p) == 9, "the recorder's commits are invisible to other processes"
     rec.close()
+
+
+def test_the_recorders_own_connection_keeps_gui_reads_apart_and_checkpoints_in_the_background(tmp_path):
+    """The recorder's thread writes on a connection of its own: a read on the GUI thread never waits
+    for its statement and sees only what it committed; the WAL is copied back by a checkpoint thread
+    (no commit pays for it), and the file is whole for another process throughout."""
+    import threading
+
+    import numpy as np
+    p = tmp_path / "rec.sonardesk"
+    spec = SonarSpec(n_beams=8, n_bins=10)
+    s = Session.create(p)
+    s.append_frames([PolarFrame(np.zeros((10, 8), np.uint8), spec.bearings(), spec.ranges(), 1)])
+    inside, finish, errors = threading.Event(), threading.Event(), []
+
+    def recorder():
+        try:
+            s.store.own_writer(checkpoint_every_s=0.05)
+            with s.store.transaction():
+                s.store.set_meta("probe", "uncommitted")         # joins the open transaction
+                inside.set()
+                assert finish.wait(10)
+            for k in range(40):           # enough pages for checkpoints to have work
+                s.record_live([PolarFrame(np.full((10, 8), k, np.uint8), spec.bearings(), spec.ranges(), 10 + k)],
+                              [(10 + k, np.zeros(3), np.zeros(3), None)])
+                time.sleep(0.005)
+            time.sleep(0.3)
+            errors.append(("checkpoints", s.store._checkpointer.done))
+        except BaseException as e:        # reported on the main thread
+            errors.append(e)
+        finally:
+            s.store.release_writer()
+
+    t = threading.Thread(target=recorder)
+    t.start()
+    assert inside.wait(10)
+    assert s.store.get_meta("probe") is None        # read while the recorder's transaction is open: not blocked, not dirty
+    finish.set()
+    t.join(30)
+    assert not t.is_alive() and [e for e in errors if isinstance(e, BaseException)] == []
+    assert dict(e for e in errors if isinstance(e, tuple))["checkpoints"] > 0
+    assert s.store.get_meta("probe") == "uncommitted" and len(s) == 41
+    assert s.store.conn.execute("PRAGMA wal_autocheckpoint").fetchone()[0] == 1000     # restored after recording
+    assert _count_elsewhere(p) == 41
+    s.close()

@@ -59,6 +59,13 @@ class LiveRecorder:
 
     # --- the recorder's thread -----------------------------------------------------------------
     def _run(self) -> None:
+        self.session.store.own_writer()          # the GUI thread's reads never wait on a ping being written
+        try:
+            self._record()
+        finally:
+            self.session.store.release_writer()
+
+    def _record(self) -> None:
         while not (self._stop.is_set() and self.q.empty()):
             try:
                 item = self.q.get(timeout=0.1)

@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Iterator
 
 from ..errors import UserError
+from .sqlite_file import Checkpointer, file_key, held_open_here, hold
 
 APP_ID = "sonardesk-session"
 SCHEMA_VERSION = 6
@@ -146,43 +147,6 @@ def now_ns() -> int:
     return time.time_ns()
 
 
-# POSIX advisory locks belong to the process: closing *any* descriptor of a file drops every lock this
-# process holds on it, SQLite's included (sqlite.org/howtocorrupt.html, 2.2). A worker thread opening
-# its own Session on the file the window records into used to read the header with open()/close();
-# that dropped the window's locks, the next reader in another process believed itself the last
-# connection and deleted the WAL the window still wrote into: its commits became invisible to other
-# processes and were lost by a kill -9. So the raw header check runs only on a file this process does
-# not hold open through SQLite (a file already open here was checked when it was first opened).
-_HELD: dict[tuple[int, int], int] = {}
-_HELD_LOCK = threading.Lock()
-
-
-def _file_key(path: Path) -> tuple[int, int] | None:
-    try:
-        st = os.stat(path)
-    except OSError:
-        return None
-    return st.st_dev, st.st_ino
-
-
-def _hold(key: tuple[int, int] | None, delta: int) -> None:
-    if key is None:
-        return
-    with _HELD_LOCK:
-        n = _HELD.get(key, 0) + delta
-        if n > 0:
-            _HELD[key] = n
-        else:
-            _HELD.pop(key, None)
-
-
-def held_open_here(path: str | os.PathLike) -> bool:
-    """Whether this process has the file open through SQLite (then nothing may open() it raw)."""
-    key = _file_key(Path(path))
-    with _HELD_LOCK:
-        return key is not None and key in _HELD
-
-
 def _check_header(path: Path) -> None:
     try:
         with open(path, "rb") as f:
@@ -213,8 +177,10 @@ class SessionStore:
         self.lock = threading.RLock()
         self._local = threading.local()
         self._readers: list[sqlite3.Connection] = []
-        self._key = _file_key(self.path)
-        _hold(self._key, +1)
+        self._writers: list[sqlite3.Connection] = []
+        self._checkpointer: Checkpointer | None = None
+        self._key = file_key(self.path)
+        hold(self._key, +1)
 
     # --- opening --------------------------------------------------------------------
     @classmethod
@@ -295,15 +261,56 @@ class SessionStore:
             self.conn.execute("UPDATE meta SET value=? WHERE key='schema_version'", (str(SCHEMA_VERSION),))
             self.conn.execute("INSERT OR REPLACE INTO meta(key, value) VALUES ('migrated_from', ?)", (str(from_version),))
 
+    def own_writer(self, checkpoint_every_s: float | None = 1.0) -> None:
+        """Give the calling thread a connection of its own for its transactions (the live recorder's).
+
+        One connection runs one statement at a time: while the recorder inserted a 1.5 MB ping through
+        the shared connection, every read of the GUI thread (a meta value, a class list) waited for it.
+        With its own connection only writes still take turns (`lock`); reads never wait (WAL).
+
+        checkpoint_every_s: copy the WAL into the file from a thread of its own, not on a commit. SQLite
+        checkpoints on the commit that takes the WAL past 1,000 pages, every third Gemini ping, and a
+        checkpoint syncs the file: that stalled the recorder's commit, or the GUI thread's when its
+        commit came first (sqlite.org/wal.html, "Application-initiated checkpoints")."""
+        if getattr(self._local, "writer", None) is not None:
+            return
+        c = self._connect(self.path)
+        self._local.writer = c
+        with self.lock:
+            self._writers.append(c)
+            if checkpoint_every_s and self._checkpointer is None:
+                self._checkpointer = Checkpointer(self._connect(self.path), checkpoint_every_s)
+                for conn in (self.conn, c):
+                    conn.execute("PRAGMA wal_autocheckpoint=0")
+
+    def release_writer(self) -> None:
+        """Close the calling thread's own connection (its commits are already in the WAL)."""
+        c = getattr(self._local, "writer", None)
+        if c is None:
+            return
+        self._local.writer = None
+        with self.lock:
+            if c in self._writers:
+                self._writers.remove(c)
+            if not self._writers and self._checkpointer is not None:
+                self._checkpointer.stop()
+                self._checkpointer = None
+                self.conn.execute("PRAGMA wal_autocheckpoint=1000")
+        c.close()
+
     def close(self) -> None:
         """Close with a full checkpoint: the `.sonardesk` file alone then holds everything (a copy of it
         made after close is complete, with no `-wal` beside it to forget)."""
-        for c in self._readers:
+        if self._checkpointer is not None:
+            self._checkpointer.stop()
+            self._checkpointer = None
+        for c in self._readers + self._writers:
             try:
                 c.close()
             except sqlite3.Error:
                 pass
         self._readers.clear()
+        self._writers.clear()
         try:
             busy = self.conn.execute("PRAGMA wal_checkpoint(TRUNCATE)").fetchone()[0]
             if busy:        # another process still reads: the WAL stays, SQLite replays it on next open
@@ -312,7 +319,7 @@ class SessionStore:
         except sqlite3.Error:
             pass
         self.conn.close()
-        _hold(self._key, -1)
+        hold(self._key, -1)
         self._key = None
 
     def backup_to(self, dest: str | os.PathLike) -> Path:
@@ -339,33 +346,34 @@ class SessionStore:
 
         durable=True (operator commands) commits with synchronous=FULL: the action survives a power
         cut, not only a crash. Frames and results keep NORMAL, which a crash cannot corrupt either."""
+        conn = getattr(self._local, "writer", None) or self.conn
         with self.lock:
             depth = getattr(self._local, "depth", 0)
             if depth:
                 self._local.depth = depth + 1
                 try:
-                    yield self.conn
+                    yield conn
                 finally:
                     self._local.depth = depth
                 return
             if durable:
-                self.conn.execute("PRAGMA synchronous=FULL")
-            self.conn.execute("BEGIN IMMEDIATE")
+                conn.execute("PRAGMA synchronous=FULL")
+            conn.execute("BEGIN IMMEDIATE")
             self._local.depth = 1
             try:
-                yield self.conn
+                yield conn
             except BaseException:
                 try:
-                    self.conn.execute("ROLLBACK")
+                    conn.execute("ROLLBACK")
                 except sqlite3.Error:     # SQLite may have rolled back already: the first error is the real one
                     pass
                 raise
             else:
-                self.conn.execute("COMMIT")
+                conn.execute("COMMIT")
             finally:
                 self._local.depth = 0
                 if durable:
-                    self.conn.execute("PRAGMA synchronous=NORMAL")
+                    conn.execute("PRAGMA synchronous=NORMAL")
 
     def reader(self) -> sqlite3.Connection:
         """A read-only connection for the calling thread (WAL lets it read while others write)."""
