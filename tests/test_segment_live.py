@@ -1,6 +1,7 @@
 """Objects named on the live view: the live classifier (core), its bounded worker, and the overlay while
 a dive plays at the sonar's rate in the window."""
 
+import os
 import threading
 import time
 
@@ -80,6 +81,8 @@ def test_live_process_classifies_in_a_child_and_reports_bad_frames(marina_live):
     try:
         live = start_live_classifier(s, None, 0.0, got.append)
         assert live.ready.wait(30) and live.failed is None
+        if hasattr(os, "SCHED_IDLE"):          # the child only takes what the display and recorder leave
+            assert os.sched_getscheduler(live._p.pid) == os.SCHED_IDLE
         live.offer(3, 3)
         live.offer(4, 4)                      # waits for 3; a newer one would replace it
         live.offer(5, 5)

@@ -8,15 +8,27 @@ import sys
 import traceback
 
 
+def yield_the_cores() -> None:
+    """Run only on what the display and the recorder leave: SCHED_IDLE on Linux (a thread of the window
+    that wakes takes the core at once; niceness 10 still left the children a tenth of a busy core, and
+    the display's tail latency with it), the lowest niceness elsewhere. Threads made later inherit it."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
+        return
+    except (AttributeError, OSError):
+        pass
+    try:
+        os.nice(19)
+    except (AttributeError, OSError):
+        pass
+
+
 def main() -> int:
     from sonardesk.core.live.process import read_message, write_message
     out = os.fdopen(os.dup(1), "wb", buffering=0)   # the channel; stray prints go to stderr instead
     sys.stdout = sys.stderr
     inp = sys.stdin.buffer
-    try:
-        os.nice(10)                                  # the display and the recorder win when the cores are busy
-    except (AttributeError, OSError):
-        pass
+    yield_the_cores()
     msg = read_message(inp)
     if msg is None or msg[0] != "build":
         return 2
