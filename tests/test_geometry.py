@@ -148,3 +148,33 @@ def test_appending_navigation_equals_building_it_whole(chunks, with_cov, fork_at
     assert np.allclose(p.xyz, xyz[n // 2])
     with pytest.raises(ValueError):
         track.appended(t[:1], xyz[:1], rpy[:1], None if cov is None else cov[:1])     # not later than the last
+
+
+angle = st.floats(-3.1, 3.1)
+
+
+@given(st.tuples(angle, st.floats(-1.4, 1.4), angle), st.tuples(angle, st.floats(-1.4, 1.4), angle), st.floats(0, 1))
+@settings(max_examples=200, deadline=None)
+def test_the_live_attitude_slerp_equals_scipys(a, b, f):
+    """The per-ping HUD path interpolates attitude without scipy's objects; it must give scipy's answer."""
+    from scipy.spatial.transform import Rotation, Slerp
+    from sonardesk.core.sonar.rotation import slerp_rpy
+    want = Slerp([0.0, 1.0], Rotation.from_euler("ZYX", [a[::-1], b[::-1]]))([f])
+    got = slerp_rpy(np.array([a]), np.array([b]), np.array([f]))
+    assert np.allclose(rpy_to_matrix(*got[0]), want.as_matrix()[0], atol=1e-9)
+
+
+def test_a_pose_between_two_samples_of_a_long_track_is_slerped_as_the_whole_track_does():
+    from sonardesk.core.sonar.nav import NavTrack
+    rng = np.random.default_rng(3)
+    n = 200
+    t = np.arange(n, dtype=np.int64) * 50_000_000
+    rpy = np.cumsum(rng.normal(0, 0.05, (n, 3)), axis=0)
+    rpy[:, 1] = np.clip(rpy[:, 1], -1.2, 1.2)
+    track = NavTrack(t, rng.normal(size=(n, 3)), rpy)
+    times = (int(t[5]) + 12_345_678, int(t[-2]) + 49_000_000, int(t[-1]) + 10**9, int(t[0]) - 10**9, int(t[7]))
+    fast = [track.pose_at(ti) for ti in times]           # two-sample path (no interpolator built yet)
+    assert track._slerp is None
+    for ti, p in zip(times, fast):
+        whole = track._rotations()([np.clip(float(ti), t[0], t[-1])]).as_matrix()[0]    # the whole track's Slerp
+        assert np.allclose(rpy_to_matrix(*p.rpy), whole, atol=1e-9)

@@ -23,6 +23,7 @@ class SonarHud(QtWidgets.QLabel):
         self.live_state: Callable[[], dict | None] = lambda: None
         self.altitude: float | None = None
         self.move(70, 40)
+        self._live: dict | None = None        # the live figures, gathered by the timer (not per ping)
         self.timer = QtCore.QTimer(self, interval=500, timeout=self.refresh)
         self.timer.start()
         self.hide()
@@ -36,7 +37,7 @@ class SonarHud(QtWidgets.QLabel):
         self.refresh()
 
     def _on_frame(self, _idx: int) -> None:
-        self.refresh()
+        self.refresh(live=False)          # 20 times a second in a dive: the nav lines only
 
     def lines(self) -> list[str]:
         s = self.session
@@ -46,7 +47,7 @@ class SonarHud(QtWidgets.QLabel):
             if pose is not None:
                 out.append(f"HDG {math.degrees(pose.rpy[2]) % 360:05.1f}°  DEPTH {pose.xyz[2]:5.1f} m")
             out.append(f"ALT {'—' if self.altitude is None else f'{self.altitude:.1f} m'}  PING {s.current_index + 1}/{len(s)}")
-        st = self.live_state()
+        st = self._live
         if st:
             sonar = next((t for t in st.get("topics", []) if t["topic"] == st.get("sonar_topic")), None)
             drops = sum(c.get("dropped", 0) for c in st.get("consumers", {}).values())
@@ -55,7 +56,9 @@ class SonarHud(QtWidgets.QLabel):
             out.append(f"GAPS {sum(t['gaps'] for t in st.get('topics', []))}  DROPS {drops}  SKIP {st.get('skipped', 0)}")
         return out
 
-    def refresh(self) -> None:
+    def refresh(self, live: bool = True) -> None:
+        if live:
+            self._live = self.live_state()
         self.setText("\n".join(self.lines()))
         self.adjustSize()
         self.raise_()

@@ -75,6 +75,7 @@ class Session(ResultsMixin, FieldMapsMixin, LiveRecordingMixin, MarksMixin):
         self.commands = CommandStack(self)
         self.frames = FrameStore(store)
         self._nav: NavTrack | None = None
+        self._poses: dict[tuple[int, int], tuple[NavTrack, Pose]] = {}    # (frame, t_ns) -> (track, its pose)
         self._current = 0
         self.live_map: dict = {"static": [], "dynamic": []}   # a view of the live overlay, never written
 
@@ -213,9 +214,19 @@ class Session(ResultsMixin, FieldMapsMixin, LiveRecordingMixin, MarksMixin):
         return NavTrack(a[:, 0].astype(np.int64), a[:, 1:4], a[:, 4:7])
 
     def pose_of_frame(self, idx: int) -> Pose | None:
-        if len(self.nav) == 0:
+        """The vehicle's pose at a frame's time; the views of one shown ping (HUD, info, overlays) share it."""
+        nav = self.nav
+        if len(nav) == 0:
             return None
-        return self.nav.pose_at(int(self.frames.timestamps[idx]))
+        t = int(self.frames.timestamps[idx])
+        hit = self._poses.get((idx, t))
+        if hit is not None and hit[0] is nav:          # the track grows in a live dive: a new track, a new pose
+            return hit[1]
+        pose = nav.pose_at(t)
+        if len(self._poses) > 256:
+            self._poses.clear()
+        self._poses[(idx, t)] = (nav, pose)
+        return pose
 
     # --- class vocabulary -------------------------------------------------------------
     def classes(self) -> list[ClassDef]:

@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
 
-from .rotation import matrix_to_rpy, rpy_to_matrix
+from .rotation import matrix_to_rpy, rpy_to_matrix, slerp_rpy
 
 
 @dataclass(frozen=True)
@@ -111,11 +111,9 @@ class NavTrack:
             # a few times on a track that was just extended (a live dive): slerp the bracketing samples only,
             # instead of building the whole track's interpolator again for every new pose
             i = np.clip(np.searchsorted(tf, tc, side="right"), 1, len(self) - 1)
-            out = []
-            for k, ti in zip(i, tc):
-                rot = Rotation.from_euler("ZYX", self.rpy[k - 1:k + 1, ::-1])
-                out.append(Slerp(tf[k - 1:k + 1], rot)([ti]).as_euler("ZYX")[0, ::-1])
-            return xyz, np.array(out)
+            span = tf[i] - tf[i - 1]
+            frac = np.where(span > 0, (tc - tf[i - 1]) / np.where(span > 0, span, 1), 0.0)
+            return xyz, slerp_rpy(self.rpy[i - 1], self.rpy[i], frac)
         rpy = self._rotations()(tc).as_euler("ZYX")[:, ::-1]
         return xyz, rpy
 
