@@ -80,7 +80,25 @@ if not args.display_only:
 w.live.display_latency_ms.clear()
 dive.commit_ms.clear()
 n0, shown0 = dive.recorder.pings, w.live.shown
-procs = {"window": os.getpid(), "vehicle": veh.pid, **({"segments child": seg._p.pid} if seg else {})}
+scorer = None if args.display_only else w.proposal_panel.live
+
+
+def xvfb_pid() -> int | None:
+    """The X server this window draws on (under xvfb-run: software rendering counts against the CPUs)."""
+    disp = os.environ.get("DISPLAY", "").split(".")[0]
+    for d in os.listdir("/proc"):
+        try:
+            cmd = open(f"/proc/{d}/cmdline", "rb").read().split(b"\0")
+        except OSError:
+            continue
+        if cmd and os.path.basename(cmd[0]) == b"Xvfb" and disp.encode() in cmd:
+            return int(d)
+    return None
+
+
+procs = {"window": os.getpid(), "vehicle": veh.pid, **({"segments child": seg._p.pid} if seg else {}),
+         **({"scorer child": scorer._p.pid} if scorer is not None else {}),
+         **({"X server": xvfb_pid()} if xvfb_pid() else {})}
 c0 = {k: cpu_s(p) for k, p in procs.items()}
 t0 = time.perf_counter()
 mem = []

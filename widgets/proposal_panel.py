@@ -103,6 +103,10 @@ class ProposalPanel(QtWidgets.QWidget):
         self.network = None
         self.live_weights = None          # the WeightsId the live scores are stored under
         self._pr_timer = QtCore.QTimer(self, singleShot=True, interval=500, timeout=self.draw_pr)
+        # live scores are stored in one transaction every half second, not one per ping: each write waits
+        # its turn behind the recorder's, and 20 of them a second on the GUI thread made the display late
+        self._pending_scores: list[tuple[int, float]] = []
+        self._score_flush = QtCore.QTimer(self, singleShot=True, interval=500, timeout=self.flush_scores)
         if annotator is not None:
             annotator.accepted.connect(lambda f, n: self._done(True))
             annotator.skipped.connect(lambda f: self._done(False))
@@ -209,11 +213,22 @@ class ProposalPanel(QtWidgets.QWidget):
             return
         if self.live is None:
             return                          # the scorer was closed (network changed) while this was in flight
-        s.set_scores(self.live_weights, np.array([idx]), np.array([value]))
+        self._pending_scores.append((idx, value))
+        if not self._score_flush.isActive():
+            self._score_flush.start()
         if self.policy is not None and not self.policy.stopped:
             self._offer(idx, value)
 
+    def flush_scores(self) -> None:
+        """Store the live scores that arrived since the last flush (under the weights that made them)."""
+        pending, self._pending_scores = self._pending_scores, []
+        self._score_flush.stop()
+        if pending and self.session is not None and self.live_weights is not None:
+            idx, val = zip(*pending)
+            self.session.set_scores(self.live_weights, np.array(idx), np.array(val))
+
     def close_live(self) -> None:
+        self.flush_scores()
         if self.live is not None:
             if self.session is not None and self.session.live_pipeline is not None:
                 self.session.live_pipeline.release("informative")
