@@ -8,6 +8,7 @@ latency p50/p99, pings shown vs arrived, each consumer's drops, CPU use and resi
 """
 
 import argparse
+import gc
 import os
 import socket
 import subprocess
@@ -28,6 +29,7 @@ ap.add_argument("--bins", type=int, default=1500)
 ap.add_argument("--render", type=int, default=12, help="pings rendered for the vehicle (looped)")
 ap.add_argument("--with-3d", action="store_true", help="the 3D pane too (needs OpenGL)")
 ap.add_argument("--every", type=float, default=10.0, help="seconds between samples of memory and display rate")
+ap.add_argument("--count-objects", action="store_true", help="Python objects alive at each sample (slow: a leak hunt)")
 ap.add_argument("--display-only", action="store_true", help="no scorer, no segment child: the display's own cost")
 args = ap.parse_args()
 
@@ -115,7 +117,27 @@ def sample():
     mem.append((t, round(rss_mb(), 1)))
     shown, arrived = w.live.shown - _last["shown"], dive.recorder.pings - _last["arrived"]
     _last.update(shown=w.live.shown, arrived=dive.recorder.pings)
-    series.append({"t": t, "rss_mb": mem[-1][1], "shown": shown, "arrived": arrived, "vtk_actors": actors()})
+    wal = dive.session.path.with_name(dive.session.path.name + "-wal")
+    series.append({"t": t, "rss_mb": mem[-1][1], "shown": shown, "arrived": arrived, "vtk_actors": actors(),
+                   "wal_mb": round(wal.stat().st_size / 2**20, 1) if wal.exists() else 0.0,
+                   "py_objects": count_objects()})
+
+
+_types: list = []
+
+
+def count_objects() -> int | None:
+    """Objects alive by type (kept at the first and the latest sample: what grows is the leak)."""
+    if not args.count_objects:
+        return None
+    from collections import Counter
+    objs = gc.get_objects()
+    c = Counter(type(o).__qualname__ for o in objs)
+    del objs
+    _types[1:] = [c]
+    if len(_types) == 1:
+        _types.append(c)
+    return sum(c.values())
 
 
 timer = QtCore.QTimer(interval=int(args.every * 1000), timeout=sample)
@@ -150,6 +172,7 @@ emit("live_dive", {
     "link": {"gaps": sum(t["gaps"] for t in st["topics"]), "skipped": st["skipped"]},
     "cpu_cores": cpu, "errors": errors,
     "rss_growth_after_first_half_or_5min_pct": round(100 * (late5[-1] - late5[0]) / late5[0], 2) if len(late5) > 1 else None,
+    **({"objects_grown": dict((_types[-1] - _types[0]).most_common(15))} if len(_types) > 1 else {}),
     "series": series if len(series) <= 40 else series[:: max(1, len(series) // 40)] + series[-1:],
 })
 w.close()

@@ -414,3 +414,11 @@ def test_a_vehicle_served_as_foxglove_bridge_serves_one_is_recorded_and_reconnec
     bad = subprocess.run([sys.executable, "-m", "sonardesk.app", "record", "ws://nowhere", "--out", str(tmp_path / "z")],
                          capture_output=True, text=True, timeout=60)
     assert bad.returncode == 2 and "not a Foxglove WebSocket address" in bad.stderr
+
+
+def test_the_window_and_its_children_fix_mallocs_thresholds_where_the_c_library_is_glibc():
+    """A freed ping must go back to the system, not fragment the heap (core/process_memory.py)."""
+    import platform
+
+    from sonardesk.core.process_memory import fix_malloc_thresholds
+    assert fix_malloc_thresholds() == (platform.system() == "Linux" and platform.libc_ver()[0] == "glibc")

@@ -320,6 +320,9 @@ class SonarView(QtWidgets.QWidget):
         if s is None or frame.index is None or frame.index + 1 >= len(s):
             return
         nxt, key = frame.index + 1, self._render_key()
+        cur = self._prefetch
+        if cur is not None and cur[0] == (nxt, key):
+            return                           # a live ping already being mapped (the display's feeder): not twice
 
         def job():
             return self._prepare(s.frames[nxt], key)

@@ -4,6 +4,7 @@ static classes merged across frames into map objects, dynamic ones kept as track
 from __future__ import annotations
 
 import json
+from collections import deque
 
 import numpy as np
 
@@ -48,13 +49,17 @@ class LiveSemanticMap:
         self.merge_m, self.keep_dynamic = merge_m, keep_dynamic
         self.static: list[dict] = []
         self.dynamic: list[dict] = []
-        self.frames: set[int] = set()
+        self.frames: set[int] = set()       # the frames placed lately (a result may come twice), bounded
+        self._order: deque[int] = deque()
 
     def add(self, session: Session, frame_idx: int, segments, classes, confidence) -> int:
         """Place the named segments of one live result (each frame once); returns how many were placed."""
         if frame_idx in self.frames:
             return 0
         self.frames.add(frame_idx)
+        self._order.append(frame_idx)
+        if len(self._order) > 4096:            # an hour's dive is 72,000 pings: remember the recent ones
+            self.frames.discard(self._order.popleft())
         n = 0
         moving = dynamic_classes(session)
         for g, c, p in zip(segments, classes, confidence):
