@@ -47,14 +47,21 @@ def held_open_here(path: str | os.PathLike) -> bool:
 
 
 class Checkpointer:
-    """PASSIVE checkpoints every `every_s` on a connection and thread of their own: they never block a
-    writer or a reader, and the file's sync happens here, not inside someone's commit."""
+    """Checkpoints every `every_s` on a connection and thread of their own, so the file's sync happens
+    here and not inside someone's commit.
 
-    def __init__(self, conn: sqlite3.Connection, every_s: float):
+    In two steps: the bulk of the WAL while writers go on, then, holding the writers' `lock`, what they
+    committed meanwhile (a ping or two). The WAL is then wholly in the file when the next writer begins,
+    which is when SQLite restarts the WAL from its start; a checkpoint that always trails a 20 Hz writer
+    never gets there, and the WAL grew by 30 MB a second."""
+
+    def __init__(self, conn: sqlite3.Connection, every_s: float, lock):
         self._stop = threading.Event()
         self._conn = conn
+        self._lock = lock
         self.every_s = every_s
         self.done = 0
+        self.last: tuple | None = None      # (busy, WAL frames, frames checkpointed) of the last round
         self._t = threading.Thread(target=self._run, name="session-checkpoint", daemon=True)
         self._t.start()
 
@@ -62,6 +69,8 @@ class Checkpointer:
         while not self._stop.wait(self.every_s):
             try:
                 self._conn.execute("PRAGMA wal_checkpoint(PASSIVE)").fetchone()
+                with self._lock:
+                    self.last = tuple(self._conn.execute("PRAGMA wal_checkpoint(PASSIVE)").fetchone())
                 self.done += 1
             except sqlite3.Error:        # busy or the disk is full: the next round tries again
                 pass

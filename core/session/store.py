@@ -279,7 +279,7 @@ class SessionStore:
         with self.lock:
             self._writers.append(c)
             if checkpoint_every_s and self._checkpointer is None:
-                self._checkpointer = Checkpointer(self._connect(self.path), checkpoint_every_s)
+                self._checkpointer = Checkpointer(self._connect(self.path), checkpoint_every_s, self.lock)
                 for conn in (self.conn, c):
                     conn.execute("PRAGMA wal_autocheckpoint=0")
 
