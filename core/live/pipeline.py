@@ -6,8 +6,8 @@ the display.
 Where each consumer runs (and why): the recorder on its own thread (SQLite releases the GIL while it
 writes); the display on the GUI thread, fed by a queued signal that coalesces to the newest ping (the
 ping is mapped for the view on the view's pool as it is recorded); the informative scorer and the segment
-classifier each in a child process under SCHED_IDLE that reads the ping from the session file (their Python would
-otherwise share the GIL, and their cores, with the display); reconstruction updates on a worker thread
+classifier each in a child process under SCHED_IDLE that reads the ping from the session file (their
+Python would otherwise share the GIL, and their cores, with the display); reconstruction updates on a worker thread
 after each accepted frame (operator paced, not ping paced)."""
 
 from __future__ import annotations
