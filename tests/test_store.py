@@ -165,3 +165,27 @@ def test_frame_validation():
         PolarFrame(np.zeros((5, 4), np.uint8), spec.bearings(), spec.ranges()[:3], 0).validate()
     with pytest.raises(FrameError, match="NaN"):
         PolarFrame(np.full((5, 4), np.nan, np.float32), spec.bearings(), spec.ranges(), 0).validate()
+
+
+def test_pings_lz4_cannot_shrink_are_stored_raw_and_lz4_is_tried_again_later(tmp_path):
+    """Speckle all the way out is stored raw (lz4 cost the live recorder 2.3 ms a Gemini ping for 6 %);
+    a ping with a dark water column is still compressed; after `probe_every` raw pings lz4 is tried
+    again; every ping reads back exactly, in this process and after reopening."""
+    spec = SonarSpec("test", n_beams=16, n_bins=40)
+    rng = np.random.default_rng(5)
+    speckle = [rng.integers(0, 65535, (40, 16)).astype(np.uint16) for _ in range(6)]
+    dark = np.zeros((40, 16), np.uint16)
+    dark[30:34] = 900
+    pings = speckle[:3] + [dark] + speckle[3:] + [dark, dark]
+    s = Session.create(tmp_path / "c.sonardesk", spec)
+    s.frames.codec.probe_every = 3
+    for k, a in enumerate(pings):          # one at a time, as the recorder appends
+        s.append_frames([PolarFrame(a, spec.bearings(), spec.ranges(), 1_000 + k, spec)])
+    codecs = [r[0] for r in s.store.reader().execute("SELECT codec FROM frames ORDER BY idx")]
+    # 0: tried, raw; 1-3: raw untried (the dark ping 3 too); 4: tried, raw; 5-7 untried; 8: dark, tried: lz4
+    assert codecs == ["raw"] * 8 + ["lz4"], codecs
+    s.close()
+    s = Session.open(tmp_path / "c.sonardesk")
+    for k, a in enumerate(pings):
+        assert s.frames[k].intensity.dtype == np.uint16 and np.array_equal(s.frames[k].intensity, a)
+    s.close()

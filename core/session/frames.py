@@ -1,8 +1,8 @@
 """Chunked, compressed, lazily read frame storage inside the session file.
 
-Each ping is one compressed chunk (lz4) in the `frames` table, addressed by index, so a
-100,000-frame dive opens by reading only its timestamps, memory stays independent of its
-length, and a live dive appends chunk by chunk. A frame may instead reference an external
+Each ping is one chunk (lz4, or raw where lz4 cannot shrink it: `ping_codec.py`) in the
+`frames` table, addressed by index, so a 100,000-frame dive opens by reading only its
+timestamps, memory stays independent of its length, and a live dive appends chunk by chunk. A frame may instead reference an external
 log in place (`source_id` + `ref`), resolved by a reader registered for that source kind.
 """
 
@@ -13,26 +13,12 @@ import threading
 from collections import OrderedDict
 from typing import Iterable
 
-import lz4.frame
 import numpy as np
-import zlib
 
 from ..sonar.frame import Mounting, PolarFrame, SonarSpec
 from ..sources import register_source_kind, resolve  # noqa: F401  (re-exported for callers of old)
+from .ping_codec import PingCodec, decode
 from .store import SessionStore
-
-def _encode(a: np.ndarray) -> bytes:
-    return lz4.frame.compress(np.ascontiguousarray(a).tobytes(), compression_level=0)
-
-
-def _decode(codec: str, blob: bytes) -> bytes:
-    if codec == "lz4":
-        return lz4.frame.decompress(blob)
-    if codec == "zlib":
-        return zlib.decompress(blob)
-    if codec == "raw":
-        return bytes(blob)
-    raise ValueError(f"unknown frame codec {codec!r}")
 
 
 class FrameStore:
@@ -45,6 +31,7 @@ class FrameStore:
         self._sources: dict[int, tuple[str, str, dict]] = {}
         self._cache: OrderedDict[int, PolarFrame] = OrderedDict()
         self._cache_size = cache_frames
+        self.codec = PingCodec()
         self._lock = threading.Lock()
         self._t: np.ndarray | None = None
         self._n = store.count("frames")
@@ -117,16 +104,16 @@ class FrameStore:
         refs_it = iter(refs) if refs is not None else None
         rows = []
         frames_list = list(frames)
-        with self.store.transaction() as c:
+        blobs = [None] * len(frames_list) if refs_it is not None else [self.codec.encode(f.intensity) for f in frames_list]
+        with self.store.transaction() as c:         # compressed before: others' writes do not wait for lz4
             idx = self._n
-            for f in frames_list:
+            for f, blob in zip(frames_list, blobs):
                 gid = self._geom_id(c, f.bearings, f.ranges)
                 if refs_it is not None:
                     rows.append((idx, f.t_ns, gid, f.intensity.dtype.str, f.n_bins, f.n_beams, "ref", None,
                                  source_id, next(refs_it)))
                 else:
-                    rows.append((idx, f.t_ns, gid, f.intensity.dtype.str, f.n_bins, f.n_beams, "lz4",
-                                 _encode(f.intensity), None, None))
+                    rows.append((idx, f.t_ns, gid, f.intensity.dtype.str, f.n_bins, f.n_beams, *blob, None, None))
                 idx += 1
             c.executemany("INSERT INTO frames(idx, t_ns, geom_id, dtype, n_bins, n_beams, codec, data, source_id, ref)"
                           " VALUES (?,?,?,?,?,?,?,?,?,?)", rows)
@@ -179,7 +166,7 @@ class FrameStore:
             kind, uri, meta = self._source(sid)
             a = resolve(kind, uri, ref, meta)
         else:
-            a = np.frombuffer(_decode(codec, data), dtype=np.dtype(dtype)).reshape(nb, nm)
+            a = np.frombuffer(decode(codec, data), dtype=np.dtype(dtype)).reshape(nb, nm)
         b, r = self._geometry(gid)
         f = PolarFrame(a, b, r, t_ns, self.spec, self.mounting, idx)
         with self._lock:
