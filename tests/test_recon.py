@@ -131,6 +131,32 @@ def test_jcbb_declares_new_landmarks_far_from_the_known():
     assert h == [0, None]
 
 
+def _partition(clicks):
+    groups = {}
+    for c in clicks:
+        groups.setdefault(c.landmark, set()).add((c.frame, c.truth))
+    return sorted(sorted(g) for g in groups.values())
+
+
+def test_the_association_search_undoes_swapped_and_split_pairings_by_the_batch_solve():
+    """Pairings JCBB let through that the batch solve of all frames cannot explain are revised: two
+    clicks swapped in one frame, another frame's click made a landmark of its own, and a feature split
+    into two landmarks no frame saw together all come back to the truth; the truth itself is left alone."""
+    from sonardesk.core.recon.association_search import refine_association
+    poses, clicks = scene(n=5, noise=1.0, seed=5)
+    truth = _partition(clicks)
+    assert refine_association(poses, clicks, ReconParams())["moves"] == 0
+    assert _partition(clicks) == truth
+    by = {(c.frame, c.truth): c for c in clicks}
+    by[(20, 0)].landmark, by[(20, 3)].landmark = 3, 0        # swapped in frame 20
+    by[(30, 1)].landmark = 6                                 # landmark 1 not seen from frame 30: a view of its own
+    for f in (30, 40):
+        by[(f, 2)].landmark = 7                              # feature 2 split: frames 0-20 and 30-40
+    info = refine_association(poses, clicks, ReconParams())
+    assert info["cost_after"] < info["cost_before"] and info["moves"] >= 3
+    assert _partition(clicks) == truth
+
+
 # --- the session pipeline ----------------------------------------------------------------------------------------
 @pytest.fixture
 def annotated(pool_x_copy):

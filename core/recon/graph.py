@@ -57,6 +57,7 @@ class ReconParams:
     # test's shared pose term stays as the navigation says
     association_inflation: float = 4.0
     merge_landmarks: bool = True          # join fragments of one feature after the batch solve (pipeline.py)
+    association_search: bool = True       # revise JCBB's pairings of a few frames by the batch solve (association_search.py)
 
     @property
     def noise(self) -> SonarNoise:
@@ -221,10 +222,7 @@ def _result(g, values, frames, lids, t0, iterations, method) -> ReconResult:
     return res
 
 
-def solve_batch(poses: dict[int, np.ndarray], clicks: list[Click], params: ReconParams = ReconParams(),
-                frames: list[int] | None = None, covs: dict[int, np.ndarray] | None = None) -> ReconResult:
-    """Levenberg-Marquardt over every frame and click at once."""
-    t0 = time.perf_counter()
+def _optimize(poses, clicks, params: ReconParams, frames, covs):
     g, v, frames, lids = build_graph(poses, clicks, params, frames=frames, covs=covs)
     lm = gtsam.LevenbergMarquardtParams()
     lm.setMaxIterations(params.max_iterations)
@@ -237,7 +235,23 @@ def solve_batch(poses: dict[int, np.ndarray], clicks: list[Click], params: Recon
         opt = gtsam.LevenbergMarquardtOptimizer(g, values, lm)
         values = opt.optimize()
         iterations += int(opt.iterations())
+    return g, values, frames, lids, iterations
+
+
+def solve_batch(poses: dict[int, np.ndarray], clicks: list[Click], params: ReconParams = ReconParams(),
+                frames: list[int] | None = None, covs: dict[int, np.ndarray] | None = None) -> ReconResult:
+    """Levenberg-Marquardt over every frame and click at once."""
+    t0 = time.perf_counter()
+    g, values, frames, lids, iterations = _optimize(poses, clicks, params, frames, covs)
     return _result(g, values, frames, lids, t0, iterations, "batch LM")
+
+
+def batch_error(poses: dict[int, np.ndarray], clicks: list[Click], params: ReconParams = ReconParams(),
+                covs: dict[int, np.ndarray] | None = None) -> float:
+    """The graph's error (half the whitened squared residuals) at the batch solution, without its
+    marginals: what an association search compares, many times."""
+    g, values, *_ = _optimize(poses, clicks, params, None, covs)
+    return float(g.error(values))
 
 
 class IncrementalRecon:

@@ -22,6 +22,7 @@ from ..errors import InputError
 from ..session.ground_truth import GroundTruth
 from ..session.session import Session
 from .association import gate, jcbb, predict
+from .association_search import refine_association
 from .graph import Click, IncrementalRecon, ReconParams, ReconResult, elevation_extent, solve_batch
 
 MIN_CLICKS = 3
@@ -37,6 +38,7 @@ class ReconReport:
     single_view: int = 0                                  # clicks on landmarks no other frame saw (left out)
     outlier_clicks: int = 0                               # clicks the batch solve could not explain (left out)
     merged_landmarks: int = 0                             # fragments of one feature joined after the solve
+    association_search: dict = field(default_factory=dict)  # JCBB's pairings revised by the batch solve
     isam_ms: list[float] = field(default_factory=list)
     total_ms: float = 0.0
     truth: dict = field(default_factory=dict)             # against ground truth, when the session has it
@@ -47,6 +49,7 @@ class ReconReport:
                                                                       for k in self.result.landmarks},
                 "unconstrained": self.result.unconstrained, "single_view_clicks_left_out": self.single_view,
                 "outlier_clicks_left_out": self.outlier_clicks, "merged_landmarks": self.merged_landmarks,
+                "association_search": self.association_search,
                 "solve_ms": round(self.result.solve_ms, 2),
                 "total_ms": round(self.total_ms, 2), "iterations": self.result.iterations,
                 "association_ms_median": float(np.median(self.association_ms)) if self.association_ms else None,
@@ -236,6 +239,8 @@ def reconstruct(session: Session, frames: list[int] | str = "annotated", params:
     report = ReconReport(None, [], dict(rejected), clicks)  # type: ignore[arg-type]
     associate(poses, clicks, params, report, covs=covs)
     used = [c for c in clicks if c.landmark is not None and c.frame not in report.frames_rejected]
+    if params.association_search:
+        report.association_search = refine_association(poses, used, params, covs)
     views = {}
     for c in used:
         views.setdefault(c.landmark, set()).add(c.frame)
@@ -263,7 +268,7 @@ def reconstruct(session: Session, frames: list[int] | str = "annotated", params:
         report.outlier_clicks += len(used) - len(keep)
         used = keep
         report.result = solve_batch(poses, used, params, covs=covs)
-    if params.merge_landmarks:
+    if params.merge_landmarks and not report.association_search:     # the search joins fragments itself
         used = _merge_fragments(poses, used, params, report, covs)
     report.frames_used = report.result.frames
     report.clicks = used
