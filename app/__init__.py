@@ -1,5 +1,5 @@
 """The application: main window, menus, settings, workers and the command line."""
 
-from sonardesk.core.process_memory import fix_malloc_thresholds
+from sonardesk.core.process_memory import keep_memory_returnable
 
-fix_malloc_thresholds()        # the window and every command hold pings for hours: keep freed ones returnable
+keep_memory_returnable()       # the window and every command hold pings for hours: freed ones go back

@@ -29,8 +29,8 @@ def main() -> int:
     sys.stdout = sys.stderr
     inp = sys.stdin.buffer
     yield_the_cores()
-    from sonardesk.core.process_memory import fix_malloc_thresholds
-    fix_malloc_thresholds()                          # a ping a message for hours: memory stays flat
+    from sonardesk.core.process_memory import keep_memory_returnable
+    keep_memory_returnable()                         # a ping a message for hours: memory stays flat
     msg = read_message(inp)
     if msg is None or msg[0] != "build":
         return 2
