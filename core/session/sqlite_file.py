@@ -6,6 +6,7 @@ from __future__ import annotations
 import os
 import sqlite3
 import threading
+import time
 from pathlib import Path
 
 
@@ -53,7 +54,11 @@ class Checkpointer:
     In two steps: the bulk of the WAL while writers go on, then, holding the writers' `lock`, what they
     committed meanwhile (a ping or two). The WAL is then wholly in the file when the next writer begins,
     which is when SQLite restarts the WAL from its start; a checkpoint that always trails a 20 Hz writer
-    never gets there, and the WAL grew by 30 MB a second."""
+    never gets there, and the WAL grew by 30 MB a second. Where the first step took longer than SLOW_S
+    (a disk that cannot keep up), the locked step is skipped that round: it would hold the recorder's
+    commits, and any other writer's, about as long."""
+
+    SLOW_S = 0.25               # a first step slower than this: the locked step would copy as long, skip it
 
     def __init__(self, conn: sqlite3.Connection, every_s: float, lock):
         self._stop = threading.Event()
@@ -68,9 +73,11 @@ class Checkpointer:
     def _run(self) -> None:
         while not self._stop.wait(self.every_s):
             try:
-                self._conn.execute("PRAGMA wal_checkpoint(PASSIVE)").fetchone()
-                with self._lock:
-                    self.last = tuple(self._conn.execute("PRAGMA wal_checkpoint(PASSIVE)").fetchone())
+                t0 = time.monotonic()
+                self.last = tuple(self._conn.execute("PRAGMA wal_checkpoint(PASSIVE)").fetchone())
+                if time.monotonic() - t0 <= self.SLOW_S:     # else the disk is slow: the writers must not wait
+                    with self._lock:
+                        self.last = tuple(self._conn.execute("PRAGMA wal_checkpoint(PASSIVE)").fetchone())
                 self.done += 1
             except sqlite3.Error:        # busy or the disk is full: the next round tries again
                 pass
