@@ -90,6 +90,13 @@ def test_live_scoring_while_frames_arrive(qtbot, tmp_path, pool_x_copy):
     qtbot.addWidget(w)
     w.show()
     w.set_session(Session.open(pool_x_copy))
+    import threading
+    writers, set_scores = [], w.session.set_scores
+
+    def spy(*a, **k):
+        writers.append(threading.current_thread().name)
+        return set_scores(*a, **k)
+    w.session.set_scores = spy
     p = w.proposal_panel
     p.t_info.setValue(0.0)
     p.t_motion.setValue(0.0)
@@ -101,4 +108,8 @@ def test_live_scoring_while_frames_arrive(qtbot, tmp_path, pool_x_copy):
     qtbot.waitUntil(lambda: np.isfinite(w.session.scores(p.network.id)).sum() >= 1, timeout=5000)
     assert p.policy.candidates
     assert p.live.done + p.live.dropped == 9     # frame 0 was shown before the panel had a session offer
+    n_done, model = p.live.done, p.network.id
+    p.close_live()                               # what is pending is stored before the scorer goes
+    assert writers and all(n.startswith("live-scores") for n in writers), writers    # never the GUI thread
+    assert np.isfinite(w.session.scores(model)).sum() == n_done
     w.close()

@@ -3,6 +3,8 @@ proposed now, progress towards N_thresh, why proposing stopped, and the precisio
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
+
 import cv2
 import numpy as np
 import pyqtgraph as pg
@@ -36,6 +38,7 @@ class ProposalPanel(QtWidgets.QWidget):
     score_requested = QtCore.Signal()
     train_requested = QtCore.Signal()
     _scored = QtCore.Signal(int, float)      # from the live scorer's thread, delivered on the GUI thread
+    _scores_stored = QtCore.Signal(object, str)   # (session, model key) from the score writer's thread
 
     def __init__(self, session: Session | None = None, annotator=None, parent=None):
         super().__init__(parent)
@@ -103,10 +106,14 @@ class ProposalPanel(QtWidgets.QWidget):
         self.network = None
         self.live_weights = None          # the WeightsId the live scores are stored under
         self._pr_timer = QtCore.QTimer(self, singleShot=True, interval=500, timeout=self.draw_pr)
-        # live scores are stored in one transaction every half second, not one per ping: each write waits
-        # its turn behind the recorder's, and 20 of them a second on the GUI thread made the display late
+        # live scores are stored in one transaction every half second, not one per ping, and on a thread of
+        # their own: each write waits its turn behind the recorder's (behind the disk, when it is slow), and
+        # 20 of them a second on the GUI thread made the display late
         self._pending_scores: list[tuple[int, float]] = []
         self._score_flush = QtCore.QTimer(self, singleShot=True, interval=500, timeout=self.flush_scores)
+        self._score_writer = ThreadPoolExecutor(1, thread_name_prefix="live-scores")
+        self._score_write = None
+        self._scores_stored.connect(self._on_scores_stored)
         if annotator is not None:
             annotator.accepted.connect(lambda f, n: self._done(True))
             annotator.skipped.connect(lambda f: self._done(False))
@@ -219,16 +226,30 @@ class ProposalPanel(QtWidgets.QWidget):
         if self.policy is not None and not self.policy.stopped:
             self._offer(idx, value)
 
-    def flush_scores(self) -> None:
-        """Store the live scores that arrived since the last flush (under the weights that made them)."""
+    def flush_scores(self, wait: bool = False) -> None:
+        """Store the live scores that arrived since the last flush (under the weights that made them), on
+        the score writer's thread; wait=True returns once everything handed to it is stored."""
         pending, self._pending_scores = self._pending_scores, []
         self._score_flush.stop()
         if pending and self.session is not None and self.live_weights is not None:
-            idx, val = zip(*pending)
-            self.session.set_scores(self.live_weights, np.array(idx), np.array(val))
+            s, weights = self.session, self.live_weights
+            idx, val = (np.array(v) for v in zip(*pending))
+
+            def write():
+                s.set_scores(weights, idx, val, notify=False)
+                self._scores_stored.emit(s, weights.key)
+            self._score_write = self._score_writer.submit(write)
+        if wait and self._score_write is not None:
+            self._score_write.result(timeout=30)       # an error in the write is raised here
+            self._score_write = None
+            QtCore.QCoreApplication.sendPostedEvents(self)     # scores_changed before the caller goes on
+
+    def _on_scores_stored(self, session, key: str) -> None:
+        if session is self.session:
+            session.events.scores_changed.emit(key)
 
     def close_live(self) -> None:
-        self.flush_scores()
+        self.flush_scores(wait=True)
         if self.live is not None:
             if self.session is not None and self.session.live_pipeline is not None:
                 self.session.live_pipeline.release("informative")

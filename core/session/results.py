@@ -56,8 +56,10 @@ class ResultsMixin:
                                           (self._score_key(weights), int(frame_idx))).fetchone()
         return None if row is None else float(row[0])
 
-    def set_scores(self, weights: WeightsId, frame_idx, n_info) -> None:
-        """Store scores for exactly the frames given (a cancelled job passes only what it finished)."""
+    def set_scores(self, weights: WeightsId, frame_idx, n_info, notify: bool = True) -> None:
+        """Store scores for exactly the frames given (a cancelled job passes only what it finished).
+        notify=False: the caller, writing from a thread of its own, emits scores_changed where its
+        subscribers live (the GUI thread)."""
         if not isinstance(weights, WeightsId):
             raise TypeError("scores are keyed by a WeightsId (name + hash of the weights), not a free string")
         frame_idx, n_info = np.asarray(frame_idx), np.asarray(n_info, np.float64)
@@ -68,7 +70,8 @@ class ResultsMixin:
                       (weights.key, weights.name, weights.sha256, weights.origin, now_ns()))
             c.executemany("INSERT OR REPLACE INTO scores VALUES (?,?,?)",
                           [(int(i), weights.key, float(v)) for i, v in zip(frame_idx, n_info)])
-        self.events.scores_changed.emit(weights.key)
+        if notify:
+            self.events.scores_changed.emit(weights.key)
 
     def score_models(self) -> list[WeightsId]:
         """The weights that have scores in this session, oldest first."""
