@@ -11,14 +11,15 @@ association keeps the one with the lowest cost:
          + chi2(0.99, 2) for every click left unexplained (on a landmark no other frame saw)
          + chi2(0.99, 3) for every landmark,
 
-so that explaining a click is worth what a click at the edge of its gate costs, and a landmark (three
-more unknowns, which can only lower the chi2) must pay for itself as the merge test's gate asks. Moves: join two landmarks no frame saw together (the
-fragments JCBB made of one feature); within one frame, swap the landmarks of two clicks, or give a
-click a landmark its frame does not see yet. (Making a click a landmark of its own was tried: the
-search then parked the clicks it could not place as single views, and got no closer to the truth.) The
-first move that lowers the cost is taken and the moves are tried again from the start (merges first),
-until none lowers it, within a budget of solves. Huang and Kaess reject frames that cannot be associated; this reconsiders the pairings of
-the frames kept, using nothing but the clicks, the navigation and the solver.
+so that explaining a click is worth what a click at the edge of its gate costs, and a landmark
+(three more unknowns, which can only lower the chi2) must pay for itself as the merge test's gate
+asks. Moves: join two landmarks no frame saw together (the fragments JCBB made of one feature);
+within one frame, swap the landmarks of two clicks, or give a click a landmark its frame does not see
+yet. (Making a click a landmark of its own was tried: the search then parked the clicks it could not
+place as single views, and got no closer to the truth.) The first move that lowers the cost is taken
+and the moves are tried again from the start (joins first), until none lowers it, within a budget of
+solves. Huang and Kaess reject frames that cannot be associated; this reconsiders the pairings of the
+frames kept, using nothing but the clicks, the navigation and the solver.
 """
 
 from __future__ import annotations
