@@ -10,6 +10,7 @@ latency p50/p99, pings shown vs arrived, each consumer's drops, CPU use and resi
 import argparse
 import gc
 import os
+import shutil
 import socket
 import subprocess
 import sys
@@ -176,3 +177,4 @@ emit("live_dive", {
     "series": series if len(series) <= 40 else series[:: max(1, len(series) // 40)] + series[-1:],
 })
 w.close()
+shutil.rmtree(tmp, ignore_errors=True)      # the dive file: 1 GB a 4-minute run, 15 GB an hour
