@@ -189,3 +189,18 @@ def test_pings_lz4_cannot_shrink_are_stored_raw_and_lz4_is_tried_again_later(tmp
     for k, a in enumerate(pings):
         assert s.frames[k].intensity.dtype == np.uint16 and np.array_equal(s.frames[k].intensity, a)
     s.close()
+
+
+def test_the_frames_scored_at_least_a_threshold_are_those_the_full_scores_give(tmp_path):
+    """The timeline's informative marks come from one query, not from every score of a long dive."""
+    from sonardesk.core.session import WeightsId
+    spec = SonarSpec("test", n_beams=8, n_bins=10)
+    s = Session.create(tmp_path / "sc.sonardesk", spec)
+    s.append_frames(list(_frames(spec, 30)))
+    rng = np.random.default_rng(2)
+    w = WeightsId("net", "0" * 64, "test")
+    idx = rng.choice(30, 20, replace=False)
+    s.set_scores(w, idx, rng.random(20))
+    want = np.flatnonzero(np.nan_to_num(s.scores(w)) >= 0.5)
+    assert np.array_equal(s.frames_scored_at_least(w, 0.5), want) and want.size > 0
+    s.close()

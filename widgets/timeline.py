@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 from PySide6 import QtCore, QtGui, QtWidgets
 
@@ -166,6 +168,7 @@ class Timeline(QtWidgets.QWidget):
         s = self.session
         if s is None:
             return
+        t0 = time.perf_counter()
         n = len(s)
         marks = {"labelled": np.array(sorted(set(s.frame_labels()) | set(s.annotated_frames())), dtype=np.int64)}
         prop = [p.frame_idx for p in s.proposals()]
@@ -176,8 +179,10 @@ class Timeline(QtWidgets.QWidget):
         else:
             models = s.score_models()
             if models:
-                marks["informative"] = np.flatnonzero(np.nan_to_num(s.scores(models[-1])) >= 0.5)
+                marks["informative"] = s.frames_scored_at_least(models[-1], 0.5)
         self.marks.set_marks(n, marks)
+        # never more than about 5 % of the GUI thread, however long the dive has grown
+        self._marks_timer.setInterval(max(400, int(20 * (time.perf_counter() - t0) * 1e3)))
 
     # --- playback --------------------------------------------------------------------
     @property

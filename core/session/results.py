@@ -50,6 +50,13 @@ class ResultsMixin:
                 out[f] = v
         return out
 
+    def frames_scored_at_least(self, weights: "WeightsId | str", threshold: float) -> np.ndarray:
+        """The frames whose n_info by these weights is at least `threshold`, in order: one query and no
+        Python per frame (the timeline asks twice a second while a dive grows by 72,000 scores an hour)."""
+        rows = self.store.reader().execute("SELECT frame_idx FROM scores WHERE model=? AND n_info>=? ORDER BY frame_idx",
+                                           (self._score_key(weights), float(threshold))).fetchall()
+        return np.array([r[0] for r in rows if 0 <= r[0] < len(self.frames)], dtype=np.int64)
+
     def score_of(self, weights: "WeightsId | str", frame_idx: int) -> float | None:
         """One frame's n_info by these weights, or None (one row read: for code that runs per shown ping)."""
         row = self.store.reader().execute("SELECT n_info FROM scores WHERE model=? AND frame_idx=?",
