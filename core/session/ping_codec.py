@@ -21,7 +21,6 @@ class PingCodec:
         self.probe_every = probe_every
         self._skip = 0
         self._lock = threading.Lock()
-        self.stored_raw = 0          # pings stored raw so far (a figure for the benchmark)
 
     def encode(self, intensity: np.ndarray) -> tuple[str, bytes | memoryview]:
         """(codec, blob) for one ping; the raw blob is a view of the array, copied by SQLite when bound."""
@@ -36,7 +35,6 @@ class PingCodec:
                 return "lz4", blob
             with self._lock:
                 self._skip = self.probe_every
-        self.stored_raw += 1
         return "raw", memoryview(a).cast("B")
 
 

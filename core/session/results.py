@@ -51,8 +51,8 @@ class ResultsMixin:
         return out
 
     def frames_scored_at_least(self, weights: "WeightsId | str", threshold: float) -> np.ndarray:
-        """The frames whose n_info by these weights is at least `threshold`, in order: one query and no
-        Python per frame (the timeline asks twice a second while a dive grows by 72,000 scores an hour)."""
+        """The frames whose n_info by these weights is at least `threshold`, in order: one query, and Python
+        only for the frames that pass (the timeline asks twice a second while a dive grows by 72,000 scores an hour)."""
         rows = self.store.reader().execute("SELECT frame_idx FROM scores WHERE model=? AND n_info>=? ORDER BY frame_idx",
                                            (self._score_key(weights), float(threshold))).fetchall()
         return np.array([r[0] for r in rows if 0 <= r[0] < len(self.frames)], dtype=np.int64)
