@@ -138,6 +138,9 @@ def test_appending_navigation_equals_building_it_whole(chunks, with_cov, fork_at
     assert np.array_equal(track.rpy, whole.rpy) and (cov is None) == (track.cov is None)
     if cov is not None:
         assert np.array_equal(track.cov, whole.cov)
+        sym = 0.5 * (cov + cov.transpose(0, 2, 1))          # kept as float32 upper triangles, 84 B a sample
+        assert np.allclose(whole.cov, sym, rtol=1e-6, atol=1e-6) and whole._cov.nbytes == 84 * n
+        assert np.array_equal(track.cov_at(n // 3), whole.cov[n // 3]) and np.array_equal(track.cov_at(-1), whole.cov[-1])
     old, m = views[min(fork_at, len(views) - 1)]
     forked = old.appended(t[-1:] + 10**9 + np.arange(3), np.ones((3, 3)), np.zeros((3, 3)),
                           None if cov is None else np.zeros((3, 6, 6)))

@@ -112,8 +112,7 @@ class Vehicle:
         pose = s.pose_of_frame(i)
         if pose is not None:
             p = Pose(t_ns, pose.xyz, pose.rpy)
-            cov = s.nav.cov[min(int(s.nav.t_ns.searchsorted(s.frames.timestamps[i])), len(s.nav) - 1)] \
-                if s.nav.cov is not None else None
+            cov = s.nav.cov_at(min(int(s.nav.t_ns.searchsorted(s.frames.timestamps[i])), len(s.nav) - 1))
             self.put(NAV_TOPIC, cdr(odometry(p, cov), ODOMETRY), t_ns)
             self.stats.poses += 1
         self.put(SONAR_TOPIC, self._ping_bytes(i, t_ns), t_ns)

@@ -33,8 +33,28 @@ class Pose:
         return cls(int(t_ns), tuple(map(float, T[:3, 3])), tuple(map(float, matrix_to_rpy(T[:3, :3]))))
 
 
+_IU = np.triu_indices(6)
+
+
+def pack_covariances(cov) -> np.ndarray:
+    """(N, 6, 6) covariances -> (N, 21) float32 upper triangles, symmetrised. A live track holds one per
+    navigation sample (72,000 an hour at 20 Hz): 84 bytes a sample instead of 288, and float32's seven
+    digits are far finer than any INS knows its own error."""
+    c = np.asarray(cov, dtype=np.float64).reshape(-1, 6, 6)
+    return (0.5 * (c + c.transpose(0, 2, 1)))[:, _IU[0], _IU[1]].astype(np.float32)
+
+
+def unpack_covariances(packed: np.ndarray) -> np.ndarray:
+    """(N, 21) upper triangles -> (N, 6, 6) float64 symmetric matrices."""
+    out = np.zeros((len(packed), 6, 6))
+    out[:, _IU[0], _IU[1]] = packed
+    out[:, _IU[1], _IU[0]] = packed
+    return out
+
+
 class NavTrack:
-    """A time-ordered series of poses; interpolates the pose at any frame time."""
+    """A time-ordered series of poses; interpolates the pose at any frame time. Covariances are kept
+    packed (see pack_covariances): `cov` unpacks them all, `cov_at` one."""
 
     def __init__(self, t_ns: np.ndarray, xyz: np.ndarray, rpy: np.ndarray, cov: np.ndarray | None = None):
         t_ns = np.asarray(t_ns, dtype=np.int64)
@@ -42,10 +62,25 @@ class NavTrack:
         self.t_ns = t_ns[order]
         self.xyz = np.asarray(xyz, dtype=np.float64).reshape(-1, 3)[order]
         self.rpy = np.asarray(rpy, dtype=np.float64).reshape(-1, 3)[order]
-        self.cov = None if cov is None else np.asarray(cov, dtype=np.float64).reshape(-1, 6, 6)[order]
+        self._cov = None if cov is None else pack_covariances(cov)[order]
         if not (len(self.t_ns) == len(self.xyz) == len(self.rpy)):
             raise ValueError("navigation arrays differ in length")
+        if self._cov is not None and len(self._cov) != len(self.t_ns):
+            raise ValueError("navigation covariances differ in length from the poses")
         self._slerp = None
+
+    @property
+    def cov(self) -> np.ndarray | None:
+        """All covariances, (N, 6, 6) float64, unpacked afresh on each call; None when not recorded."""
+        return None if self._cov is None else unpack_covariances(self._cov)
+
+    @property
+    def has_cov(self) -> bool:
+        return self._cov is not None
+
+    def cov_at(self, i: int) -> np.ndarray | None:
+        """The covariance of sample i, 6 x 6 float64, or None when the track has none."""
+        return None if self._cov is None else unpack_covariances(self._cov[[i]])[0]
 
     def appended(self, t_ns: np.ndarray, xyz: np.ndarray, rpy: np.ndarray, cov: np.ndarray | None = None) -> "NavTrack":
         """This track with later samples added, in amortised O(k), not O(n): a live dive extends its track
@@ -58,25 +93,25 @@ class NavTrack:
             return self
         if (n and t_ns[0] <= self.t_ns[-1]) or np.any(np.diff(t_ns) <= 0):
             raise ValueError("appended navigation samples must be later than the track's and in order")
-        if (cov is None) != (self.cov is None):
+        if (cov is None) != (self._cov is None):
             raise ValueError("appended navigation samples must have covariances exactly when the track has")
         st = self.__dict__.get("_store")
         if st is None or st["n"] != n or st["t"].size < n + k:          # not the newest view, or full
             cap = max(2 * (n + k), 1024)
             st = {"n": n, "t": np.empty(cap, np.int64), "xyz": np.empty((cap, 3)), "rpy": np.empty((cap, 3)),
-                  "cov": None if self.cov is None else np.empty((cap, 6, 6))}
+                  "cov": None if self._cov is None else np.empty((cap, 21), np.float32)}
             st["t"][:n], st["xyz"][:n], st["rpy"][:n] = self.t_ns, self.xyz, self.rpy
-            if self.cov is not None:
-                st["cov"][:n] = self.cov
+            if self._cov is not None:
+                st["cov"][:n] = self._cov
         st["t"][n:n + k] = t_ns
         st["xyz"][n:n + k] = np.asarray(xyz, float).reshape(-1, 3)
         st["rpy"][n:n + k] = np.asarray(rpy, float).reshape(-1, 3)
         if cov is not None:
-            st["cov"][n:n + k] = np.asarray(cov, float).reshape(-1, 6, 6)
+            st["cov"][n:n + k] = pack_covariances(cov)
         st["n"] = n + k
         out = object.__new__(NavTrack)
         out.t_ns, out.xyz, out.rpy = st["t"][:n + k], st["xyz"][:n + k], st["rpy"][:n + k]
-        out.cov = None if st["cov"] is None else st["cov"][:n + k]
+        out._cov = None if st["cov"] is None else st["cov"][:n + k]
         out._slerp, out._store = None, st
         return out
 
@@ -120,9 +155,8 @@ class NavTrack:
     def pose_at(self, t_ns: int) -> Pose:
         xyz, rpy = self.interpolate(t_ns)
         cov = None
-        if self.cov is not None and len(self):
-            i = int(np.clip(np.searchsorted(self.t_ns, t_ns), 0, len(self) - 1))
-            cov = self.cov[i]
+        if self._cov is not None and len(self):
+            cov = self.cov_at(int(np.clip(np.searchsorted(self.t_ns, t_ns), 0, len(self) - 1)))
         return Pose(int(t_ns), tuple(xyz[0]), tuple(rpy[0]), cov)
 
     def nearest_gap_ns(self, t_ns: int) -> int:
