@@ -9,7 +9,7 @@
 3. Time per frame on one core: learned segmentation, + description, + CNN naming.
 
     .venv/bin/python benchmarks/bench_learned_segmenter.py [--frames 600] [--epochs 80] [--width 8] [--seeds 1] [--members 3]
-        [--save-segmenter SEG.safetensors]
+        [--save-segmenter SEG.safetensors] [--compare-size-rules]
     .venv/bin/python benchmarks/bench_learned_segmenter.py --segmenter SEG.safetensors --skip-naming --time-frames 200
         (time only, of a stored segmenter, on a quiet machine)
 """
@@ -36,6 +36,8 @@ ap.add_argument("--skip-naming", action="store_true", help="segmentation and tim
 ap.add_argument("--threads", type=int, default=2, help="torch threads for training (timing is always one)")
 ap.add_argument("--range-step", type=int, default=None, help="the network's range averaging (default: SegmenterConfig's)")
 ap.add_argument("--save-segmenter", help="write the seed-0 segmenter here")
+ap.add_argument("--compare-size-rules", action="store_true",
+                help="the seed-0 network also with the threshold and size the margin rule picks on the same validation frames")
 ap.add_argument("--segmenter", help="time this stored segmenter instead of training one (no segmentation figures)")
 ap.add_argument("--time-frames", type=int, default=100, help="frames timed (from the middle of the set)")
 args = ap.parse_args()
@@ -122,6 +124,27 @@ with tempfile.TemporaryDirectory() as d:
             out["learned_median"] = {"object_recall": float(np.median(rec)), "segment_precision": float(np.median(pre))}
             if args.save_segmenter:
                 best.save(args.save_segmenter)
+        variants = [("learned", best)]
+        if args.compare_size_rules and not args.segmenter:
+            # one network, two picks of (threshold, min_px) on its own validation frames: the rules compared
+            # without the run-to-run variation of training
+            from sonardesk.core.segments.learned import choose_threshold
+            from sonardesk.core.segments.recall import object_scores
+            mf = masked_frames(s)
+            ims, mks = training_data(s, mf)
+            v0, v1 = best.trained_on["val_frames"]
+            va = [k for k, f in enumerate(mf) if v0 <= f <= v1]
+            probs = [best.probability(ims[k]) for k in va]
+            cut = int(round(len(mf) * 0.5))
+            out["size_rules"] = {}
+            for rule in ("largest-size", "margin"):
+                thr, mp, sv = choose_threshold(probs, [mks[k] for k in va], best.config.target_recall,
+                                               best.config.target_precision, rule=rule)
+                seg = LearnedSegmenter(best.config, best.net, thr, mp, best.history, best.trained_on)
+                held = object_scores([(seg(ims[k]), mks[k]) for k in range(cut, len(mf))])
+                out["size_rules"][rule] = {"threshold": thr, "min_px": mp, "validation": sv, "held_out": held}
+                if rule == "margin":
+                    variants.append(("learned_margin_rule", seg))
 
         # 2. naming on each segmenter's segments, held out by frame (the same split)
         frames = masked_frames(s)
@@ -134,7 +157,7 @@ with tempfile.TemporaryDirectory() as d:
                          "note": "the segmenter trained on the first half; the namers on the frames before the test fraction"}
         from sonardesk.core.segments.held_out import train_model
         timing_data = None
-        for label, seg in () if args.skip_naming else (("peak_rule", PeakSegmenter(params_for_session(s))), ("learned", best)):
+        for label, seg in () if args.skip_naming else (("peak_rule", PeakSegmenter(params_for_session(s))), *variants):
             D = naming_data(s, frames, images, masks, seg, names_map)
             sv = held_out("svm", D, test_fraction)
             cn = held_out("cnn", D, test_fraction, cnn_config=cnn_cfg)

@@ -89,6 +89,31 @@ def test_components_are_the_connected_regions_above_threshold(seed, thr, min_px)
     assert len(segs) == int(np.sum(sizes >= min_px))
 
 
+def test_the_threshold_search_keeps_whole_objects_when_the_targets_allow_it():
+    """Forty 225 px objects and one of 30 px: the deepest point inside the targets keeps the small one
+    (20 px); the size rule takes the largest size still safely inside them (160 px, recall 40/41), and
+    falls back to the deepest point when dropping small objects would cost too much recall."""
+    from sonardesk.core.segments.learned import choose_threshold
+
+    def frames(n_big):
+        probs, masks = [], []
+        for k in range(n_big + 1):
+            p, m = np.zeros((60, 40), np.float32), np.zeros((60, 40), np.uint8)
+            sl = (slice(20, 35), slice(10, 25)) if k < n_big else (slice(20, 25), slice(10, 16))
+            p[sl], m[sl] = 0.99, 1
+            probs.append(p), masks.append(m)
+        return probs, masks
+
+    probs, masks = frames(40)
+    assert choose_threshold(probs, masks, 0.9, 0.7, rule="margin")[1] == 20
+    thr, mp, s = choose_threshold(probs, masks, 0.9, 0.7)
+    assert mp == 160 and s["recall"] == round(40 / 41, 4) and s["precision"] == 1.0
+    probs, masks = frames(12)                 # 12/13 = 0.923: less than half the margin of keeping it
+    assert choose_threshold(probs, masks, 0.9, 0.7)[1] == 20
+    with pytest.raises(InputError, match="size rule"):
+        choose_threshold(probs, masks, 0.9, 0.7, rule="biggest")
+
+
 def test_floor_ratio_cancels_gain():
     rng = np.random.default_rng(2)
     img, _ = _scene(rng)

@@ -11,8 +11,10 @@ over `range_step` bins, log1p; so gain and source level cancel and one network s
 brightness, and the probabilities are spread back to every bin. Training: random crops
 of `crop_bins` bins over all beams from the training frames, log-normal gain between crops, BCE + soft
 Dice (objects are ~6 % of the pixels). The last `val_fraction` of the training frames (by frame index,
-never a frame on both sides) picks the epoch and the probability threshold and minimum size: the
-point deepest inside the recall and precision targets (the largest of its smaller margin to them).
+never a frame on both sides) picks the epoch and the probability threshold and minimum size: of the
+points at least half as deep inside the recall and precision targets as the deepest one (depth: the
+smaller margin to them), the one with the largest minimum size, so that segments are whole objects and
+not fragments a namer cannot tell apart (`size_rule="margin"`: the deepest point, as before).
 Stored as safetensors with a JSON header (no pickle; nothing in the file can run).
 """
 
@@ -51,6 +53,7 @@ class SegmenterConfig:
     range_step: int = 2             # the network sees range averaged over this many bins: the objects are
     #                                 tens of bins long, and a frame costs a third (measured in the note)
     seed: int = 0
+    size_rule: str = "largest-size"  # the minimum size: "largest-size" among the safe points, or "margin"
 
 
 def floor_ratio(image: np.ndarray, range_step: int = 1) -> np.ndarray:
@@ -209,7 +212,7 @@ class LearnedSegmenter:
             if len(va) and ((ep + 1) % cfg.eval_every == 0 or last):
                 model = cls(cfg, net)
                 thr, mp, s = choose_threshold([model.probability(images[i]) for i in va], [masks[i] for i in va],
-                                              cfg.target_recall, cfg.target_precision)
+                                              cfg.target_recall, cfg.target_precision, rule=cfg.size_rule)
                 hist.append({"epoch": ep + 1, "loss": round(float(loss.detach()), 4), "val_recall": s["recall"],
                              "val_precision": s["precision"], "threshold": thr, "min_px": mp})
                 key = margin(s, cfg.target_recall, cfg.target_precision)
@@ -240,6 +243,7 @@ class LearnedSegmenter:
         meta = checked_metadata(blob, where, "learned segmenter", FORMAT)
         d = json.loads(meta["config"])
         d.setdefault("range_step", 1)        # files from before range_step saw every bin
+        d.setdefault("size_rule", "margin")   # and from before the size rule were picked by margin
         cfg = SegmenterConfig(**d)
         net = _net(cfg.width)
         try:
@@ -291,14 +295,22 @@ def margin(scores: dict, target_recall: float, target_precision: float) -> float
 
 
 def choose_threshold(probs: list[np.ndarray], masks: list[np.ndarray], target_recall: float, target_precision: float,
-                     thresholds=(0.5, 0.6, 0.7, 0.8, 0.9, 0.95), min_sizes=(20, 40, 80, 120, 160)) -> tuple[float, int, dict]:
-    """(threshold, min_px, scores) with the largest margin() to the targets."""
+                     thresholds=(0.5, 0.6, 0.7, 0.8, 0.9, 0.95), min_sizes=(20, 40, 80, 120, 160),
+                     rule: str = "largest-size") -> tuple[float, int, dict]:
+    """(threshold, min_px, scores). rule "margin": the largest margin() to the targets. "largest-size":
+    when some point meets both targets, the largest minimum size among the points with at least half the
+    best margin (then the larger margin): on the watertank frames the deepest point was sometimes 20 px,
+    whose fragments cost the namers 8 points on frames they never saw (see the note of issue 17)."""
     from .recall import object_scores
-    best = None
+    if rule not in ("largest-size", "margin"):
+        raise InputError(f"learned segmenter: unknown size rule {rule!r} (largest-size or margin)")
+    scored = []
     for t in thresholds:
         for mp in min_sizes:
             s = object_scores([(components(p, t, mp), m) for p, m in zip(probs, masks)])
-            key = margin(s, target_recall, target_precision)
-            if best is None or key > best[0]:
-                best = (key, t, mp, s)
+            scored.append((margin(s, target_recall, target_precision), t, mp, s))
+    best = max(scored, key=lambda c: c[0])           # the first of equals: the lowest threshold and size
+    if rule == "largest-size" and best[0] >= 0:
+        safe = [c for c in scored if c[0] >= 0.5 * best[0]]
+        best = max(safe, key=lambda c: (c[2], c[0]))
     return best[1], best[2], best[3]
