@@ -170,3 +170,31 @@ def test_cnn_on_real_watertank_segments_in_a_session_and_the_cli(tmp_path, capsy
     assert main(["segments", "train", str(path), "--model", "cnn", "--inputs", "features", "--epochs", "3",
                  "--out", str(tmp_path / "f.safetensors")]) == 0
     assert json.loads(capsys.readouterr().out)["inputs"] == "features"
+
+
+@pytest.mark.parametrize("inputs,members", [("patch+features", 3), ("patch", 2), ("features", 3)])
+def test_the_merged_ensemble_gives_the_members_mean_logits(inputs, members):
+    """The ensemble's one-pass inference network (grouped convolutions, block-diagonal heads) computes
+    exactly what running the members one after another and averaging does, batch norm folded in."""
+    import torch
+    from sonardesk.core.segments.cnn import _net
+    from sonardesk.core.segments.ensemble_merge import merged_ensemble
+    from sonardesk.core.segments.torch_infer import inference_copy
+    torch.manual_seed(1)
+    cfg = CNNConfig(width=8, inputs=inputs)
+    n_s = (0 if inputs == "features" else 2) + (0 if inputs == "patch" else len(cfg.features))
+    nets = []
+    for _ in range(members):
+        n = _net(cfg, n_s, 5)
+        for mod in n.modules():
+            if isinstance(mod, torch.nn.BatchNorm2d):              # statistics a trained network would have
+                mod.running_mean.uniform_(-1, 1), mod.running_var.uniform_(0.5, 2), mod.weight.data.uniform_(0.5, 2)
+        nets.append(n.eval())
+    x = torch.rand(7, 2, PATCH, PATCH) * 3
+    s = torch.randn(7, n_s)
+    with torch.inference_mode():
+        want = torch.stack([n(x, s) for n in nets]).mean(0)
+        merged = merged_ensemble(nets)
+        assert torch.allclose(merged(x, s), want, atol=1e-5)
+        fast = inference_copy(merged, (x[:2].contiguous(memory_format=torch.channels_last), s[:2]))
+        assert torch.allclose(fast(x.contiguous(memory_format=torch.channels_last), s), want, atol=1e-5)

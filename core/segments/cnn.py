@@ -153,11 +153,15 @@ class SegmentCNN:
 
     # --- use ----------------------------------------------------------------------------------
     def _logits(self, P: np.ndarray, S: np.ndarray) -> np.ndarray:
-        """The members' mean logits (one member: its logits), from their folded inference copies."""
+        """The members' mean logits (one member: its logits), from a folded inference copy."""
         from .torch_infer import inference_copy
         key = tuple(id(n) for n in self.nets)
         if self.__dict__.get("_fast_key") != key:
-            self.__dict__["_fast"] = [inference_copy(n, _example(P, S)) for n in self.nets]
+            if len(self.nets) > 1:               # one pass for the whole ensemble (ensemble_merge.py)
+                from .ensemble_merge import merged_ensemble
+                self.__dict__["_fast"] = [inference_copy(merged_ensemble(self.nets), _example(P, S))]
+            else:
+                self.__dict__["_fast"] = [inference_copy(n, _example(P, S)) for n in self.nets]
             self.__dict__["_fast_key"] = key
         return _logits(self.__dict__["_fast"], P, S)
 

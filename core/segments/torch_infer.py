@@ -14,7 +14,7 @@ import copy
 import warnings
 
 
-def _fold(module) -> None:
+def fold_batch_norm(module) -> None:
     """Fold every Conv2d followed by BatchNorm2d inside a Sequential, in place (recursively)."""
     from torch import nn
     from torch.nn.utils.fusion import fuse_conv_bn_eval
@@ -27,12 +27,12 @@ def _fold(module) -> None:
                     out.append(fuse_conv_bn_eval(mods[i], mods[i + 1]))
                     i += 2
                 else:
-                    _fold(mods[i])
+                    fold_batch_norm(mods[i])
                     out.append(mods[i])
                     i += 1
             setattr(module, name, nn.Sequential(*out))
         else:
-            _fold(child)
+            fold_batch_norm(child)
 
 
 def inference_copy(net, example: tuple | None = None, channels_last: bool = True):
@@ -41,7 +41,7 @@ def inference_copy(net, example: tuple | None = None, channels_last: bool = True
     import torch
 
     fast = copy.deepcopy(net).eval()
-    _fold(fast)
+    fold_batch_norm(fast)
     if channels_last:
         fast = fast.to(memory_format=torch.channels_last)
     for p in fast.parameters():
