@@ -204,3 +204,24 @@ def test_the_frames_scored_at_least_a_threshold_are_those_the_full_scores_give(t
     want = np.flatnonzero(np.nan_to_num(s.scores(w)) >= 0.5)
     assert np.array_equal(s.frames_scored_at_least(w, 0.5), want) and want.size > 0
     s.close()
+
+
+def test_frame_times_extended_ping_by_ping_are_the_stored_ones_and_old_views_keep_theirs(tmp_path):
+    """A live dive extends the frame times one ping at a time (a buffer grown by doubling, not a copy a
+    ping): they equal what the store holds, and a view taken earlier never changes."""
+    spec = SonarSpec("test", n_beams=4, n_bins=6)
+    s = Session.create(tmp_path / "t.sonardesk", spec)
+    frames = list(_frames(spec, 2600))
+    s.append_frames(frames[:3])
+    early = s.frames.timestamps.copy(), s.frames.timestamps
+    for k in range(3, 2600, 7):
+        s.append_frames(frames[k:k + 7])
+        if k == 1004:
+            mid = s.frames.timestamps
+    t = s.frames.timestamps
+    assert t.size == 2600 and np.array_equal(t, [f.t_ns for f in frames])
+    assert np.array_equal(early[1], early[0]) and np.array_equal(mid, t[:mid.size])
+    assert t.base is not None and t.base.size >= 2600             # a view of the grown buffer
+    s.close()
+    with Session.open(tmp_path / "t.sonardesk") as s2:
+        assert np.array_equal(s2.frames.timestamps, t)

@@ -34,6 +34,7 @@ class FrameStore:
         self.codec = PingCodec()
         self._lock = threading.Lock()
         self._t: np.ndarray | None = None
+        self._t_buf: np.ndarray | None = None          # what _t views while a live dive extends it
         self._n = store.count("frames")
         self.spec = SonarSpec.from_dict(store.get_json("sonar_spec", {}) or {})
         self.mounting = Mounting.from_dict(store.get_json("mounting", {}) or {})
@@ -125,8 +126,21 @@ class FrameStore:
                     self._cache.popitem(last=False)
         self._n += len(rows)
         if self._t is not None:
-            self._t = np.concatenate([self._t, np.array([r[1] for r in rows], dtype=np.int64)])
+            self._t = self._extended_times([r[1] for r in rows])
         return self._n
+
+    def _extended_times(self, new: list[int]) -> np.ndarray:
+        """The timestamps with new ones after them, as a view of a buffer grown by doubling: a live dive
+        adds one a ping, and copying the whole array each time was O(n) a ping. Views handed out before
+        stay valid: they are shorter, and nothing is written below their end."""
+        t, buf = self._t, self._t_buf
+        n, k = t.size, len(new)
+        if buf is None or t.base is not buf or buf.size < n + k:
+            buf = np.empty(max(2 * (n + k), 1024), np.int64)
+            buf[:n] = t
+            self._t_buf = buf
+        buf[n:n + k] = new
+        return buf[:n + k]
 
     # --- reading --------------------------------------------------------------------
     def _geometry(self, gid: int) -> tuple[np.ndarray, np.ndarray]:
