@@ -118,6 +118,34 @@ def test_3d_pane_renders(window, qtbot, artifacts):
         qtbot.wait(50)
 
 
+def test_the_3d_pane_takes_a_bounded_share_of_the_gui_thread_while_a_dive_streams_in(window, qtbot, monkeypatch):
+    """While a dive is recorded the pane follows the vehicle and the growing track, but a render that
+    costs 30 ms (software OpenGL) is spaced so that the pane takes at most RENDER_SHARE of the GUI
+    thread: 2 s of 20 Hz pings and navigation used to render 125 times (each add_mesh rendered
+    too), now at most a dozen."""
+    import time
+    from sonardesk.widgets.scene_3d import RENDER_SHARE
+    sc, s = window.scene3d, window.session
+    qtbot.wait(200)
+    renders, tracks = [], []
+    monkeypatch.setattr(sc.plotter, "render", lambda: (time.sleep(0.03), renders.append(time.perf_counter())))
+    draw_track = sc._draw_track
+    monkeypatch.setattr(sc, "_draw_track", lambda: (tracks.append(1), draw_track()))
+    s.recording = True
+    try:
+        t0 = time.perf_counter()
+        for k in range(40):
+            s.current_index = 20 + k
+            s.events.nav_changed.emit()
+            qtbot.wait(50)
+        busy = 0.03 * len(renders) / (time.perf_counter() - t0)
+    finally:
+        s.recording = False
+    assert 2 <= len(renders) <= 14 and tracks, (len(renders), len(tracks))
+    assert busy <= RENDER_SHARE + 0.1, busy
+    assert sc._cost_s >= 0.025                        # the pane has learnt what a render costs
+
+
 def test_settings_persist(qtbot, qsettings, pool_x_copy):
     from sonardesk.app.main_window import MainWindow
     w = MainWindow(qsettings, with_3d=False)

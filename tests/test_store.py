@@ -225,3 +225,20 @@ def test_frame_times_extended_ping_by_ping_are_the_stored_ones_and_old_views_kee
     s.close()
     with Session.open(tmp_path / "t.sonardesk") as s2:
         assert np.array_equal(s2.frames.timestamps, t)
+
+
+def test_the_frame_count_is_a_seek_of_the_last_index_not_a_scan(tmp_path):
+    """The live children ask how many frames the file holds for every ping: the answer must not walk
+    the table (a long dive's pings), and must be what COUNT(*) says, empty file included."""
+    from sonardesk.core.session.frames import FRAME_COUNT_SQL
+    spec = SonarSpec("test", n_beams=4, n_bins=6)
+    s = Session.create(tmp_path / "n.sonardesk", spec)
+    assert s.frames._stored_count() == 0 == len(s)
+    s.append_frames(list(_frames(spec, 37)))
+    plan = " ".join(str(r[-1]) for r in s.store.conn.execute("EXPLAIN QUERY PLAN " + FRAME_COUNT_SQL))
+    assert "SCAN" not in plan.upper() and "SEARCH" in plan.upper(), plan
+    other = Session.open(tmp_path / "n.sonardesk")          # another process's view of the same file
+    s.append_frames(list(_frames(spec, 5, seed=1)))
+    assert other.frames.sync() == 42 == s.store.count("frames") and len(other) == 42
+    other.close()
+    s.close()

@@ -61,7 +61,7 @@ def draw_field_map(plotter, layers: dict, session, run, before: bool = False) ->
                                              render_points_as_spheres=False, name="field cloud",
                                              scalar_bar_args={"title": "depth (m)", "vertical": True,
                                                                                "position_x": 0.88, "position_y": 0.25,
-                                                                               "height": 0.5, "width": 0.06})
+                                                                               "height": 0.5, "width": 0.06}, render=False)
     for k in sorted(set(sw_d.tolist()) - {-1}):
         ring = swath_outline(pts_d[sw_d == k][:, :2])
         if ring is None:
@@ -69,18 +69,18 @@ def draw_field_map(plotter, layers: dict, session, run, before: bool = False) ->
         z = float(np.percentile(pts_d[sw_d == k][:, 2], 5))
         line = pv.lines_from_points(_display(np.c_[ring, np.full(len(ring), z - 0.05)]))
         layers[f"field swath {k}"] = plotter.add_mesh(line, color=SWATH_COLORS[k % len(SWATH_COLORS)], line_width=2,
-                                                      name=f"field swath {k}")
+                                                      name=f"field swath {k}", render=False)
     if "seabed_faces" in arr and len(arr["seabed_faces"]):
         bed = pv.PolyData(_display(arr["seabed_points"]), _faces(arr["seabed_faces"]))
         layers["field seabed"] = plotter.add_mesh(bed, color="#9c8f6a", opacity=0.35, show_edges=True,
-                                                  edge_color="#5c5443", name="field seabed")
+                                                  edge_color="#5c5443", name="field seabed", render=False)
     models = {m.name: m for m in session.cad_models()}
     for k, f in enumerate(run.result.get("fits", [])):
         m = models.get(f["model"])
         if m is not None:
             T = np.asarray(f["matrix"])
             mesh = pv.PolyData(_display(m.vertices @ T[:3, :3].T + T[:3, 3]), _faces(m.faces))
-            layers[f"field model {k}"] = plotter.add_mesh(mesh, color="orange", opacity=0.45, name=f"field model {k}")
+            layers[f"field model {k}"] = plotter.add_mesh(mesh, color="orange", opacity=0.45, name=f"field model {k}", render=False)
         sp = arr.get(f"fit{k}_points")
         if sp is not None and len(sp):
             c = pv.PolyData(_display(sp))
@@ -88,11 +88,11 @@ def draw_field_map(plotter, layers: dict, session, run, before: bool = False) ->
             layers[f"field fit points {k}"] = plotter.add_mesh(
                 c, scalars="distance to model (cm)", cmap="coolwarm", clim=(0, 10), point_size=4,
                 name=f"field fit points {k}", show_scalar_bar=k == 0,
-                scalar_bar_args={"title": "distance to model (cm)", "position_x": 0.05, "position_y": 0.04, "width": 0.4})
+                scalar_bar_args={"title": "distance to model (cm)", "position_x": 0.05, "position_y": 0.04, "width": 0.4}, render=False)
     for i, p in enumerate(run.result.get("graph", {}).get("pipelines", [])):
         tube = pv.Tube(pointa=_display(np.asarray(p["from"])), pointb=_display(np.asarray(p["to"])),
                        radius=max(p["radius_m"], 0.03), n_sides=12)
-        layers[f"field pipeline {i}"] = plotter.add_mesh(tube, color="silver", name=f"field pipeline {i}")
+        layers[f"field pipeline {i}"] = plotter.add_mesh(tube, color="silver", name=f"field pipeline {i}", render=False)
 
 
 def field_bounds(session, run) -> tuple | None:

@@ -3,6 +3,7 @@ proposed now, progress towards N_thresh, why proposing stopped, and the precisio
 
 from __future__ import annotations
 
+import time
 from concurrent.futures import ThreadPoolExecutor
 
 import cv2
@@ -139,7 +140,8 @@ class ProposalPanel(QtWidgets.QWidget):
         self.draw_pr()
 
     def _scores_changed(self, _model: str) -> None:
-        self._pr_timer.start()          # coalesce: live scoring changes scores 20 times a second
+        if not self._pr_timer.isActive():   # coalesce: live scoring stores scores twice a second
+            self._pr_timer.start()
 
     # --- which network ------------------------------------------------------------------------------
     def _refresh_networks(self) -> None:
@@ -320,16 +322,27 @@ class ProposalPanel(QtWidgets.QWidget):
         self._show_state()
 
     def draw_pr(self) -> None:
-        from sklearn.metrics import precision_recall_curve
-        self.pr.clear()
         s = self.session
         if s is None:
+            self.pr.clear()
+            return
+        t0 = time.perf_counter()
+        self._draw_pr(s)
+        # it reads every score of the dive: never more than about 5 % of the GUI thread however long it grows
+        self._pr_timer.setInterval(max(500, int(20 * (time.perf_counter() - t0) * 1e3)))
+
+    def _draw_pr(self, s: Session) -> None:
+        from sklearn.metrics import precision_recall_curve
+        self.pr.clear()
+        gt = GroundTruth(s)
+        labels = s.frame_labels()
+        if not gt and not labels:                 # nothing to draw a curve against (a live dive, at first)
             return
         sc = self.scores()
-        y = GroundTruth(s).informative() if GroundTruth(s) else np.full(len(s), -1)
+        y = gt.informative() if gt else np.full(len(s), -1)
         n = min(len(sc), len(y))                  # a live recording may add a ping between the two reads
         sc, y = sc[:n], np.asarray(y[:n]).copy()
-        for f, v in s.frame_labels().items():
+        for f, v in labels.items():
             if f < n:
                 y[f] = int(v)
         ok = (y >= 0) & np.isfinite(sc)

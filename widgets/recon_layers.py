@@ -64,20 +64,20 @@ def draw_reconstruction(plotter, layers: dict, stored, aperture_v: float) -> Non
             cloud["sigma (cm)"] = np.array([100 * np.sqrt(np.linalg.eigvalsh(covs[k]).max()) for k in ok])
             glyphs = cloud.glyph(geom=pv.Sphere(radius=0.06), scale=False, orient=False)
             layers["recon landmarks"] = plotter.add_mesh(glyphs, scalars="sigma (cm)", cmap="plasma", name="recon landmarks",
-                                                         scalar_bar_args={"title": "landmark sigma (cm)"})
+                                                         scalar_bar_args={"title": "landmark sigma (cm)"}, render=False)
         ell = pv.merge([ellipsoid(lms[k], covs[k]) for k in lms if k not in bad]) if ok else None
         if ell is not None:
-            layers["recon ellipsoids"] = plotter.add_mesh(ell, color=LANDMARK, opacity=0.25, name="recon ellipsoids")
+            layers["recon ellipsoids"] = plotter.add_mesh(ell, color=LANDMARK, opacity=0.25, name="recon ellipsoids", render=False)
         if bad:
             ub = pv.merge([ellipsoid(lms[k], covs[k], 1.0) for k in bad])
             layers["recon unconstrained"] = plotter.add_mesh(ub, color=UNCONSTRAINED, opacity=0.3,
-                                                             name="recon unconstrained")
+                                                             name="recon unconstrained", render=False)
     cones = []
     for T in (np.array(v) for v in result["poses"].values()):
         cones.append(pv.Cone(center=_display(T[:3, 3]), direction=_display(T[:3, :3] @ np.array([1.0, 0, 0])),
                              height=0.5, radius=0.15, resolution=12))
     if cones:
-        layers["recon poses"] = plotter.add_mesh(pv.merge(cones), color="#06d6a0", name="recon poses")
+        layers["recon poses"] = plotter.add_mesh(pv.merge(cones), color="#06d6a0", name="recon poses", render=False)
     a = arcs(result, inputs, aperture_v)
     if a is not None:
-        layers["recon arcs"] = plotter.add_mesh(a, color=ARC, line_width=1.5, opacity=0.8, name="recon arcs")
+        layers["recon arcs"] = plotter.add_mesh(a, color=ARC, line_width=1.5, opacity=0.8, name="recon arcs", render=False)

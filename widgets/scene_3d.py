@@ -8,6 +8,8 @@ Renders only on model events (auto_update=False), coalesced by a short timer.
 from __future__ import annotations
 
 
+import time
+
 import numpy as np
 import pyvista as pv
 from PySide6 import QtCore, QtWidgets
@@ -19,6 +21,7 @@ from sonardesk.core.sim.runner import load_npz
 from sonardesk.core.sonar.geometry import polar_to_sonar, sonar_to_world
 
 # the simulator's object classes (ground truth); labelled classes take the session's colours
+RENDER_SHARE = 0.15      # the most of the GUI thread the 3D pane's updates take while frames stream in
 CLASS_COLORS = {"x": "orange", "square": "gold", "triangle": "tomato", "t": "violet", "cinder": "khaki",
                 "pole": "limegreen", "boat hull": "indianred", "stone": "lightseagreen", "fish": "yellow",
                 "swimmer": "deepskyblue", "wharf": "mediumpurple", "structure": "orange", "pipeline": "silver"}
@@ -49,10 +52,14 @@ class Scene3D(QtWidgets.QWidget):
         lay.setContentsMargins(0, 0, 0, 0)
         lay.addLayout(bar)
         lay.addWidget(self.plotter.interactor, 1)
-        self._render_timer = QtCore.QTimer(self, singleShot=True, interval=30, timeout=self._render_now)
-        self._frame_timer = QtCore.QTimer(self, singleShot=True, interval=100, timeout=self._follow_frame)
+        # every update of the pane (a render asked for, the vehicle following the frame, the live track)
+        # goes through one timer, so that they share one budget (see _update)
+        self._update_timer = QtCore.QTimer(self, singleShot=True, interval=30, timeout=self._update)
+        self._frame_wanted = False
         self._vehicle_actor = None
         self._fan_actor = None
+        self._track_dirty = False
+        self._cost_s = 0.0                     # recent cost of an update of the pane (smoothed)
         self.layers: dict[str, object] = {}
         self.set_session(session)
 
@@ -94,7 +101,7 @@ class Scene3D(QtWidgets.QWidget):
             grid = pv.StructuredGrid(Y, X, -d["depth"])
             grid["depth (m)"] = d["depth"].ravel(order="F")
             self.layers["seabed"] = pl.add_mesh(grid, scalars="depth (m)", cmap="cividis", show_scalar_bar=False,
-                                                opacity=0.9, name="seabed")
+                                                opacity=0.9, name="seabed", render=False)
         meshes = gt.scene("meshes") if gt else None
         if meshes is not None:
             m = load_npz(meshes)
@@ -105,12 +112,12 @@ class Scene3D(QtWidgets.QWidget):
                 faces = np.hstack([np.full((len(m[f"f{k}"]), 1), 3), m[f"f{k}"]]).ravel()
                 mesh = pv.PolyData(to_display(m[f"v{k}"]), faces)
                 self.layers[f"object {k}"] = pl.add_mesh(mesh, color=CLASS_COLORS.get(o["class"], "white"),
-                                                         name=f"object {k}")
+                                                         name=f"object {k}", render=False)
         self._draw_track()
         truth = s.nav_truth()
         if len(truth) > 1:
             self.layers["true trajectory"] = pl.add_mesh(pv.lines_from_points(to_display(truth.xyz)), color="white",
-                                                         line_width=1, opacity=0.5, name="true trajectory")
+                                                         line_width=1, opacity=0.5, name="true trajectory", render=False)
         pl.add_axes()
         self.draw_marks()
         self._draw_semantic_map()
@@ -123,12 +130,12 @@ class Scene3D(QtWidgets.QWidget):
         if len(nav) > 1:
             xyz = nav.xyz if len(nav) <= 5000 else np.vstack([nav.xyz[::len(nav) // 5000 + 1], nav.xyz[-1:]])
             self.layers["trajectory"] = self.plotter.add_mesh(pv.lines_from_points(to_display(xyz)), color="cyan",
-                                                              line_width=2, name="trajectory")
+                                                              line_width=2, name="trajectory", render=False)
 
     def _nav_changed(self) -> None:
         if self.session is not None and self.session.recording:
-            self._draw_track()                  # a live dive: only the track grew (not a full rebuild every second)
-            self.request_render()
+            self._track_dirty = True            # a live dive: only the track grew; drawn with the vehicle, at its rate
+            self._schedule(100)
         else:
             self.rebuild()
 
@@ -141,7 +148,7 @@ class Scene3D(QtWidgets.QWidget):
         if marks:
             pts = to_display(np.array([m.xyz for m in marks]))
             self.layers["marks"] = self.plotter.add_mesh(pv.PolyData(pts), color="magenta", point_size=14,
-                                                         render_points_as_spheres=True, name="marks")
+                                                         render_points_as_spheres=True, name="marks", render=False)
             self.layers["mark names"] = self.plotter.add_point_labels(pts, [m.name for m in marks], font_size=12,
                                                                       text_color="magenta", shape=None,
                                                                       always_visible=True, name="mark names")
@@ -204,26 +211,45 @@ class Scene3D(QtWidgets.QWidget):
                 cloud = pv.PolyData(to_display(np.array(pts)))
                 glyphs = cloud.glyph(geom=pv.Sphere(radius=size), scale=False, orient=False)
                 self.layers[f"map {kind} {cls}"] = self.plotter.add_mesh(glyphs, color=colors.get(cls, CLASS_COLORS.get(cls, "white")),
-                                                                         name=f"map {kind} {cls}")
+                                                                         name=f"map {kind} {cls}", render=False)
         self.request_render()
 
     def add_layer(self, name: str, mesh: pv.DataSet, **kw) -> None:
         """For later panels: landmarks, point clouds, CAD fits (display coordinates: see to_display)."""
-        self.layers[name] = self.plotter.add_mesh(mesh, name=name, **kw)
+        self.layers[name] = self.plotter.add_mesh(mesh, name=name, **kw, render=False)
         self.request_render()
 
     # --- per frame -------------------------------------------------------------------
     def _on_frame(self, _idx: int) -> None:
         # the vehicle and fan follow the shown frame at most 10 times a second: at 20 Hz (playback, a live
         # dive) a software-rendered 3D pane would otherwise take the display's time
-        if not self._frame_timer.isActive():
-            self._frame_timer.start()
+        self._frame_wanted = True
+        self._schedule(100)
 
-    def _follow_frame(self) -> None:
-        self._update_vehicle()
-        if self.camera_box.currentText() == "follow vehicle":
-            self._place_camera()
-        self._render_now()
+    def _schedule(self, at_least_ms: int) -> None:
+        """Update the pane once, no sooner than at_least_ms and than its budget allows; requests that
+        come meanwhile join the pending update (restarting the timer at each could put it off for good)."""
+        if not self._update_timer.isActive():
+            gap_ms = int(1e3 * self._cost_s / RENDER_SHARE)
+            self._update_timer.start(max(at_least_ms, gap_ms))
+
+    def _update(self) -> None:
+        if self.session is None:
+            return
+        t0 = time.perf_counter()
+        if self._track_dirty:
+            self._track_dirty = False
+            self._draw_track()
+        if self._frame_wanted:
+            self._frame_wanted = False
+            self._update_vehicle()
+            if self.camera_box.currentText() == "follow vehicle":
+                self._place_camera(render=False)
+        self.plotter.render()
+        # software OpenGL takes tens of milliseconds a render: the next update waits long enough for the
+        # pane to take at most RENDER_SHARE of the GUI thread (the sonar view comes first)
+        dt = time.perf_counter() - t0
+        self._cost_s = dt if self._cost_s == 0 else 0.7 * self._cost_s + 0.3 * dt
 
     def fan_polygon(self) -> np.ndarray | None:
         """World points (NED) of the imaging-plane fan at the current frame: apex, then the far arc."""
@@ -245,15 +271,15 @@ class Scene3D(QtWidgets.QWidget):
         T = pose.matrix()
         nose = T[:3, :3] @ np.array([1.0, 0, 0])
         arrow = pv.Arrow(start=to_display(np.array(pose.xyz)), direction=to_display(nose), scale=1.2)
-        self._vehicle_actor = self.plotter.add_mesh(arrow, color="red", name="vehicle")
+        self._vehicle_actor = self.plotter.add_mesh(arrow, color="red", name="vehicle", render=False)
         poly = self.fan_polygon()
         if poly is not None:
             n = len(poly)
             faces = np.hstack([[n], np.arange(n)])
             fan = pv.PolyData(to_display(poly), faces)
-            self._fan_actor = self.plotter.add_mesh(fan, color="deepskyblue", opacity=0.25, name="fan")
+            self._fan_actor = self.plotter.add_mesh(fan, color="deepskyblue", opacity=0.25, name="fan", render=False)
 
-    def _place_camera(self, reset: bool = False) -> None:
+    def _place_camera(self, reset: bool = False, render: bool = True) -> None:
         pl = self.plotter
         mode = self.camera_box.currentText()
         s = self.session
@@ -269,7 +295,8 @@ class Scene3D(QtWidgets.QWidget):
             pl.camera_position = [tuple(to_display(eye)), tuple(to_display(np.array(pose.xyz) + 4 * fwd)), (0, 0, 1)]
         elif reset:
             pl.reset_camera()
-        self.request_render()
+        if render:
+            self.request_render()
 
     def focus_bounds(self) -> tuple | None:
         """Bounds of the trajectory and objects (the seabed may be far larger than the dive)."""
@@ -288,10 +315,7 @@ class Scene3D(QtWidgets.QWidget):
         return (lo[0], hi[0], lo[1], hi[1], lo[2], hi[2])
 
     def request_render(self) -> None:
-        self._render_timer.start()
-
-    def _render_now(self) -> None:
-        self.plotter.render()
+        self._schedule(30)
 
     def screenshot(self) -> np.ndarray:
         self.plotter.render()

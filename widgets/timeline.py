@@ -162,7 +162,8 @@ class Timeline(QtWidgets.QWidget):
         self.jump_box.setRange(0.0, float((t[-1] - t[0]) * 1e-9) if t.size > 1 else 0.0)
 
     def _marks_later(self, *_) -> None:
-        self._marks_timer.start()
+        if not self._marks_timer.isActive():    # restarting it at every score write would starve it
+            self._marks_timer.start()
 
     def refresh_marks(self, *_) -> None:
         s = self.session

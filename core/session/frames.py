@@ -21,6 +21,9 @@ from .ping_codec import PingCodec, decode
 from .store import SessionStore
 
 
+FRAME_COUNT_SQL = "SELECT MAX(idx) FROM frames"     # idx is the rowid: a seek, not a scan
+
+
 class FrameStore:
     """Sequence-like access to the frames of one session."""
 
@@ -35,7 +38,7 @@ class FrameStore:
         self._lock = threading.Lock()
         self._t: np.ndarray | None = None
         self._t_buf: np.ndarray | None = None          # what _t views while a live dive extends it
-        self._n = store.count("frames")
+        self._n = self._stored_count()
         self.spec = SonarSpec.from_dict(store.get_json("sonar_spec", {}) or {})
         self.mounting = Mounting.from_dict(store.get_json("mounting", {}) or {})
 
@@ -52,10 +55,17 @@ class FrameStore:
     def sync(self) -> int:
         """Take in frames another process appended since this store was opened (a live recording read
         by the segment child); returns the frame count."""
-        n = self.store.count("frames")
+        n = self._stored_count()
         if n != self._n:
             self._n, self._t = n, None
         return n
+
+    def _stored_count(self) -> int:
+        """Frames in the file. Frames are numbered 0..n-1 and never deleted, so the count is the last
+        index + 1: one seek down the table's b-tree, where COUNT(*) walks all of the frames_t index. The
+        live segment and scorer children ask for every ping, 40 times a second through a dive."""
+        row = self.store.reader().execute(FRAME_COUNT_SQL).fetchone()
+        return 0 if row is None or row[0] is None else int(row[0]) + 1
 
     def reload(self) -> None:
         """Forget cached frames and geometries (after their axes were edited in the store)."""

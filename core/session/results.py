@@ -44,10 +44,13 @@ class ResultsMixin:
     def scores(self, weights: "WeightsId | str") -> np.ndarray:
         """n_info per frame made by these weights (NaN where not scored)."""
         out = np.full(len(self.frames), np.nan)
-        for f, v in self.store.reader().execute("SELECT frame_idx, n_info FROM scores WHERE model=?",
-                                                (self._score_key(weights),)):
-            if 0 <= f < out.size:
-                out[f] = v
+        rows = self.store.reader().execute("SELECT frame_idx, n_info FROM scores WHERE model=?",
+                                           (self._score_key(weights),)).fetchall()
+        if rows:                                 # in numpy: a live dive asks for 72,000 of them an hour
+            a = np.array(rows, dtype=np.float64)
+            f = a[:, 0].astype(np.int64)
+            ok = (f >= 0) & (f < out.size)
+            out[f[ok]] = a[ok, 1]
         return out
 
     def frames_scored_at_least(self, weights: "WeightsId | str", threshold: float) -> np.ndarray:
