@@ -9,7 +9,7 @@
 3. Time per frame on one core: learned segmentation, + description, + CNN naming.
 
     .venv/bin/python benchmarks/bench_learned_segmenter.py [--frames 600] [--epochs 80] [--width 8] [--seeds 1] [--members 3]
-        [--save-segmenter SEG.safetensors] [--compare-size-rules]
+        [--save-segmenter SEG.safetensors] [--size-rule margin|largest-size] [--compare-size-rules]
     .venv/bin/python benchmarks/bench_learned_segmenter.py --segmenter SEG.safetensors --skip-naming --time-frames 200
         (time only, of a stored segmenter, on a quiet machine)
 """
@@ -36,6 +36,7 @@ ap.add_argument("--skip-naming", action="store_true", help="segmentation and tim
 ap.add_argument("--threads", type=int, default=2, help="torch threads for training (timing is always one)")
 ap.add_argument("--range-step", type=int, default=None, help="the network's range averaging (default: SegmenterConfig's)")
 ap.add_argument("--save-segmenter", help="write the seed-0 segmenter here")
+ap.add_argument("--size-rule", default="margin", choices=("margin", "largest-size"), help="the threshold search's rule")
 ap.add_argument("--compare-size-rules", action="store_true",
                 help="the seed-0 network also with the threshold and size the margin rule picks on the same validation frames")
 ap.add_argument("--segmenter", help="time this stored segmenter instead of training one (no segmentation figures)")
@@ -103,7 +104,7 @@ with tempfile.TemporaryDirectory() as d:
         from sonardesk.core.segments.learned import LearnedSegmenter
         for seed in range(0 if args.segmenter else args.seeds):
             t0 = time.perf_counter()
-            cfg = SegmenterConfig(width=args.width, epochs=args.epochs, seed=seed)
+            cfg = SegmenterConfig(width=args.width, epochs=args.epochs, seed=seed, size_rule=args.size_rule)
             if args.range_step is not None:
                 cfg = _replace(cfg, range_step=args.range_step)
             r = evaluate_segmenters(s, 0.5, cfg)
@@ -143,8 +144,8 @@ with tempfile.TemporaryDirectory() as d:
                 seg = LearnedSegmenter(best.config, best.net, thr, mp, best.history, best.trained_on)
                 held = object_scores([(seg(ims[k]), mks[k]) for k in range(cut, len(mf))])
                 out["size_rules"][rule] = {"threshold": thr, "min_px": mp, "validation": sv, "held_out": held}
-                if rule == "margin":
-                    variants.append(("learned_margin_rule", seg))
+                if rule != best.config.size_rule:
+                    variants.append((f"learned_{rule}_rule", seg))
 
         # 2. naming on each segmenter's segments, held out by frame (the same split)
         frames = masked_frames(s)

@@ -105,11 +105,11 @@ def test_the_threshold_search_keeps_whole_objects_when_the_targets_allow_it():
         return probs, masks
 
     probs, masks = frames(40)
-    assert choose_threshold(probs, masks, 0.9, 0.7, rule="margin")[1] == 20
-    thr, mp, s = choose_threshold(probs, masks, 0.9, 0.7)
+    assert choose_threshold(probs, masks, 0.9, 0.7)[1] == 20                 # the default: the deepest point
+    thr, mp, s = choose_threshold(probs, masks, 0.9, 0.7, rule="largest-size")
     assert mp == 160 and s["recall"] == round(40 / 41, 4) and s["precision"] == 1.0
     probs, masks = frames(12)                 # 12/13 = 0.923: less than half the margin of keeping it
-    assert choose_threshold(probs, masks, 0.9, 0.7)[1] == 20
+    assert choose_threshold(probs, masks, 0.9, 0.7, rule="largest-size")[1] == 20
     with pytest.raises(InputError, match="size rule"):
         choose_threshold(probs, masks, 0.9, 0.7, rule="biggest")
 

@@ -11,10 +11,10 @@ over `range_step` bins, log1p; so gain and source level cancel and one network s
 brightness, and the probabilities are spread back to every bin. Training: random crops
 of `crop_bins` bins over all beams from the training frames, log-normal gain between crops, BCE + soft
 Dice (objects are ~6 % of the pixels). The last `val_fraction` of the training frames (by frame index,
-never a frame on both sides) picks the epoch and the probability threshold and minimum size: of the
-points at least half as deep inside the recall and precision targets as the deepest one (depth: the
-smaller margin to them), the one with the largest minimum size, so that segments are whole objects and
-not fragments a namer cannot tell apart (`size_rule="margin"`: the deepest point, as before).
+never a frame on both sides) picks the epoch and the probability threshold and minimum size: the
+point deepest inside the recall and precision targets (the largest of its smaller margin to them).
+`size_rule="largest-size"` takes instead the largest minimum size among the points at least half as
+deep; on the watertank frames it named no better (see choose_threshold), so it is not the default.
 Stored as safetensors with a JSON header (no pickle; nothing in the file can run).
 """
 
@@ -53,7 +53,7 @@ class SegmenterConfig:
     range_step: int = 2             # the network sees range averaged over this many bins: the objects are
     #                                 tens of bins long, and a frame costs a third (measured in the note)
     seed: int = 0
-    size_rule: str = "largest-size"  # the minimum size: "largest-size" among the safe points, or "margin"
+    size_rule: str = "margin"       # the threshold search: "margin" (deepest point) or "largest-size"
 
 
 def floor_ratio(image: np.ndarray, range_step: int = 1) -> np.ndarray:
@@ -296,11 +296,13 @@ def margin(scores: dict, target_recall: float, target_precision: float) -> float
 
 def choose_threshold(probs: list[np.ndarray], masks: list[np.ndarray], target_recall: float, target_precision: float,
                      thresholds=(0.5, 0.6, 0.7, 0.8, 0.9, 0.95), min_sizes=(20, 40, 80, 120, 160),
-                     rule: str = "largest-size") -> tuple[float, int, dict]:
+                     rule: str = "margin") -> tuple[float, int, dict]:
     """(threshold, min_px, scores). rule "margin": the largest margin() to the targets. "largest-size":
     when some point meets both targets, the largest minimum size among the points with at least half the
-    best margin (then the larger margin): on the watertank frames the deepest point was sometimes 20 px,
-    whose fragments cost the namers 8 points on frames they never saw (see the note of issue 17)."""
+    best margin (then the larger margin). Tried because one segmenter run whose pick was 20 px named 8
+    points worse than another's at 120 px; on one network under both rules (bench_learned_segmenter.py
+    --compare-size-rules) it picked 40 px against 20, held-out precision fell 3 points and naming did
+    not improve (ensemble 87.4 % against 86.2 %, one CNN 84.9 % against 86.9 %)."""
     from .recall import object_scores
     if rule not in ("largest-size", "margin"):
         raise InputError(f"learned segmenter: unknown size rule {rule!r} (largest-size or margin)")
