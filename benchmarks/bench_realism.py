@@ -1,7 +1,7 @@
 """How like the real ARIS watertank frames the simulated ARIS 3000 is (issue 16's measurement): held-out
 ROC AUC of two discriminators (patch statistics; a small CNN), and the statistics side by side: with the
-fitted 8-bit log chain, with the old linear stretch, and real against real (the floor every figure is
-read against).
+8-bit chain in use (tank.ARIS_8BIT, the fitted log chain), with the fitted power-law chain
+(tank.POWER_8BIT), and real against real (the floor every figure is read against).
 
     .venv/bin/python benchmarks/bench_realism.py [--frames 60]
 """
@@ -15,6 +15,7 @@ sys.path.insert(0, os.path.dirname(__file__))
 from _util import emit  # noqa: E402
 
 from sonardesk.core.sim.realism import compare, read_real_fans, realism  # noqa: E402
+from sonardesk.core.sim.tank import POWER_8BIT  # noqa: E402
 
 ap = argparse.ArgumentParser()
 ap.add_argument("--frames", type=int, default=60)
@@ -23,9 +24,9 @@ src = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "shar
 t0 = time.perf_counter()
 sim = realism(src, n_frames=a.frames)
 sim.pop("range_profile")
-linear = realism(src, n_frames=a.frames, chain=None)       # before: the linear display stretch
-linear.pop("range_profile")
+power = realism(src, n_frames=a.frames, chain=POWER_8BIT)   # the power-law chain, measured beside it
+power.pop("range_profile")
 real = read_real_fans(src, 2 * a.frames)
 rr = compare(real[0::2], real[1::2])
 rr.pop("range_profile")
-emit("realism", {"simulated_vs_real": sim, "simulated_linear_stretch_vs_real": linear, "real_vs_real": rr, "seconds": round(time.perf_counter() - t0, 1)})
+emit("realism", {"simulated_vs_real": sim, "simulated_power_law_chain_vs_real": power, "real_vs_real": rr, "seconds": round(time.perf_counter() - t0, 1)})

@@ -151,6 +151,52 @@ def _one_ping(path) -> bytes:
         return cdr(projected_sonar_image(s.frames[0], s.spec), PSI)
 
 
+def test_a_foxglove_subscription_the_server_refuses_is_made_again(sim_pool_x):
+    """A foxglove-sdk server just restarted can refuse a subscription to a channel it has only just
+    advertised ("attempted to subscribe to unknown channel", seen once in CI): the link subscribes
+    again and the pings come. A websockets server on 127.0.0.1 plays the server: it refuses the first
+    subscription with an error status and serves the second."""
+    import json as _json
+    import struct
+    from websockets.sync.server import serve
+    from sonardesk.core.live.foxglove_link import FoxgloveLink
+    ping = _one_ping(sim_pool_x)
+    subs, got = [], []
+
+    def handler(ws):
+        ws.send(_json.dumps({"op": "advertise", "channels": [
+            {"id": 3, "topic": "/sonar/image", "encoding": "cdr", "schemaName": PSI, "schema": ""}]}))
+        t0 = time.time()
+        while time.time() - t0 < 10:
+            try:
+                m = _json.loads(ws.recv(timeout=0.2))
+            except TimeoutError:
+                continue
+            except Exception:
+                return
+            if m.get("op") != "subscribe":
+                continue
+            subs.append(m["subscriptions"])
+            if len(subs) == 1:
+                ws.send(_json.dumps({"op": "status", "level": 2, "message": "Client attempted to subscribe to unknown channel: 3"}))
+                continue
+            sid = m["subscriptions"][0]["id"]
+            for k in range(3):
+                ws.send(bytes([1]) + struct.pack("<IQ", sid, k) + ping)
+
+    port = free_port()
+    with serve(handler, "127.0.0.1", port, subprotocols=["foxglove.websocket.v1"]) as server:
+        threading.Thread(target=server.serve_forever, daemon=True).start()
+        link = FoxgloveLink(f"ws://127.0.0.1:{port}", on_ping=lambda f, t: got.append(f))
+        try:
+            assert wait_for(lambda: len(got) >= 3, 10), (subs, link.problems)
+        finally:
+            link.close()
+            server.shutdown()
+    assert len(subs) == 2 and link.resubscribes == 1
+    assert subs[1][0]["id"] != subs[0][0]["id"] and subs[1][0]["channelId"] == 3
+
+
 def test_record_reports_an_unreachable_address_in_one_line(tmp_path):
     rep = record(tmp_path / "x.sonardesk", f"tcp/127.0.0.1:{free_port()}", seconds=1.0)
     assert rep["frames"] == 0 and "no vehicle at" in rep["problem"]

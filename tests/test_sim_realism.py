@@ -39,3 +39,23 @@ def test_cli_measures_the_simulator(real, capsys):
     assert r["frames"] == {"real": 6, "simulated": 6}
     assert r["auc_patch_statistics"] > 0.9           # today the simulator is easy to tell apart (issue 16)
     assert set(r["statistics"]) == {"floor_mean", "speckle_range_px", "speckle_bearing_px", "object_floor_contrast", "banding"}
+    assert r["eight_bit_chain"]["kind"] == "EightBitChain"
+    assert main(["simulate", "realism", "--real", str(WT), "--frames", "6", "--chain", "power"]) == 0
+    p = json.loads(capsys.readouterr().out)
+    assert p["eight_bit_chain"] == {"kind": "PowerLawChain", "gamma": 0.2, "hi_pct": 99.8, "lo_pct": 0.0}
+
+
+def test_the_power_law_chain_skews_speckle_far_less_to_the_dark_side_than_the_log_chain():
+    """Fully developed speckle (exponential intensity) written by the log chain is strongly skewed to
+    the dark side, where the real ARIS pictures' floor is skewed bright (the patch discriminator's
+    giveaway): the power-law chain skews it far less, and is monotone in intensity."""
+    from scipy.stats import skew
+    from sonardesk.core.sim.tank import LOG_8BIT, POWER_8BIT
+    rng = np.random.default_rng(0)
+    f = rng.exponential(1.0, (200, 200))
+    valid = np.ones(f.shape, bool)
+    s_pow, s_log = skew(POWER_8BIT(f, valid).ravel().astype(float)), skew(LOG_8BIT(f, valid).ravel().astype(float))
+    assert s_log < -0.6 and -0.4 < s_pow and s_pow > s_log + 0.4, (s_pow, s_log)
+    ramp = np.linspace(0, 5, 1000)[None]
+    out = POWER_8BIT(ramp, np.ones(ramp.shape, bool)).ravel()
+    assert out[0] == 0 and out[-1] == 255 and np.all(np.diff(out.astype(int)) >= 0)

@@ -40,6 +40,10 @@ class FoxgloveLink(TopicRouter):
         self._init_router(self.endpoint, sonar_topic, nav_topic, on_ping, on_pose, base_spec, silent_s)
         self.channels: dict[int, dict] = {}          # advertised: channel id -> {topic, schemaName, encoding}
         self._subs: dict[int, int] = {}              # our subscription id -> channel id
+        self._next_sid = 0
+        self._last_data = self._last_sub = time.monotonic()
+        self._resub_at: float | None = None
+        self.resubscribes = 0
         self._ws = None
         self._stop = threading.Event()
         self._t = threading.Thread(target=self._run, name="foxglove-link", daemon=True)
@@ -47,6 +51,8 @@ class FoxgloveLink(TopicRouter):
         self._w = threading.Thread(target=self._watch, name="foxglove-link-watch", daemon=True)
         self._w.start()
         self._log(f"connecting to {self.endpoint}")
+
+    RESUBSCRIBE_S = 3.0       # subscribed, and nothing for this long: subscribe again
 
     def _wanted(self, ch: dict) -> bool:
         t, typ = ch.get("topic"), ch.get("schemaName", "")
@@ -75,6 +81,8 @@ class FoxgloveLink(TopicRouter):
         self._ws = ws
         self.channels.clear()
         self._subs.clear()
+        self._last_data = self._last_sub = time.monotonic()
+        self._resub_at = None
         if ever:
             self.reconnects += 1
             self._log(f"link back to {self.endpoint} (reconnected)")
@@ -84,6 +92,7 @@ class FoxgloveLink(TopicRouter):
         self.problems.pop("link", None)
         try:
             while not self._stop.is_set():
+                self._check_subscriptions(ws)
                 try:
                     m = ws.recv(timeout=0.5)
                 except TimeoutError:
@@ -103,18 +112,45 @@ class FoxgloveLink(TopicRouter):
             return
         op = d.get("op")
         if op == "advertise":
-            new = []
+            fresh = []
             for ch in d.get("channels", []):
                 self.channels[int(ch["id"])] = ch
                 if self._wanted(ch):
-                    sid = len(self._subs) + 1
-                    self._subs[sid] = int(ch["id"])
-                    new.append({"id": sid, "channelId": int(ch["id"])})
-            if new:
-                ws.send(json.dumps({"op": "subscribe", "subscriptions": new}))
+                    fresh.append(int(ch["id"]))
+            self._subscribe(ws, fresh)
         elif op == "unadvertise":
             for cid in d.get("channelIds", []):
                 self.channels.pop(int(cid), None)
+        elif op == "status" and int(d.get("level", 0)) >= 2 and "channel" in str(d.get("message", "")).lower():
+            # a server just restarted can refuse a subscription to a channel it has only just advertised
+            # (foxglove-sdk: "attempted to subscribe to unknown channel"): try again shortly
+            if self._resub_at is None and time.monotonic() - self._last_sub > 1.0:
+                self._resub_at = time.monotonic() + 0.5
+
+    def _subscribe(self, ws, channel_ids: list[int]) -> None:
+        new = []
+        for cid in channel_ids:
+            self._next_sid += 1
+            self._subs[self._next_sid] = cid
+            new.append({"id": self._next_sid, "channelId": cid})
+        if new:
+            self._last_sub = time.monotonic()
+            ws.send(json.dumps({"op": "subscribe", "subscriptions": new}))
+
+    def _check_subscriptions(self, ws) -> None:
+        """Subscribe again where a subscription was refused, or brought nothing for RESUBSCRIBE_S."""
+        now = time.monotonic()
+        due = self._resub_at is not None and now >= self._resub_at
+        quiet = self._subs and now - max(self._last_data, self._last_sub) > self.RESUBSCRIBE_S
+        if not (due or quiet):
+            return
+        self._resub_at = None
+        old = list(self._subs)
+        self._subs.clear()
+        if old:
+            ws.send(json.dumps({"op": "unsubscribe", "subscriptionIds": old}))
+        self.resubscribes += 1
+        self._subscribe(ws, [cid for cid, ch in self.channels.items() if self._wanted(ch)])
 
     def _data(self, b: bytes) -> None:
         now = time.time_ns()
@@ -127,6 +163,7 @@ class FoxgloveLink(TopicRouter):
         ch = self.channels.get(self._subs.get(sid, -1))
         if ch is None:
             return
+        self._last_data = time.monotonic()
         self.route(ch["topic"], ch.get("schemaName", ""), bytes(b[13:]), now)
 
     def _watch(self) -> None:

@@ -11,6 +11,7 @@ and bearing, gradient energy) and a small CNN; 3 folds grouped by frame, never a
 
 from __future__ import annotations
 
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -210,6 +211,24 @@ def fit_eight_bit_chain(real: list[np.ndarray], pings: list[np.ndarray], g,
     return {"floor_pct": fp, "dynamic_db": dyn, "worst_relative_difference": round(float(worst), 3), "trials": len(trials)}
 
 
+def fit_power_law_chain(real: list[np.ndarray], pings: list[np.ndarray], g, gammas=(0.15, 0.2, 0.25),
+                        hi_pcts=(99.8,), lo_pcts=(0.0, 0.5, 1.0, 2.0, 5.0)) -> dict:
+    """The power-law 8-bit chain (tank.PowerLawChain) fitted as fit_eight_bit_chain fits the log one: the
+    (gamma, top and bottom percentiles) whose simulated statistics are closest to the real (smallest
+    worst relative difference over FITTED)."""
+    from .tank import PowerLawChain, display_fan
+    sr = frame_statistics([to_polar(f) for f in real])
+    trials = []
+    for ga in gammas:
+        for hp in hi_pcts:
+            for lp in lo_pcts:
+                ss = frame_statistics([to_polar(display_fan(p, g, PowerLawChain(ga, hp, lp))) for p in pings])
+                trials.append((max(abs(ss[k] - sr[k]) / abs(sr[k]) for k in FITTED), ga, hp, lp))
+    worst, ga, hp, lp = min(trials)
+    return {"gamma": ga, "hi_pct": hp, "lo_pct": lp, "worst_relative_difference": round(float(worst), 3),
+            "trials": len(trials)}
+
+
 def _grain_statistics(fans: list[np.ndarray], rng: np.random.Generator) -> dict:
     P, _ = sample_patches(fans, 24, rng)
     S = patch_statistics(P)
@@ -260,12 +279,12 @@ def fit_banding(real: list[np.ndarray], n_sim: int = 20, sonar: str = "aris-3000
 def realism(real_dir, n_frames: int = 60, seed: int = 0, sonar: str = "aris-3000", cnn_epochs: int = 8,
             chain="fitted") -> dict:
     """The whole measurement: n_frames real pictures from real_dir against as many simulated ones, written
-    by the sonar's 8-bit chain ("fitted": tank.ARIS_8BIT; None: the old linear stretch)."""
+    by the sonar's 8-bit chain ("fitted": tank.ARIS_8BIT; a chain of tank's; None: the old linear stretch)."""
     from .tank import ARIS_8BIT, display_fan, simulated_tank_pings
     real = read_real_fans(real_dir, n_frames, seed)
     pings, g = simulated_tank_pings(len(real), seed, sonar, size=(real[0].shape[1], real[0].shape[0]))
     ch = ARIS_8BIT if chain == "fitted" else chain
     sim = [display_fan(p, g, ch) for p in pings]
     out = {"sonar": sonar, "real": str(real_dir),
-           "eight_bit_chain": None if ch is None else {"floor_pct": ch.floor_pct, "dynamic_db": ch.dynamic_db}}
+           "eight_bit_chain": None if ch is None else {"kind": type(ch).__name__, **asdict(ch)}}
     return {**out, **compare(real, sim, seed=seed, cnn_epochs=cnn_epochs)}

@@ -64,10 +64,38 @@ class EightBitChain:
         return out
 
 
-ARIS_8BIT = EightBitChain(1.0, 40.0)      # fitted: see realism.fit_eight_bit_chain and the issue-16 note
+@dataclass(frozen=True)
+class PowerLawChain:
+    """8-bit pictures as a power of intensity: intensity**gamma mapped onto 0-255 from the frame's
+    `lo_pct` percentile to its `hi_pct` percentile. The real ARIS pictures' floor patches are skewed to the bright
+    side; the log chain's were skewed to the dark side (the patch discriminator's second giveaway), since
+    the log of fully developed speckle is (skewness -0.85). Its 0.2th power is much less (-0.25), and the
+    scene's own variations then leave the simulated patches skewed bright as the real ones (median 0.24
+    against 0.18 on the fitting frames). gamma -> 0 tends to the log chain. Fitted by
+    realism.fit_power_law_chain on the fitting frames."""
+    gamma: float = 0.2
+    hi_pct: float = 99.8
+    lo_pct: float = 0.0
+
+    def __call__(self, f: np.ndarray, valid: np.ndarray) -> np.ndarray:
+        v = np.maximum(f, 0.0) ** self.gamma
+        lo, hi = np.percentile(v[valid], [self.lo_pct, self.hi_pct])
+        out = np.clip((v - lo) / max(hi - lo, 1e-12) * 255, 0, 255).astype(np.uint8)
+        out[~valid] = 0
+        return out
 
 
-def display_fan(polar: np.ndarray, g: FanGeometry, chain: EightBitChain | None = ARIS_8BIT) -> np.ndarray:
+LOG_8BIT = EightBitChain(1.0, 40.0)       # fitted: see realism.fit_eight_bit_chain and the issue-16 note
+ARIS_8BIT = LOG_8BIT                      # the chain in use
+# the power law fitted by realism.fit_power_law_chain on 30 real frames apart from the 60 the realism
+# figures use (files[5::20]). On those 60 it lowers both discriminators' AUC (statistics 0.989 -> 0.92,
+# CNN 0.894 -> 0.81) but puts the floor mean 25 % off the real (the log chain: 7 %), so it is not the
+# chain in use: `sonardesk simulate realism --chain power` and bench_realism.py measure it.
+POWER_8BIT = PowerLawChain(0.2, 99.8)
+Chain = EightBitChain | PowerLawChain
+
+
+def display_fan(polar: np.ndarray, g: FanGeometry, chain: Chain | None = ARIS_8BIT) -> np.ndarray:
     """Polar intensities -> the 8-bit fan picture: the sonar's log compression, or (chain None) the old
     linear 2nd-99.7th percentile stretch."""
     f = g.remap(polar.astype(np.float32))
@@ -95,7 +123,7 @@ def simulated_tank_pings(n: int, seed: int = 0, sonar: str = "aris-3000", size: 
 
 
 def simulated_tank_fans(n: int, seed: int = 0, sonar: str = "aris-3000", size: tuple[int, int] = (320, 480),
-                        chain: EightBitChain | None = ARIS_8BIT, simulator: SonarSimulator | None = None) -> list[np.ndarray]:
+                        chain: Chain | None = ARIS_8BIT, simulator: SonarSimulator | None = None) -> list[np.ndarray]:
     """n 8-bit fan pictures like the dataset's."""
     pings, g = simulated_tank_pings(n, seed, sonar, size, simulator)
     return [display_fan(p, g, chain) for p in pings]
