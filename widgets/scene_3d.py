@@ -234,17 +234,16 @@ class Scene3D(QtWidgets.QWidget):
             self._update_timer.start(max(at_least_ms, gap_ms))
 
     def _update(self) -> None:
-        if self.session is None:
-            return
         t0 = time.perf_counter()
-        if self._track_dirty:
-            self._track_dirty = False
-            self._draw_track()
-        if self._frame_wanted:
-            self._frame_wanted = False
-            self._update_vehicle()
-            if self.camera_box.currentText() == "follow vehicle":
-                self._place_camera(render=False)
+        if self.session is not None:
+            if self._track_dirty:
+                self._track_dirty = False
+                self._draw_track()
+            if self._frame_wanted:
+                self._frame_wanted = False
+                self._update_vehicle()
+                if self.camera_box.currentText() == "follow vehicle":
+                    self._place_camera(render=False)
         self.plotter.render()
         # software OpenGL takes tens of milliseconds a render: the next update waits long enough for the
         # pane to take at most RENDER_SHARE of the GUI thread (the sonar view comes first)
