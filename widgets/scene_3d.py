@@ -216,7 +216,7 @@ class Scene3D(QtWidgets.QWidget):
 
     def add_layer(self, name: str, mesh: pv.DataSet, **kw) -> None:
         """For later panels: landmarks, point clouds, CAD fits (display coordinates: see to_display)."""
-        self.layers[name] = self.plotter.add_mesh(mesh, name=name, **kw, render=False)
+        self.layers[name] = self.plotter.add_mesh(mesh, name=name, **{**kw, "render": False})
         self.request_render()
 
     # --- per frame -------------------------------------------------------------------

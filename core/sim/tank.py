@@ -67,11 +67,11 @@ class EightBitChain:
 @dataclass(frozen=True)
 class PowerLawChain:
     """8-bit pictures as a power of intensity: intensity**gamma mapped onto 0-255 from the frame's
-    `lo_pct` percentile to its `hi_pct` percentile. The real ARIS pictures' floor patches are skewed to the bright
-    side; the log chain's were skewed to the dark side (the patch discriminator's second giveaway), since
-    the log of fully developed speckle is (skewness -0.85). Its 0.2th power is much less (-0.25), and the
-    scene's own variations then leave the simulated patches skewed bright as the real ones (median 0.24
-    against 0.18 on the fitting frames). gamma -> 0 tends to the log chain. Fitted by
+    `lo_pct` percentile to its `hi_pct` percentile. The real ARIS pictures' floor patches are skewed to
+    the bright side, the log chain's to the dark side (the patch discriminator's second giveaway): the
+    log of fully developed speckle has skewness -0.85, its 0.2th power -0.25, and the scene's own
+    variations then leave the simulated patches skewed bright as the real ones (median 0.24 against
+    0.18 on the fitting frames). gamma -> 0 tends to the log chain. Fitted by
     realism.fit_power_law_chain on the fitting frames."""
     gamma: float = 0.2
     hi_pct: float = 99.8
