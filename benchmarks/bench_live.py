@@ -141,6 +141,14 @@ def count_objects() -> int | None:
     return sum(c.values())
 
 
+renders = {"pane updates": 0, "render window renders": 0}
+if w.scene3d is not None:
+    # every render of the 3D pane's window, whoever asks for it (our update timer, Qt paint events, VTK)
+    w.scene3d.plotter.ren_win.AddObserver("StartEvent", lambda *_: renders.__setitem__(
+        "render window renders", renders["render window renders"] + 1))
+    _upd = w.scene3d._update_timer
+    _upd.timeout.connect(lambda: renders.__setitem__("pane updates", renders["pane updates"] + 1))
+
 timer = QtCore.QTimer(interval=int(args.every * 1000), timeout=sample)
 timer.start()
 sample()
@@ -172,6 +180,7 @@ emit("live_dive", {
     "consumers": st["consumers"], "recorder": {k: st["recording"][k] for k in ("recorded", "dropped", "size_bytes")},
     "link": {"gaps": sum(t["gaps"] for t in st["topics"]), "skipped": st["skipped"]},
     "cpu_cores": cpu, "errors": errors,
+    **({"3d_pane_per_s": {k: round(v / wall, 2) for k, v in renders.items()}} if w.scene3d is not None else {}),
     "rss_growth_after_first_half_or_5min_pct": round(100 * (late5[-1] - late5[0]) / late5[0], 2) if len(late5) > 1 else None,
     **({"objects_grown": dict((_types[-1] - _types[0]).most_common(15))} if len(_types) > 1 else {}),
     "series": series if len(series) <= 40 else series[:: max(1, len(series) // 40)] + series[-1:],

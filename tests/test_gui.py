@@ -7,6 +7,7 @@ pytest.importorskip("pytestqt")
 from PySide6 import QtCore, QtWidgets  # noqa: E402
 
 from sonardesk.core.session import Session, SetFrameInformative  # noqa: E402
+from sonardesk.widgets.scene_3d import grab_with_3d  # noqa: E402
 
 
 @pytest.fixture
@@ -146,6 +147,26 @@ def test_the_3d_pane_takes_a_bounded_share_of_the_gui_thread_while_a_dive_stream
     assert sc._cost_s >= 0.025                        # the pane has learnt what a render costs
 
 
+def test_the_3d_pane_is_a_native_window_that_drops_multisampling_on_software_opengl(window, qtbot):
+    """One QOpenGLWidget anywhere in the window makes Qt compose the whole window through OpenGL at
+    every repaint: with the sonar view at 20 Hz that took a third of a core on llvmpipe with the pane
+    never rendering. The pane is a native window instead, which grab_with_3d puts in pictures. Under
+    Xvfb OpenGL is Mesa's llvmpipe, where the pane renders without multisampling."""
+    from PySide6.QtOpenGLWidgets import QOpenGLWidget
+    assert not window.findChildren(QOpenGLWidget)
+    sc = window.scene3d
+    sc.request_render()
+    qtbot.waitUntil(lambda: sc.software_gl is not None, timeout=5000)
+    assert sc.software_gl is True and sc.plotter.ren_win.GetMultiSamples() == 0
+    view = sc.plotter.interactor
+    at = view.mapTo(window, QtCore.QPoint(0, 0))
+    img = grab_with_3d(window).toImage().copy(QtCore.QRect(at, view.size()))
+    shot = sc.screenshot()
+    ptr = img.convertToFormat(img.Format.Format_RGB888)
+    arr = np.frombuffer(ptr.constBits(), np.uint8).reshape(ptr.height(), ptr.bytesPerLine())[:, :3 * ptr.width()]
+    assert shot.std() > 5 and abs(float(arr.mean()) - float(shot[..., :3].mean())) < 3   # the render, in place
+
+
 def test_settings_persist(qtbot, qsettings, pool_x_copy):
     from sonardesk.app.main_window import MainWindow
     w = MainWindow(qsettings, with_3d=False)
@@ -213,11 +234,11 @@ def test_screenshot_of_the_main_window(window, qtbot, artifacts):
     window.scene3d.camera_box.setCurrentText("follow vehicle")
     qtbot.wait(400)
     window.scene3d.plotter.render()
-    pix = window.grab()
+    pix = grab_with_3d(window)
     path = artifacts / "main_window.png"
     assert pix.save(str(path))
     window.sonar_view.set_polar_mode(True)
     qtbot.wait(100)
-    assert window.grab().save(str(artifacts / "main_window_polar.png"))
+    assert grab_with_3d(window).save(str(artifacts / "main_window_polar.png"))
     img = pix.toImage()
     assert img.width() >= 1500

@@ -9,6 +9,8 @@ pytest.importorskip("pytestqt")
 import pyvista as pv  # noqa: E402
 from PySide6 import QtCore  # noqa: E402
 
+from sonardesk.widgets.scene_3d import grab_with_3d  # noqa: E402
+
 
 @pytest.fixture
 def win(make_window, oilfield_mini_copy):
@@ -45,7 +47,7 @@ def test_build_shows_the_field_and_the_fitted_manifold(win, qtbot, artifacts):
     img = win.scene3d.screenshot()
     from PIL import Image
     Image.fromarray(img).save(artifacts / "mapping_3d.png")
-    win.grab().save(str(artifacts / "mapping_window.png"))
+    grab_with_3d(win).save(str(artifacts / "mapping_window.png"))
     assert img.std() > 10                                          # something drawn, not a flat background
     before = np.asarray(pv.wrap(win.scene3d.layers["field cloud"].GetMapper().GetInput()).points)
     p.before.setChecked(True)

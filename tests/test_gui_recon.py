@@ -7,6 +7,7 @@ pytest.importorskip("pytestqt")
 from PySide6 import QtCore  # noqa: E402
 
 from sonardesk.core.session import Session, SetFrameFeatures  # noqa: E402
+from sonardesk.widgets.scene_3d import grab_with_3d  # noqa: E402
 
 
 @pytest.fixture
@@ -42,7 +43,7 @@ def test_accepted_frames_update_the_reconstruction_and_the_3d_pane(win, qtbot, a
     win.scene3d.camera_box.setCurrentText("top")
     qtbot.wait(300)
     win.scene3d.plotter.render()
-    win.grab().save(str(artifacts / "reconstruction_window.png"))
+    grab_with_3d(win).save(str(artifacts / "reconstruction_window.png"))
     img = win.scene3d.screenshot()
     assert img.std() > 5
 

@@ -2,7 +2,8 @@
 layers later methods add (landmarks, point clouds, fitted CAD models).
 
 Display axes are (east, north, up) = (y, x, -z) of NED so the view is right-handed with z up.
-Renders only on model events (auto_update=False), coalesced by a short timer.
+Renders only on model events, coalesced by one timer under a budget. VTK draws it in a native child
+window (native_plotter.py), so grab_with_3d below is the way to take a picture of a window holding it.
 """
 
 from __future__ import annotations
@@ -12,16 +13,18 @@ import time
 
 import numpy as np
 import pyvista as pv
-from PySide6 import QtCore, QtWidgets
-from pyvistaqt import QtInteractor
+from PySide6 import QtCore, QtGui, QtWidgets
 
 from sonardesk.core.session import Session
 from sonardesk.core.session.ground_truth import GroundTruth
 from sonardesk.core.sim.runner import load_npz
 from sonardesk.core.sonar.geometry import polar_to_sonar, sonar_to_world
+from sonardesk.widgets.native_plotter import NativeQtPlotter
 
 # the simulator's object classes (ground truth); labelled classes take the session's colours
 RENDER_SHARE = 0.15      # the most of the GUI thread the 3D pane's updates take while frames stream in
+# renderer strings of OpenGL done on the CPU: there multisampling costs two to three times a render
+SOFTWARE_GL = ("llvmpipe", "softpipe", "software rasterizer", "swiftshader", "swr")
 CLASS_COLORS = {"x": "orange", "square": "gold", "triangle": "tomato", "t": "violet", "cinder": "khaki",
                 "pole": "limegreen", "boat hull": "indianred", "stone": "lightseagreen", "fish": "yellow",
                 "swimmer": "deepskyblue", "wharf": "mediumpurple", "structure": "orange", "pipeline": "silver"}
@@ -38,7 +41,7 @@ class Scene3D(QtWidgets.QWidget):
     def __init__(self, session: Session | None = None, parent=None):
         super().__init__(parent)
         self.session: Session | None = None
-        self.plotter = QtInteractor(self, auto_update=False)
+        self.plotter = NativeQtPlotter(self)
         self.plotter.set_background("#1b1d23")
         self.camera_box = QtWidgets.QComboBox()
         self.camera_box.addItems(self.CAMERAS)
@@ -60,6 +63,7 @@ class Scene3D(QtWidgets.QWidget):
         self._fan_actor = None
         self._track_dirty = False
         self._cost_s = 0.0                     # recent cost of an update of the pane (smoothed)
+        self.software_gl: bool | None = None   # known after the first render
         self.layers: dict[str, object] = {}
         self.set_session(session)
 
@@ -245,10 +249,25 @@ class Scene3D(QtWidgets.QWidget):
                 if self.camera_box.currentText() == "follow vehicle":
                     self._place_camera(render=False)
         self.plotter.render()
+        if self.software_gl is None:
+            self._check_renderer()
         # software OpenGL takes tens of milliseconds a render: the next update waits long enough for the
         # pane to take at most RENDER_SHARE of the GUI thread (the sonar view comes first)
         dt = time.perf_counter() - t0
         self._cost_s = dt if self._cost_s == 0 else 0.7 * self._cost_s + 0.3 * dt
+
+    def _check_renderer(self) -> None:
+        """On OpenGL done by the CPU (no GPU, a remote desktop, Xvfb), render without multisampling: a
+        render of the live scene takes about 13 ms instead of 33 ms on llvmpipe, and its rasteriser's
+        threads would otherwise take CPU from the display and the live methods."""
+        caps = self.plotter.ren_win.ReportCapabilities().lower()
+        line = next((l for l in caps.splitlines() if "renderer string" in l), "")
+        if not line:                # no context yet (the pane not shown): ask again at the next update
+            return
+        self.software_gl = any(k in line for k in SOFTWARE_GL)
+        if self.software_gl and self.plotter.ren_win.GetMultiSamples():
+            self.plotter.ren_win.SetMultiSamples(0)
+            self.plotter.render()
 
     def fan_polygon(self) -> np.ndarray | None:
         """World points (NED) of the imaging-plane fan at the current frame: apex, then the far arc."""
@@ -323,3 +342,23 @@ class Scene3D(QtWidgets.QWidget):
     def close(self) -> bool:
         self.plotter.close()
         return super().close()
+
+
+def grab_with_3d(widget: QtWidgets.QWidget) -> QtGui.QPixmap:
+    """widget.grab(), with each visible 3D pane's render painted where it sits: the pane is a native
+    window that VTK draws, so Qt's own grab leaves it blank."""
+    pix = widget.grab()
+    painter = QtGui.QPainter(pix)
+    try:
+        for pane in widget.findChildren(Scene3D):
+            view = pane.plotter.interactor
+            if not view.isVisible() or view.width() < 2 or view.height() < 2:
+                continue
+            img = np.ascontiguousarray(pane.screenshot()[..., :3])
+            h, w = img.shape[:2]
+            qimg = QtGui.QImage(img.data, w, h, 3 * w, QtGui.QImage.Format_RGB888)
+            at = view.mapTo(widget, QtCore.QPoint(0, 0))
+            painter.drawImage(QtCore.QRect(at, view.size()), qimg)
+    finally:
+        painter.end()
+    return pix
