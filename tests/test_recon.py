@@ -262,3 +262,5 @@ def test_table3_run_smoke():
     assert set(r) >= {"atrous (ours)", "subsample", "huang-kaess random", "every informative frame", "every frame"}
     every = r["every informative frame"]
     assert "failed" in every or (every["sse_cm2"] is not None and every["frames"] >= 2)
+    # the navigation's error at the frames used (the offset the absolute SSE carries): the simulator drifts
+    assert "failed" in every or (every["nav_error_cm"] > 0 and every["span_s"] > 0)

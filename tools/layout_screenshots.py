@@ -15,6 +15,7 @@ from PySide6 import QtCore, QtWidgets  # noqa: E402
 from sonardesk.app.main_window import MainWindow  # noqa: E402
 from sonardesk.core.session import Session  # noqa: E402
 from sonardesk.core.sim import simulate  # noqa: E402
+from sonardesk.widgets.scene_3d import grab_with_3d  # noqa: E402
 
 OUT = Path(__file__).resolve().parent.parent / "docs"
 
@@ -39,7 +40,7 @@ def main() -> int:
             if win.scene3d is not None:
                 win.scene3d.plotter.render()
             out = OUT / f"layout_{name}_{scenario}.png"
-            win.grab().save(str(out))
+            grab_with_3d(win).save(str(out))
             print(out)
         win.close()
     return 0

@@ -54,7 +54,23 @@ def _sse(s: Session, frames: list[int]) -> dict:
     t = rep.truth
     return {"frames": len(rep.frames_used), "rejected": len(rep.frames_rejected), "sse_cm2": t.get("sse_cm2"),
             "sse_shape_cm2": t.get("sse_shape_cm2"), "association_correct": t.get("association_correct"),
-            "solve_ms": round(rep.result.solve_ms, 1)}
+            "solve_ms": round(rep.result.solve_ms, 1), **_nav_error(s, rep.frames_used)}
+
+
+def _nav_error(s: Session, frames: list[int]) -> dict:
+    """How wrong the navigation was at the frames a reconstruction used: the RMS of its position error
+    (cm), and the time they span (s). The absolute SSE carries this offset; the shape SSE does not."""
+    gt = GroundTruth(s)
+    errs = []
+    for f in frames:
+        g = gt.frame(int(f), with_mask=False)
+        if g is not None:
+            errs.append(np.subtract(s.pose_of_frame(int(f)).xyz, g["pose"]["xyz"]))
+    if not errs:
+        return {}
+    t = s.frames.timestamps[[int(f) for f in frames]]
+    return {"nav_error_cm": round(float(100 * np.sqrt(np.mean(np.sum(np.square(errs), 1)))), 2),
+            "span_s": round(float((t.max() - t.min()) / 1e9), 2)}
 
 
 @contextmanager
@@ -139,6 +155,8 @@ def table3(runs: int = 5, frames: int = 400, seed0: int = 51, progress=None) -> 
         summary[m] = {"sse_cm2": _stat([r.get("sse_cm2") for r in rows]),
                       "sse_shape_cm2": _stat([r.get("sse_shape_cm2") for r in rows]),
                       "frames": _stat([r.get("frames") for r in rows]),
+                      "nav_error_cm": _stat([r.get("nav_error_cm") for r in rows]),
+                      "span_s": _stat([r.get("span_s") for r in rows]),
                       "failed": sum("failed" in r for r in rows)}
     return {"table": summary, "paired": _paired(per), "paper_sse_cm2": PAPER_TABLE3, "runs": per, "frames_per_dive": frames}
 
