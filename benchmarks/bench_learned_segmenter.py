@@ -41,6 +41,8 @@ ap.add_argument("--compare-size-rules", action="store_true",
                 help="the seed-0 network also with the threshold and size the margin rule picks on the same validation frames")
 ap.add_argument("--segmenter", help="time this stored segmenter instead of training one (no segmentation figures)")
 ap.add_argument("--time-frames", type=int, default=100, help="frames timed (from the middle of the set)")
+ap.add_argument("--temporal-vote", action="store_true",
+                help="also name each held-out segment by its mean log-probability with the segments near it in the frames before")
 args = ap.parse_args()
 
 import cv2  # noqa: E402
@@ -73,7 +75,7 @@ def brief(d):
 
 def naming_data(s, frames, images, masks, seg, names_map):
     """Segments of each frame labelled from its mask, as SegmentData (patches + 10D)."""
-    P, S, F, y, fr = [], [], [], [], []
+    P, S, F, y, fr, C = [], [], [], [], [], []
     for i, im, m in zip(frames, images, masks):
         keep = []
         for g in seg(im):
@@ -88,11 +90,52 @@ def naming_data(s, frames, images, masks, seg, names_map):
             F += desc
             y += [c for _, c in keep]
             fr += [i] * len(keep)
+            C += [(float(np.mean(g.bins)), float(np.mean(g.beams))) for g, _ in keep]
     names = list(FEATURE_SETS["10d"])
     y = np.array(y)
     cls, cnt = np.unique(y, return_counts=True)
     ok = np.isin(y, cls[cnt >= 8])
-    return SegmentData(feature_matrix(F, names)[ok], y[ok], np.array(fr)[ok], names, np.concatenate(P)[ok], np.concatenate(S)[ok])
+    return (SegmentData(feature_matrix(F, names)[ok], y[ok], np.array(fr)[ok], names, np.concatenate(P)[ok], np.concatenate(S)[ok]),
+            np.array(C)[ok])
+
+
+def temporal_vote(D, C, test_fraction, cfg, looks=(0, 2, 5, 10), radius_px=12.0):
+    """Held-out naming where each segment takes the mean log-probability of itself and of the nearest
+    segment (centroid within radius_px, polar pixels) in each of the `k` frames before it: causal, so
+    a live dive could do the same. The model is trained once on the earlier frames."""
+    from sonardesk.core.segments.evaluate import hit_rates
+    from sonardesk.core.segments.held_out import _images, split_by_frame
+    from sonardesk.core.segments.held_out import train_model as _train
+    tr, te = split_by_frame(D.frames, test_fraction)
+    m = _train("cnn", D.take(tr), cnn_config=cfg)
+    Dt, Ct = D.take(te), C[te]
+    cols = [Dt.names.index(n) for n in m.config.features]
+    L = np.log(np.clip(m.predict_proba(*_images(Dt), Dt.X[:, cols]), 1e-9, 1))
+    classes = np.asarray(m.classes)
+    yt = Dt.y
+    present = sorted(set(yt.tolist()))
+    by_frame = {}
+    for j, f in enumerate(Dt.frames):
+        by_frame.setdefault(int(f), []).append(j)
+    out = {}
+    for k in looks:
+        pred = []
+        for j, f in enumerate(Dt.frames):
+            acc, n = L[j].copy(), 1
+            for g in range(int(f) - k, int(f)):
+                cand = by_frame.get(g, [])
+                if cand:
+                    d = np.linalg.norm(Ct[cand] - Ct[j], axis=1)
+                    q = int(np.argmin(d))
+                    if d[q] <= radius_px:
+                        acc += L[cand[q]]
+                        n += 1
+            pred.append(classes[int(np.argmax(acc / n))])
+        hr = hit_rates(yt, np.array(pred), present)
+        out[f"frames_before_{k}"] = {"mean_per_class": round(float(np.nanmean([hr[c] for c in present])), 3),
+                                     "all": round(float(np.mean(np.array(pred) == yt)), 3),
+                                     "per_class": {c: round(float(v), 3) for c, v in hr.items()}}
+    return out
 
 
 with tempfile.TemporaryDirectory() as d:
@@ -159,7 +202,7 @@ with tempfile.TemporaryDirectory() as d:
         from sonardesk.core.segments.held_out import train_model
         timing_data = None
         for label, seg in () if args.skip_naming else (("peak_rule", PeakSegmenter(params_for_session(s))), *variants):
-            D = naming_data(s, frames, images, masks, seg, names_map)
+            D, C = naming_data(s, frames, images, masks, seg, names_map)
             sv = held_out("svm", D, test_fraction)
             cn = held_out("cnn", D, test_fraction, cnn_config=cnn_cfg)
             out["naming"][label] = {"segments": int(len(D.y)), "test_segments": cn["test_segments"],
@@ -175,12 +218,16 @@ with tempfile.TemporaryDirectory() as d:
             for k, h in kinds:
                 cm = np.array(h["confusion"]["matrix"])
                 out["naming"][label][k]["all"] = round(float(np.trace(cm) / max(cm.sum(), 1)), 3)
+            if args.temporal_vote:
+                from dataclasses import replace as _r2
+                out["naming"][label]["temporal_vote"] = temporal_vote(
+                    D, C, test_fraction, _r2(cnn_cfg, members=max(args.members, 1)))
             if label == "learned":
                 timing_data = D
 
         # short CNNs on the learned segments, for their time only (one network, and the ensemble)
         if timing_data is None:
-            timing_data = naming_data(s, frames[: n // 2], images[: n // 2], masks[: n // 2], best, names_map)
+            timing_data = naming_data(s, frames[: n // 2], images[: n // 2], masks[: n // 2], best, names_map)[0]
         cnn = train_model("cnn", timing_data, cnn_config=CNNConfig(epochs=2))
         ens = train_model("cnn", timing_data, cnn_config=CNNConfig(epochs=2, members=args.members)) if args.members > 1 else None
 
