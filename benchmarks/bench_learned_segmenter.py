@@ -43,6 +43,7 @@ ap.add_argument("--segmenter", help="time this stored segmenter instead of train
 ap.add_argument("--time-frames", type=int, default=100, help="frames timed (from the middle of the set)")
 ap.add_argument("--temporal-vote", action="store_true",
                 help="also name each held-out segment by its mean log-probability with the segments near it in the frames before")
+ap.add_argument("--vote-radius", type=float, default=12.0, help="polar pixels between centroids for --temporal-vote")
 args = ap.parse_args()
 
 import cv2  # noqa: E402
@@ -221,7 +222,7 @@ with tempfile.TemporaryDirectory() as d:
             if args.temporal_vote:
                 from dataclasses import replace as _r2
                 out["naming"][label]["temporal_vote"] = temporal_vote(
-                    D, C, test_fraction, _r2(cnn_cfg, members=max(args.members, 1)))
+                    D, C, test_fraction, _r2(cnn_cfg, members=max(args.members, 1)), radius_px=args.vote_radius)
             if label == "learned":
                 timing_data = D
 
