@@ -53,7 +53,8 @@ torch.set_num_threads(args.threads)
 from sonardesk.core.io import import_folder  # noqa: E402
 from sonardesk.core.segments.cnn import CNNConfig  # noqa: E402
 from sonardesk.core.segments.features import FEATURE_SETS, describe_all, feature_matrix  # noqa: E402
-from sonardesk.core.segments.held_out import SegmentData, held_out  # noqa: E402
+from sonardesk.core.segments.evaluate import hit_rates  # noqa: E402
+from sonardesk.core.segments.held_out import SegmentData, _images, held_out, split_by_frame, train_model  # noqa: E402
 from sonardesk.core.segments.learned import SegmenterConfig  # noqa: E402
 from sonardesk.core.segments.naming import name_segments  # noqa: E402
 from sonardesk.core.segments.patches import cut_patches  # noqa: E402
@@ -104,11 +105,8 @@ def temporal_vote(D, C, test_fraction, cfg, looks=(0, 2, 5, 10), radius_px=12.0)
     """Held-out naming where each segment takes the mean log-probability of itself and of the nearest
     segment (centroid within radius_px, polar pixels) in each of the `k` frames before it: causal, so
     a live dive could do the same. The model is trained once on the earlier frames."""
-    from sonardesk.core.segments.evaluate import hit_rates
-    from sonardesk.core.segments.held_out import _images, split_by_frame
-    from sonardesk.core.segments.held_out import train_model as _train
     tr, te = split_by_frame(D.frames, test_fraction)
-    m = _train("cnn", D.take(tr), cnn_config=cfg)
+    m = train_model("cnn", D.take(tr), cnn_config=cfg)
     Dt, Ct = D.take(te), C[te]
     cols = [Dt.names.index(n) for n in m.config.features]
     L = np.log(np.clip(m.predict_proba(*_images(Dt), Dt.X[:, cols]), 1e-9, 1))
@@ -200,7 +198,6 @@ with tempfile.TemporaryDirectory() as d:
         test_fraction = args.naming_test_fraction
         out["naming"] = {"test_fraction": test_fraction,
                          "note": "the segmenter trained on the first half; the namers on the frames before the test fraction"}
-        from sonardesk.core.segments.held_out import train_model
         timing_data = None
         for label, seg in () if args.skip_naming else (("peak_rule", PeakSegmenter(params_for_session(s))), *variants):
             D, C = naming_data(s, frames, images, masks, seg, names_map)
@@ -220,9 +217,8 @@ with tempfile.TemporaryDirectory() as d:
                 cm = np.array(h["confusion"]["matrix"])
                 out["naming"][label][k]["all"] = round(float(np.trace(cm) / max(cm.sum(), 1)), 3)
             if args.temporal_vote:
-                from dataclasses import replace as _r2
                 out["naming"][label]["temporal_vote"] = temporal_vote(
-                    D, C, test_fraction, _r2(cnn_cfg, members=max(args.members, 1)), radius_px=args.vote_radius)
+                    D, C, test_fraction, _replace(cnn_cfg, members=max(args.members, 1)), radius_px=args.vote_radius)
             if label == "learned":
                 timing_data = D
 
