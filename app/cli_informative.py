@@ -36,6 +36,8 @@ def register(sub) -> None:
     e.add_argument("--seed-frames", type=int, default=300)
     e.add_argument("--test-frames", type=int, default=400)
     e.add_argument("--epochs", type=int, default=10)
+    e.add_argument("--recording", choices=("native", "linear16"), default="native",
+                   help="simulated pings as the sonar stores them (8-bit log) or the old 16-bit linear counts")
     e.add_argument("--json", action="store_true")
     e.set_defaults(func=run_experiment)
     w = ss.add_parser("sweep", help="architecture sweep scored by AP over repeated runs")
@@ -132,7 +134,7 @@ def run_score(args) -> int:
 def run_experiment(args) -> int:
     from sonardesk.core.informative.experiment import run_experiment as run
     r = run(runs=args.runs, x_frames=args.x_frames, seed_frames=args.seed_frames, test_frames=args.test_frames,
-            epochs=args.epochs, progress=TextProgress("experiment"))
+            epochs=args.epochs, progress=TextProgress("experiment"), recording=args.recording)
     if not args.json:
         r = {m: {k: f"{v['mean']:.2f} ± {v['std']:.2f}" for k, v in d.items()} for m, d in r["table"].items()}
     print_json(r)

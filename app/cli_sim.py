@@ -26,6 +26,9 @@ def register(sub) -> None:
     p.add_argument("--frames", type=int)
     p.add_argument("--beams", type=int)
     p.add_argument("--bins", type=int)
+    p.add_argument("--recording", choices=("native", "linear16"), default="native",
+                   help="how pings are stored: native (as the sonar's software writes them: 8-bit log for ARIS "
+                        "and Gemini) or linear16 (the 16-bit linear counts of the simulator before that chain)")
     p.add_argument("--force", action="store_true", help="overwrite an existing session")
     p.set_defaults(func=run_simulate)
 
@@ -40,7 +43,7 @@ def run_simulate(args) -> int:
             raise FileExistsError(17, "already exists (use --force to overwrite)", args.out)
         os.remove(args.out)
     s = simulate(args.scenario, args.out, seed=args.seed, frames=args.frames, beams=args.beams, bins=args.bins,
-                 progress=TextProgress(f"simulate {args.scenario}"))
+                 progress=TextProgress(f"simulate {args.scenario}"), recording=args.recording)
     with s:
         print_json(s.summary())
     return 0

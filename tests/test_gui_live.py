@@ -175,8 +175,9 @@ def test_ping_filters_and_auto_gain_on_the_view(qtbot, pool_x_copy, make_window)
     expect = np.rint(np.mean([s.frames[i].intensity.astype(np.float32) for i in (9, 10, 11, 12)], axis=0))
     mine = PingFilter("average", 4).apply(PingFilter("average", 4).window(s.frames, 12))
     assert np.array_equal(mine, expect.astype(np.uint16))
-    cv = lambda a: a.astype(float).std() / a.astype(float).mean()   # noqa: E731
-    assert cv(mine) < 0.8 * cv(s.frames[12].intensity)         # speckle averaged down
+    import cv2
+    grain = lambda a: (a.astype(np.float32) - cv2.blur(a.astype(np.float32), (5, 5))).std()   # noqa: E731
+    assert grain(mine) < 0.8 * grain(s.frames[12].intensity)  # speckle averaged down (8-bit log samples)
     v.filter_box.setCurrentIndex(2)                            # persistence: never darker than the ping itself
     pers = PingFilter("persistence", 8).apply(PingFilter("persistence", 8).window(s.frames, 12))
     assert np.all(pers >= s.frames[12].intensity)

@@ -109,6 +109,46 @@ def test_coherent_speckle_has_the_grain_of_its_point_spread(sigma):
     assert S4.var() == pytest.approx(0.25, rel=0.15)
 
 
+@pytest.mark.parametrize("level_db", [-30.0, -20.0])
+def test_crosstalk_leaks_a_return_into_the_other_beams_at_its_range(level_db):
+    """A point return leaks 10**(L/10) / d of its energy into the beam d away at its own range, on both
+    sides; other ranges get nothing; through the simulator, a ball's range row rises in far beams."""
+    from sonardesk.core.sim.acoustics import add_crosstalk
+    E = np.zeros((5, 90), np.float32)
+    E[2, 30] = 1.0
+    out = add_crosstalk(E, level_db)
+    a = 10 ** (level_db / 10)
+    assert out[2, 30] == pytest.approx(1.0, abs=1e-5)
+    for d in (1, 2, 7, 29):
+        assert out[2, 30 + d] == pytest.approx(a / d, rel=1e-3) and out[2, 30 - d] == pytest.approx(a / d, rel=1e-3)
+    assert out[2, 89] == pytest.approx(a / 59, rel=1e-3)
+    assert np.abs(np.delete(out, 2, axis=0)).max() < 1e-6
+    p = polar_to_sonar(8.0, 0.0, 0.0) + [0, 0, 5.0]           # through the simulator, at a level 16-bit shows
+    _, off, _ = _render([_ball(p)], params=replace(CLEAN, gain=1e5))
+    _, on, _ = _render([_ball(p)], params=replace(CLEAN, gain=1e5, crosstalk_db=-15.0))
+    bi, be = np.unravel_index(np.argmax(off), off.shape)
+    far = np.abs(np.arange(off.shape[1]) - be) >= 30
+    assert off[bi, far].max() == 0 and on[bi, far].mean() > 0.3 * 10 ** -1.5 / 45 * off[bi, be]
+    assert np.array_equal(on[bi + 40], off[bi + 40])
+
+
+def test_interference_common_to_all_beams_lights_whole_range_rows():
+    """row_gain_db: one gain per range bin and ping, the same in every beam, log-normal with that spread in
+    dB (smoothed over the pulse, then renormalised)."""
+    bed = Seabed.flat(3.0, (-40, 40, -40, 40), 1.0, reflectivity=0.8)
+    m = Mounting((0, 0, 0), (0, np.radians(-20), 0))
+    pose = Pose(0, (0, 0, 1.0))
+    _, clean, _ = _render([], bed, replace(CLEAN, gain=2e7), mounting=m, pose=pose)
+    _, rows, _ = _render([], bed, replace(CLEAN, gain=2e7, row_gain_db=2.0), mounting=m, pose=pose)
+    ok = clean > 200
+    lit = ok.sum(1) > 60
+    db = 10 * np.log10(np.where(ok, rows, 1.0) / np.where(ok, clean, 1.0))
+    per_row = np.array([d[o].mean() for d, o in zip(db[lit], ok[lit])])
+    spread_in_row = np.array([d[o].std() for d, o in zip(db[lit], ok[lit])])
+    assert lit.sum() > 100 and np.median(spread_in_row) < 0.05        # the same gain across a row
+    assert per_row.std() == pytest.approx(2.0, rel=0.2)               # rows differ by ~2 dB
+
+
 def test_multipath_ghost_lies_beyond_the_object():
     depth = 3.0
     obj_pos = polar_to_sonar(8.0, 0.0, 0.0) + [0, 0, depth]
@@ -168,7 +208,8 @@ def test_simulated_session_has_ground_truth_apart_from_labels(sim_pool_x):
         assert s.frame_labels() == {} and s.store.count("segment_labels") == 0   # operator tables untouched
         assert len(s.nav_truth()) == 40 and not np.allclose(s.nav_truth().xyz, s.nav.xyz)   # nav has noise
         frame = s.frames[10]
-        assert frame.intensity.dtype == np.uint16
+        # a Gemini writes 8-bit log-compressed samples, and so does its simulated dive (recording.py)
+        assert frame.intensity.dtype == np.uint8 and s.store.get_json("scenario")["recording"]["kind"] == "EightBitChain"
         # visible features sit on bright pixels of the frame
         for feat in f["features"]:
             if feat["visible"]:
@@ -176,6 +217,24 @@ def test_simulated_session_has_ground_truth_apart_from_labels(sim_pool_x):
                 be = int(np.argmin(np.abs(frame.bearings - feat["theta"])))
                 patch = frame.intensity[max(bi - 3, 0):bi + 4, max(be - 2, 0):be + 3].astype(float)
                 assert patch.max() > np.percentile(frame.intensity, 95)
+
+
+def test_each_sonar_stores_its_pings_as_its_software_writes_them(tmp_path):
+    """Gemini (and ARIS) dives: 8-bit samples, the log of the same dive's 16-bit linear counts (40 dB above
+    the frame's 1st percentile onto 0-255); a BlueView P900 keeps 16-bit linear counts."""
+    from sonardesk.core.sim import simulate
+    with simulate("pool-x", tmp_path / "n.sonardesk", seed=4, frames=2, beams=48, bins=96) as n, \
+            simulate("pool-x", tmp_path / "l.sonardesk", seed=4, frames=2, beams=48, bins=96, recording="linear16") as lin:
+        a, b = n.frames[1].intensity, lin.frames[1].intensity
+        assert a.dtype == np.uint8 and b.dtype == np.uint16
+        ok = (b > 0) & (a > 5) & (a < 250)
+        db = 10 * np.log10(b[ok].astype(float))
+        assert ok.sum() > 1000 and np.corrcoef(db, a[ok])[0, 1] > 0.97
+        assert np.polyfit(db, a[ok].astype(float), 1)[0] == pytest.approx(255 / 40, rel=0.05)
+    with simulate("marina", tmp_path / "m.sonardesk", seed=1, frames=1, beams=48, bins=96) as m:
+        assert m.frames[0].intensity.dtype == np.uint16
+    with pytest.raises(ValueError, match="unknown recording"):
+        simulate("pool-x", tmp_path / "x.sonardesk", frames=1, beams=16, bins=32, recording="mp3")
 
 
 @pytest.mark.parametrize("name", ["pool-multi", "marina", "oilfield"])

@@ -38,7 +38,8 @@ def test_cli_measures_the_simulator(real, capsys):
     r = json.loads(capsys.readouterr().out)
     assert r["frames"] == {"real": 6, "simulated": 6}
     assert r["auc_patch_statistics"] > 0.9           # today the simulator is easy to tell apart (issue 16)
-    assert set(r["statistics"]) == {"floor_mean", "speckle_range_px", "speckle_bearing_px", "object_floor_contrast", "banding"}
+    assert set(r["statistics"]) == {"floor_mean", "speckle_range_px", "speckle_bearing_px", "object_floor_contrast", "banding",
+                                    "row_streaks", "crosstalk_excess"}
     assert r["eight_bit_chain"]["kind"] == "EightBitChain"
     assert main(["simulate", "realism", "--real", str(WT), "--frames", "6", "--chain", "power"]) == 0
     p = json.loads(capsys.readouterr().out)
@@ -59,3 +60,21 @@ def test_the_power_law_chain_skews_speckle_far_less_to_the_dark_side_than_the_lo
     ramp = np.linspace(0, 5, 1000)[None]
     out = POWER_8BIT(ramp, np.ones(ramp.shape, bool)).ravel()
     assert out[0] == 0 and out[-1] == 255 and np.all(np.diff(out.astype(int)) >= 0)
+
+
+def test_streak_and_crosstalk_statistics_see_lit_rows_and_leaking_returns():
+    """Independent pixels: row streakiness about 1 and no crosstalk excess. Rows lit across every beam
+    raise the streakiness; a bright return whose row stands 10 levels above its neighbours away from the
+    return gives an excess of about 10."""
+    from sonardesk.core.sim.realism import crosstalk_excess, streakiness
+    rng = np.random.default_rng(3)
+    f = rng.integers(40, 120, (300, 128)).astype(np.uint8)
+    assert 0.8 < streakiness(f) < 1.25 and abs(crosstalk_excess(f)) < 1.0
+    lit = f.copy()
+    lit[rng.choice(np.arange(20, 280), 12, replace=False)] += 25
+    assert streakiness(lit) > 2.0
+    leak = f.copy()
+    for row in range(20, 290, 27):                   # bright returns: the frame's brightest pixels
+        leak[row] += 10
+        leak[row, 30:70] = 255
+    assert crosstalk_excess(leak) == pytest.approx(10.0, abs=2.5)

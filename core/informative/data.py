@@ -1,5 +1,5 @@
-"""Frames -> network inputs: the polar frame (range x beam), log-compressed, standardised per frame and
-resized to INPUT_SIZE x INPUT_SIZE with area averaging.
+"""Frames -> network inputs: the polar frame (range x beam) on a log scale (log_intensity), standardised
+per frame and resized to INPUT_SIZE x INPUT_SIZE with area averaging.
 
 Why the polar frame at 96 x 96: the polar image keeps every beam's geometry without the empty corners of
 the fan (a third of a fan image is background); 96 px keeps the 3-6 defining features of a target
@@ -15,8 +15,17 @@ import numpy as np
 from .networks import INPUT_SIZE
 
 
+def log_intensity(intensity: np.ndarray) -> np.ndarray:
+    """The frame on a log scale. 8-bit samples are log-compressed already by the sonar's software (ARIS and
+    Gemini store them so, as do most 8-bit fan pictures): taking their log again would squeeze the bright
+    targets against the floor. Wider samples are linear counts, log-compressed here."""
+    if intensity.dtype == np.uint8:
+        return intensity.astype(np.float32)
+    return np.log1p(intensity.astype(np.float32))
+
+
 def prepare(intensity: np.ndarray, size: int = INPUT_SIZE) -> np.ndarray:
-    a = np.log1p(intensity.astype(np.float32))
+    a = log_intensity(intensity)
     a = cv2.resize(a, (size, size), interpolation=cv2.INTER_AREA)
     return ((a - a.mean()) / (a.std() + 1e-6)).astype(np.float32)
 

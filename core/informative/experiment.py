@@ -27,12 +27,14 @@ METHODS = ("dct", "kim2", "cnn3", "atrous")
 PAPER = {"dct": (0.57, 0.55, 0.48), "kim2": (0.69, 0.58, 0.42), "cnn3": (0.70, 0.64, 0.42), "atrous": (0.72, 0.68, 0.54)}
 
 
-def _session(cache: Path, name: str, seed: int, frames: int, beams: int, bins: int, progress=None) -> Session:
+def _session(cache: Path, name: str, seed: int, frames: int, beams: int, bins: int, progress=None,
+             recording: str = "native") -> Session:
     from ..sim import simulate
-    p = cache / f"{name}-s{seed}-{frames}-{beams}x{bins}.sonardesk"
+    p = cache / f"{name}-s{seed}-{frames}-{beams}x{bins}-{recording}.sonardesk"
     if not p.exists():
         cache.mkdir(parents=True, exist_ok=True)
-        simulate(name, p, seed=seed, frames=frames, beams=beams, bins=bins, progress=progress).close()
+        simulate(name, p, seed=seed, frames=frames, beams=beams, bins=bins, progress=progress,
+                 recording=recording).close()
     return Session.open(p)
 
 
@@ -58,12 +60,12 @@ def fit_predict(method: str, xtr, ytr, xte, seed: int, epochs: int) -> np.ndarra
 
 def run_experiment(runs: int = 3, x_frames: int = 600, seed_frames: int = 300, test_frames: int = 400, beams: int = 128,
                    bins: int = 200, epochs: int = 10, cache: str | os.PathLike | None = None, methods=METHODS,
-                   progress=None) -> dict:
+                   progress=None, recording: str = "native") -> dict:
     cache = Path(cache or os.environ.get("SONARDESK_DATA", "/tmp/sonardesk-experiment"))
     t0 = time.perf_counter()
-    with _session(cache, "pool-x", 11, x_frames, beams, bins) as sx, \
-            _session(cache, "pool-multi", 12, seed_frames, beams, bins) as sm, \
-            _session(cache, "pool-multi", 13, test_frames, beams, bins) as st:
+    with _session(cache, "pool-x", 11, x_frames, beams, bins, recording=recording) as sx, \
+            _session(cache, "pool-multi", 12, seed_frames, beams, bins, recording=recording) as sm, \
+            _session(cache, "pool-multi", 13, test_frames, beams, bins, recording=recording) as st:
         X_x, y_x, _ = load_dataset(sx)
         X_m, y_m, _ = load_dataset(sm)
         X_t, y_t, seen_t = load_dataset(st)
@@ -96,5 +98,6 @@ def run_experiment(runs: int = 3, x_frames: int = 600, seed_frames: int = 300, t
             "data": {"x_frames": len(y_x), "seed_frames": len(y_m), "test_frames": len(y_t),
                      "test_frames_without_x": int((~seen_t).sum()), "informative_fraction": {
                          "x": float(y_x.mean()), "multi_seed": float(y_m.mean()), "multi_test": float(y_t.mean())},
-                     "frame_size": [bins, beams], "input": "polar 96x96", "epochs": epochs, "runs": runs},
+                     "frame_size": [bins, beams], "input": "polar 96x96", "epochs": epochs, "runs": runs,
+                     "recording": recording},
             "seconds": {"simulation": round(sim_s, 1), "total": round(time.perf_counter() - t0, 1)}}

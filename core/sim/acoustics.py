@@ -18,8 +18,11 @@ ambiguity that acoustic structure from motion has to resolve.
 - Sonar: per-transducer sensitivity and fan-edge roll-off (the insonification pattern),
   range/azimuth point-spread blur, multiplicative speckle (Gamma with L looks: L = 1 is
   exponential intensity, i.e. Rayleigh amplitude; with a grain, coherent_speckle: correlated over
-  the resolution cell as real speckle is), additive noise amplified by TVG.
-Output is the recorded 16-bit polar frame, bins x beams.
+  the resolution cell as real speckle is), beam crosstalk (each return leaking into the other beams at
+  its range: the streaks across beams), interference common to all beams at one range (the rows that
+  light up across the fan), additive noise amplified by TVG.
+Output is the recorded polar frame, bins x beams: 16-bit linear counts, or the 8-bit log samples of
+sonars whose software writes those (recording.py).
 """
 
 from __future__ import annotations
@@ -34,6 +37,7 @@ import numpy as np
 from ..sonar.frame import Mounting, SonarSpec
 from ..sonar.nav import Pose
 from .raycast import MeshIndex
+from .recording import Chain, record
 from .scene import Scene
 
 
@@ -57,6 +61,14 @@ class AcousticParams:
     # spread over which neighbouring cells share scatterers; 0 and 0: independent cells (the old law)
     speckle_grain_bins: float = 0.0
     speckle_grain_beams: float = 0.0
+    # beam crosstalk: each return leaks into the other beams at its range (the beamformer's or lens's
+    # sidelobes and the receive channels' coupling), at this level one beam off, falling as 1/offset
+    # beyond; None: no crosstalk (the old law). See crosstalk_kernel.
+    crosstalk_db: float | None = None
+    # interference common to all beams at one range (another sonar's or a DVL's ping, the transmit
+    # pulse's reverberation in a tank): a per-ping log-normal gain per range bin of this spread in dB,
+    # correlated over the pulse (psf_range_bins); 0: none
+    row_gain_db: float = 0.0
     noise_floor: float = 1.5e-4           # mean additive noise energy (before gain)
     multipath_gain: float = 0.15
     specular_exponent: float = 60.0
@@ -102,6 +114,27 @@ def sensitivity_pattern(spec: SonarSpec, bearings: np.ndarray, p: AcousticParams
     return np.clip(g, 0.05, None)
 
 
+def crosstalk_kernel(n_beams: int, level_db: float) -> np.ndarray:
+    """Leakage of a beam's energy into the beams `d` away (d = 1 .. n-1): 10**(level_db/10) / d. A line
+    array's sidelobes fall off as 1/d in amplitude squared only far out; the 1/d law is the envelope
+    of a tapered array's far sidelobes (Urick, Principles of Underwater Sound, 1983, ch. 3) and of the
+    channel coupling that makes the ARIS streaks; its level is fitted to real frames (realism.fit_crosstalk)."""
+    d = np.arange(1, n_beams, dtype=np.float64)
+    return 10 ** (level_db / 10) / d
+
+
+def add_crosstalk(E: np.ndarray, level_db: float) -> np.ndarray:
+    """E (bins x beams) plus every beam's leakage into the others at the same range (a linear
+    convolution along the beams with crosstalk_kernel, both sides, by FFT)."""
+    nm = E.shape[1]
+    k = crosstalk_kernel(nm, level_db)
+    full = np.concatenate([k[::-1], [0.0], k]).astype(np.float32)       # offsets -(n-1) .. n-1
+    n = int(2 ** np.ceil(np.log2(2 * nm + full.size)))
+    F = np.fft.rfft(E, n, axis=1) * np.fft.rfft(full, n)[None, :]
+    leak = np.fft.irfft(F, n, axis=1)[:, nm - 1:2 * nm - 1]
+    return E + np.maximum(leak, 0).astype(E.dtype)
+
+
 def coherent_speckle(rng: np.random.Generator, shape: tuple[int, int], looks: float, sigma_bins: float,
                      sigma_beams: float) -> np.ndarray:
     """Unit-mean speckle with the grain of the sonar's resolution cell. Each look is the intensity of a
@@ -123,8 +156,10 @@ class SonarSimulator:
     """Renders pings of one sonar in one scene."""
 
     def __init__(self, scene: Scene, spec: SonarSpec, mounting: Mounting, params: AcousticParams | None = None,
-                 seed: int = 0, bearings: np.ndarray | None = None, ranges: np.ndarray | None = None):
+                 seed: int = 0, bearings: np.ndarray | None = None, ranges: np.ndarray | None = None,
+                 recording: Chain | None = None):
         self.scene, self.spec, self.mounting = scene, spec, mounting
+        self.recording = recording          # how the sonar stores its samples (recording.py); None: 16-bit
         self.p = params or AcousticParams()
         self.rng = np.random.default_rng(seed)
         self.bearings = spec.bearings() if bearings is None else np.asarray(bearings, float)
@@ -169,14 +204,23 @@ class SonarSimulator:
         E = E_sb + E_obj + E_vol
         E = cv2.GaussianBlur(E.astype(np.float32), (0, 0), sigmaX=p.psf_beams, sigmaY=p.psf_range_bins)
         E_obj_b = cv2.GaussianBlur(E_obj.astype(np.float32), (0, 0), sigmaX=p.psf_beams, sigmaY=p.psf_range_bins)
+        if p.crosstalk_db is not None:
+            E = add_crosstalk(E, p.crosstalk_db)
         E *= self.sensitivity[None, :].astype(np.float32)
         if p.speckle_looks > 0 and (p.speckle_grain_bins > 0 or p.speckle_grain_beams > 0):
             E *= coherent_speckle(self.rng, E.shape, p.speckle_looks, p.speckle_grain_bins, p.speckle_grain_beams)
         elif p.speckle_looks > 0:
             E *= self.rng.gamma(p.speckle_looks, 1.0 / p.speckle_looks, E.shape).astype(np.float32)
+        if p.row_gain_db > 0:
+            from scipy.ndimage import gaussian_filter1d
+            g = self.rng.standard_normal(nb)
+            if p.psf_range_bins > 0:
+                g = gaussian_filter1d(g, p.psf_range_bins)
+                g /= max(float(np.std(g)), 1e-9)
+            E *= (10 ** (p.row_gain_db * g / 10)).astype(np.float32)[:, None]
         noise_mean = p.noise_floor * (0.3 + self.ranges / max(self.ranges[-1], 1e-6))
         E += (self.rng.exponential(1.0, E.shape) * noise_mean[:, None]).astype(np.float32)
-        img = np.clip(E * p.gain, 0, 65535).astype(np.uint16)
+        img = record(E * p.gain, self.recording)
 
         bg = E_sb_blur = cv2.GaussianBlur(E_sb.astype(np.float32), (0, 0), sigmaX=p.psf_beams, sigmaY=p.psf_range_bins)
         bg = E_sb_blur + noise_mean[:, None].astype(np.float32)

@@ -127,12 +127,7 @@ def auc_cnn(P: np.ndarray, y: np.ndarray, groups: np.ndarray, epochs: int = 8, s
 def _acf_length(polar: np.ndarray, axis: int) -> float:
     """Lag (pixels) where the normalised autocorrelation of the speckle along `axis` first falls below 1/e
     (the frame minus its local 15 x 15 mean: the grain, not the range profile or the objects' layout)."""
-    from scipy.ndimage import uniform_filter
-    a = polar.astype(np.float64)
-    valid = a > 0
-    w = uniform_filter(valid.astype(np.float64), 15)
-    local = uniform_filter(np.where(valid, a, 0), 15) / np.maximum(w, 1e-9)
-    a = np.where(valid & (w > 0.99), a - local, 0)
+    a, _ = _highpass(polar)
     n = a.shape[axis]
     F = np.fft.rfft(a, n=2 * n, axis=axis)
     acf = np.fft.irfft(F * np.conj(F), axis=axis).take(range(n), axis=axis).sum(axis=1 - axis)
@@ -144,9 +139,56 @@ def _acf_length(polar: np.ndarray, axis: int) -> float:
     return float(k - 1 + (acf[k - 1] - np.exp(-1)) / max(acf[k - 1] - acf[k], 1e-12))
 
 
+def _highpass(polar: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The frame minus its local 15 x 15 mean, and where that is defined (inside the fan, away from its edge)."""
+    from scipy.ndimage import uniform_filter
+    a = polar.astype(np.float64)
+    valid = a > 0
+    w = uniform_filter(valid.astype(np.float64), 15)
+    local = uniform_filter(np.where(valid, a, 0), 15) / np.maximum(w, 1e-9)
+    ok = valid & (w > 0.99)
+    return np.where(ok, a - local, 0), ok
+
+
+def streakiness(polar: np.ndarray) -> float:
+    """How much whole range rows light up together across the beams: the spread of the rows' means of
+    the high-passed frame over what independent pixels would give (std / sqrt(beams)); 1 for none.
+    Real ARIS frames show such rows (interference and reverberation common to all beams)."""
+    hp, ok = _highpass(polar)
+    n = ok.sum(1)
+    rows = n >= 32
+    if rows.sum() < 8:
+        return float("nan")
+    rm = hp[rows].sum(1) / n[rows]
+    return float(np.std(rm) / max(np.std(hp[ok]) / np.sqrt(np.mean(n[rows])), 1e-9))
+
+
+def crosstalk_excess(polar: np.ndarray, gap: int = 12, off: int = 8) -> float:
+    """How far a bright return's row stands above its neighbouring rows away from the return itself (8-bit
+    levels, mean over rows holding a pixel of the frame's top 0.3 %): the streaks across beams that
+    crosstalk draws. 0 for none."""
+    a = polar.astype(np.float64)
+    valid = a > 0
+    if valid.sum() < 100:
+        return float("nan")
+    thr = np.percentile(a[valid], 99.7)
+    bright = a > thr if (a > thr).any() else a >= thr          # strictly above: 8-bit ties at the percentile
+    cols = np.arange(a.shape[1])
+    out = []
+    for i in np.nonzero(bright.any(1))[0]:
+        if i < off or i + off >= a.shape[0] or bright[i - off].any() or bright[i + off].any():
+            continue
+        b = np.nonzero(bright[i])[0]
+        far = (np.abs(cols[:, None] - b[None, :]).min(1) >= gap) & valid[i] & valid[i - off] & valid[i + off]
+        if far.sum() < 16:
+            continue
+        out.append(a[i, far].mean() - 0.5 * (a[i - off, far].mean() + a[i + off, far].mean()))
+    return float(np.mean(out)) if out else 0.0
+
+
 def frame_statistics(polars: list[np.ndarray]) -> dict:
     """Medians over frames of what a sonar engineer compares (8-bit polar frames)."""
-    floor_px, ar, ab, contrast, band, prof = [], [], [], [], [], []
+    floor_px, ar, ab, contrast, band, prof, streak, xtalk = [], [], [], [], [], [], [], []
     for p in polars:
         v = p[p > 0].astype(np.float64)
         if v.size < 100:
@@ -159,10 +201,19 @@ def frame_statistics(polars: list[np.ndarray]) -> dict:
         beam = np.array([c[c > 0].mean() if np.any(c > 0) else np.nan for c in p.T])
         band.append(np.nanstd(np.diff(beam)) / max(np.nanmean(beam), 1e-9))
         rows = np.array([r[r > 0].mean() if np.any(r > 0) else np.nan for r in p])
+        streak.append(streakiness(p))
+        xtalk.append(crosstalk_excess(p))
         prof.append(np.interp(np.linspace(0, 1, 50), np.linspace(0, 1, rows.size), np.nan_to_num(rows / np.nanmean(rows))))
     return {"floor": np.concatenate(floor_px), "speckle_range_px": float(np.median(ar)), "speckle_bearing_px": float(np.median(ab)),
             "object_floor_contrast": float(np.median(contrast)), "banding": float(np.median(band)),
-            "floor_mean": float(np.mean(np.concatenate(floor_px))), "range_profile": np.median(prof, axis=0)}
+            "floor_mean": float(np.mean(np.concatenate(floor_px))), "range_profile": np.median(prof, axis=0),
+            "row_streaks": float(np.nanmedian(streak)), "crosstalk_excess": float(np.nanmean(xtalk))}
+
+
+# what compare() puts side by side: the issue's statistics, then the row streaks and crosstalk added with
+# the crosstalk and interference of the simulator (fit_crosstalk)
+STATISTICS = ("floor_mean", "speckle_range_px", "speckle_bearing_px", "object_floor_contrast", "banding", "row_streaks",
+              "crosstalk_excess")
 
 
 def compare(real: list[np.ndarray], sim: list[np.ndarray], per_frame: int = 24, seed: int = 0, cnn_epochs: int = 8) -> dict:
@@ -177,7 +228,7 @@ def compare(real: list[np.ndarray], sim: list[np.ndarray], per_frame: int = 24, 
     sr = frame_statistics([to_polar(f) for f in real])
     ss = frame_statistics([to_polar(f) for f in sim])
     stats = {}
-    for k in ("floor_mean", "speckle_range_px", "speckle_bearing_px", "object_floor_contrast", "banding"):
+    for k in STATISTICS:
         stats[k] = {"real": round(sr[k], 4), "simulated": round(ss[k], 4),
                     "relative_difference": round((ss[k] - sr[k]) / max(abs(sr[k]), 1e-9), 3)}
     prof = float(np.mean(np.abs(ss["range_profile"] - sr["range_profile"])))
@@ -277,14 +328,37 @@ def fit_banding(real: list[np.ndarray], n_sim: int = 20, sonar: str = "aris-3000
 
 
 def realism(real_dir, n_frames: int = 60, seed: int = 0, sonar: str = "aris-3000", cnn_epochs: int = 8,
-            chain="fitted") -> dict:
+            chain="fitted", acoustics: dict | None = None) -> dict:
     """The whole measurement: n_frames real pictures from real_dir against as many simulated ones, written
-    by the sonar's 8-bit chain ("fitted": tank.ARIS_8BIT; a chain of tank's; None: the old linear stretch)."""
-    from .tank import ARIS_8BIT, display_fan, simulated_tank_pings
+    by the sonar's 8-bit chain ("fitted": tank.ARIS_8BIT; a chain of tank's; None: the old linear stretch).
+    `acoustics` overrides the tank simulator's fitted AcousticParams (to measure without a phenomenon)."""
+    from .tank import ARIS_8BIT, display_fan, simulated_tank_pings, tank_simulator
     real = read_real_fans(real_dir, n_frames, seed)
-    pings, g = simulated_tank_pings(len(real), seed, sonar, size=(real[0].shape[1], real[0].shape[0]))
+    sim = tank_simulator(sonar, seed + 2, **acoustics) if acoustics else None
+    pings, g = simulated_tank_pings(len(real), seed, sonar, size=(real[0].shape[1], real[0].shape[0]), simulator=sim)
     ch = ARIS_8BIT if chain == "fitted" else chain
     sim = [display_fan(p, g, ch) for p in pings]
-    out = {"sonar": sonar, "real": str(real_dir),
+    out = {"sonar": sonar, "real": str(real_dir), "acoustics_overridden": acoustics or {},
            "eight_bit_chain": None if ch is None else {"kind": type(ch).__name__, **asdict(ch)}}
     return {**out, **compare(real, sim, seed=seed, cnn_epochs=cnn_epochs)}
+
+
+def fit_crosstalk(real: list[np.ndarray], n_sim: int = 20, sonar: str = "aris-3000",
+                  levels_db=(-30.0, -27.0, -24.0, -21.0, -18.0), row_gains_db=(0.5, 1.0, 1.5, 2.0, 3.0),
+                  seed: int = 0) -> dict:
+    """Beam crosstalk and the interference common to all beams at one range (AcousticParams.crosstalk_db,
+    row_gain_db) fitted to real pictures: the pair whose crosstalk excess and row streakiness are closest
+    to the real ones (smallest worst relative difference)."""
+    from . import tank
+    keys = ("crosstalk_excess", "row_streaks")
+    sr = frame_statistics([to_polar(f) for f in real])
+    size = (real[0].shape[1], real[0].shape[0])
+    trials = []
+    for lv in levels_db:
+        for rg in row_gains_db:
+            sim = tank.tank_simulator(sonar, seed + 2, crosstalk_db=lv, row_gain_db=rg)
+            ss = frame_statistics([to_polar(f) for f in tank.simulated_tank_fans(n_sim, seed, sonar, size, simulator=sim)])
+            trials.append((max(abs(ss[k] - sr[k]) / abs(sr[k]) for k in keys), lv, rg, {k: round(ss[k], 3) for k in keys}))
+    worst, lv, rg, got = min(trials, key=lambda t: t[0])
+    return {"crosstalk_db": lv, "row_gain_db": rg, "worst_relative_difference": round(float(worst), 3),
+            "real": {k: round(sr[k], 3) for k in keys}, "simulated": got, "trials": len(trials)}

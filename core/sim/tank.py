@@ -5,7 +5,7 @@ side-by-side picture (tools/sim_vs_real.py) and the realism measurement (realism
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
 import numpy as np
 
@@ -13,6 +13,7 @@ from ..sonar import FanGeometry, Mounting, Pose
 from ..sonar.presets import preset
 from .acoustics import AcousticParams, SonarSimulator
 from .mesh import Mesh, box, ellipsoid, segment_pipe
+from .recording import ARIS_8BIT, LOG_8BIT, POWER_8BIT, Chain, EightBitChain, PowerLawChain  # noqa: F401
 from .scene import Scene, SceneObject, Seabed
 
 
@@ -35,64 +36,26 @@ SPECKLE_GRAIN = (0.8, 0.5)
 # the per-transducer gain spread (banding), fitted by realism.fit_banding on the same 30 frames: 0.2 puts
 # the banding statistic 1 % from the real (the default 0.12: 30 % under)
 GAIN_SPREAD = 0.2
+# beam crosstalk (dB one beam off) and the interference common to all beams at one range (dB spread),
+# fitted by realism.fit_crosstalk (tools/fit_tank_acoustics.py) on 27 real frames apart from the 60 the
+# realism figures use: crosstalk excess 4.5 against the real 4.8 levels, row streakiness 2.8 against 3.0
+# (without them: 0.04 and 1.7)
+CROSSTALK_DB, ROW_GAIN_DB = -24.0, 1.0
 
 
 def tank_simulator(sonar: str = "aris-3000", seed: int = 2, **acoustics) -> SonarSimulator:
     """The preset over the dataset's range window (2.9-7.2 m, 430 bins); `acoustics` overrides the fitted
-    AcousticParams (the fits in realism.py try their candidates this way)."""
+    AcousticParams (the fits in realism.py try their candidates this way). Its pings stay float
+    intensities (no recording chain): the dataset's pictures are fans, so display_fan applies the chain
+    to the fan picture, as the software that wrote them did."""
     spec = replace(preset(sonar), min_range=2.9, max_range=7.2, n_bins=430)
     params = dict(r_ref=3.0, noise_floor=3e-4, psf_beams=0.8, tvg_exponent=3.8, speckle_grain_bins=SPECKLE_GRAIN[0],
-                  speckle_grain_beams=SPECKLE_GRAIN[1], sensitivity_spread=GAIN_SPREAD) | acoustics
+                  speckle_grain_beams=SPECKLE_GRAIN[1], sensitivity_spread=GAIN_SPREAD, crosstalk_db=CROSSTALK_DB,
+                  row_gain_db=ROW_GAIN_DB) | acoustics
     return SonarSimulator(tank_scene(np.random.default_rng(0)), spec, Mounting((0, 0, 0), (0, np.radians(-14), 0)),
                           AcousticParams(**params), seed=seed)
 
 
-@dataclass(frozen=True)
-class EightBitChain:
-    """How an imaging sonar writes its 8-bit pictures: intensity in dB, `dynamic_db` of it mapped onto
-    0-255 from the frame's `floor_pct` percentile up (ARIS software writes log-compressed 8-bit frames;
-    a linear stretch instead leaves the floor black under bright objects). Fitted to the real watertank
-    frames by realism.fit_eight_bit_chain; None of it is a pasted texture."""
-    floor_pct: float = 1.0
-    dynamic_db: float = 40.0
-
-    def __call__(self, f: np.ndarray, valid: np.ndarray) -> np.ndarray:
-        db = 10 * np.log10(np.maximum(f, 1e-12))
-        lo = np.percentile(db[valid], self.floor_pct)
-        out = np.clip((db - lo) / self.dynamic_db * 255, 0, 255).astype(np.uint8)
-        out[~valid] = 0
-        return out
-
-
-@dataclass(frozen=True)
-class PowerLawChain:
-    """8-bit pictures as a power of intensity: intensity**gamma mapped onto 0-255 from the frame's
-    `lo_pct` percentile to its `hi_pct` percentile. The real ARIS pictures' floor patches are skewed to
-    the bright side, the log chain's to the dark side (the patch discriminator's second giveaway): the
-    log of fully developed speckle has skewness -0.85, its 0.2th power -0.25, and the scene's own
-    variations then leave the simulated patches skewed bright as the real ones (median 0.24 against
-    0.18 on the fitting frames). gamma -> 0 tends to the log chain. Fitted by
-    realism.fit_power_law_chain on the fitting frames."""
-    gamma: float = 0.2
-    hi_pct: float = 99.8
-    lo_pct: float = 0.0
-
-    def __call__(self, f: np.ndarray, valid: np.ndarray) -> np.ndarray:
-        v = np.maximum(f, 0.0) ** self.gamma
-        lo, hi = np.percentile(v[valid], [self.lo_pct, self.hi_pct])
-        out = np.clip((v - lo) / max(hi - lo, 1e-12) * 255, 0, 255).astype(np.uint8)
-        out[~valid] = 0
-        return out
-
-
-LOG_8BIT = EightBitChain(1.0, 40.0)       # fitted: see realism.fit_eight_bit_chain and the issue-16 note
-ARIS_8BIT = LOG_8BIT                      # the chain in use
-# the power law fitted by realism.fit_power_law_chain on 30 real frames apart from the 60 the realism
-# figures use (files[5::20]). On those 60 it lowers both discriminators' AUC (statistics 0.989 -> 0.92,
-# CNN 0.894 -> 0.81) but puts the floor mean 25 % off the real (the log chain: 7 %), so it is not the
-# chain in use: `sonardesk simulate realism --chain power` and bench_realism.py measure it.
-POWER_8BIT = PowerLawChain(0.2, 99.8)
-Chain = EightBitChain | PowerLawChain
 
 
 def display_fan(polar: np.ndarray, g: FanGeometry, chain: Chain | None = ARIS_8BIT) -> np.ndarray:

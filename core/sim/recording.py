@@ -1,0 +1,86 @@
+"""How each sonar writes its pings: the recording chain from the beamformer's intensities to the stored
+samples. ARIS and Gemini software store 8-bit samples, log-compressed after the operator's gain (the ARIS
+file format's 8-bit frames; Gemini's GLF ping lines), so a simulated ping of those sonars is stored the
+same way: the simulator's float intensities go through the chain fitted to the real ARIS watertank frames
+(realism.fit_eight_bit_chain). Sonars whose software records wider samples (BlueView's 16-bit
+magnitudes, the profiler's ranges) keep the linear 16-bit counts. The chain is fitted on ARIS only: the
+Gemini shares it for want of real Gemini frames to fit (an assumption, documented here and in the
+issue-16 note). None of it is a pasted texture.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..sonar.frame import SonarSpec
+
+
+@dataclass(frozen=True)
+class EightBitChain:
+    """How an imaging sonar writes its 8-bit pictures: intensity in dB, `dynamic_db` of it mapped onto
+    0-255 from the frame's `floor_pct` percentile up (ARIS software writes log-compressed 8-bit frames;
+    a linear stretch instead leaves the floor black under bright objects). Fitted to the real watertank
+    frames by realism.fit_eight_bit_chain; None of it is a pasted texture."""
+    floor_pct: float = 1.0
+    dynamic_db: float = 40.0
+
+    def __call__(self, f: np.ndarray, valid: np.ndarray) -> np.ndarray:
+        db = 10 * np.log10(np.maximum(f, 1e-12))
+        lo = np.percentile(db[valid], self.floor_pct)
+        out = np.clip((db - lo) / self.dynamic_db * 255, 0, 255).astype(np.uint8)
+        out[~valid] = 0
+        return out
+
+
+@dataclass(frozen=True)
+class PowerLawChain:
+    """8-bit pictures as a power of intensity: intensity**gamma mapped onto 0-255 from the frame's
+    `lo_pct` percentile to its `hi_pct` percentile. The real ARIS pictures' floor patches are skewed to
+    the bright side, the log chain's to the dark side (the patch discriminator's second giveaway): the
+    log of fully developed speckle has skewness -0.85, its 0.2th power -0.25, and the scene's own
+    variations then leave the simulated patches skewed bright as the real ones (median 0.24 against
+    0.18 on the fitting frames). gamma -> 0 tends to the log chain. Fitted by
+    realism.fit_power_law_chain on the fitting frames."""
+    gamma: float = 0.2
+    hi_pct: float = 99.8
+    lo_pct: float = 0.0
+
+    def __call__(self, f: np.ndarray, valid: np.ndarray) -> np.ndarray:
+        v = np.maximum(f, 0.0) ** self.gamma
+        lo, hi = np.percentile(v[valid], [self.lo_pct, self.hi_pct])
+        out = np.clip((v - lo) / max(hi - lo, 1e-12) * 255, 0, 255).astype(np.uint8)
+        out[~valid] = 0
+        return out
+
+
+LOG_8BIT = EightBitChain(1.0, 40.0)       # fitted: see realism.fit_eight_bit_chain and the issue-16 note
+ARIS_8BIT = LOG_8BIT                      # the chain in use
+# the power law fitted by realism.fit_power_law_chain on 30 real frames apart from the 60 the realism
+# figures use (files[5::20]). On those 60 it lowers both discriminators' AUC (statistics 0.989 -> 0.92,
+# CNN 0.894 -> 0.81) but puts the floor mean 25 % off the real (the log chain: 7 %), so it is not the
+# chain in use: `sonardesk simulate realism --chain power` and bench_realism.py measure it.
+POWER_8BIT = PowerLawChain(0.2, 99.8)
+Chain = EightBitChain | PowerLawChain
+
+
+# the chain each sonar's software records with (None: linear 16-bit counts, as the simulator always wrote)
+RECORDINGS: dict[str, Chain | None] = {"ARIS Explorer 3000": LOG_8BIT, "Gemini 720i": LOG_8BIT}
+
+
+def recording_for(spec: SonarSpec, recording: str = "native") -> Chain | None:
+    """The chain a simulated dive of this sonar is stored with: "native" (what its software writes) or
+    "linear16" (the 16-bit linear counts of simulators before the 8-bit chain, kept to compare against)."""
+    if recording == "linear16":
+        return None
+    if recording != "native":
+        raise ValueError(f"unknown recording {recording!r}; known: native, linear16")
+    return RECORDINGS.get(spec.model)
+
+
+def record(counts: np.ndarray, chain: Chain | None) -> np.ndarray:
+    """A ping's intensities (bins x beams, the simulator's counts) -> the samples the sonar stores."""
+    if chain is None:
+        return np.clip(counts, 0, 65535).astype(np.uint16)
+    return chain(counts, np.ones(counts.shape, bool))

@@ -1,0 +1,28 @@
+"""Fit the tank simulator's crosstalk and range-row interference to real ARIS frames (issue 16):
+
+    .venv/bin/python tools/fit_tank_acoustics.py [--real ../shared/data/watertank-fls]
+
+The fitting frames are files[5::20] of the folder less the three of them (345, 365, 385) that are also among
+the 60 the realism figures use (read_real_fans' evenly spread pick): 27 frames, none on both sides. (The
+earlier fits of the grain, banding and 8-bit chain used all 30, so those three were on both sides.) Prints JSON; the
+values go into core/sim/tank.py by hand, with the command that found them.
+"""
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+from sonardesk.core.io.fan_images import read_image
+from sonardesk.core.io.folder import list_images
+from sonardesk.core.sim.realism import fit_crosstalk
+
+ap = argparse.ArgumentParser()
+ap.add_argument("--real", default=str(Path(__file__).resolve().parents[1] / "shared/data/watertank-fls"))
+args = ap.parse_args()
+files = list_images(Path(args.real) / "images")
+eval_idx = set(np.linspace(0, len(files) - 1, min(60, len(files))).astype(int).tolist())
+fit_idx = [i for i in range(5, len(files), 20) if i not in eval_idx]
+real = [read_image(files[i]) for i in fit_idx]
+print(json.dumps({"fitting_frames": len(real), **fit_crosstalk(real)}, indent=1))
