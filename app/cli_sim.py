@@ -20,8 +20,9 @@ def register(sub) -> None:
     p.add_argument("--real", metavar="DIR", help="realism: a folder of real 8-bit fan pictures (watertank-fls)")
     p.add_argument("--preset", default="aris-3000", help="realism: the sonar preset simulated")
     p.add_argument("--json", action="store_true", help="realism: everything, range profiles included")
-    p.add_argument("--chain", choices=("log", "power"), default="log",
-                   help="realism: the simulated pictures' 8-bit chain (log: the one in use; power: the fitted power law)")
+    p.add_argument("--chain", choices=("power", "log"), default="power",
+                   help="realism: the simulated pictures' 8-bit chain (power: the fitted power law, in use; log: the "
+                        "fitted log chain)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--frames", type=int)
     p.add_argument("--beams", type=int)
@@ -54,9 +55,9 @@ def run_realism(args) -> int:
     from sonardesk.core.sim.realism import realism
     if not args.real:
         raise InputError("simulate realism: give --real DIR (a folder of real fan pictures)")
-    from sonardesk.core.sim.tank import POWER_8BIT
+    from sonardesk.core.sim.tank import LOG_8BIT
     r = realism(args.real, n_frames=args.frames or 60, seed=args.seed, sonar=args.preset,
-                chain=POWER_8BIT if args.chain == "power" else "fitted")
+                chain=LOG_8BIT if args.chain == "log" else "fitted")
     if not args.json:
         r.pop("range_profile")
     print_json(r)

@@ -1,7 +1,7 @@
 """How like the real ARIS watertank frames the simulated ARIS 3000 is (issue 16's measurement): held-out
 ROC AUC of two discriminators (patch statistics; a small CNN), and the statistics side by side: with the
-8-bit chain in use (tank.ARIS_8BIT, the fitted log chain), with the fitted power-law chain
-(tank.POWER_8BIT), without the fitted crosstalk and range-row interference (the simulator before them),
+8-bit chain in use (tank.ARIS_8BIT, the fitted power-law chain), with the fitted log chain
+(tank.LOG_8BIT), without the fitted crosstalk and range-row interference (the simulator before them),
 and real against real (the floor every figure is read against).
 
     .venv/bin/python benchmarks/bench_realism.py [--frames 60]
@@ -16,7 +16,7 @@ sys.path.insert(0, os.path.dirname(__file__))
 from _util import emit  # noqa: E402
 
 from sonardesk.core.sim.realism import compare, read_real_fans, realism  # noqa: E402
-from sonardesk.core.sim.tank import POWER_8BIT  # noqa: E402
+from sonardesk.core.sim.tank import LOG_8BIT  # noqa: E402
 
 ap = argparse.ArgumentParser()
 ap.add_argument("--frames", type=int, default=60)
@@ -25,12 +25,12 @@ src = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "shar
 t0 = time.perf_counter()
 sim = realism(src, n_frames=a.frames)
 sim.pop("range_profile")
-power = realism(src, n_frames=a.frames, chain=POWER_8BIT)   # the power-law chain, measured beside it
-power.pop("range_profile")
+log = realism(src, n_frames=a.frames, chain=LOG_8BIT)   # the log chain, measured beside it
+log.pop("range_profile")
 before = realism(src, n_frames=a.frames, acoustics={"crosstalk_db": None, "row_gain_db": 0.0})
 before.pop("range_profile")
 real = read_real_fans(src, 2 * a.frames)
 rr = compare(real[0::2], real[1::2])
 rr.pop("range_profile")
-emit("realism", {"simulated_vs_real": sim, "simulated_power_law_chain_vs_real": power,
+emit("realism", {"simulated_vs_real": sim, "simulated_log_chain_vs_real": log,
                  "simulated_without_crosstalk_vs_real": before, "real_vs_real": rr, "seconds": round(time.perf_counter() - t0, 1)})

@@ -209,7 +209,7 @@ def test_simulated_session_has_ground_truth_apart_from_labels(sim_pool_x):
         assert len(s.nav_truth()) == 40 and not np.allclose(s.nav_truth().xyz, s.nav.xyz)   # nav has noise
         frame = s.frames[10]
         # a Gemini writes 8-bit log-compressed samples, and so does its simulated dive (recording.py)
-        assert frame.intensity.dtype == np.uint8 and s.store.get_json("scenario")["recording"]["kind"] == "EightBitChain"
+        assert frame.intensity.dtype == np.uint8 and s.store.get_json("scenario")["recording"]["kind"] == "PowerLawChain"
         # visible features sit on bright pixels of the frame
         for feat in f["features"]:
             if feat["visible"]:
@@ -220,17 +220,16 @@ def test_simulated_session_has_ground_truth_apart_from_labels(sim_pool_x):
 
 
 def test_each_sonar_stores_its_pings_as_its_software_writes_them(tmp_path):
-    """Gemini (and ARIS) dives: 8-bit samples, the log of the same dive's 16-bit linear counts (40 dB above
-    the frame's 1st percentile onto 0-255); a BlueView P900 keeps 16-bit linear counts."""
+    """Gemini (and ARIS) dives: 8-bit samples, the 0.2th power of the same dive's 16-bit linear counts
+    mapped onto 0-255 up to the frame's 99.8th percentile; a BlueView P900 keeps 16-bit linear counts."""
     from sonardesk.core.sim import simulate
     with simulate("pool-x", tmp_path / "n.sonardesk", seed=4, frames=2, beams=48, bins=96) as n, \
             simulate("pool-x", tmp_path / "l.sonardesk", seed=4, frames=2, beams=48, bins=96, recording="linear16") as lin:
         a, b = n.frames[1].intensity, lin.frames[1].intensity
         assert a.dtype == np.uint8 and b.dtype == np.uint16
         ok = (b > 0) & (a > 5) & (a < 250)
-        db = 10 * np.log10(b[ok].astype(float))
-        assert ok.sum() > 1000 and np.corrcoef(db, a[ok])[0, 1] > 0.97
-        assert np.polyfit(db, a[ok].astype(float), 1)[0] == pytest.approx(255 / 40, rel=0.05)
+        assert ok.sum() > 1000 and np.corrcoef(b[ok] ** 0.2, a[ok])[0, 1] > 0.97
+        assert (a == 255).mean() == pytest.approx(0.002, abs=0.002)        # the top 0.2 % saturates
     with simulate("marina", tmp_path / "m.sonardesk", seed=1, frames=1, beams=48, bins=96) as m:
         assert m.frames[0].intensity.dtype == np.uint16
     with pytest.raises(ValueError, match="unknown recording"):

@@ -40,10 +40,10 @@ def test_cli_measures_the_simulator(real, capsys):
     assert r["auc_patch_statistics"] > 0.9           # today the simulator is easy to tell apart (issue 16)
     assert set(r["statistics"]) == {"floor_mean", "speckle_range_px", "speckle_bearing_px", "object_floor_contrast", "banding",
                                     "row_streaks", "crosstalk_excess"}
-    assert r["eight_bit_chain"]["kind"] == "EightBitChain"
-    assert main(["simulate", "realism", "--real", str(WT), "--frames", "6", "--chain", "power"]) == 0
+    assert r["eight_bit_chain"] == {"kind": "PowerLawChain", "gamma": 0.2, "hi_pct": 99.8, "lo_pct": 0.0}
+    assert main(["simulate", "realism", "--real", str(WT), "--frames", "6", "--chain", "log"]) == 0
     p = json.loads(capsys.readouterr().out)
-    assert p["eight_bit_chain"] == {"kind": "PowerLawChain", "gamma": 0.2, "hi_pct": 99.8, "lo_pct": 0.0}
+    assert p["eight_bit_chain"] == {"kind": "EightBitChain", "floor_pct": 1.0, "dynamic_db": 40.0}
 
 
 def test_the_power_law_chain_skews_speckle_far_less_to_the_dark_side_than_the_log_chain():

@@ -16,9 +16,9 @@ from .networks import INPUT_SIZE
 
 
 def log_intensity(intensity: np.ndarray) -> np.ndarray:
-    """The frame on a log scale. 8-bit samples are log-compressed already by the sonar's software (ARIS and
-    Gemini store them so, as do most 8-bit fan pictures): taking their log again would squeeze the bright
-    targets against the floor. Wider samples are linear counts, log-compressed here."""
+    """The frame on a compressed scale. 8-bit samples are compressed already by the sonar's software (ARIS
+    and Gemini store them so, as do most 8-bit fan pictures; recording.py): taking their log again would
+    squeeze the bright targets against the floor. Wider samples are linear counts, log-compressed here."""
     if intensity.dtype == np.uint8:
         return intensity.astype(np.float32)
     return np.log1p(intensity.astype(np.float32))

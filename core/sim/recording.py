@@ -1,8 +1,8 @@
 """How each sonar writes its pings: the recording chain from the beamformer's intensities to the stored
-samples. ARIS and Gemini software store 8-bit samples, log-compressed after the operator's gain (the ARIS
+samples. ARIS and Gemini software store 8-bit samples, compressed after the operator's gain (the ARIS
 file format's 8-bit frames; Gemini's GLF ping lines), so a simulated ping of those sonars is stored the
 same way: the simulator's float intensities go through the chain fitted to the real ARIS watertank frames
-(realism.fit_eight_bit_chain). Sonars whose software records wider samples (BlueView's 16-bit
+(ARIS_8BIT: a low power of intensity, realism.fit_power_law_chain; the log chain is kept beside it). Sonars whose software records wider samples (BlueView's 16-bit
 magnitudes, the profiler's ranges) keep the linear 16-bit counts. The chain is fitted on ARIS only: the
 Gemini shares it for want of real Gemini frames to fit (an assumption, documented here and in the
 issue-16 note). None of it is a pasted texture.
@@ -56,17 +56,18 @@ class PowerLawChain:
 
 
 LOG_8BIT = EightBitChain(1.0, 40.0)       # fitted: see realism.fit_eight_bit_chain and the issue-16 note
-ARIS_8BIT = LOG_8BIT                      # the chain in use
-# the power law fitted by realism.fit_power_law_chain on 30 real frames apart from the 60 the realism
-# figures use (files[5::20]). On those 60 it lowers both discriminators' AUC (statistics 0.989 -> 0.92,
-# CNN 0.894 -> 0.81) but puts the floor mean 25 % off the real (the log chain: 7 %), so it is not the
-# chain in use: `sonardesk simulate realism --chain power` and bench_realism.py measure it.
+# the power law fitted by realism.fit_power_law_chain on 30 real frames (files[5::20]; three of them are
+# also among the 60 the realism figures use). Alone it put the floor mean 25 % off the real (the log
+# chain: 7 %); with the fitted beam crosstalk and range-row interference (tank.py) the floor is 12 % off
+# and every statistic within 20 %, and both discriminators' AUC is lower than with the log chain, on
+# the fitting frames and on the 60 (benchmarks/bench_realism.py): so it is the chain in use.
 POWER_8BIT = PowerLawChain(0.2, 99.8)
+ARIS_8BIT = POWER_8BIT                    # the chain in use
 Chain = EightBitChain | PowerLawChain
 
 
 # the chain each sonar's software records with (None: linear 16-bit counts, as the simulator always wrote)
-RECORDINGS: dict[str, Chain | None] = {"ARIS Explorer 3000": LOG_8BIT, "Gemini 720i": LOG_8BIT}
+RECORDINGS: dict[str, Chain | None] = {"ARIS Explorer 3000": ARIS_8BIT, "Gemini 720i": ARIS_8BIT}
 
 
 def recording_for(spec: SonarSpec, recording: str = "native") -> Chain | None:

@@ -38,8 +38,8 @@ SPECKLE_GRAIN = (0.8, 0.5)
 GAIN_SPREAD = 0.2
 # beam crosstalk (dB one beam off) and the interference common to all beams at one range (dB spread),
 # fitted by realism.fit_crosstalk (tools/fit_tank_acoustics.py) on 27 real frames apart from the 60 the
-# realism figures use: crosstalk excess 4.5 against the real 4.8 levels, row streakiness 2.8 against 3.0
-# (without them: 0.04 and 1.7)
+# realism figures use, through the chain in use: crosstalk excess 4.6 against the real 4.8 levels, row
+# streakiness 2.95 against 3.04 (without them: 0.04 and 1.7); the log chain gives the same fit
 CROSSTALK_DB, ROW_GAIN_DB = -24.0, 1.0
 
 
