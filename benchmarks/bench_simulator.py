@@ -18,6 +18,7 @@ from _util import emit  # noqa: E402
 
 from sonardesk.core.sim import scenario, simulate  # noqa: E402
 from sonardesk.core.sim.acoustics import SonarSimulator  # noqa: E402
+from sonardesk.core.sim.recording import recording_for  # noqa: E402
 from sonardesk.core.sonar.nav import Pose  # noqa: E402
 from sonardesk.core.sonar.presets import PRESETS  # noqa: E402
 
@@ -31,7 +32,7 @@ for preset, scen in (("gemini-720i", "pool-multi"), ("p900-130", "marina"), ("ar
     spec = PRESETS[preset]
     spec = replace(spec, max_range=sc.spec.max_range) if preset != "mb2250" else spec
     scene, traj = sc.build(np.random.default_rng(0))
-    sim = SonarSimulator(scene, spec, sc.mounting, sc.params, seed=1)
+    sim = SonarSimulator(scene, spec, sc.mounting, sc.params, seed=1, recording=recording_for(spec))
     n = 3 if args.quick else 8
     ts = np.arange(n) / spec.frame_rate
     xyz, rpy = traj.sample(ts)
