@@ -7,7 +7,7 @@ import pytest
 pytest.importorskip("pytestqt")
 
 
-def test_campaign_view_lists_and_opens(make_window, sim_pool_x, tmp_path, qtbot, artifacts):
+def test_campaign_view_lists_and_opens(make_window, sim_pool_x, pool_x_copy, tmp_path, qtbot, artifacts):
     folder = tmp_path / "campaign"
     folder.mkdir()
     for k in range(3):
@@ -15,7 +15,7 @@ def test_campaign_view_lists_and_opens(make_window, sim_pool_x, tmp_path, qtbot,
     (folder / "broken.sonardesk").write_text("junk")
     from sonardesk.core.batch import run
     run("scores", [str(folder / "dive1.sonardesk")], None, chunk=20)
-    win = make_window(sim_pool_x)
+    win = make_window(pool_x_copy)                # a window may write (segments): never the shared dive
     dlg = win.campaign_dialog(str(folder))
     qtbot.waitUntil(lambda: dlg.table.rowCount() == 4, timeout=20000)
     rows = {dlg.table.item(r, 0).text(): r for r in range(4)}

@@ -16,12 +16,12 @@ from sonardesk.core.session import Session, mounting_from_user
 from test_live_link import free_port
 
 
-def test_live_window_records_follows_marks_and_measures(qtbot, sim_pool_x, make_window, tmp_path, artifacts):
+def test_live_window_records_follows_marks_and_measures(qtbot, sim_pool_x, pool_x_copy, make_window, tmp_path, artifacts):
     ep = f"tcp/127.0.0.1:{free_port()}"
     v = Vehicle(sim_pool_x, ep, rate=20.0)
     t = threading.Thread(target=v.run, kwargs={"seconds": 60}, daemon=True)
     t.start()
-    w = make_window(sim_pool_x)
+    w = make_window(pool_x_copy)                  # a window may write (segments): never the shared dive
     w.resize(1500, 950)
     out = tmp_path / "dive.sonardesk"
     try:

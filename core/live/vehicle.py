@@ -33,9 +33,10 @@ def cache_dir() -> Path:
 
 def scenario_session(name: str, frames: int = 100, beams: int | None = None, bins: int | None = None,
                      seed: int = 0, progress=None) -> Path:
-    """The rendered dive a simulated vehicle replays (made once, then reused)."""
+    """The rendered dive a simulated vehicle replays (made once, then reused). The name carries the
+    recording, so a dive cached before pings were stored as the sonar writes them is not replayed."""
     from ..sim.runner import simulate
-    p = cache_dir() / f"{name}-s{seed}-f{frames}-b{beams or 0}x{bins or 0}.sonardesk"
+    p = cache_dir() / f"{name}-s{seed}-f{frames}-b{beams or 0}x{bins or 0}-native.sonardesk"
     if not p.exists():
         simulate(name, p, seed=seed, frames=frames, beams=beams, bins=bins, progress=progress).close()
     return p
