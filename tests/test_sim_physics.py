@@ -97,7 +97,7 @@ def test_speckle_follows_the_gamma_law(looks):
 def test_coherent_speckle_has_the_grain_of_its_point_spread(sigma):
     """Intensity of a Gaussian-smoothed circular complex Gaussian field: unit mean, exponential (variance 1
     per look), lag-k correlation exp(-k^2 / (2 sigma^2)) along the smoothed axis, none across the other."""
-    from sonardesk.core.sim.acoustics import coherent_speckle
+    from sonardesk.core.sim.receiver import coherent_speckle
     S = coherent_speckle(np.random.default_rng(5), (600, 400), 1.0, sigma, 0.0)
     z = (S - S.mean()) / S.std()
     lag_r = float((z[1:] * z[:-1]).mean())
@@ -113,7 +113,7 @@ def test_coherent_speckle_has_the_grain_of_its_point_spread(sigma):
 def test_crosstalk_leaks_a_return_into_the_other_beams_at_its_range(level_db):
     """A point return leaks 10**(L/10) / d of its energy into the beam d away at its own range, on both
     sides; other ranges get nothing; through the simulator, a ball's range row rises in far beams."""
-    from sonardesk.core.sim.acoustics import add_crosstalk
+    from sonardesk.core.sim.receiver import add_crosstalk
     E = np.zeros((5, 90), np.float32)
     E[2, 30] = 1.0
     out = add_crosstalk(E, level_db)
