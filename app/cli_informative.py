@@ -37,7 +37,7 @@ def register(sub) -> None:
     e.add_argument("--test-frames", type=int, default=400)
     e.add_argument("--epochs", type=int, default=10)
     e.add_argument("--recording", choices=("native", "linear16"), default="native",
-                   help="simulated pings as the sonar stores them (8-bit log) or the old 16-bit linear counts")
+                   help="simulated pings as the sonar stores them (8-bit compressed) or the old 16-bit linear counts")
     e.add_argument("--json", action="store_true")
     e.set_defaults(func=run_experiment)
     w = ss.add_parser("sweep", help="architecture sweep scored by AP over repeated runs")

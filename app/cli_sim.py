@@ -28,7 +28,7 @@ def register(sub) -> None:
     p.add_argument("--beams", type=int)
     p.add_argument("--bins", type=int)
     p.add_argument("--recording", choices=("native", "linear16"), default="native",
-                   help="how pings are stored: native (as the sonar's software writes them: 8-bit log for ARIS "
+                   help="how pings are stored: native (as the sonar's software writes them: 8-bit compressed for ARIS "
                         "and Gemini) or linear16 (the 16-bit linear counts of the simulator before that chain)")
     p.add_argument("--force", action="store_true", help="overwrite an existing session")
     p.set_defaults(func=run_simulate)

@@ -21,8 +21,8 @@ ambiguity that acoustic structure from motion has to resolve.
   the resolution cell as real speckle is), beam crosstalk (each return leaking into the other beams at
   its range: the streaks across beams), interference common to all beams at one range (the rows that
   light up across the fan), additive noise amplified by TVG.
-Output is the recorded polar frame, bins x beams: 16-bit linear counts, or the 8-bit log samples of
-sonars whose software writes those (recording.py).
+Output is the recorded polar frame, bins x beams: 16-bit linear counts, or the 8-bit compressed samples
+of sonars whose software writes those (recording.py).
 """
 
 from __future__ import annotations

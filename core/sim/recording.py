@@ -1,9 +1,10 @@
 """How each sonar writes its pings: the recording chain from the beamformer's intensities to the stored
 samples. ARIS and Gemini software store 8-bit samples, compressed after the operator's gain (the ARIS
 file format's 8-bit frames; Gemini's GLF ping lines), so a simulated ping of those sonars is stored the
-same way: the simulator's float intensities go through the chain fitted to the real ARIS watertank frames
-(ARIS_8BIT: a low power of intensity, realism.fit_power_law_chain; the log chain is kept beside it). Sonars whose software records wider samples (BlueView's 16-bit
-magnitudes, the profiler's ranges) keep the linear 16-bit counts. The chain is fitted on ARIS only: the
+same way: the simulator's float intensities go through the chain fitted to the real ARIS watertank
+frames (ARIS_8BIT: a low power of intensity, realism.fit_power_law_chain; the log chain is kept beside
+it). Sonars whose software records wider samples (BlueView's 16-bit magnitudes, the profiler's ranges)
+keep the linear 16-bit counts. The chain is fitted on ARIS only: the
 Gemini shares it for want of real Gemini frames to fit (an assumption, documented here and in the
 issue-16 note). None of it is a pasted texture.
 """

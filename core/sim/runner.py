@@ -31,7 +31,7 @@ def simulate(name: str, out: str | os.PathLike, seed: int = 0, frames: int | Non
              bins: int | None = None, progress: Progress | None = None, batch: int = 20,
              recording: str = "native") -> Session:
     """Render `frames` pings of scenario `name` into a new session at `out` and return it (open).
-    `recording`: "native" stores the samples as the sonar's software writes them (8-bit log for ARIS and
+    `recording`: "native" stores the samples as the sonar's software writes them (8-bit compressed for ARIS and
     Gemini, recording.py), "linear16" the 16-bit linear counts of the simulator before that chain."""
     sc = scenario(name, beams, bins)
     rng = np.random.default_rng(seed)
