@@ -149,3 +149,28 @@ def test_segmentation_finds_simulated_objects(tmp_path):
             on_objects = np.mean([mask[g.bins, g.beams].any() for g in segs]) if segs else 0
             assert on_objects >= 0.5        # segments mostly lie on objects, not on seabed speckle
         assert found > 5 and hits / found >= 0.6
+
+
+def test_an_8bit_simulated_gemini_dive_is_segmented_in_its_own_scale(tmp_path):
+    """Simulated Gemini pings are 8-bit compressed samples: they take the 8-bit simulated preset, not the
+    16-bit linear one rescaled (whose h_peak, 23 levels, falls inside the floor's speckle and grows segments
+    over the floor); a 16-bit dive keeps the 16-bit preset."""
+    from sonardesk.core.segments.params import params_for
+    from sonardesk.core.segments.pipeline import params_for_session, pattern_for, segment_frame
+    from sonardesk.core.sim import simulate
+    with simulate("pool-multi", tmp_path / "n.sonardesk", seed=22, frames=9, beams=128, bins=200) as s:
+        p = params_for_session(s)
+        assert p.bit_depth == 8 and p.h_peak == 120.0
+        rescaled = params_for("Gemini 720i", 8)
+        assert rescaled.h_peak < 25
+
+        def covered(params):
+            out = []
+            for i in (0, 4, 8):
+                segs, _ = segment_frame(s, i, params, pattern=pattern_for(s, i))
+                out.append(sum(g.n_px for g in segs) / s.frames[i].intensity.size)
+            return out
+        own, other = covered(p), covered(rescaled)
+        assert max(own) < 0.75 * min(other), (own, other)
+    with simulate("pool-multi", tmp_path / "l.sonardesk", seed=22, frames=2, beams=32, bins=64, recording="linear16") as s:
+        assert params_for_session(s).bit_depth == 16 and params_for_session(s).h_peak == 6000.0

@@ -40,6 +40,13 @@ PRESETS: dict[str, SegmentationParams] = {
     "BlueView P900-130": SegmentationParams(),
     "BlueView P900-130 (simulated)": SegmentationParams(h_peak=8000.0, grow_fraction=0.3),
     "Gemini 720i": SegmentationParams(h_peak=6000.0, win_sz=60, d_seg=3, min_seg=12, max_seg=6000, grow_fraction=0.3),
+    # simulated Gemini dives stored as the sonar stores them (8-bit compressed, core/sim/recording.py): the
+    # linear rescale of the 16-bit row puts h_peak at 23 levels, inside the floor's speckle (no object found).
+    # Chosen by mean F1 over 45 settings on a bay-cinder and a pool-multi dive (seed 21, 15 frames each);
+    # on seed-22 dives, never searched on: recall 0.06 / 0.23, precision 0.05 / 0.75 (bay / pool), where the
+    # 16-bit row on the same dives' 16-bit counts gave 0.07 / 0.0 and 0.06 / - (no segment)
+    "Gemini 720i (simulated)": SegmentationParams(h_peak=120.0, win_sz=40, d_seg=3, min_seg=12, max_seg=6000,
+                                                  bit_depth=8, grow_fraction=0.3),
     # 8-bit ARIS fans (the watertank data): chosen by benchmarks/bench_watertank.py's search (48 settings)
     # on frames 0-299; on frames 300-599, never searched on: object recall 0.806, segment precision 0.533
     # (the earlier h_peak 110 / grow 0.75, from a sweep on frames 100-159: 0.773 and 0.506)

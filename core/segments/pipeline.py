@@ -46,9 +46,11 @@ def params_for_session(session: Session) -> SegmentationParams:
         return SegmentationParams.from_dict(saved)
     sc = session.store.get_json("scenario") or {}
     model = session.spec.model
-    if sc.get("simulated") and f"{model} (simulated)" in PRESETS:
-        model = f"{model} (simulated)"
     bits = 8 if len(session) and session.frames[0].intensity.dtype == np.uint8 else 16
+    sim = PRESETS.get(f"{model} (simulated)")
+    # a simulated preset made for 8-bit compressed samples does not rescale to 16-bit linear counts
+    if sc.get("simulated") and sim is not None and sim.bit_depth == bits:
+        model = f"{model} (simulated)"
     return params_for(model, bits)
 
 
