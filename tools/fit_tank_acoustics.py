@@ -19,7 +19,7 @@ from sonardesk.core.io.folder import list_images
 from sonardesk.core.sim.realism import fit_crosstalk
 
 ap = argparse.ArgumentParser()
-ap.add_argument("--real", default=str(Path(__file__).resolve().parents[1] / "shared/data/watertank-fls"))
+ap.add_argument("--real", default=str(Path(__file__).resolve().parents[2] / "shared" / "data" / "watertank-fls"))
 args = ap.parse_args()
 files = list_images(Path(args.real) / "images")
 eval_idx = set(np.linspace(0, len(files) - 1, min(60, len(files))).astype(int).tolist())
