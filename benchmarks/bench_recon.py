@@ -3,6 +3,8 @@ took 77.1 ms):
 - batch Levenberg-Marquardt for 5 frames x 6 features (target <= 10 ms),
 - one iSAM2 update after one more frame (target <= 5 ms),
 - JCBB association of one frame's 6 clicks against 30 landmarks (target <= 5 ms),
+- the track stage (each landmark's latest click moved into the new frame, then JCBB): 6 clicks against
+  6 features clicked 50 ms before,
 - how often each landmark initialisation converges (phi = 0 as the paper, or on the elevation arc),
 - association correctness with shuffled ids on a simulated pool-x dive at 0.5 and 2 px click noise.
 
@@ -54,6 +56,30 @@ def assoc():
 
 h, _ = assoc()
 res["jcbb_6_clicks_vs_30_landmarks"] = {**median_ms(assoc, repeat=30), "correct": h == list(range(12, 18))}
+
+# the track stage: 6 features clicked 50 ms before (a view 5 cm and 0.5 degrees on), the new frame's 6 clicks
+from sonardesk.core.recon.graph import Click  # noqa: E402
+from sonardesk.core.recon.track_association import relative_pose_cov, track_predictions  # noqa: E402
+from sonardesk.core.sonar.rotation import rpy_to_matrix  # noqa: E402
+tp = ReconParams(nav_white=(0.02, 0.02, 0.02, *[np.radians(0.2)] * 3))
+Tg = poses[20]
+Tf = Tg.copy()
+Tf[:3, :3] = Tg[:3, :3] @ rpy_to_matrix(0.0, 0.0, np.radians(0.5))
+Tf[:3, 3] = Tg[:3, 3] + Tg[:3, :3] @ np.array([0.05, 0.0, 0.0])
+prev = {j: (Click(20, *range_bearing(pose3(Tg), TARGET[j])[0][:2], landmark=j), Tg) for j in range(6)}
+zt = np.array([range_bearing(pose3(Tf), TARGET[j])[0] for j in range(6)])
+
+
+def track():
+    preds = track_predictions(Tf, prev, tp, {})
+    shared, own = relative_pose_cov(Tg, None, None, tp), {20: relative_pose_cov(Tg, None, None, tp)}
+    for q in preds:
+        q.S = q.S_own + q.Hb @ shared @ q.Hb.T + q.Hg @ own[20] @ q.Hg.T
+    return jcbb(zt, preds, 0.9999, pose_cov=shared, group_cov=own)
+
+
+h, _ = track()
+res["track_stage_6_clicks_vs_6_recent"] = {**median_ms(track, repeat=30), "correct": h == list(range(6))}
 
 # initialisation: which converges more often (within 3 sigma of the truth, or 10 cm) over noisy view sets
 conv = {"arc": 0, "zero-elevation": 0}

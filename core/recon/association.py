@@ -35,6 +35,8 @@ class Prediction:
     H: np.ndarray            # 2x3 Jacobian w.r.t. the landmark
     Hb: np.ndarray           # 2x6 Jacobian w.r.t. the pose
     S_own: np.ndarray        # 2x2 without the pose term (landmark + click noise)
+    group: int | None = None  # predictions sharing an error of their own (made from one earlier view) ...
+    Hg: np.ndarray | None = None  # ... 2x6 Jacobian w.r.t. that view's pose (track_association.py)
 
 
 def predict(T: np.ndarray, landmarks: dict[int, np.ndarray], covs: dict[int, np.ndarray], R: np.ndarray,
@@ -70,10 +72,12 @@ def _innov(z: np.ndarray, p: Prediction) -> np.ndarray:
 
 
 def jcbb(clicks: np.ndarray, preds: list[Prediction], confidence: float = 0.99, max_nodes: int = 20000,
-         pose_cov: np.ndarray | None = None) -> tuple[list[int | None], float]:
-    """clicks: (K, 2) of (r, theta). Returns the landmark of each click (None: new) and the joint distance."""
+         pose_cov: np.ndarray | None = None, group_cov: dict[int, np.ndarray] | None = None) -> tuple[list[int | None], float]:
+    """clicks: (K, 2) of (r, theta). Returns the landmark of each click (None: new) and the joint distance.
+    group_cov: the covariance (6x6) of each prediction group's own pose error, shared within the group."""
     K = len(clicks)
     Pb = np.zeros((6, 6)) if pose_cov is None else pose_cov
+    group_cov = group_cov or {}
     # individual compatibility first: candidate landmarks per click
     cand: list[list[tuple[int, float]]] = []
     for k in range(K):
@@ -97,6 +101,10 @@ def jcbb(clicks: np.ndarray, preds: list[Prediction], confidence: float = 0.99, 
         S = Hb @ Pb @ Hb.T
         for n, (_, p) in enumerate(pairs):
             S[2 * n:2 * n + 2, 2 * n:2 * n + 2] += p.S_own
+        for g, C in group_cov.items():
+            G = np.vstack([p.Hg if p.group == g else np.zeros((2, 6)) for _, p in pairs])
+            if G.any():
+                S += G @ C @ G.T
         return float(nu @ np.linalg.solve(S, nu))
 
     def search(k: int, h: list, used: set, pairs: int) -> None:

@@ -148,6 +148,11 @@ def table3(runs: int = 5, frames: int = 400, seed0: int = 51, progress=None) -> 
         per.append(table3_run(seed0 + k, frames))
         if progress is not None:
             progress(k + 1, runs)
+    return summarize_table3(per, frames)
+
+
+def summarize_table3(per: list[dict], frames: int = 400) -> dict:
+    """Table III from the dives' runs (table3_run's), so runs made apart can be joined."""
     methods = ["every frame", "every informative frame", "subsample", "huang-kaess random", "atrous (ours)"]
     summary = {}
     for m in methods:

@@ -57,6 +57,15 @@ class ReconParams:
     # test's shared pose term stays as the navigation says
     association_inflation: float = 4.0
     merge_landmarks: bool = True          # join fragments of one feature after the batch solve (pipeline.py)
+    # a click is first associated with the features clicked within this many seconds before
+    # (track_association.py); 0 turns it off
+    track_gap_s: float = 0.5
+    # the navigation's white error per sample (sigmas: x, y, z in m; roll, pitch, yaw in rad; nav_jitter.py).
+    # None: unknown (reconstruct() measures it on the session's track). Two frames' relative pose carries
+    # it twice however close they are: the track association's gates hold it. The between-pose factors
+    # do not: a chain of independent factors each carrying it lets the poses random-walk away from the
+    # track (measured under issue 13: 168 frames, true association, absolute SSE 98 -> 3,974 cm²)
+    nav_white: tuple[float, float, float, float, float, float] | None = None
     association_search: bool = True       # revise JCBB's pairings of a few frames by the batch solve (association_search.py)
 
     @property
@@ -143,11 +152,21 @@ def _tangent(cov_nav: np.ndarray, R: np.ndarray) -> np.ndarray:
     return C
 
 
+def white_tangent(T: np.ndarray, params: ReconParams) -> np.ndarray:
+    """Twice the track's white error (each of two frames has its own), in Pose3's tangent order."""
+    C = np.zeros((6, 6))
+    if params.nav_white is not None:
+        w = np.square(np.asarray(params.nav_white, float))
+        C[:3, :3] = 2 * np.diag(w[3:])
+        C[3:, 3:] = 2 * T[:3, :3].T @ np.diag(w[:3]) @ T[:3, :3]
+    return C
+
+
 def odometry_noise(Ti: np.ndarray, Tj: np.ndarray, params: ReconParams, cov_i: np.ndarray | None = None,
                    cov_j: np.ndarray | None = None):
     """Between-pose noise. With the DVL/INS track's covariances (absolute, growing as it drifts): the growth
-    between the two frames plus twice the track's white noise (its covariance at the start); else the
-    parameters' per-step and per-metre sigmas."""
+    between the two frames (the drift; the white error is left out:
+    ReconParams.nav_white says why); else the parameters' per-step and per-metre sigmas."""
     d = float(np.linalg.norm(Tj[:3, 3] - Ti[:3, 3]))
     s_xyz = params.odom_sigma_xyz + params.odom_per_metre * d
     floor = np.diag([params.odom_sigma_rpy ** 2] * 3 + [params.odom_sigma_xyz ** 2] * 3) * 1e-2

@@ -14,7 +14,7 @@ paper's count 6(n-1) + 3m <= 2mn), or no motion that changes the viewpoint (elev
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -23,9 +23,15 @@ from ..session.ground_truth import GroundTruth
 from ..session.session import Session
 from .association import gate, jcbb, predict
 from .association_search import refine_association
+from .nav_jitter import track_jitter
+from .track_association import elevation_in_view, relative_pose_cov, track_predictions
 from .graph import Click, IncrementalRecon, ReconParams, ReconResult, elevation_extent, solve_batch
 
 MIN_CLICKS = 3
+# the track stage's gates: at 20 Hz a 1 % tail is a frame every few seconds, and a true pairing cut there
+# leaves a wrong one with fewer pairs that fits (a block's corners turned half round); the predictions are
+# tight enough that the 0.01 % tail takes in no neighbouring corner
+TRACK_CONFIDENCE = 0.9999
 
 
 @dataclass
@@ -42,6 +48,7 @@ class ReconReport:
     isam_ms: list[float] = field(default_factory=list)
     total_ms: float = 0.0
     truth: dict = field(default_factory=dict)             # against ground truth, when the session has it
+    nav_white: tuple | None = None                        # the track's white error per sample, as measured
 
     def to_dict(self) -> dict:
         return {"frames_used": self.frames_used, "frames_rejected": {str(k): v for k, v in self.frames_rejected.items()},
@@ -53,7 +60,10 @@ class ReconReport:
                 "solve_ms": round(self.result.solve_ms, 2),
                 "total_ms": round(self.total_ms, 2), "iterations": self.result.iterations,
                 "association_ms_median": float(np.median(self.association_ms)) if self.association_ms else None,
-                "isam_ms_median": float(np.median(self.isam_ms)) if self.isam_ms else None, "truth": self.truth}
+                "isam_ms_median": float(np.median(self.isam_ms)) if self.isam_ms else None, "truth": self.truth,
+                "nav_white": None if self.nav_white is None else
+                {"xyz_cm": [round(100 * v, 2) for v in self.nav_white[:3]],
+                 "rpy_deg": [round(float(np.degrees(v)), 3) for v in self.nav_white[3:]]}}
 
 
 def sonar_poses(session: Session, frames: list[int], covs: dict | None = None) -> dict[int, np.ndarray]:
@@ -118,51 +128,86 @@ def observability(poses: dict[int, np.ndarray], clicks: list[Click]) -> str | No
 def association_pose_cov(prev: np.ndarray, T: np.ndarray, params: ReconParams, cov_prev=None, cov=None) -> np.ndarray:
     """How far the new frame's pose may be off relative to the landmarks (estimated in the previous frames'
     poses): the navigation's drift between the two frames, from its covariance growth when the track has
-    one (a long gap between annotated frames is a large drift), else the per-step and per-metre sigmas."""
-    from .graph import _tangent
+    one (a long gap between annotated frames is a large drift), else the per-step and per-metre sigmas;
+    and the new frame's own white error (params.nav_white, once: the landmarks average the earlier ones')."""
+    from .graph import _tangent, white_tangent
+    white = white_tangent(prev, params) / 2
     if cov_prev is not None and cov is not None:
         grow = _tangent(cov, prev[:3, :3]) - _tangent(cov_prev, prev[:3, :3])
         w, V = np.linalg.eigh((grow + grow.T) / 2)
-        return V @ np.diag(np.maximum(w, 0)) @ V.T + np.diag([params.odom_sigma_rpy ** 2] * 3 + [params.odom_sigma_xyz ** 2] * 3)
+        return V @ np.diag(np.maximum(w, 0)) @ V.T + np.diag([params.odom_sigma_rpy ** 2] * 3 + [params.odom_sigma_xyz ** 2] * 3) + white
     d = float(np.linalg.norm(T[:3, 3] - prev[:3, 3]))
     s = params.odom_sigma_xyz + params.odom_per_metre * d
-    return np.diag([params.odom_sigma_rpy ** 2] * 3 + [s ** 2] * 3)
+    return np.diag([params.odom_sigma_rpy ** 2] * 3 + [s ** 2] * 3) + white
 
 
 def associate(poses: dict[int, np.ndarray], clicks: list[Click], params: ReconParams, report: ReconReport | None = None,
-              confidence: float = 0.99, covs: dict[int, np.ndarray] | None = None) -> IncrementalRecon:
-    """Give every click a landmark (JCBB frame by frame against the iSAM2 estimate); frames that pair no
-    click with a landmark are rejected (report.frames_rejected)."""
+              confidence: float = 0.99, covs: dict[int, np.ndarray] | None = None,
+              times: dict[int, float] | None = None) -> IncrementalRecon:
+    """Give every click a landmark, frame by frame: first by JCBB against the features clicked in the last
+    `params.track_gap_s` (their own clicks moved by the relative motion, track_association.py; needs the
+    frames' times), then the clicks left by JCBB against the iSAM2 estimate of the other landmarks.
+    Frames that pair no click with a landmark are rejected (report.frames_rejected)."""
     inc = IncrementalRecon(params)
     R = np.diag([params.sigma_r ** 2, params.sigma_theta ** 2])
+    covs = covs or {}
     next_id = 0
+    last: dict[int, Click] = {}                    # each landmark's latest click
     for f in sorted({c.frame for c in clicks}):
         cs = [c for c in clicks if c.frame == f]
         t0 = time.perf_counter()
+        h: list[int | None] = [None] * len(cs)
         if inc.frames:
-            lids = sorted(inc.known)
-            prev = inc.poses[inc.frames[-1]]
-            pose_cov = association_pose_cov(prev, poses[f], params, (covs or {}).get(inc.frames[-1]), (covs or {}).get(f))
-            k = params.association_inflation
-            preds = predict(poses[f], {j: inc.landmark(j) for j in lids}, {j: k * inc.covariance(j) for j in lids}, k * R,
-                            k * pose_cov)
-            h, _ = jcbb(np.array([[c.r, c.theta] for c in cs]), preds, confidence, pose_cov=pose_cov)
+            Z = np.array([[c.r, c.theta] for c in cs])
+            recent = {j: c for j, c in last.items() if times is not None and params.track_gap_s > 0
+                      and times[f] - times[c.frame] <= params.track_gap_s}
+            if recent:
+                h = _track_stage(Z, f, recent, poses, covs, inc, params)
+            rest = [k for k, x in enumerate(h) if x is None]
+            taken = {x for x in h if x is not None}
+            lids = sorted(j for j in inc.known if j not in taken)
+            if rest and lids:
+                prev = inc.poses[inc.frames[-1]]
+                pose_cov = association_pose_cov(prev, poses[f], params, covs.get(inc.frames[-1]), covs.get(f))
+                k = params.association_inflation
+                preds = predict(poses[f], {j: inc.landmark(j) for j in lids}, {j: k * inc.covariance(j) for j in lids}, k * R,
+                                k * pose_cov)
+                h2, _ = jcbb(Z[rest], preds, confidence, pose_cov=k * pose_cov)
+                for kk, lid in zip(rest, h2):
+                    h[kk] = lid
             if not any(x is not None for x in h):
                 if report is not None:
                     report.frames_rejected[f] = "no click could be associated with the landmarks so far"
                 continue
-        else:
-            h = [None] * len(cs)
         for c, lid in zip(cs, h):
             if lid is None:
                 lid, next_id = next_id, next_id + 1
             c.landmark = lid
+            last[lid] = c
         if report is not None:
             report.association_ms.append((time.perf_counter() - t0) * 1e3)
-        inc.add_frame(f, poses[f], cs, (covs or {}).get(f))
+        inc.add_frame(f, poses[f], cs, covs.get(f))
         if report is not None:
             report.isam_ms.append(inc.last_ms)
     return inc
+
+
+def _track_stage(Z: np.ndarray, f: int, recent: dict[int, Click], poses, covs, inc: IncrementalRecon,
+                 params: ReconParams) -> list[int | None]:
+    """JCBB of the clicks Z against the recent clicks of each landmark, moved into frame f."""
+    elev = {}
+    for j, c in recent.items():
+        if len({d.frame for d in inc.clicks if d.landmark == j}) >= 2:
+            elev[j] = elevation_in_view(poses[c.frame], inc.landmark(j), inc.covariance(j), params)
+    preds = track_predictions(poses[f], {j: (c, poses[c.frame]) for j, c in recent.items()}, params, elev)
+    latest = max(c.frame for c in recent.values())
+    shared = relative_pose_cov(poses[latest], covs.get(latest), covs.get(f), params, white=1.0)
+    own = {g: relative_pose_cov(poses[g], covs.get(g), covs.get(latest), params, white=1.0)
+           for g in {c.frame for c in recent.values()}}
+    for p in preds:
+        p.S = p.S_own + p.Hb @ shared @ p.Hb.T + p.Hg @ own[p.group] @ p.Hg.T
+    h, _ = jcbb(Z, preds, TRACK_CONFIDENCE, pose_cov=shared, group_cov=own)
+    return h
 
 
 def residual_outliers(result, clicks: list[Click], params: ReconParams, confidence: float = 0.999) -> set[int]:
@@ -237,7 +282,13 @@ def reconstruct(session: Session, frames: list[int] | str = "annotated", params:
     covs: dict[int, np.ndarray] = {}
     poses = sonar_poses(session, sorted({c.frame for c in clicks}), covs)
     report = ReconReport(None, [], dict(rejected), clicks)  # type: ignore[arg-type]
-    associate(poses, clicks, params, report, covs=covs)
+    if params.nav_white is None:
+        jit = track_jitter(session.nav.t_ns, session.nav.xyz, session.nav.rpy)
+        if jit is not None:
+            params = replace(params, nav_white=(*jit.xyz, *jit.rpy))
+    report.nav_white = params.nav_white
+    times = {f: float(session.frames.timestamps[f]) * 1e-9 for f in poses}
+    associate(poses, clicks, params, report, covs=covs, times=times)
     used = [c for c in clicks if c.landmark is not None and c.frame not in report.frames_rejected]
     if params.association_search:
         report.association_search = refine_association(poses, used, params, covs)
