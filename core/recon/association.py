@@ -72,31 +72,23 @@ def _innov(z: np.ndarray, p: Prediction) -> np.ndarray:
 
 
 def jcbb(clicks: np.ndarray, preds: list[Prediction], confidence: float = 0.99, max_nodes: int = 20000,
-         pose_cov: np.ndarray | None = None, group_cov: dict[int, np.ndarray] | None = None) -> tuple[list[int | None], float]:
+         pose_cov: np.ndarray | None = None, group_cov: dict[int, np.ndarray] | None = None,
+         fixed: tuple[np.ndarray, list[Prediction]] | None = None) -> tuple[list[int | None], float]:
     """clicks: (K, 2) of (r, theta). Returns the landmark of each click (None: new) and the joint distance.
-    group_cov: the covariance (6x6) of each prediction group's own pose error, shared within the group."""
+    group_cov: the covariance (6x6) of each prediction group's own pose error, shared within the group.
+    fixed: (clicks, predictions) already paired in this frame (by the track stage); every test is then
+    conditional on them: the distance a hypothesis adds to theirs, so the pose error they show (a shift
+    common to the frame) is not counted against the new pairs again."""
     K = len(clicks)
     Pb = np.zeros((6, 6)) if pose_cov is None else pose_cov
     group_cov = group_cov or {}
-    # individual compatibility first: candidate landmarks per click
-    cand: list[list[tuple[int, float]]] = []
-    for k in range(K):
-        c = []
-        for i, p in enumerate(preds):
-            d = _innov(clicks[k], p)
-            m = float(d @ np.linalg.solve(p.S, d))
-            if m <= gate(confidence, 2):
-                c.append((i, m))
-        cand.append(sorted(c, key=lambda t: t[1]))
-    best = {"pairs": 0, "d2": np.inf, "h": [None] * K}
-    nodes = [0]
+    base = [] if fixed is None else list(zip(fixed[0], fixed[1]))
 
-    def joint_d2(h: list) -> float:
-        """nu^T S^-1 nu over every pair of h, S with the shared pose term between pairs."""
-        pairs = [(k, preds[i]) for k, i in enumerate(h) if i is not None]
+    def d2_of(pairs: list) -> float:
+        """nu^T S^-1 nu over (click, prediction) pairs, S with the shared pose terms between pairs."""
         if not pairs:
             return 0.0
-        nu = np.concatenate([_innov(clicks[k], p) for k, p in pairs])
+        nu = np.concatenate([_innov(z, p) for z, p in pairs])
         Hb = np.vstack([p.Hb for _, p in pairs])
         S = Hb @ Pb @ Hb.T
         for n, (_, p) in enumerate(pairs):
@@ -106,6 +98,27 @@ def jcbb(clicks: np.ndarray, preds: list[Prediction], confidence: float = 0.99, 
             if G.any():
                 S += G @ C @ G.T
         return float(nu @ np.linalg.solve(S, nu))
+
+    d2_base = d2_of(base)
+    # individual compatibility first: candidate landmarks per click
+    cand: list[list[tuple[int, float]]] = []
+    for k in range(K):
+        c = []
+        for i, p in enumerate(preds):
+            if base:
+                m = d2_of(base + [(clicks[k], p)]) - d2_base
+            else:
+                d = _innov(clicks[k], p)
+                m = float(d @ np.linalg.solve(p.S, d))
+            if m <= gate(confidence, 2):
+                c.append((i, m))
+        cand.append(sorted(c, key=lambda t: t[1]))
+    best = {"pairs": 0, "d2": np.inf, "h": [None] * K}
+    nodes = [0]
+
+    def joint_d2(h: list) -> float:
+        pairs = [(clicks[k], preds[i]) for k, i in enumerate(h) if i is not None]
+        return d2_of(base + pairs) - d2_base if pairs else 0.0
 
     def search(k: int, h: list, used: set, pairs: int) -> None:
         nodes[0] += 1

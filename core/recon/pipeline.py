@@ -153,6 +153,7 @@ def associate(poses: dict[int, np.ndarray], clicks: list[Click], params: ReconPa
     covs = covs or {}
     next_id = 0
     last: dict[int, Click] = {}                    # each landmark's latest click
+    first_seen: dict[int, int] = {}                # and the frame it was first clicked in
     for f in sorted({c.frame for c in clicks}):
         cs = [c for c in clicks if c.frame == f]
         t0 = time.perf_counter()
@@ -167,12 +168,17 @@ def associate(poses: dict[int, np.ndarray], clicks: list[Click], params: ReconPa
             taken = {x for x in h if x is not None}
             lids = sorted(j for j in inc.known if j not in taken)
             if rest and lids:
-                prev = inc.poses[inc.frames[-1]]
-                pose_cov = association_pose_cov(prev, poses[f], params, covs.get(inc.frames[-1]), covs.get(f))
+                # the landmarks' estimates average the navigation of every view since each was first seen, so
+                # the drift that separates them from this frame is the drift since then, not since the last frame
+                since = min(first_seen[j] for j in lids)
+                pose_cov = association_pose_cov(poses[since], poses[f], params, covs.get(since), covs.get(f))
                 k = params.association_inflation
-                preds = predict(poses[f], {j: inc.landmark(j) for j in lids}, {j: k * inc.covariance(j) for j in lids}, k * R,
-                                k * pose_cov)
-                h2, _ = jcbb(Z[rest], preds, confidence, pose_cov=k * pose_cov)
+                every = sorted(inc.known)
+                allp = {p.landmark: p for p in predict(poses[f], {j: inc.landmark(j) for j in every},
+                                                       {j: k * inc.covariance(j) for j in every}, k * R, k * pose_cov)}
+                paired = [kk for kk, x in enumerate(h) if x is not None]
+                fixed = (Z[paired], [allp[h[kk]] for kk in paired]) if paired else None
+                h2, _ = jcbb(Z[rest], [allp[j] for j in lids], confidence, pose_cov=k * pose_cov, fixed=fixed)
                 for kk, lid in zip(rest, h2):
                     h[kk] = lid
             if not any(x is not None for x in h):
@@ -184,6 +190,7 @@ def associate(poses: dict[int, np.ndarray], clicks: list[Click], params: ReconPa
                 lid, next_id = next_id, next_id + 1
             c.landmark = lid
             last[lid] = c
+            first_seen.setdefault(lid, f)
         if report is not None:
             report.association_ms.append((time.perf_counter() - t0) * 1e3)
         inc.add_frame(f, poses[f], cs, covs.get(f))
