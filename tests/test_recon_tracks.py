@@ -97,3 +97,21 @@ def test_a_track_prediction_s_jacobians_match_numerical_ones():
             zm = z(minus, Tf) if which == "g" else z(Tg, minus)
             num[:, k] = (zp - zm) / 2e-6
         assert np.allclose(H, num, atol=1e-5), which
+
+
+def test_pairs_already_made_in_a_frame_carry_its_shift_to_the_rest():
+    """Three clicks paired by the track stage show the frame's common shift (the drift since the landmarks
+    were estimated, here larger than the pose term allows for one click alone); JCBB conditional on them
+    pairs the fourth, which alone it would call new."""
+    from sonardesk.core.recon.association import jcbb, predict
+    T = _T([0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
+    pts = {j: np.array([6.0, -0.6 + 0.4 * j, 0.0]) for j in range(4)}
+    R = np.diag([0.02 ** 2, np.radians(0.2) ** 2])
+    pose_cov = np.diag([np.radians(0.2) ** 2] * 3 + [0.03 ** 2] * 3)
+    preds = {p.landmark: p for p in predict(T, pts, {j: np.eye(3) * 1e-4 for j in pts}, R, pose_cov)}
+    shift = np.array([0.0, np.radians(1.5)])                 # every click 1.5 degrees off, as a yaw error would put it
+    Z = np.array([preds[j].z + shift for j in range(4)])
+    alone, _ = jcbb(Z[3:], [preds[3]], pose_cov=pose_cov)
+    assert alone == [None]
+    given, _ = jcbb(Z[3:], [preds[3]], pose_cov=pose_cov, fixed=(Z[:3], [preds[j] for j in range(3)]))
+    assert given == [3]
