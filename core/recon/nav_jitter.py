@@ -30,10 +30,6 @@ class NavJitter:
     xyz: tuple[float, float, float]
     rpy: tuple[float, float, float]
 
-    def variances(self) -> np.ndarray:
-        """(6,) in the navigation's own order: x, y, z, roll, pitch, yaw."""
-        return np.square(np.r_[self.xyz, self.rpy])
-
 
 def _robust_sigma(d2: np.ndarray) -> np.ndarray:
     """sigma of white noise from its second differences, per column."""

@@ -208,8 +208,8 @@ def _track_stage(Z: np.ndarray, f: int, recent: dict[int, Click], poses, covs, i
             elev[j] = elevation_in_view(poses[c.frame], inc.landmark(j), inc.covariance(j), params)
     preds = track_predictions(poses[f], {j: (c, poses[c.frame]) for j, c in recent.items()}, params, elev)
     latest = max(c.frame for c in recent.values())
-    shared = relative_pose_cov(poses[latest], covs.get(latest), covs.get(f), params, white=1.0)
-    own = {g: relative_pose_cov(poses[g], covs.get(g), covs.get(latest), params, white=1.0)
+    shared = relative_pose_cov(poses[latest], covs.get(latest), covs.get(f), params)
+    own = {g: relative_pose_cov(poses[g], covs.get(g), covs.get(latest), params)
            for g in {c.frame for c in recent.values()}}
     for p in preds:
         p.S = p.S_own + p.Hb @ shared @ p.Hb.T + p.Hg @ own[p.group] @ p.Hg.T

@@ -17,8 +17,8 @@ into the new sonar pose by the navigation's relative motion, the arc shrinks to 
   common shift as one: the new frame's white error (nav_jitter.py) and the drift since the latest
   earlier view, shared by all; each earlier view's own white error (and its drift to the latest),
   shared by the landmarks predicted from that view.
-Each landmark is predicted from its latest click within `max_gap_s`; older ones are left to JCBB
-against the landmarks.
+Each landmark is predicted from its latest click within `ReconParams.track_gap_s`; the clicks left are
+then paired by JCBB against the landmarks' estimates (pipeline.associate).
 """
 
 from __future__ import annotations
@@ -41,10 +41,10 @@ def _J(q: np.ndarray) -> np.ndarray:
     return np.vstack([q / r, [-y / rho2, x / rho2, 0.0]])
 
 
-def relative_pose_cov(Tg: np.ndarray, cov_g, cov_f, params: ReconParams, white: float = 1.0) -> np.ndarray:
-    """How far the relative pose between an earlier frame g and the new one may be off: the drift between
-    them and `white` times the one frame's white error (white_tangent holds it twice)."""
-    C = white / 2 * white_tangent(Tg, params) + np.diag([params.odom_sigma_rpy ** 2] * 3 + [params.odom_sigma_xyz ** 2] * 3) * 1e-2
+def relative_pose_cov(Tg: np.ndarray, cov_g, cov_f, params: ReconParams) -> np.ndarray:
+    """The pose error one side of a pair of frames brings: the drift between them and one frame's white
+    error (white_tangent holds two)."""
+    C = white_tangent(Tg, params) / 2 + np.diag([params.odom_sigma_rpy ** 2] * 3 + [params.odom_sigma_xyz ** 2] * 3) * 1e-2
     if cov_g is not None and cov_f is not None:
         grow = _tangent(cov_f, Tg[:3, :3]) - _tangent(cov_g, Tg[:3, :3])
         w, V = np.linalg.eigh((grow + grow.T) / 2)
