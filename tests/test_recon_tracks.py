@@ -2,6 +2,8 @@
 its own track, and clicks associated with the features clicked a moment before."""
 
 import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from sonardesk.core.recon.graph import Click, ReconParams, pose3
 from sonardesk.core.recon.nav_jitter import track_jitter
@@ -115,3 +117,20 @@ def test_pairs_already_made_in_a_frame_carry_its_shift_to_the_rest():
     assert alone == [None]
     given, _ = jcbb(Z[3:], [preds[3]], pose_cov=pose_cov, fixed=(Z[:3], [preds[j] for j in range(3)]))
     assert given == [3]
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.floats(-0.5, 0.5), st.floats(-1.0, 1.0), st.floats(-0.3, 0.3), st.floats(2.0, 20.0), st.floats(-0.25, 0.25))
+def test_the_error_split_sums_to_the_error_and_puts_an_arc_slide_in_elevation(roll, yaw, bearing, r, dphi):
+    """Range, bearing and elevation parts of a landmark's error are orthogonal (their squares sum to the
+    squared error), and a landmark slid along its elevation arc is all elevation error."""
+    from sonardesk.core.recon.graph import ray_point
+    from sonardesk.core.recon.pipeline import error_in_view
+    T = _T([1.0, -2.0, 0.5], [roll, -0.3, yaw])
+    truth = ray_point(T, r, bearing, 0.05)
+    slid = ray_point(T, r, bearing, 0.05 + dphi)
+    e = error_in_view(T, slid, truth)
+    assert np.isclose(np.sum(e ** 2), np.sum((slid - truth) ** 2), rtol=1e-9, atol=1e-12)
+    assert abs(e[1]) < 1e-9 and abs(e[2]) >= abs(e[0]) - 1e-12
+    other = truth + np.array([0.03, -0.02, 0.05])
+    assert np.isclose(np.sum(error_in_view(T, other, truth) ** 2), 0.03 ** 2 + 0.02 ** 2 + 0.05 ** 2)

@@ -54,6 +54,7 @@ def _sse(s: Session, frames: list[int]) -> dict:
     t = rep.truth
     return {"frames": len(rep.frames_used), "rejected": len(rep.frames_rejected), "sse_cm2": t.get("sse_cm2"),
             "sse_shape_cm2": t.get("sse_shape_cm2"), "association_correct": t.get("association_correct"),
+            "sse_split_cm2": t.get("sse_split_cm2"),
             "solve_ms": round(rep.result.solve_ms, 1), **_nav_error(s, rep.frames_used)}
 
 
@@ -161,6 +162,8 @@ def summarize_table3(per: list[dict], frames: int = 400) -> dict:
                       "sse_shape_cm2": _stat([r.get("sse_shape_cm2") for r in rows]),
                       "frames": _stat([r.get("frames") for r in rows]),
                       "nav_error_cm": _stat([r.get("nav_error_cm") for r in rows]),
+                      "sse_split_cm2": {k: _stat([(r.get("sse_split_cm2") or {}).get(k) for r in rows])
+                                        for k in ("range", "bearing", "elevation")},
                       "span_s": _stat([r.get("span_s") for r in rows]),
                       "failed": sum("failed" in r for r in rows)}
     return {"table": summary, "paired": _paired(per), "paper_sse_cm2": PAPER_TABLE3, "runs": per, "frames_per_dive": frames}
