@@ -152,6 +152,14 @@ def _tangent(cov_nav: np.ndarray, R: np.ndarray) -> np.ndarray:
     return C
 
 
+def drift_growth(T: np.ndarray, cov_i: np.ndarray, cov_j: np.ndarray) -> np.ndarray:
+    """How much the track's (absolute) covariance grew from one frame to another, in Pose3's tangent order
+    at T, clipped to be positive semi-definite: the drift between the two frames."""
+    grow = _tangent(cov_j, T[:3, :3]) - _tangent(cov_i, T[:3, :3])
+    w, V = np.linalg.eigh((grow + grow.T) / 2)
+    return V @ np.diag(np.maximum(w, 0)) @ V.T
+
+
 def white_tangent(T: np.ndarray, params: ReconParams) -> np.ndarray:
     """Twice the track's white error (each of two frames has its own), in Pose3's tangent order."""
     C = np.zeros((6, 6))
@@ -171,9 +179,7 @@ def odometry_noise(Ti: np.ndarray, Tj: np.ndarray, params: ReconParams, cov_i: n
     s_xyz = params.odom_sigma_xyz + params.odom_per_metre * d
     floor = np.diag([params.odom_sigma_rpy ** 2] * 3 + [params.odom_sigma_xyz ** 2] * 3) * 1e-2
     if cov_i is not None and cov_j is not None:
-        grow = _tangent(cov_j, Ti[:3, :3]) - _tangent(cov_i, Ti[:3, :3])
-        w, V = np.linalg.eigh((grow + grow.T) / 2)
-        C = V @ np.diag(np.maximum(w, 0)) @ V.T + floor
+        C = drift_growth(Ti, cov_i, cov_j) + floor
         return gtsam.noiseModel.Gaussian.Covariance(C)
     return gtsam.noiseModel.Diagonal.Sigmas(np.r_[[params.odom_sigma_rpy] * 3, [s_xyz] * 3])
 

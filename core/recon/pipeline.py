@@ -19,11 +19,11 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..errors import InputError
-from ..session.ground_truth import GroundTruth
 from ..session.session import Session
 from .association import gate, jcbb, predict
 from .association_search import refine_association
 from .nav_jitter import track_jitter
+from .scoring import error_in_view, score_against_truth  # noqa: F401 (error_in_view: re-exported)
 from .track_association import elevation_in_view, relative_pose_cov, track_predictions
 from .graph import Click, IncrementalRecon, ReconParams, ReconResult, elevation_extent, solve_batch
 
@@ -130,12 +130,10 @@ def association_pose_cov(prev: np.ndarray, T: np.ndarray, params: ReconParams, c
     poses): the navigation's drift between the two frames, from its covariance growth when the track has
     one (a long gap between annotated frames is a large drift), else the per-step and per-metre sigmas;
     and the new frame's own white error (params.nav_white, once: the landmarks average the earlier ones')."""
-    from .graph import _tangent, white_tangent
+    from .graph import drift_growth, white_tangent
     white = white_tangent(prev, params) / 2
     if cov_prev is not None and cov is not None:
-        grow = _tangent(cov, prev[:3, :3]) - _tangent(cov_prev, prev[:3, :3])
-        w, V = np.linalg.eigh((grow + grow.T) / 2)
-        return V @ np.diag(np.maximum(w, 0)) @ V.T + np.diag([params.odom_sigma_rpy ** 2] * 3 + [params.odom_sigma_xyz ** 2] * 3) + white
+        return drift_growth(prev, cov_prev, cov) + np.diag([params.odom_sigma_rpy ** 2] * 3 + [params.odom_sigma_xyz ** 2] * 3) + white
     d = float(np.linalg.norm(T[:3, 3] - prev[:3, 3]))
     s = params.odom_sigma_xyz + params.odom_per_metre * d
     return np.diag([params.odom_sigma_rpy ** 2] * 3 + [s ** 2] * 3) + white
@@ -154,6 +152,7 @@ def associate(poses: dict[int, np.ndarray], clicks: list[Click], params: ReconPa
     next_id = 0
     last: dict[int, Click] = {}                    # each landmark's latest click
     first_seen: dict[int, int] = {}                # and the frame it was first clicked in
+    views: dict[int, int] = {}                     # and in how many frames
     for f in sorted({c.frame for c in clicks}):
         cs = [c for c in clicks if c.frame == f]
         t0 = time.perf_counter()
@@ -163,7 +162,7 @@ def associate(poses: dict[int, np.ndarray], clicks: list[Click], params: ReconPa
             recent = {j: c for j, c in last.items() if times is not None and params.track_gap_s > 0
                       and times[f] - times[c.frame] <= params.track_gap_s}
             if recent:
-                h = _track_stage(Z, f, recent, poses, covs, inc, params)
+                h = _track_stage(Z, f, recent, poses, covs, inc, params, views)
             rest = [k for k, x in enumerate(h) if x is None]
             taken = {x for x in h if x is not None}
             lids = sorted(j for j in inc.known if j not in taken)
@@ -173,10 +172,10 @@ def associate(poses: dict[int, np.ndarray], clicks: list[Click], params: ReconPa
                 since = min(first_seen[j] for j in lids)
                 pose_cov = association_pose_cov(poses[since], poses[f], params, covs.get(since), covs.get(f))
                 k = params.association_inflation
-                every = sorted(inc.known)
-                allp = {p.landmark: p for p in predict(poses[f], {j: inc.landmark(j) for j in every},
-                                                       {j: k * inc.covariance(j) for j in every}, k * R, k * pose_cov)}
                 paired = [kk for kk, x in enumerate(h) if x is not None]
+                need = sorted(set(lids) | {h[kk] for kk in paired})
+                allp = {p.landmark: p for p in predict(poses[f], {j: inc.landmark(j) for j in need},
+                                                       {j: k * inc.covariance(j) for j in need}, k * R, k * pose_cov)}
                 fixed = (Z[paired], [allp[h[kk]] for kk in paired]) if paired else None
                 h2, _ = jcbb(Z[rest], [allp[j] for j in lids], confidence, pose_cov=k * pose_cov, fixed=fixed)
                 for kk, lid in zip(rest, h2):
@@ -191,6 +190,7 @@ def associate(poses: dict[int, np.ndarray], clicks: list[Click], params: ReconPa
             c.landmark = lid
             last[lid] = c
             first_seen.setdefault(lid, f)
+            views[lid] = views.get(lid, 0) + 1
         if report is not None:
             report.association_ms.append((time.perf_counter() - t0) * 1e3)
         inc.add_frame(f, poses[f], cs, covs.get(f))
@@ -200,12 +200,11 @@ def associate(poses: dict[int, np.ndarray], clicks: list[Click], params: ReconPa
 
 
 def _track_stage(Z: np.ndarray, f: int, recent: dict[int, Click], poses, covs, inc: IncrementalRecon,
-                 params: ReconParams) -> list[int | None]:
-    """JCBB of the clicks Z against the recent clicks of each landmark, moved into frame f."""
-    elev = {}
-    for j, c in recent.items():
-        if len({d.frame for d in inc.clicks if d.landmark == j}) >= 2:
-            elev[j] = elevation_in_view(poses[c.frame], inc.landmark(j), inc.covariance(j), params)
+                 params: ReconParams, views: dict[int, int]) -> list[int | None]:
+    """JCBB of the clicks Z against the recent clicks of each landmark, moved into frame f. views: frames
+    each landmark was clicked in (from two on, its estimate knows its elevation)."""
+    elev = {j: elevation_in_view(poses[c.frame], inc.landmark(j), inc.covariance(j), params)
+            for j, c in recent.items() if views.get(j, 0) >= 2}
     preds = track_predictions(poses[f], {j: (c, poses[c.frame]) for j, c in recent.items()}, params, elev)
     latest = max(c.frame for c in recent.values())
     shared = relative_pose_cov(poses[latest], covs.get(latest), covs.get(f), params)
@@ -333,63 +332,6 @@ def reconstruct(session: Session, frames: list[int] | str = "annotated", params:
     report.total_ms = (time.perf_counter() - t0) * 1e3
     report.truth = score_against_truth(session, report)
     return report
-
-
-def score_against_truth(session: Session, report: ReconReport) -> dict:
-    """SSE (cm^2): the sum over landmarks of the squared 3D error against the simulator's true feature
-    positions, each landmark matched to the true feature most of its clicks were on; and the fraction
-    of clicks associated correctly (the truth ids are used only here)."""
-    objs = GroundTruth(session).objects()
-    if not objs:
-        return {}
-    by_lm: dict[int, list[int]] = {}
-    for c in report.clicks:
-        if c.truth is not None:
-            by_lm.setdefault(c.landmark, []).append(int(c.truth))
-    sse, correct, total, per, split = 0.0, 0, 0, {}, np.zeros(3)
-    for lid, ids in by_lm.items():
-        tid = max(set(ids), key=ids.count)
-        correct += ids.count(tid)
-        total += len(ids)
-        o, k = divmod(tid, 100)
-        feats = objs[o]["features"] if o < len(objs) else []
-        if k < len(feats) and lid in report.result.landmarks:
-            e = float(np.linalg.norm(report.result.landmarks[lid] - np.asarray(feats[k])))
-            per[str(lid)] = round(e * 100, 2)
-            sse += (e * 100) ** 2
-            first = min(c.frame for c in report.clicks if c.landmark == lid)
-            if first in report.result.poses:
-                split += np.square(100 * error_in_view(report.result.poses[first], report.result.landmarks[lid],
-                                                       np.asarray(feats[k])))
-    out = {"sse_cm2": round(sse, 3), "error_cm": per, "association_correct": correct / total if total else None,
-           # the SSE split along the first view's range, bearing and elevation directions (they sum to it)
-           "sse_split_cm2": {"range": round(float(split[0]), 3), "bearing": round(float(split[1]), 3),
-                             "elevation": round(float(split[2]), 3)}}
-    pairs = [(report.result.landmarks[int(k)], np.asarray(objs[divmod(max(set(v), key=v.count), 100)[0]]["features"]
-                                                           [divmod(max(set(v), key=v.count), 100)[1]]))
-             for k, v in by_lm.items() if str(k) in per]
-    if len(pairs) >= 3:               # the shape alone: after the best rigid fit, navigation's absolute error removed
-        A, B = np.array([a for a, _ in pairs]), np.array([b for _, b in pairs])
-        A0, B0 = A - A.mean(0), B - B.mean(0)
-        U, _, Vt = np.linalg.svd(A0.T @ B0)
-        D = np.diag([1, 1, np.sign(np.linalg.det(U @ Vt))])
-        Rk = (U @ D @ Vt).T
-        out["sse_shape_cm2"] = round(float(np.sum(np.square((A0 @ Rk.T - B0) * 100))), 3)
-    return out
-
-
-def error_in_view(T: np.ndarray, estimate: np.ndarray, truth: np.ndarray) -> np.ndarray:
-    """A landmark's error (m) along the range, bearing and elevation directions at its true point, as the
-    view T sees it: an orthonormal split, so the squares sum to the squared error. The elevation part is
-    what a sonar cannot see from one view."""
-    q = T[:3, :3].T @ (truth - T[:3, 3])
-    d = T[:3, :3].T @ (estimate - truth)
-    r = max(float(np.linalg.norm(q)), 1e-12)
-    th, ph = np.arctan2(q[1], q[0]), np.arcsin(np.clip(q[2] / r, -1, 1))
-    e_r = q / r
-    e_t = np.array([-np.sin(th), np.cos(th), 0.0])
-    e_p = np.array([-np.cos(th) * np.sin(ph), -np.sin(th) * np.sin(ph), np.cos(ph)])
-    return np.array([d @ e_r, d @ e_t, d @ e_p])
 
 
 def store(session: Session, report: ReconReport, params: ReconParams, frames_spec: str | list) -> int:

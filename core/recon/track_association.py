@@ -26,7 +26,7 @@ from __future__ import annotations
 import numpy as np
 
 from .association import Prediction
-from .graph import Click, ReconParams, _tangent, ray_point, white_tangent
+from .graph import Click, ReconParams, drift_growth, ray_point, white_tangent
 from .sonar_factor import skew
 
 
@@ -46,9 +46,7 @@ def relative_pose_cov(Tg: np.ndarray, cov_g, cov_f, params: ReconParams) -> np.n
     error (white_tangent holds two)."""
     C = white_tangent(Tg, params) / 2 + np.diag([params.odom_sigma_rpy ** 2] * 3 + [params.odom_sigma_xyz ** 2] * 3) * 1e-2
     if cov_g is not None and cov_f is not None:
-        grow = _tangent(cov_f, Tg[:3, :3]) - _tangent(cov_g, Tg[:3, :3])
-        w, V = np.linalg.eigh((grow + grow.T) / 2)
-        C = C + V @ np.diag(np.maximum(w, 0)) @ V.T
+        C = C + drift_growth(Tg, cov_g, cov_f)
     return C
 
 
