@@ -117,7 +117,7 @@ def _segment_data(args):
     parts = []
     for k, path in enumerate(args.session):
         with Session.open(path, check=False) as s:
-            P, S, X, y, fr = cnn_training_set(s, names)
+            P, S, X, y, fr = cnn_training_set(s, names, native=_cnn_config(args).native)
         parts.append((P, S, X, y, fr + k * SESSION_STRIDE))
     n = sum(len(p[3]) for p in parts)
     if n < 4:

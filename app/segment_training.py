@@ -26,11 +26,11 @@ def cnn_train_job(session_path: str, epochs: int = 60, members: int | None = Non
         from sonardesk.core.session import Session
         names = list(FEATURE_SETS["10d"])
         with Session.open(session_path) as s:
-            P, S, X, y, frames = cnn_training_set(s, names)
+            cfg = CNNConfig(epochs=epochs, members=members or PRODUCT_MEMBERS)
+            P, S, X, y, frames = cnn_training_set(s, names, native=cfg.native)
             if len(set(y)) < 2 or len(y) < 20:
                 raise InputError(f"{session_path}: label at least 20 segments of 2 classes before training the CNN")
             d = SegmentData(X, y.astype(str), frames, names, P, S)
-            cfg = CNNConfig(epochs=epochs, members=members or PRODUCT_MEMBERS)
             r = held_out("cnn", d, 0.3, cnn_config=cfg, progress=lambda a, b: progress(a, 2 * b + 1))
             model = train_model("cnn", d, cnn_config=cfg, progress=lambda a, b: progress(b + a, 2 * b + 1))
             ev = {"hit_rate": {k: {"mean": v, "std": 0.0} for k, v in r["hit_rate"].items()}, "splits": 1,

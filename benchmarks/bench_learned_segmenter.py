@@ -15,6 +15,7 @@
 """
 
 import argparse
+from dataclasses import replace
 import os
 import sys
 import tempfile
@@ -44,6 +45,8 @@ ap.add_argument("--time-frames", type=int, default=100, help="frames timed (from
 ap.add_argument("--temporal-vote", action="store_true",
                 help="also name each held-out segment by its mean log-probability with the segments near it in the frames before")
 ap.add_argument("--vote-radius", type=float, default=12.0, help="polar pixels between centroids for --temporal-vote")
+ap.add_argument("--native", type=int, default=None, help="the CNN's native-scale window in frame pixels (default: CNNConfig's; 0: none)")
+ap.add_argument("--no-refit", action="store_true", help="the CNN keeps its best held-back epoch instead of training again on every segment")
 args = ap.parse_args()
 
 import cv2  # noqa: E402
@@ -52,6 +55,9 @@ import torch  # noqa: E402
 torch.set_num_threads(args.threads)
 from sonardesk.core.io import import_folder  # noqa: E402
 from sonardesk.core.segments.cnn import CNNConfig  # noqa: E402
+
+NATIVE = CNNConfig().native if args.native is None else args.native
+BASE_CNN = CNNConfig(native=NATIVE, refit=CNNConfig().refit and not args.no_refit)
 from sonardesk.core.segments.features import FEATURE_SETS, describe_all, feature_matrix  # noqa: E402
 from sonardesk.core.segments.evaluate import hit_rates  # noqa: E402
 from sonardesk.core.segments.held_out import SegmentData, _images, held_out, split_by_frame, train_model  # noqa: E402
@@ -86,7 +92,7 @@ def naming_data(s, frames, images, masks, seg, names_map):
                 keep.append((g, names_map[int(np.bincount(under[under > 0]).argmax())]))
         if keep:
             desc = describe_all(s.frames[i], [g for g, _ in keep])
-            p_, s_ = cut_patches(im, ((g.bbox, g.mask_patch()) for g, _ in keep))
+            p_, s_ = cut_patches(im, ((g.bbox, g.mask_patch()) for g, _ in keep), native=NATIVE)
             P.append(p_)
             S.append(s_)
             F += desc
@@ -193,7 +199,7 @@ with tempfile.TemporaryDirectory() as d:
         frames = masked_frames(s)
         images, masks = training_data(s, frames)
         names_map = class_names(s)
-        cnn_cfg = CNNConfig(epochs=args.naming_epochs)
+        cnn_cfg = replace(BASE_CNN, epochs=args.naming_epochs)
         n = len(frames)
         test_fraction = args.naming_test_fraction
         out["naming"] = {"test_fraction": test_fraction,
@@ -225,8 +231,8 @@ with tempfile.TemporaryDirectory() as d:
         # short CNNs on the learned segments, for their time only (one network, and the ensemble)
         if timing_data is None:
             timing_data = naming_data(s, frames[: n // 2], images[: n // 2], masks[: n // 2], best, names_map)[0]
-        cnn = train_model("cnn", timing_data, cnn_config=CNNConfig(epochs=2))
-        ens = train_model("cnn", timing_data, cnn_config=CNNConfig(epochs=2, members=args.members)) if args.members > 1 else None
+        cnn = train_model("cnn", timing_data, cnn_config=replace(BASE_CNN, epochs=2))
+        ens = train_model("cnn", timing_data, cnn_config=replace(BASE_CNN, epochs=2, members=args.members)) if args.members > 1 else None
 
         # 3. time per frame on one core
         torch.set_num_threads(1)

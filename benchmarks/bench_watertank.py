@@ -30,6 +30,8 @@ ap.add_argument("--frames", type=int, default=600)
 ap.add_argument("--search-frames", type=int, default=100, help="frames of the first half the search scores on")
 ap.add_argument("--epochs", type=int, default=60)
 ap.add_argument("--skip-search", action="store_true")
+ap.add_argument("--native", type=int, default=None, help="the CNN's native-scale window in frame pixels (default: CNNConfig's; 0: none)")
+ap.add_argument("--no-refit", action="store_true", help="the CNN keeps its best held-back epoch instead of training again on every segment")
 args = ap.parse_args()
 
 import cv2  # noqa: E402
@@ -41,6 +43,9 @@ from sonardesk.core.io import import_folder  # noqa: E402
 from sonardesk.core.io.aracati import read_aracati  # noqa: E402
 from sonardesk.core.io.folder import WATERTANK_CLASSES  # noqa: E402
 from sonardesk.core.segments.cnn import CNNConfig  # noqa: E402
+
+NATIVE = CNNConfig().native if args.native is None else args.native
+BASE_CNN = CNNConfig(native=NATIVE, refit=CNNConfig().refit and not args.no_refit)
 from sonardesk.core.segments.evaluate import evaluate  # noqa: E402
 from sonardesk.core.segments.classifier import ClassifierConfig  # noqa: E402
 from sonardesk.core.segments.features import FEATURE_SETS, describe_all, feature_matrix  # noqa: E402
@@ -118,7 +123,7 @@ with tempfile.TemporaryDirectory() as d:
                 if np.mean(under > 0) >= 0.5:
                     keep.append((g, dsc, NAMES[int(np.bincount(under[under > 0]).argmax())]))
             if keep:
-                p_, s_ = cut_patches(images[i], ((g.bbox, g.mask_patch()) for g, _, _ in keep))
+                p_, s_ = cut_patches(images[i], ((g.bbox, g.mask_patch()) for g, _, _ in keep), native=NATIVE)
                 P.append(p_)
                 S.append(s_)
                 F += [dsc for _, dsc, _ in keep]
@@ -129,7 +134,7 @@ with tempfile.TemporaryDirectory() as d:
         cls, cnt = np.unique(y, return_counts=True)
         ok = np.isin(y, cls[cnt >= 8])
         D = SegmentData(feature_matrix(F, names)[ok], y[ok], np.array(fr)[ok], names, np.concatenate(P)[ok], np.concatenate(S)[ok])
-        cnn_cfg = CNNConfig(epochs=args.epochs)
+        cnn_cfg = replace(BASE_CNN, epochs=args.epochs)
         out["naming"] = {"segments": int(len(D.y)), "classes": {c: int((D.y == c).sum()) for c in sorted(set(D.y))}}
         t0 = time.perf_counter()
         out["naming"]["held_out_svm"] = held_out("svm", D, 0.33)
@@ -150,7 +155,7 @@ with tempfile.TemporaryDirectory() as d:
                 if not segs:
                     continue
                 desc = describe_all(s.frames[i], segs)
-                p_, s_ = cut_patches(images[i], ((g.bbox, g.mask_patch()) for g in segs))
+                p_, s_ = cut_patches(images[i], ((g.bbox, g.mask_patch()) for g in segs), native=NATIVE)
                 Pw.append(p_)
                 Sw.append(s_)
                 Fw += desc

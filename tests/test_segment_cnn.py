@@ -47,7 +47,7 @@ def _dataset(n_frames: int, seed: int = 0):
         img = _frame(rng, shapes)
         for g in seg(img):
             kind = "blob" if g.bbox[3] <= 48 else "bar"
-            p, s = cut_patches(img, [(g.bbox, g.mask_patch())])
+            p, s = cut_patches(img, [(g.bbox, g.mask_patch())], native=CNNConfig().native)
             P.append(p)
             S.append(s)
             # features: deliberately uninformative, so the CNN must learn from the patch
@@ -98,6 +98,58 @@ def test_cnn_learns_shapes_from_patches_and_round_trips_as_safetensors(tmp_path)
         load_file(bad)
     with pytest.raises(InputError, match="unknown segment model kind"):
         load("segment-forest", blob)
+
+
+def test_the_native_view_keeps_the_frame_s_scale_where_the_box_view_throws_it_away():
+    """Two squares, 8 and 24 bins a side: resized to their boxes they fill their patches nearly alike;
+    in the native window (one scale for all) the large one covers 9 times the area."""
+    img = np.ones((200, 96), np.float32)
+    boxes = [(50, 58, 20, 28), (120, 144, 50, 74)]
+    for b0, b1, m0, m1 in boxes:
+        img[b0:b1, m0:m1] = 50.0
+    segs = [(b, np.ones((b[1] - b[0], b[3] - b[2]), bool)) for b in boxes]
+    P2, _ = cut_patches(img, segs)
+    P, S = cut_patches(img, segs, native=64)
+    assert P2.shape == (2, 2, CONTEXT, CONTEXT) and P.shape == (2, 4, CONTEXT, CONTEXT)
+    assert np.array_equal(P[:, :2], P2)                         # the box view is unchanged
+    box_fill, native_fill = P[:, 1].sum((1, 2)), P[:, 3].sum((1, 2))
+    assert box_fill[1] / box_fill[0] < 2
+    assert abs(native_fill[1] / native_fill[0] - 9) < 1.5
+    # the native intensity is where its mask is: the square is bright, its surroundings the floor
+    assert P[1, 2][P[1, 3] > 0.9].min() > 10 * P[1, 2][P[1, 3] < 0.01].max()
+    # a segment longer than the window: its mask is cut to the window, not shifted into it
+    long = (10, 190, 40, 44)
+    Pl, _ = cut_patches(img, [(long, np.ones((180, 4), bool))], native=64)
+    assert Pl[0, 3, :, CONTEXT // 2].min() > 0.9
+
+
+def test_a_refit_cnn_trains_on_every_segment_and_keeps_the_measured_calibration(tmp_path):
+    """refit: the held-back frames measure the temperature, then every segment trains the kept
+    networks; a file from before the native view loads with none."""
+    from safetensors.torch import load as load_tensors, save as save_tensors
+    d = _dataset(30, seed=2)
+    cfg = CNNConfig(epochs=12, width=8, batch=32, members=2, refit=True)
+    steps = []
+    m = SegmentCNN.train(d.patches, d.scale, d.X, d.y, cfg, frames=d.frames, progress=lambda a, b: steps.append((a, b)))
+    assert m.history["held_back"] > 0 and m.history["refit_on"] == len(d.y) == m.history["train"] + m.history["held_back"]
+    assert len(m.nets) == 2 and 0 < m.temperature <= 20 and m.temperature != 1.0   # measured (separable: small)
+    assert steps[-1] == (2 * 2 * 12, 2 * 2 * 12) and all(b == steps[-1][1] for _, b in steps)
+    pred = m.predict(d.patches, d.scale, d.X)
+    assert np.mean(pred == d.y) >= 0.9
+    # a model from before the native view (2 channels; no native or refit in its file) loads as it was
+    m0 = SegmentCNN.train(d.patches[:, :2], d.scale, d.X, d.y, CNNConfig(epochs=2, width=8, native=0, refit=False),
+                          frames=d.frames)
+    blob = m0.to_bytes()
+    from sonardesk.core.io.safetensors_meta import checked_metadata
+    meta = checked_metadata(blob, "m", "segment CNN", "sonardesk-segment-cnn/1")
+    old_cfg = json.loads(meta["config"])
+    old_cfg.pop("native"), old_cfg.pop("refit")
+    old = save_tensors(load_tensors(blob), metadata={**meta, "config": json.dumps(old_cfg)})
+    m2 = SegmentCNN.from_bytes(old)
+    assert m2.config.native == 0
+    assert list(m2.predict(d.patches[:10, :2], d.scale[:10], d.X[:10])) == list(m0.predict(d.patches[:10, :2], d.scale[:10], d.X[:10]))
+    with pytest.raises(InputError, match="patches of 4 channels, the model takes 2"):
+        m2.predict(d.patches[:10], d.scale[:10], d.X[:10])
 
 
 def test_recall_diagnosis_names_why_objects_are_missed():
@@ -172,8 +224,9 @@ def test_cnn_on_real_watertank_segments_in_a_session_and_the_cli(tmp_path, capsy
     assert json.loads(capsys.readouterr().out)["inputs"] == "features"
 
 
-@pytest.mark.parametrize("inputs,members", [("patch+features", 3), ("patch", 2), ("features", 3)])
-def test_the_merged_ensemble_gives_the_members_mean_logits(inputs, members):
+@pytest.mark.parametrize("inputs,members,native", [("patch+features", 3, 0), ("patch", 2, 0), ("features", 3, 0),
+                                                   ("patch+features", 3, 64)])
+def test_the_merged_ensemble_gives_the_members_mean_logits(inputs, members, native):
     """The ensemble's one-pass inference network (grouped convolutions, block-diagonal heads) computes
     exactly what running the members one after another and averaging does, batch norm folded in."""
     import torch
@@ -181,7 +234,7 @@ def test_the_merged_ensemble_gives_the_members_mean_logits(inputs, members):
     from sonardesk.core.segments.ensemble_merge import merged_ensemble
     from sonardesk.core.segments.torch_infer import inference_copy
     torch.manual_seed(1)
-    cfg = CNNConfig(width=8, inputs=inputs)
+    cfg = CNNConfig(width=8, inputs=inputs, native=native)
     n_s = (0 if inputs == "features" else 2) + (0 if inputs == "patch" else len(cfg.features))
     nets = []
     for _ in range(members):
@@ -190,7 +243,7 @@ def test_the_merged_ensemble_gives_the_members_mean_logits(inputs, members):
             if isinstance(mod, torch.nn.BatchNorm2d):              # statistics a trained network would have
                 mod.running_mean.uniform_(-1, 1), mod.running_var.uniform_(0.5, 2), mod.weight.data.uniform_(0.5, 2)
         nets.append(n.eval())
-    x = torch.rand(7, 2, PATCH, PATCH) * 3
+    x = torch.rand(7, 4 if native else 2, PATCH, PATCH) * 3
     s = torch.randn(7, n_s)
     with torch.inference_mode():
         want = torch.stack([n(x, s) for n in nets]).mean(0)

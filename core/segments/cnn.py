@@ -52,6 +52,14 @@ class CNNConfig:
     speckle_looks: float = 0.0      # Gamma speckle of this many looks (0: none)
     mirror: bool = False            # mirror in bearing
     seed: int = 0
+    # a second view of each segment at the frame's own pixel scale: a window of this many frame pixels
+    # around its centre (0: none). The box-scaled patch throws away texture and what is around the box
+    native: int = 64
+    # after the held-back segments have measured the calibration (the temperature), train again on every
+    # segment for the same epochs and keep the last: the held-back frames are the latest ones, the
+    # closest to what comes next. Both passes keep their last epoch, so the temperature measured on the
+    # first is that of the recipe the second repeats. False: one pass, the epoch of least held-back loss.
+    refit: bool = True
 
     def __post_init__(self):
         if self.inputs not in INPUTS:
@@ -71,7 +79,7 @@ def _net(cfg: CNNConfig, n_scalars: int, n_classes: int):
             self.use_patch = cfg.inputs != "features"
             if self.use_patch:
                 self.conv = nn.Sequential(
-                    nn.Conv2d(2, w, 3, padding=1), nn.BatchNorm2d(w), nn.ReLU(), nn.MaxPool2d(2),
+                    nn.Conv2d(in_channels(cfg), w, 3, padding=1), nn.BatchNorm2d(w), nn.ReLU(), nn.MaxPool2d(2),
                     nn.Conv2d(w, 2 * w, 3, padding=1), nn.BatchNorm2d(2 * w), nn.ReLU(), nn.MaxPool2d(2),
                     nn.Conv2d(2 * w, 4 * w, 3, padding=1), nn.BatchNorm2d(4 * w), nn.ReLU(),
                     nn.AdaptiveAvgPool2d(1), nn.Flatten())
@@ -81,10 +89,21 @@ def _net(cfg: CNNConfig, n_scalars: int, n_classes: int):
         def forward(self, x, s):
             parts = [s]
             if self.use_patch:
-                x = torch.cat([torch.log1p(x[:, :1].clamp_min(0)), x[:, 1:]], 1)
-                parts.insert(0, self.conv(x))
+                parts.insert(0, self.conv(log_intensity(x)))
             return self.head(torch.cat(parts, 1))
     return SegmentNet()
+
+
+def in_channels(cfg: CNNConfig) -> int:
+    """(intensity, mask) of the box-scaled patch, and of the native-scale one when config.native."""
+    return 4 if cfg.native else 2
+
+
+def log_intensity(x):
+    """The patches' intensity channels (even ones) as log(1 + I); the masks (odd ones) as they are."""
+    import torch
+    parts = [torch.log1p(x[:, c:c + 1].clamp_min(0)) if c % 2 == 0 else x[:, c:c + 1] for c in range(x.shape[1])]
+    return torch.cat(parts, 1)
 
 
 def _hash(*arrays) -> str:
@@ -117,6 +136,11 @@ class SegmentCNN:
         """Box scale and (log-transformed) features, standardised by the training set's mean and spread."""
         return ((self._raw_scalars(scale, X) - self.feat_mean) / self.feat_std).astype(np.float32)
 
+    def _check_channels(self, patches: np.ndarray) -> None:
+        if self.config.inputs != "features" and np.ndim(patches) == 4 and np.shape(patches)[1] != in_channels(self.config):
+            raise InputError(f"segment CNN: patches of {np.shape(patches)[1]} channels, the model takes {in_channels(self.config)} "
+                             f"(cut them with native={self.config.native})")
+
     # --- training -----------------------------------------------------------------------------
     @classmethod
     def train(cls, patches: np.ndarray, scale: np.ndarray, X: np.ndarray, y, config: CNNConfig,
@@ -128,6 +152,7 @@ class SegmentCNN:
         if len(classes) < 2:
             raise InputError("segment CNN: need labelled segments of at least 2 classes")
         m = cls(config, classes)
+        m._check_channels(patches)
         raw = m._raw_scalars(scale, X)
         m.feat_mean, m.feat_std = raw.mean(0), raw.std(0) + 1e-6
         yi = np.searchsorted(classes, y)
@@ -137,17 +162,29 @@ class SegmentCNN:
         if not use_patch:                    # the head alone: no image goes in
             patches = np.zeros((len(yi), 2, 1, 1), np.float32)
         Pv, Sv, yv = (centre(patches[va]) if use_patch else patches[va]), S[va], yi[va]
-        m.nets, hists = [], []
-        for k in range(max(config.members, 1)):
-            def step(ep, _k=k):
-                return progress(_k * config.epochs + ep, config.members * config.epochs) if progress is not None else None
-            net, hist = _train_member(config, config.seed + k, patches, S, yi, tr, (Pv, Sv, yv), len(classes), step)
-            m.nets.append(net)
-            hists.append(hist)
+        refit = config.refit and len(va) >= 5
+        members = max(config.members, 1)
+        total = members * config.epochs * (2 if refit else 1)
+
+        def train_members(idx, val, first):
+            nets, hists = [], []
+            for k in range(members):
+                def step(ep, _k=k):
+                    return progress(first + _k * config.epochs + ep, total) if progress is not None else None
+                net, hist = _train_member(config, config.seed + k, patches, S, yi, idx, val, len(classes), step,
+                                          keep_best=not refit)
+                nets.append(net)
+                hists.append(hist)
+            return nets, hists
+        m.nets, hists = train_members(tr, (Pv, Sv, yv), 0)
         if len(va) >= 5:
             m.temperature = _temperature(m._logits(Pv, Sv), yv)
         m.history = {"train": int(len(tr)), "held_back": int(len(va)), "members": len(m.nets), "epochs": hists[0],
                      "best_epoch": [int(min(h, key=lambda e: e["val_loss"])["epoch"]) if h else config.epochs for h in hists]}
+        if refit:          # the same recipe on every segment; the temperature stays the one measured
+            m.nets, _ = train_members(np.arange(len(yi)), (Pv[:0], Sv[:0], yv[:0]), members * config.epochs)
+            m.history.update({"refit_on": int(len(yi)), "best_epoch": [config.epochs] * members})
+            m.__dict__.pop("_fast_key", None)
         m.data_hash = _hash(patches, scale, np.asarray(X, np.float64), yi)
         return m
 
@@ -168,6 +205,7 @@ class SegmentCNN:
     def predict_proba(self, patches: np.ndarray, scale: np.ndarray, X: np.ndarray | None) -> np.ndarray:
         if len(scale) == 0:
             return np.zeros((0, len(self.classes)))
+        self._check_channels(patches)
         P = centre(patches) if self.config.inputs != "features" else np.zeros((len(scale), 2, 1, 1), np.float32)
         z = self._logits(P, self._scalars(scale, X)) / self.temperature
         z = z - z.max(1, keepdims=True)
@@ -198,6 +236,7 @@ class SegmentCNN:
         from safetensors.torch import load
         meta = checked_metadata(blob, where, "segment CNN", FORMAT)
         cfg = json.loads(meta["config"])
+        cfg.setdefault("native", 0)          # files from before the native view had none
         cfg = CNNConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in cfg.items()})
         m = cls(cfg, json.loads(meta["classes"]), float(meta["temperature"]), np.asarray(json.loads(meta["feat_mean"])),
                 np.asarray(json.loads(meta["feat_std"])), json.loads(meta["history"]), meta["data_hash"])
@@ -239,8 +278,9 @@ def _logits(nets: list, P: np.ndarray, S: np.ndarray) -> np.ndarray:
         return np.mean([net.eval()(x, s).numpy() for net in nets], axis=0)
 
 
-def _train_member(config: CNNConfig, seed: int, patches, S, yi, tr, val, n_classes: int, step):
-    """One network: AdamW, cosine schedule, class-balanced loss; the epoch with the lowest held-back loss."""
+def _train_member(config: CNNConfig, seed: int, patches, S, yi, tr, val, n_classes: int, step, keep_best: bool = True):
+    """One network: AdamW, cosine schedule, class-balanced loss; the epoch with the lowest held-back loss
+    (keep_best), else the last."""
     import torch
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
@@ -273,7 +313,7 @@ def _train_member(config: CNNConfig, seed: int, patches, S, yi, tr, val, n_class
             logits = _logits([net], Pv, Sv)
             vl = float(torch.nn.functional.cross_entropy(torch.from_numpy(logits), torch.from_numpy(yv).long()))
             hist.append({"epoch": ep + 1, "val_loss": round(vl, 4), "val_acc": round(float(np.mean(logits.argmax(1) == yv)), 4)})
-            if vl < best:
+            if keep_best and vl < best:
                 best, best_state = vl, {k: v.detach().clone() for k, v in net.state_dict().items()}
         if step(ep + 1) is False:
             from .errors import TrainingCancelled

@@ -18,6 +18,7 @@ def merged_ensemble(members: list):
     import torch
     from torch import nn
 
+    from .cnn import log_intensity
     from .torch_infer import fold_batch_norm
 
     folded = []
@@ -63,7 +64,7 @@ def merged_ensemble(members: list):
         def forward(self, x, s):
             parts = [s]
             if self.use_patch:
-                x = torch.cat([torch.log1p(x[:, :1].clamp_min(0)), x[:, 1:]], 1).repeat(1, self.members, 1, 1)
+                x = log_intensity(x).repeat(1, self.members, 1, 1)
                 parts.insert(0, self.conv(x))
             return self.last(torch.relu(self.first(torch.cat(parts, 1))))
 

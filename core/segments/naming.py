@@ -71,7 +71,7 @@ def name_segments(model, image: np.ndarray | None, segments: Iterable, feats: li
         return model.predict_with_confidence(X)
     if image is None:
         raise InputError("the segment CNN needs the frame's image")
-    P, scale = cut_patches(image, ((g.bbox, _mask(g)) for g in segments))
+    P, scale = cut_patches(image, ((g.bbox, _mask(g)) for g in segments), native=model.config.native)
     return model.predict_with_confidence(P, scale, X)
 
 
@@ -115,21 +115,22 @@ def name_session_segments(session: Session, model, rows) -> tuple[np.ndarray, np
     return pred.astype(str), conf
 
 
-def cnn_training_set(session: Session, names: list[str]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def cnn_training_set(session: Session, names: list[str], native: int = 0
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(patches, box scales, features, classes, frames) of the operator's training labels, in
-    labelled_training_set's order: what the CNN learns from."""
+    labelled_training_set's order: what the CNN learns from (native: CNNConfig.native's window)."""
     from .pipeline import frame_segments
     rows = session.training_segments()
     by_frame: dict[int, list[int]] = {}
     for k, r in enumerate(rows):
         by_frame.setdefault(int(r[3]), []).append(k)
     from .patches import CONTEXT
-    P = np.zeros((len(rows), 2, CONTEXT, CONTEXT), np.float32)
+    P = np.zeros((len(rows), 4 if native else 2, CONTEXT, CONTEXT), np.float32)
     S = np.zeros((len(rows), 2), np.float32)
     patterns: dict = {}
     for fidx, ks in by_frame.items():
         segs = {g.id: g for g in frame_segments(session, fidx)}
         img = enhanced(session, fidx, patterns)
-        P[ks], S[ks] = cut_patches(img, ((segs[rows[k][0]].bbox, segs[rows[k][0]].mask) for k in ks))
+        P[ks], S[ks] = cut_patches(img, ((segs[rows[k][0]].bbox, segs[rows[k][0]].mask) for k in ks), native=native)
     X = feature_matrix([json.loads(r[1]) for r in rows], names)
     return P, S, X, np.array([r[2] for r in rows]), np.array([r[3] for r in rows], np.int64)

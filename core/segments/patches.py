@@ -30,36 +30,51 @@ def floor_level(image: np.ndarray) -> float:
 
 
 def cut_patches(image: np.ndarray, segments: Iterable[tuple[tuple[int, int, int, int], np.ndarray]],
-                size: int = CONTEXT, margin: float = 0.3) -> tuple[np.ndarray, np.ndarray]:
-    """(N, 2, size, size) float32 patches (intensity / floor level, mask) and (N, 2) log box sizes, from
-    an (enhanced) polar image and each segment's (bbox, mask patch)."""
+                size: int = CONTEXT, margin: float = 0.3, native: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """(N, C, size, size) float32 patches and (N, 2) log box sizes, from an (enhanced) polar image and
+    each segment's (bbox, mask patch). Channels: intensity / floor level and mask of the box grown by
+    `margin`; with native > 0, two more: the same of a window of `native` frame pixels (its centred
+    PATCH crop) around the box's centre, at one scale for every segment."""
     segments = list(segments)
-    out = np.zeros((len(segments), 2, size, size), np.float32)
+    out = np.zeros((len(segments), 4 if native else 2, size, size), np.float32)
     scale = np.zeros((len(segments), 2), np.float32)
     if not segments:
         return out, scale
     img = np.asarray(image, np.float32) / floor_level(image)
-    H, W = img.shape
     for k, ((b0, b1, m0, m1), mask) in enumerate(segments):
         h, w = b1 - b0, m1 - m0
         # the crop: the box grown by `margin` each side (at least 3 px), scaled by size/PATCH so the
         # centred PATCH crop holds the box and its margin
         gb = (h * (1 + 2 * margin) + 6) * size / PATCH
         gm = (w * (1 + 2 * margin) + 6) * size / PATCH
-        cb, cm = (b0 + b1) / 2, (m0 + m1) / 2
-        r0, r1 = int(np.floor(cb - gb / 2)), int(np.ceil(cb + gb / 2))
-        c0, c1 = int(np.floor(cm - gm / 2)), int(np.ceil(cm + gm / 2))
-        crop = np.zeros((r1 - r0, c1 - c0), np.float32)
-        mcrop = np.zeros((r1 - r0, c1 - c0), np.float32)
-        rs, re, cs, ce = max(r0, 0), min(r1, H), max(c0, 0), min(c1, W)
-        if re > rs and ce > cs:
-            crop[rs - r0:re - r0, cs - c0:ce - c0] = img[rs:re, cs:ce]
-        mcrop[b0 - r0:b1 - r0, m0 - c0:m1 - c0] = mask
-        interp = cv2.INTER_AREA if crop.shape[0] >= size and crop.shape[1] >= size else cv2.INTER_LINEAR
-        out[k, 0] = cv2.resize(crop, (size, size), interpolation=interp)
-        out[k, 1] = cv2.resize(mcrop, (size, size), interpolation=interp)
+        out[k, 0:2] = _window(img, (b0, b1, m0, m1), mask, gb, gm, size)
+        if native:
+            side = native * size / PATCH
+            out[k, 2:4] = _window(img, (b0, b1, m0, m1), mask, side, side, size)
         scale[k] = np.log1p([h, w])
     return out, scale
+
+
+def _window(img: np.ndarray, box, mask: np.ndarray, gb: float, gm: float, size: int) -> np.ndarray:
+    """(2, size, size): the image and the segment's mask in a gb x gm window centred on the box, resized."""
+    H, W = img.shape
+    b0, b1, m0, m1 = box
+    cb, cm = (b0 + b1) / 2, (m0 + m1) / 2
+    r0, r1 = int(np.floor(cb - gb / 2)), int(np.ceil(cb + gb / 2))
+    c0, c1 = int(np.floor(cm - gm / 2)), int(np.ceil(cm + gm / 2))
+    crop = np.zeros((r1 - r0, c1 - c0), np.float32)
+    mcrop = np.zeros((r1 - r0, c1 - c0), np.float32)
+    rs, re, cs, ce = max(r0, 0), min(r1, H), max(c0, 0), min(c1, W)
+    if re > rs and ce > cs:
+        crop[rs - r0:re - r0, cs - c0:ce - c0] = img[rs:re, cs:ce]
+    # the mask where it falls inside the window (a native window can be smaller than a long segment)
+    mb0, mb1 = max(b0, r0), min(b1, r1)
+    mm0, mm1 = max(m0, c0), min(m1, c1)
+    if mb1 > mb0 and mm1 > mm0:
+        mcrop[mb0 - r0:mb1 - r0, mm0 - c0:mm1 - c0] = mask[mb0 - b0:mb1 - b0, mm0 - m0:mm1 - m0]
+    interp = cv2.INTER_AREA if crop.shape[0] >= size and crop.shape[1] >= size else cv2.INTER_LINEAR
+    return np.stack([cv2.resize(crop, (size, size), interpolation=interp),
+                     cv2.resize(mcrop, (size, size), interpolation=interp)])
 
 
 def centre(patches: np.ndarray, size: int = PATCH) -> np.ndarray:
@@ -70,15 +85,15 @@ def centre(patches: np.ndarray, size: int = PATCH) -> np.ndarray:
 def augment(patches: np.ndarray, rng: np.random.Generator, size: int = PATCH, gain_sigma: float = 0.25,
             looks: float = 6.0, mirror: bool = True) -> np.ndarray:
     """A randomly varied PATCH crop of each CONTEXT patch: gain, speckle, shift, bearing mirror."""
-    n, _, S, _ = patches.shape
-    out = np.empty((n, 2, size, size), np.float32)
+    n, c, S, _ = patches.shape
+    out = np.empty((n, c, size, size), np.float32)
     off = rng.integers(0, S - size + 1, size=(n, 2))
     for k in range(n):
         out[k] = patches[k, :, off[k, 0]:off[k, 0] + size, off[k, 1]:off[k, 1] + size]
     gain = np.exp(rng.normal(0.0, gain_sigma, size=(n, 1, 1))).astype(np.float32)
-    out[:, 0] *= gain
+    out[:, 0::2] *= gain[:, None]          # the intensity channels (even); masks (odd) stay as they are
     if looks > 0:
-        out[:, 0] *= rng.gamma(looks, 1.0 / looks, size=(n, size, size)).astype(np.float32)
+        out[:, 0::2] *= rng.gamma(looks, 1.0 / looks, size=(n, (c + 1) // 2, size, size)).astype(np.float32)
     if mirror:
         flip = rng.random(n) < 0.5
         out[flip] = out[flip][..., ::-1]
