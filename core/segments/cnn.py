@@ -1,11 +1,12 @@
 """A learned segment classifier beside the paper's SVM: a small CNN on each segment's polar patch and mask
-(patches.py), with the box scale and, optionally, the 10D features joined before the last layers.
+(patches.py), resized to its box and, with `native`, also at the frame's own pixel scale, with the box
+scale and, optionally, the 10D features joined before the last layers.
 `inputs="features"` is the same head on the features alone (ARACATI publishes features, not images).
 
 Trained from the same operator labels. The last `val_fraction` of the training frames (by frame index,
-never a frame on both sides) is held back to pick the epoch and to calibrate the confidence by
-temperature scaling (Guo et al. 2017: one scalar T on the logits minimising the held-back NLL), so a
-suggestion's confidence means what it says. Stored as safetensors (tensors plus a JSON header; no
+never a frame on both sides) is held back to calibrate the confidence by temperature scaling (Guo et al.
+2017: one scalar T on the logits minimising the held-back NLL), so a suggestion's confidence means what it
+says; then (`refit`) the networks are trained again on every segment, the latest frames included. Stored as safetensors (tensors plus a JSON header; no
 pickle, nothing in a model file can run).
 """
 
@@ -26,9 +27,10 @@ from .patches import augment, centre
 
 FORMAT = "sonardesk-segment-cnn/1"
 # What the panel and `segments train --model cnn` train: an ensemble of 3. On the real watertank frames
-# held out by frame (segments from the learned segmenter, namers trained on frames 0-401, tested on
-# 402-599), one network: 88.0-91.1 % mean per class over 5 seeds (median 88.7 %); 3 members:
-# 89.5-92.3 % over 4 (median 91.0 %), at 2.4-2.7 ms per frame instead of 1.4 (benchmarks/bench_learned_segmenter.py).
+# held out by frame (namers trained on frames 0-401, tested on 402-599), peak-rule segments, mean per
+# class: one network 85.7 % (median of 5 seeds) with the box view alone, 92.1 % with the native view and
+# refit; 3 members 92.0 and 92.9 % (2 seeds), 93-94 % of all segments. Learned-segmenter segments (more,
+# and dimmer, objects): one network 80.4 -> 84.1 % (median of 3). See benchmarks/bench_learned_segmenter.py.
 PRODUCT_MEMBERS = 3
 INPUTS = ("patch", "patch+features", "features")
 

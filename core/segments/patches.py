@@ -1,7 +1,10 @@
 """What the learned segment classifier sees of a segment: its polar patch with some context around it,
 resized to a fixed grid, and its mask, plus the scale the resize throws away (log bins and beams of the
-box). Intensities are divided by the frame's floor level (the median of its non-zero pixels), so gain
-changes between dives are a shift the network learns to ignore, not a new image.
+box), and optionally (`native`) the same two channels of a window of fixed size in frame pixels, where a
+chain's links and a propeller's blades keep their true size and what lies around the box is seen; on the
+real watertank frames it lifts held-out naming by 3-4 points (cnn.py). Intensities are divided by the
+frame's floor level (the median of its non-zero pixels), so gain changes between dives are a shift the
+network learns to ignore, not a new image.
 
 Patches are cut CONTEXT x CONTEXT; training crops PATCH x PATCH at random inside them (small range and
 bearing shifts), use crops the centre. Augmentation follows how sonar varies: shifts, and optionally
