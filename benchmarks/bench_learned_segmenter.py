@@ -12,6 +12,8 @@
         [--save-segmenter SEG.safetensors] [--size-rule margin|largest-size] [--compare-size-rules]
     .venv/bin/python benchmarks/bench_learned_segmenter.py --segmenter SEG.safetensors --skip-naming --time-frames 200
         (time only, of a stored segmenter, on a quiet machine)
+    .venv/bin/python benchmarks/bench_learned_segmenter.py --segmenter SEG.safetensors --ablation-seeds 5 --ablation-only
+        (one naming network per seed, box view alone or with the native view, best epoch or refit)
 """
 
 import argparse
@@ -44,6 +46,9 @@ ap.add_argument("--segmenter", help="time this stored segmenter instead of train
 ap.add_argument("--time-frames", type=int, default=100, help="frames timed (from the middle of the set)")
 ap.add_argument("--temporal-vote", action="store_true",
                 help="also name each held-out segment by its mean log-probability with the segments near it in the frames before")
+ap.add_argument("--ablation-seeds", type=int, default=0,
+                help="also one naming network per seed with and without the native view and the refit (0: none)")
+ap.add_argument("--ablation-only", action="store_true", help="with --ablation-seeds: skip the SVM, CNN and ensemble figures")
 ap.add_argument("--vote-radius", type=float, default=12.0, help="polar pixels between centroids for --temporal-vote")
 ap.add_argument("--native", type=int, default=None, help="the CNN's native-scale window in frame pixels (default: CNNConfig's; 0: none)")
 ap.add_argument("--no-refit", action="store_true", help="the CNN keeps its best held-back epoch instead of training again on every segment")
@@ -105,6 +110,23 @@ def naming_data(s, frames, images, masks, seg, names_map):
     ok = np.isin(y, cls[cnt >= 8])
     return (SegmentData(feature_matrix(F, names)[ok], y[ok], np.array(fr)[ok], names, np.concatenate(P)[ok], np.concatenate(S)[ok]),
             np.array(C)[ok])
+
+
+def ablation(D, cfg, test_fraction, seeds):
+    """One naming network per seed, held out as above: the box view alone or with the native view, each
+    keeping its best held-back epoch or refit on every training segment (mean per class over seeds)."""
+    out = {}
+    for name, native, refit in (("box_best_epoch", 0, False), ("box_refit", 0, True),
+                                ("box_native_best_epoch", NATIVE, False), ("box_native_refit", NATIVE, True)):
+        if native == 0 and name.startswith("box_native"):
+            continue                                  # --native 0: the patches were cut without the native view
+        d = D if native else SegmentData(D.X, D.y, D.frames, D.names, D.patches[:, :2], D.scale)
+        r = [held_out("cnn", d, test_fraction, cnn_config=replace(cfg, native=native, refit=refit, seed=k)) for k in range(seeds)]
+        mc = [x["mean_class_hit_rate"] for x in r]
+        al = [x["hit_rate"]["all"] for x in r]
+        out[name] = {"mean_per_class": [round(v, 3) for v in mc], "median": round(float(np.median(mc)), 3),
+                     "all_segments": [round(v, 3) for v in al]}
+    return out
 
 
 def temporal_vote(D, C, test_fraction, cfg, looks=(0, 2, 5, 10), radius_px=12.0):
@@ -207,6 +229,10 @@ with tempfile.TemporaryDirectory() as d:
         timing_data = None
         for label, seg in () if args.skip_naming else (("peak_rule", PeakSegmenter(params_for_session(s))), *variants):
             D, C = naming_data(s, frames, images, masks, seg, names_map)
+            if args.ablation_seeds:
+                out.setdefault("ablation", {})[label] = ablation(D, cnn_cfg, test_fraction, args.ablation_seeds)
+                if args.ablation_only:
+                    continue
             sv = held_out("svm", D, test_fraction)
             cn = held_out("cnn", D, test_fraction, cnn_config=cnn_cfg)
             out["naming"][label] = {"segments": int(len(D.y)), "test_segments": cn["test_segments"],
