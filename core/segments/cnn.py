@@ -6,8 +6,8 @@ scale and, optionally, the 10D features joined before the last layers.
 Trained from the same operator labels. The last `val_fraction` of the training frames (by frame index,
 never a frame on both sides) is held back to calibrate the confidence by temperature scaling (Guo et al.
 2017: one scalar T on the logits minimising the held-back NLL), so a suggestion's confidence means what it
-says; then (`refit`) the networks are trained again on every segment, the latest frames included. Stored as safetensors (tensors plus a JSON header; no
-pickle, nothing in a model file can run).
+says; then (`refit`) the networks are trained again on every segment, the latest frames included.
+Stored as safetensors (tensors plus a JSON header; no pickle, nothing in a model file can run).
 """
 
 from __future__ import annotations
@@ -30,7 +30,8 @@ FORMAT = "sonardesk-segment-cnn/1"
 # held out by frame (namers trained on frames 0-401, tested on 402-599), peak-rule segments, mean per
 # class: one network 85.7 % (median of 5 seeds) with the box view alone, 92.1 % with the native view and
 # refit; 3 members 92.0 and 92.9 % (2 seeds), 93-94 % of all segments. Learned-segmenter segments (more,
-# and dimmer, objects): one network 80.4 -> 84.1 % (median of 3). See benchmarks/bench_learned_segmenter.py.
+# and dimmer, objects): 84-91 % with one network, by segmenter run, 3-4 points above the box view alone
+# (benchmarks/bench_learned_segmenter.py, --ablation-seeds).
 PRODUCT_MEMBERS = 3
 INPUTS = ("patch", "patch+features", "features")
 
