@@ -30,8 +30,8 @@ FORMAT = "sonardesk-segment-cnn/1"
 # held out by frame (namers trained on frames 0-401, tested on 402-599), peak-rule segments, mean per
 # class: one network 85.7 % (median of 5 seeds) with the box view alone, 92.1 % with the native view and
 # refit; 3 members 92.0 and 92.9 % (2 seeds), 93-94 % of all segments. Learned-segmenter segments (more,
-# and dimmer, objects): 84-91 % with one network, by segmenter run, 3-4 points above the box view alone
-# (benchmarks/bench_learned_segmenter.py, --ablation-seeds).
+# and dimmer, objects): 84-91 % with one network, by segmenter run, 2-4 points above the box view at its
+# best epoch; on one run the box view refit did better still, 92.8 % (bench_learned_segmenter.py --ablation-seeds).
 PRODUCT_MEMBERS = 3
 INPUTS = ("patch", "patch+features", "features")
 
