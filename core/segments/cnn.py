@@ -23,7 +23,7 @@ from ..errors import InputError
 from ..io.safetensors_meta import checked_metadata
 from .classifier import _transform
 from .features import FEATURE_SETS
-from .patches import augment, centre
+from .patches import augment, centre, patch_channels
 
 FORMAT = "sonardesk-segment-cnn/1"
 # What the panel and `segments train --model cnn` train: an ensemble of 3. On the real watertank frames
@@ -98,8 +98,8 @@ def _net(cfg: CNNConfig, n_scalars: int, n_classes: int):
 
 
 def in_channels(cfg: CNNConfig) -> int:
-    """(intensity, mask) of the box-scaled patch, and of the native-scale one when config.native."""
-    return 4 if cfg.native else 2
+    """The patch channels a model of this configuration takes (patches.patch_channels)."""
+    return patch_channels(cfg.native)
 
 
 def log_intensity(x):

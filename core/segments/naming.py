@@ -124,8 +124,8 @@ def cnn_training_set(session: Session, names: list[str], native: int = 0
     by_frame: dict[int, list[int]] = {}
     for k, r in enumerate(rows):
         by_frame.setdefault(int(r[3]), []).append(k)
-    from .patches import CONTEXT
-    P = np.zeros((len(rows), 4 if native else 2, CONTEXT, CONTEXT), np.float32)
+    from .patches import CONTEXT, patch_channels
+    P = np.zeros((len(rows), patch_channels(native), CONTEXT, CONTEXT), np.float32)
     S = np.zeros((len(rows), 2), np.float32)
     patterns: dict = {}
     for fidx, ks in by_frame.items():

@@ -32,6 +32,11 @@ def floor_level(image: np.ndarray) -> float:
     return float(max(np.median(v[:: max(1, v.size // 4096)]), 1e-3))
 
 
+def patch_channels(native: int) -> int:
+    """(intensity, mask) of the box view, and of the native-scale view when native > 0."""
+    return 4 if native else 2
+
+
 def cut_patches(image: np.ndarray, segments: Iterable[tuple[tuple[int, int, int, int], np.ndarray]],
                 size: int = CONTEXT, margin: float = 0.3, native: int = 0) -> tuple[np.ndarray, np.ndarray]:
     """(N, C, size, size) float32 patches and (N, 2) log box sizes, from an (enhanced) polar image and
@@ -39,7 +44,7 @@ def cut_patches(image: np.ndarray, segments: Iterable[tuple[tuple[int, int, int,
     `margin`; with native > 0, two more: the same of a window of `native` frame pixels (its centred
     PATCH crop) around the box's centre, at one scale for every segment."""
     segments = list(segments)
-    out = np.zeros((len(segments), 4 if native else 2, size, size), np.float32)
+    out = np.zeros((len(segments), patch_channels(native), size, size), np.float32)
     scale = np.zeros((len(segments), 2), np.float32)
     if not segments:
         return out, scale
