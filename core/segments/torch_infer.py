@@ -2,8 +2,11 @@
 budget: batch norm folded into the convolution before it, weights channels-last, and then the network
 traced and frozen by TorchScript (constant weights, convolution + ReLU fused by oneDNN). On one core, the
 U-Net on a 220 x 128 input (an ARIS frame at range_step 2): about 10-13 ms as trained, 7-8 ms folded
-and channels-last, 5.4 ms frozen (measured, medians of 60 runs). The trained network is never changed and
-the stored weights stay the trained ones. `torch.jit.freeze` is deprecated in favour of `torch.compile`,
+and channels-last, 5.4 ms frozen (measured, medians of 60 runs). A convolution of one input channel
+(the U-Net's first) keeps the plain layout: oneDNN has no channels-last kernel for it and torch falls
+back to a slow one: 1.1 ms against 0.09 ms for that layer on a 148 x 128 input (range_step 3), and the
+frozen U-Net 8.8 -> 6.2 ms (medians of 150 runs taken in turn, on a busy machine; outputs the same).
+The trained network is never changed and the stored weights stay the trained ones. `torch.jit.freeze` is deprecated in favour of `torch.compile`,
 which needs a C++ compiler at run time and tens of seconds to start: where freezing is unavailable or
 fails, the folded eager copy is used, with the same outputs.
 """
@@ -44,6 +47,9 @@ def inference_copy(net, example: tuple | None = None, channels_last: bool = True
     fold_batch_norm(fast)
     if channels_last:
         fast = fast.to(memory_format=torch.channels_last)
+        for m in fast.modules():     # one input channel: a slow fallback in channels-last (above).
+            if isinstance(m, torch.nn.Conv2d) and m.in_channels == 1:   # clone: contiguous() keeps the
+                m.weight.data = m.weight.data.clone(memory_format=torch.contiguous_format)  # strides
     for p in fast.parameters():
         p.requires_grad_(False)
     if example is None:
