@@ -34,11 +34,15 @@ def _config_args(p) -> None:
     p.add_argument("--epochs", type=int, default=80)
     p.add_argument("--width", type=int, default=8, help="channels at full resolution")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--range-step", type=int, default=None, metavar="BINS",
+                   help="range bins the network averages into one row (default: SegmenterConfig's, 3)")
 
 
 def _config(args):
     from sonardesk.core.segments.learned import SegmenterConfig
-    return SegmenterConfig(width=args.width, epochs=args.epochs, seed=args.seed)
+    from dataclasses import replace
+    cfg = SegmenterConfig(width=args.width, epochs=args.epochs, seed=args.seed)
+    return cfg if args.range_step is None else replace(cfg, range_step=args.range_step)
 
 
 def run_train_segmenter(args) -> int:

@@ -36,6 +36,7 @@ ap.add_argument("--naming-epochs", type=int, default=60)
 ap.add_argument("--naming-test-fraction", type=float, default=0.33, help="later fraction of the frames the namers are tested on")
 ap.add_argument("--members", type=int, default=3, help="also a CNN ensemble of this many (0: none)")
 ap.add_argument("--skip-naming", action="store_true", help="segmentation and time only")
+ap.add_argument("--no-peak-rule", action="store_true", help="name the learned segments only (not the peak rule's too)")
 ap.add_argument("--threads", type=int, default=2, help="torch threads for training (timing is always one)")
 ap.add_argument("--range-step", type=int, default=None, help="the network's range averaging (default: SegmenterConfig's)")
 ap.add_argument("--save-segmenter", help="write the seed-0 segmenter here")
@@ -227,7 +228,8 @@ with tempfile.TemporaryDirectory() as d:
         out["naming"] = {"test_fraction": test_fraction,
                          "note": "the segmenter trained on the first half; the namers on the frames before the test fraction"}
         timing_data = None
-        for label, seg in () if args.skip_naming else (("peak_rule", PeakSegmenter(params_for_session(s))), *variants):
+        peak = () if args.no_peak_rule else (("peak_rule", PeakSegmenter(params_for_session(s))),)
+        for label, seg in () if args.skip_naming else (*peak, *variants):
             D, C = naming_data(s, frames, images, masks, seg, names_map)
             if args.ablation_seeds:
                 out.setdefault("ablation", {})[label] = ablation(D, cnn_cfg, test_fraction, args.ablation_seeds)

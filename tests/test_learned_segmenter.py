@@ -55,7 +55,7 @@ def test_it_learns_objects_from_masks_and_finds_them_in_frames_it_never_saw(tmp_
     back = LearnedSegmenter.load(f)
     assert np.allclose(back.probability(test[0][0]), seg.probability(test[0][0]), atol=1e-6)
     assert (back.threshold, back.min_px) == (seg.threshold, seg.min_px)
-    assert back.config.range_step == 2 and back.probability(test[0][0]).shape == test[0][0].shape
+    assert back.config.range_step == SegmenterConfig().range_step and back.probability(test[0][0]).shape == test[0][0].shape
     # a file from before range_step (its network saw every bin) reads as range_step 1
     from safetensors.torch import load, save
     from sonardesk.core.io.safetensors_meta import header_metadata
@@ -141,9 +141,11 @@ def test_real_watertank_session_uses_the_learned_segmenter_everywhere(tmp_path, 
     path = tmp_path / "wt.sonardesk"
     import_folder(src, path)
     out = tmp_path / "seg.safetensors"
-    assert main(["segments", "train-segmenter", str(path), "--epochs", "2", "--width", "4", "--out", str(out), "--use"]) == 0
+    assert main(["segments", "train-segmenter", str(path), "--epochs", "2", "--width", "4", "--range-step", "2",
+                 "--out", str(out), "--use"]) == 0
     info = json.loads(capsys.readouterr().out)
     assert info["in_use"] and out.stat().st_size > 1000
+    assert LearnedSegmenter.load(out).config.range_step == 2
     assert info["trained_on"]["n_train"] + info["trained_on"]["n_val"] == 12
     with Session.open(path) as s:
         assert chosen(s) == {"kind": "learned", "model_id": info["model_id"]}

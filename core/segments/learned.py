@@ -50,8 +50,12 @@ class SegmenterConfig:
     target_recall: float = 0.9      # the threshold search: the point deepest inside both targets
     target_precision: float = 0.7   # (the largest worst margin to them) on the validation frames
     eval_every: int = 5             # epochs between validations (the kept network is the best validated)
-    range_step: int = 2             # the network sees range averaged over this many bins: the objects are
-    #                                 tens of bins long, and a frame costs a third (measured in the note)
+    range_step: int = 3             # the network sees range averaged over this many bins: the objects are
+    #                                 tens of bins long. On the watertank frames, 4 runs each, range step 3
+    #                                 named the segments better than 2 in every pair of seeds (CNN, mean per
+    #                                 class 86.0-91.0 % against 83.8-88.0 %), recall 90.7-96.9 % against
+    #                                 95.3-96.6 %, precision 71.6-76.9 % against 69.8-80.2 %, and a frame
+    #                                 costs a third fewer rows (bench_learned_segmenter.py --range-step)
     seed: int = 0
     size_rule: str = "margin"       # the threshold search: "margin" (deepest point) or "largest-size"
 
