@@ -139,11 +139,15 @@ def test_training_builds_model_results_and_semantic_map(win, qtbot):
     win._training_results.close()
 
 
-def test_training_the_cnn_from_the_panel(win, qtbot, artifacts):
+def test_training_the_cnn_from_the_panel(win, qtbot, artifacts, monkeypatch):
     """The model chooser set to the CNN: trained in the worker, scored on later frames, stored as the
-    session's latest model, and the suggestions come from it."""
+    session's latest model, and the suggestions come from it. The product's ensemble and recipe, with
+    fewer epochs: the panel's flow is under test here, not the network (tests/test_segment_cnn.py)."""
+    from sonardesk.app import segment_training
     from sonardesk.core.segments.cnn import SegmentCNN
     from sonardesk.core.segments.pipeline import latest_model
+    monkeypatch.setattr(segment_training, "cnn_train_job",
+                        lambda path, epochs=60, members=None, job=segment_training.cnn_train_job: job(path, 15, members))
     p, s = win.segment_panel, win.session
     assert _label_from_truth(s) >= 20
     p.model_kind.setCurrentIndex(p.model_kind.findData("cnn"))
