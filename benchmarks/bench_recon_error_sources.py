@@ -22,7 +22,7 @@ from scipy.stats import spearmanr  # noqa: E402
 
 import sonardesk.core.sim.scenarios as scenarios  # noqa: E402
 from sonardesk.core.proposal.scripted_operator import ScriptedOperator  # noqa: E402
-from sonardesk.core.recon.experiments import _annotate, _clear, _dive, _sse  # noqa: E402
+from sonardesk.core.recon.experiments import annotate_frames, clear_annotations, score_frames, simulated_dive  # noqa: E402
 from sonardesk.core.recon.pipeline import sonar_poses  # noqa: E402
 from sonardesk.core.session.ground_truth import GroundTruth  # noqa: E402
 from sonardesk.core.sim.trajectories import NavNoise  # noqa: E402
@@ -74,7 +74,7 @@ sigmas = [float(v) for v in args.sigmas.split(",")]
 picks, out = None, {"scenario": SCENE, "seed": args.seed, "views": args.views, "sets": args.sets, "conditions": {}}
 for nav_name, noise in NAV.items():
     scenarios.SCENARIOS[SCENE] = replace(base, nav_noise=noise)
-    with _dive(SCENE, args.seed, 400) as s:
+    with simulated_dive(SCENE, args.seed, 400) as s:
         gt = GroundTruth(s)
         ok, seen = clickable(s, gt)
         t = s.frames.timestamps * 1e-9
@@ -91,9 +91,9 @@ for nav_name, noise in NAV.items():
             rows = []
             for k, p in enumerate(picks):
                 op = ScriptedOperator(sigma_px=sigma, seed=args.seed * 100 + k)
-                _annotate(s, p, op)
-                rows.append(_sse(s, s.annotated_frames()))
-                _clear(s)
+                annotate_frames(s, p, op)
+                rows.append(score_frames(s, s.annotated_frames()))
+                clear_annotations(s)
             solved = [r for r in rows if r.get("sse_cm2") is not None]
             sse = np.array([r["sse_cm2"] for r in solved])
             shape = np.array([r["sse_shape_cm2"] for r in solved])

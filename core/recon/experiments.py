@@ -35,7 +35,7 @@ PAPER_TABLE3 = {"every frame": 8761.9, "every informative frame": 16.37, "subsam
                 "huang-kaess random": "18.42 +- 6.47", "atrous (ours)": "13.12 +- 3.72"}
 
 
-def _annotate(s: Session, frames, op: ScriptedOperator) -> list[int]:
+def annotate_frames(s: Session, frames, op: ScriptedOperator) -> list[int]:
     """The scripted operator clicks each frame (where it finds 3+ features); returns those annotated."""
     done = []
     for f in frames:
@@ -46,7 +46,10 @@ def _annotate(s: Session, frames, op: ScriptedOperator) -> list[int]:
     return done
 
 
-def _sse(s: Session, frames: list[int]) -> dict:
+def score_frames(s: Session, frames: list[int]) -> dict:
+    """Reconstruct from these frames' clicks and score it against the simulator's truth (absolute and
+    shape SSE, its range/bearing/elevation split, association, the navigation's error); a set the
+    reconstruction refuses gives its reason instead."""
     try:
         rep = reconstruct(s, frames, ReconParams(aperture_v=elevation_extent(s.spec)))
     except InputError as e:
@@ -75,7 +78,7 @@ def _nav_error(s: Session, frames: list[int]) -> dict:
 
 
 @contextmanager
-def _dive(scenario: str, seed: int, frames: int):
+def simulated_dive(scenario: str, seed: int, frames: int):
     """A simulated dive in a temporary file, removed afterwards."""
     from ..sim import simulate
     path = tempfile.mktemp(suffix=".sonardesk")
@@ -89,7 +92,8 @@ def _dive(scenario: str, seed: int, frames: int):
                 os.remove(p)
 
 
-def _clear(s: Session) -> None:
+def clear_annotations(s: Session) -> None:
+    """Remove every frame's clicks (as undoable commands), so the next method starts from none."""
     for f in s.annotated_frames():
         s.commands.push(SetFrameFeatures(f, []))
 
@@ -98,7 +102,7 @@ def table3_run(seed: int, frames: int = 400, scenario: str = "bay-cinder", score
                sigma_px: float = 0.5) -> dict:
     """One dive: every method's SSE. scores_fn(session) -> n_info per frame (default: the bundled weights)."""
     from ..informative.scoring import FrameScorer, default_weights_path, load_weights
-    with _dive(scenario, seed, frames) as s:
+    with simulated_dive(scenario, seed, frames) as s:
         gt = GroundTruth(s)
         y = gt.informative()
         scores = scores_fn(s) if scores_fn else FrameScorer.load().score_session(s)
@@ -112,29 +116,29 @@ def table3_run(seed: int, frames: int = 400, scenario: str = "bay-cinder", score
             pol = make_policy("atrous", t_info=t_info, t_motion_s=2.0, n_thresh=5)
             q = run_queue(s, pol, ScriptedOperator(sigma_px=sigma_px, seed=op_seed), scores, write=False)
             ours = [p["frame"] for p in q["proposals"] if p["accepted"]]
-            _annotate(s, ours, ScriptedOperator(sigma_px=sigma_px, seed=op_seed))
-            mine.append({**_sse(s, ours), "proposed": len(q["proposals"])})
-            _clear(s)
+            annotate_frames(s, ours, ScriptedOperator(sigma_px=sigma_px, seed=op_seed))
+            mine.append({**score_frames(s, ours), "proposed": len(q["proposals"])})
+            clear_annotations(s)
             if k == 0:                         # naive subsampling to as many frames as ours got
                 n = max(len(ours), 3)
                 sub = np.linspace(0, len(s) - 1, n).astype(int).tolist()
-                _annotate(s, sub, ScriptedOperator(sigma_px=sigma_px, seed=op_seed))
-                out["subsample"] = _sse(s, s.annotated_frames())
-                _clear(s)
+                annotate_frames(s, sub, ScriptedOperator(sigma_px=sigma_px, seed=op_seed))
+                out["subsample"] = score_frames(s, s.annotated_frames())
+                clear_annotations(s)
             pol = make_policy("random", rate=0.05, n_thresh=5, seed=op_seed)
             q = run_queue(s, pol, ScriptedOperator(sigma_px=sigma_px, seed=op_seed), scores, write=False)
             fr = [p["frame"] for p in q["proposals"] if p["accepted"]]
-            _annotate(s, fr, ScriptedOperator(sigma_px=sigma_px, seed=op_seed))
-            hk.append({**_sse(s, s.annotated_frames()), "proposed": len(q["proposals"])})
-            _clear(s)
+            annotate_frames(s, fr, ScriptedOperator(sigma_px=sigma_px, seed=op_seed))
+            hk.append({**score_frames(s, s.annotated_frames()), "proposed": len(q["proposals"])})
+            clear_annotations(s)
         out["atrous (ours)"] = mine
         out["huang-kaess random"] = hk
         inf = np.flatnonzero(y == 1).tolist()
-        _annotate(s, inf, ScriptedOperator(sigma_px=sigma_px, seed=seed))
-        out["every informative frame"] = _sse(s, s.annotated_frames())
-        _clear(s)
-        _annotate(s, range(len(s)), ScriptedOperator(sigma_px=sigma_px, seed=seed))
-        out["every frame"] = _sse(s, s.annotated_frames())
+        annotate_frames(s, inf, ScriptedOperator(sigma_px=sigma_px, seed=seed))
+        out["every informative frame"] = score_frames(s, s.annotated_frames())
+        clear_annotations(s)
+        annotate_frames(s, range(len(s)), ScriptedOperator(sigma_px=sigma_px, seed=seed))
+        out["every frame"] = score_frames(s, s.annotated_frames())
         return out
 
 
@@ -189,18 +193,18 @@ def _paired(per: list[dict]) -> dict:
 def fig9(seed: int = 61, frames: int = 400, n_proposed: int = 7, scenario: str = "pool-x", png: str | None = None) -> dict:
     """SSE over all k-subsets of 7 frames the atrous queue proposed (N_thresh raised to 7)."""
     from ..informative.scoring import FrameScorer, default_weights_path, load_weights
-    with _dive(scenario, seed, frames) as s:
+    with simulated_dive(scenario, seed, frames) as s:
         scores = FrameScorer.load().score_session(s)
         t_info = float(load_weights(default_weights_path())[2].get("suggested_t_info", 0.99))
         pol = make_policy("atrous", t_info=t_info, t_motion_s=1.0, n_thresh=n_proposed)
         q = run_queue(s, pol, ScriptedOperator(seed=seed, delay_s=1.0), scores, write=False)
         got = [p["frame"] for p in q["proposals"] if p["accepted"]][:n_proposed]
-        _annotate(s, got, ScriptedOperator(sigma_px=0.5, seed=seed))
+        annotate_frames(s, got, ScriptedOperator(sigma_px=0.5, seed=seed))
         out = {"frames": got, "per_k": {}}
         for k in range(3, min(6, len(got)) + 1):
             vals, shapes = [], []
             for combo in itertools.combinations(got, k):
-                r = _sse(s, list(combo))
+                r = score_frames(s, list(combo))
                 if r.get("sse_cm2") is not None:
                     vals.append(r["sse_cm2"])
                     shapes.append(r["sse_shape_cm2"])
