@@ -39,8 +39,9 @@ def _config_args(p) -> None:
 
 
 def _config(args):
-    from sonardesk.core.segments.learned import SegmenterConfig
     from dataclasses import replace
+
+    from sonardesk.core.segments.learned import SegmenterConfig
     cfg = SegmenterConfig(width=args.width, epochs=args.epochs, seed=args.seed)
     return cfg if args.range_step is None else replace(cfg, range_step=args.range_step)
 

@@ -55,7 +55,7 @@ def test_it_learns_objects_from_masks_and_finds_them_in_frames_it_never_saw(tmp_
     back = LearnedSegmenter.load(f)
     assert np.allclose(back.probability(test[0][0]), seg.probability(test[0][0]), atol=1e-6)
     assert (back.threshold, back.min_px) == (seg.threshold, seg.min_px)
-    assert back.config.range_step == SegmenterConfig().range_step and back.probability(test[0][0]).shape == test[0][0].shape
+    assert back.config.range_step == seg.config.range_step == 3 and back.probability(test[0][0]).shape == test[0][0].shape
     # a file from before range_step (its network saw every bin) reads as range_step 1
     from safetensors.torch import load, save
     from sonardesk.core.io.safetensors_meta import header_metadata

@@ -6,9 +6,9 @@ and channels-last, 5.4 ms frozen (measured, medians of 60 runs). A convolution o
 (the U-Net's first) keeps the plain layout: oneDNN has no channels-last kernel for it and torch falls
 back to a slow one: 1.1 ms against 0.09 ms for that layer on a 148 x 128 input (range_step 3), and the
 frozen U-Net 8.8 -> 6.2 ms (medians of 150 runs taken in turn, on a busy machine; outputs the same).
-The trained network is never changed and the stored weights stay the trained ones. `torch.jit.freeze` is deprecated in favour of `torch.compile`,
-which needs a C++ compiler at run time and tens of seconds to start: where freezing is unavailable or
-fails, the folded eager copy is used, with the same outputs.
+The trained network is never changed and the stored weights stay the trained ones. `torch.jit.freeze`
+is deprecated in favour of `torch.compile`, which needs a C++ compiler at run time and tens of seconds
+to start: where freezing is unavailable or fails, the folded eager copy is used, with the same outputs.
 """
 
 from __future__ import annotations
