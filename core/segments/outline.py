@@ -22,7 +22,7 @@ def bridge_kernel(radius: int) -> np.ndarray | None:
 def outline(mask: np.ndarray, bridge_radius: int = 0) -> np.ndarray:
     """(K, 2) int array of (row, col) in `mask` coordinates: the largest outer contour, closed by the bridge."""
     pad = bridge_radius + 1
-    m = np.pad(mask.astype(np.uint8, copy=False), pad)
+    m = cv2.copyMakeBorder(mask.astype(np.uint8, copy=False), pad, pad, pad, pad, cv2.BORDER_CONSTANT, value=0)
     kernel = bridge_kernel(bridge_radius)
     if kernel is not None:
         m = cv2.morphologyEx(m, cv2.MORPH_CLOSE, kernel)

@@ -26,10 +26,11 @@ CONTEXT = 40
 
 def floor_level(image: np.ndarray) -> float:
     """The frame's typical background level: what intensities are measured against."""
-    v = image[image > 0]
-    if v.size == 0:
+    flat = np.asarray(image).ravel()
+    lit = np.flatnonzero(flat)                  # the same pixels, in the same order, as image[image > 0]
+    if lit.size == 0:
         return 1.0
-    return float(max(np.median(v[:: max(1, v.size // 4096)]), 1e-3))
+    return float(max(np.median(flat[lit[:: max(1, lit.size // 4096)]]), 1e-3))
 
 
 def patch_channels(native: int) -> int:
@@ -70,19 +71,17 @@ def _window(img: np.ndarray, box, mask: np.ndarray, gb: float, gm: float, size: 
     cb, cm = (b0 + b1) / 2, (m0 + m1) / 2
     r0, r1 = int(np.floor(cb - gb / 2)), int(np.ceil(cb + gb / 2))
     c0, c1 = int(np.floor(cm - gm / 2)), int(np.ceil(cm + gm / 2))
-    crop = np.zeros((r1 - r0, c1 - c0), np.float32)
-    mcrop = np.zeros((r1 - r0, c1 - c0), np.float32)
+    both = np.zeros((r1 - r0, c1 - c0, 2), np.float32)   # image and mask as two channels: one resize
     rs, re, cs, ce = max(r0, 0), min(r1, H), max(c0, 0), min(c1, W)
     if re > rs and ce > cs:
-        crop[rs - r0:re - r0, cs - c0:ce - c0] = img[rs:re, cs:ce]
+        both[rs - r0:re - r0, cs - c0:ce - c0, 0] = img[rs:re, cs:ce]
     # the mask where it falls inside the window (a native window can be smaller than a long segment)
     mb0, mb1 = max(b0, r0), min(b1, r1)
     mm0, mm1 = max(m0, c0), min(m1, c1)
     if mb1 > mb0 and mm1 > mm0:
-        mcrop[mb0 - r0:mb1 - r0, mm0 - c0:mm1 - c0] = mask[mb0 - b0:mb1 - b0, mm0 - m0:mm1 - m0]
-    interp = cv2.INTER_AREA if crop.shape[0] >= size and crop.shape[1] >= size else cv2.INTER_LINEAR
-    return np.stack([cv2.resize(crop, (size, size), interpolation=interp),
-                     cv2.resize(mcrop, (size, size), interpolation=interp)])
+        both[mb0 - r0:mb1 - r0, mm0 - c0:mm1 - c0, 1] = mask[mb0 - b0:mb1 - b0, mm0 - m0:mm1 - m0]
+    interp = cv2.INTER_AREA if both.shape[0] >= size and both.shape[1] >= size else cv2.INTER_LINEAR
+    return cv2.resize(both, (size, size), interpolation=interp).transpose(2, 0, 1)
 
 
 def centre(patches: np.ndarray, size: int = PATCH) -> np.ndarray:

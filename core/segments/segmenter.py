@@ -13,6 +13,7 @@ join the segment); pixels taken by one segment are not taken again.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import cv2
 import numpy as np
@@ -34,9 +35,10 @@ class Segment:
     def n_px(self) -> int:
         return int(self.bins.size)
 
-    @property
+    @cached_property
     def bbox(self) -> tuple[int, int, int, int]:
-        """(bin0, bin1, beam0, beam1), end-exclusive."""
+        """(bin0, bin1, beam0, beam1), end-exclusive. Kept once computed: description, naming and
+        drawing each ask for it, and a segment's pixels do not change after it is grown."""
         return int(self.bins.min()), int(self.bins.max()) + 1, int(self.beams.min()), int(self.beams.max()) + 1
 
     def mask_patch(self) -> np.ndarray:
