@@ -1,9 +1,9 @@
 """Where a few-frame reconstruction's error comes from (JSON): random sets of 4 frames (>= 2 s apart, the
 queue's T_motion) among those the scripted operator clicks on a simulated bay-cinder dive, reconstructed
 with the dive's own navigation, without its white error, and with none at all, at several click noises.
-Beside each set: the Cramer-Rao bound of its landmarks (sum over landmarks of the trace of the inverse
-Fisher information of the (r, theta) clicks at the true points and poses, cm^2), which says how good the
-views are for triangulation, apart from what the solver does.
+Beside each set: the Cramer-Rao bound of its landmarks (core/recon/view_bound.py: sum over landmarks of
+the trace of the inverse Fisher information of the (r, theta) clicks at the true points and poses, cm^2),
+which says how good the views are for triangulation, apart from what the solver does.
 
 The same frames and the same operator seeds in every condition, so the conditions compare set by set.
 
@@ -24,6 +24,7 @@ import sonardesk.core.sim.scenarios as scenarios  # noqa: E402
 from sonardesk.core.proposal.scripted_operator import ScriptedOperator  # noqa: E402
 from sonardesk.core.recon.experiments import annotate_frames, clear_annotations, score_frames, simulated_dive  # noqa: E402
 from sonardesk.core.recon.pipeline import sonar_poses  # noqa: E402
+from sonardesk.core.recon.view_bound import views_bound_cm2  # noqa: E402
 from sonardesk.core.session.ground_truth import GroundTruth  # noqa: E402
 from sonardesk.core.sim.trajectories import NavNoise  # noqa: E402
 
@@ -49,25 +50,6 @@ def clickable(s, gt) -> tuple[list[int], dict]:
             ok.append(f)
             seen[f] = {(x["object"], x["id"]): (x["r"], x["theta"], x["phi"]) for x in vis}
     return ok, seen
-
-
-def crlb_cm2(poses: dict, seen: dict, frames: list[int], sigma_r: float) -> float:
-    """Sum over landmarks of trace(F^-1), F the Fisher information of the clicks (r, theta) at the truth."""
-    total = 0.0
-    for q in set().union(*[seen[f].keys() for f in frames]):
-        views = [f for f in frames if q in seen[f]]
-        r, th, ph = seen[views[0]][q]
-        T = poses[views[0]]
-        pw = T[:3, :3] @ (r * np.array([np.cos(ph) * np.cos(th), np.cos(ph) * np.sin(th), np.sin(ph)])) + T[:3, 3]
-        F = np.zeros((3, 3))
-        for f in views:
-            R, t = poses[f][:3, :3], poses[f][:3, 3]
-            p = R.T @ (pw - t)
-            rn, rho2 = np.linalg.norm(p), p[0] ** 2 + p[1] ** 2
-            J = np.vstack([p / rn, [-p[1] / rho2, p[0] / rho2, 0.0]]) @ R.T
-            F += J.T @ np.diag([sigma_r ** -2, (sigma_r / rn) ** -2]) @ J
-        total += float(np.trace(np.linalg.inv(F))) if np.linalg.cond(F) < 1e12 else np.inf
-    return total * 1e4
 
 
 sigmas = [float(v) for v in args.sigmas.split(",")]
@@ -105,7 +87,7 @@ for nav_name, noise in NAV.items():
                 if true_poses is None:
                     true_poses = {f: T for f, T in sonar_poses(s, sorted(set().union(*picks))).items()}
                 op = ScriptedOperator()
-                c = np.array([crlb_cm2(true_poses, seen, p, sigma * op.px_m) for p, r in zip(picks, rows) if r.get("sse_cm2") is not None])
+                c = np.array([views_bound_cm2(true_poses, seen, p, sigma * op.px_m) for p, r in zip(picks, rows) if r.get("sse_cm2") is not None])
                 d["crlb"] = {"median_cm2": round(float(np.median(c)), 1), "best_set_cm2": round(float(np.min(c)), 1),
                              "worst_set_cm2": round(float(np.max(c)), 1),
                              "spearman_with_sse": round(float(spearmanr(c, sse)[0]), 2),
