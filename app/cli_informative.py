@@ -6,6 +6,7 @@ from sonardesk.core.errors import InputError
 
 import numpy as np
 
+from sonardesk.core.proposal.policy import POLICIES
 from sonardesk.core.session import Session
 
 from .cli import print_json
@@ -50,7 +51,8 @@ def register(sub) -> None:
     w.set_defaults(func=run_sweep)
     q = sub.add_parser("propose", help="run the proposal queue over a recorded session as if live")
     q.add_argument("session")
-    q.add_argument("--policy", default="atrous", choices=["atrous", "every", "informative", "subsample", "random"])
+    q.add_argument("--policy", default="atrous", choices=list(POLICIES),
+                   help="atrous-views: the atrous candidates, chosen for the views' triangulation once a frame is annotated")
     q.add_argument("--operator", default="scripted", choices=["scripted"])
     q.add_argument("--t-info", type=float, default=0.99)
     q.add_argument("--t-motion", type=float, default=2.0)
@@ -165,16 +167,17 @@ def _scorer(s, weights_path):
 def run_propose(args) -> int:
     from sonardesk.core.proposal.policy import make_policy
     from sonardesk.core.proposal.scripted_operator import ScriptedOperator, run_queue
+    from sonardesk.core.proposal.view_policy import SessionViews
     with Session.open(args.session) as s:
         scores = np.zeros(len(s))
-        if args.policy in ("atrous", "informative"):
+        if args.policy in ("atrous", "atrous-views", "informative"):
             sc = _scorer(s, args.weights)
             scores = s.scores(sc.weights)
             if np.isnan(scores).any():
                 scores = sc.score_session(s)
         n = len(s)
         pol = make_policy(args.policy, t_info=args.t_info, t_motion_s=args.t_motion, n_thresh=args.n_thresh,
-                          every=max(n // max(args.n_thresh, 1), 1))
+                          every=max(n // max(args.n_thresh, 1), 1), views=SessionViews(s))
         r = run_queue(s, pol, ScriptedOperator(), np.nan_to_num(scores))
     if not args.json:
         r = {k: v for k, v in r.items() if k != "proposals"} | {"frames": [p["frame"] for p in r["proposals"]]}

@@ -1,6 +1,8 @@
 """How much could the atrous queue gain by choosing its views for triangulation? (JSON)
 
-An upper bound, not a policy: at each Ready, among the candidates the queue holds (InformationGreedy's N,
+Three queues on the same candidates: the atrous queue (Table III's row); atrous-views
+(core/proposal/view_policy.py), which picks by the bound of what was clicked so far, with no truth; and an
+upper bound, not a policy: at each Ready, among the candidates the queue holds (InformationGreedy's N,
 the same T_info and T_motion), an oracle proposes the one whose views, with those already annotated,
 have the lowest Cramer-Rao bound (core/recon/view_bound.py) at the simulator's true features, with the
 elevation a priori uniform over the aperture. It knows which features each candidate shows, which no
@@ -21,6 +23,7 @@ from _util import emit  # noqa: E402
 from sonardesk.core.informative.scoring import FrameScorer, default_weights_path, load_weights  # noqa: E402
 from sonardesk.core.proposal.policy import InformationGreedy  # noqa: E402
 from sonardesk.core.proposal.scripted_operator import ScriptedOperator, run_queue  # noqa: E402
+from sonardesk.core.proposal.view_policy import SessionViews, ViewAwareGreedy  # noqa: E402
 from sonardesk.core.recon.experiments import annotate_frames, clear_annotations, score_frames, simulated_dive  # noqa: E402
 from sonardesk.core.recon.graph import elevation_extent  # noqa: E402
 from sonardesk.core.recon.pipeline import sonar_poses  # noqa: E402
@@ -56,10 +59,10 @@ class BoundOracle(InformationGreedy):
         self.choices.append(len(ok))
         return c
 
-    def result(self, accepted: bool) -> None:
+    def result(self, accepted: bool, clicks=None) -> None:
         if accepted:
             self.views.append(self.proposed[-1].frame)
-        super().result(accepted)
+        super().result(accepted, clicks)
 
 
 def summary(rows: list[dict]) -> dict:
@@ -70,8 +73,9 @@ def summary(rows: list[dict]) -> dict:
             "shape_mean_cm2": round(float(np.mean(s)), 2), "frames_mean": round(float(np.mean([r["frames"] for r in ok])), 2)}
 
 
-rows = {"atrous (ours)": [], "bound oracle": []}
-differ, pool = 0, []
+rows = {"atrous (ours)": [], "atrous-views (no truth)": [], "bound oracle": []}
+POLICY = {"atrous (ours)": InformationGreedy, "atrous-views (no truth)": ViewAwareGreedy, "bound oracle": BoundOracle}
+differ, differ_views, pool = 0, 0, []
 for seed in [int(v) for v in args.seeds.split(",")]:
     with simulated_dive("bay-cinder", seed, 400) as s:
         scores = FrameScorer.load().score_session(s)
@@ -80,7 +84,9 @@ for seed in [int(v) for v in args.seeds.split(",")]:
             op_seed = seed * 10 + k
             picked = {}
             for name in rows:
-                pol = (InformationGreedy if name == "atrous (ours)" else BoundOracle)(t_info=t_info, t_motion_s=2.0, n_thresh=5)
+                pol = POLICY[name](t_info=t_info, t_motion_s=2.0, n_thresh=5)
+                if isinstance(pol, ViewAwareGreedy):
+                    pol.views = SessionViews(s)
                 if isinstance(pol, BoundOracle):
                     pol.attach(s, args.sigma_px * ScriptedOperator().px_m, elevation_extent(s.spec))
                 q = run_queue(s, pol, ScriptedOperator(sigma_px=args.sigma_px, seed=op_seed), scores, write=False)
@@ -91,8 +97,10 @@ for seed in [int(v) for v in args.seeds.split(",")]:
                 picked[name] = fr
                 pool += getattr(pol, "choices", [])
             differ += picked["atrous (ours)"] != picked["bound oracle"]
+            differ_views += picked["atrous (ours)"] != picked["atrous-views (no truth)"]
 emit("view_choice_bound", {"seeds": args.seeds, "operators": args.operators, "click_px": args.sigma_px,
                            "runs_where_the_oracle_chose_other_frames": differ,
+                           "runs_where_atrous_views_chose_other_frames": differ_views,
                            "candidates_per_choice_median": float(np.median(pool)) if pool else None,
                            "summary": {k: summary(v) for k, v in rows.items()},
                            "runs": {k: [{kk: r.get(kk) for kk in ("seed", "operator", "frames_used", "sse_cm2", "sse_shape_cm2")}

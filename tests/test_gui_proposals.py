@@ -113,3 +113,25 @@ def test_live_scoring_while_frames_arrive(qtbot, tmp_path, pool_x_copy):
     assert writers and all(n.startswith("live-scores") for n in writers), writers    # never the GUI thread
     assert np.isfinite(w.session.scores(model)).sum() == n_done
     w.close()
+
+
+def test_the_view_aware_queue_takes_the_clicks_of_an_accepted_frame(win, qtbot):
+    """Policy 'atrous-views': the clicks just stored become the points the next proposal triangulates."""
+    p, s, ann = win.proposal_panel, win.session, win.annotator
+    p.policy_box.setCurrentText("atrous-views")
+    p.t_motion.setValue(0.5)
+    p.reset()
+    assert p.policy.name == "atrous-views" and p.policy.views is not None
+    for i in range(len(s) // 2):
+        s.current_index = i
+    p.ready()
+    assert p.current is not None
+    f = win.sonar_view.frame
+    for a, b in ((0.3, 0.3), (0.5, 0.5), (0.6, 0.7)):
+        _click_polar(qtbot, win.sonar_view, f.ranges[int(f.n_bins * a)], f.bearings[int(f.n_beams * b)])
+    win.enter_pressed()
+    assert len(p.policy.points) == 3 and p.policy.annotated == 1
+    for i in range(len(s) // 2, len(s)):
+        s.current_index = i
+    p.ready()
+    assert p.current is not None and p.current.frame in {c.frame for c in p.policy.proposed}

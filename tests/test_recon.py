@@ -257,10 +257,11 @@ def test_export_json_ply_vtm(tmp_path):
 
 def test_table3_run_smoke():
     """One short simulated dive through every Table III method (the full experiment is a CLI run)."""
-    from sonardesk.core.recon.experiments import table3_run
+    from sonardesk.core.recon.experiments import VIEWS, summarize_table3, table3_run
     r = table3_run(5, frames=80, scenario="pool-x", hk_runs=1)
-    assert set(r) >= {"atrous (ours)", "subsample", "huang-kaess random", "every informative frame", "every frame"}
+    assert set(r) >= {"atrous (ours)", VIEWS, "subsample", "huang-kaess random", "every informative frame", "every frame"}
     every = r["every informative frame"]
     assert "failed" in every or (every["sse_cm2"] is not None and every["frames"] >= 2)
     # the navigation's error at the frames used (the offset the absolute SSE carries): the simulator drifts
     assert "failed" in every or (every["nav_error_cm"] > 0 and every["span_s"] > 0)
+    assert summarize_table3([r])["table"][VIEWS]["failed"] + len(r[VIEWS]) >= 1

@@ -12,7 +12,8 @@ import pyqtgraph as pg
 from PySide6 import QtCore, QtGui, QtWidgets
 
 from sonardesk.core.informative import weights as weights_choice
-from sonardesk.core.proposal.policy import make_policy
+from sonardesk.core.proposal.policy import POLICIES, make_policy
+from sonardesk.core.proposal.view_policy import SessionViews
 from sonardesk.core.session import ProposeFrame, ResolveProposal, Session
 from sonardesk.core.session.ground_truth import GroundTruth
 
@@ -48,7 +49,9 @@ class ProposalPanel(QtWidgets.QWidget):
         self.policy = None
         self.current = None
         self.policy_box = QtWidgets.QComboBox()
-        self.policy_box.addItems(["atrous", "informative", "subsample", "random", "every"])
+        self.policy_box.addItems(list(POLICIES))
+        self.policy_box.setItemData(1, "the atrous candidates; once a frame is annotated, the one whose view best "
+                                       "triangulates what was clicked", QtCore.Qt.ToolTipRole)
         self.t_info = QtWidgets.QDoubleSpinBox(minimum=0.0, maximum=1.0, decimals=3, singleStep=0.01,
                                                value=_suggested_t_info())
         self.t_info.setToolTip("the paper uses 0.99; the default here is the bundled network's threshold for 90% "
@@ -181,7 +184,8 @@ class ProposalPanel(QtWidgets.QWidget):
     def reset(self) -> None:
         n = len(self.session) if self.session is not None else 0
         self.policy = make_policy(self.policy_box.currentText(), t_info=self.t_info.value(), t_motion_s=self.t_motion.value(),
-                                  n_thresh=self.n_thresh.value(), every=max(n // max(self.n_thresh.value(), 1), 1))
+                                  n_thresh=self.n_thresh.value(), every=max(n // max(self.n_thresh.value(), 1), 1),
+                                  views=SessionViews(self.session) if self.session is not None else None)
         self.current = None
         self._end_of_stream = False
         self._annotated = set(self.session.annotated_frames()) if self.session is not None else set()

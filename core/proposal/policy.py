@@ -48,8 +48,9 @@ class ProposalPolicy:
     def _pick(self) -> Candidate:
         return max(self.candidates, key=lambda c: c.score)
 
-    def result(self, accepted: bool) -> None:
-        """The operator annotated (True) or rejected/skipped (False) the last proposal."""
+    def result(self, accepted: bool, clicks=None) -> None:
+        """The operator annotated (True) or rejected/skipped (False) the last proposal; clicks: what was
+        clicked on it, for a policy that looks at them (view_policy.py)."""
         if accepted:
             self.annotated += 1
             if self.annotated >= self.n_thresh:
@@ -131,9 +132,14 @@ class RandomProposal(ProposalPolicy):
             self.candidates = [Candidate(frame, t_ns, score)]
 
 
+POLICIES = ("atrous", "atrous-views", "informative", "subsample", "random", "every")
+
+
 def make_policy(name: str, **kw) -> ProposalPolicy:
-    table = {"atrous": InformationGreedy, "every": EveryFrame, "informative": EveryInformative,
-             "subsample": Subsample, "random": RandomProposal}
+    """A policy by name; keywords a policy has no field for are ignored (views: view_policy.SessionViews)."""
+    from .view_policy import ViewAwareGreedy
+    table = {"atrous": InformationGreedy, "atrous-views": ViewAwareGreedy, "every": EveryFrame,
+             "informative": EveryInformative, "subsample": Subsample, "random": RandomProposal}
     try:
         cls = table[name]
     except KeyError:

@@ -66,7 +66,7 @@ def run_queue(session: Session, policy: ProposalPolicy, operator: ScriptedOperat
                         ProposeFrame(c.frame, int(t[i]), c.score, policy.name),
                         *([SetFrameFeatures(c.frame, clicks, annotate_ms=operator.delay_s * 1e3)] if ok else []),
                         ResolveProposal(c.frame, "annotated" if ok else "rejected")]))
-                policy.result(ok)
+                policy.result(ok, clicks)
     policy.end_of_stream()
     return {"policy": policy.name, "proposed": len(log), "annotated": policy.annotated, "stopped": policy.stopped,
             "proposals": log}

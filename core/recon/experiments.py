@@ -2,8 +2,9 @@
 
 - Table III: reconstruction SSE for every frame, every informative frame (annotated off the clock: they
   cannot be annotated live), naive subsampling to as many frames as ours, Huang and Kaess's random
-  proposal with association rejection, and our atrous proposal with N_thresh = 5. Ours and Huang-Kaess
-  run with the same scripted operators (`hk_runs` of them per dive), so each operator gives a pair.
+  proposal with association rejection, and our atrous proposal with N_thresh = 5; also atrous-views, the
+  same candidates chosen for the views' triangulation (core/proposal/view_policy.py). Ours, atrous-views
+  and Huang-Kaess run with the same scripted operators (`hk_runs` of them per dive), so each gives pairs.
 - Fig. 9: all k-subsets (k = 3..6) of 7 proposed frames: SSE mean and variance per k.
 
 SSE (cm^2) is the sum over landmarks of the squared 3D error against the simulator's true feature
@@ -25,12 +26,14 @@ import numpy as np
 from ..errors import InputError
 from ..proposal.policy import make_policy
 from ..proposal.scripted_operator import ScriptedOperator, run_queue
+from ..proposal.view_policy import SessionViews
 from ..session.ground_truth import GroundTruth
 from ..session.operator_commands import SetFrameFeatures
 from ..session.session import Session
 from .graph import ReconParams, elevation_extent
 from .pipeline import reconstruct
 
+VIEWS = "atrous-views (ours, views chosen)"
 PAPER_TABLE3 = {"every frame": 8761.9, "every informative frame": 16.37, "subsample": 71.24,
                 "huang-kaess random": "18.42 +- 6.47", "atrous (ours)": "13.12 +- 3.72"}
 
@@ -111,13 +114,20 @@ def table3_run(seed: int, frames: int = 400, scenario: str = "bay-cinder", score
         # ours and Huang-Kaess with the same operators (one per run, paired): the atrous queue live,
         # N_thresh = 5, the operator busy 2.6 s per frame; random proposal with association rejection
         ops = [seed * 10 + k for k in range(max(hk_runs, 1))]
-        mine, hk = [], []
+        mine, views, hk = [], [], []
         for k, op_seed in enumerate(ops):
             pol = make_policy("atrous", t_info=t_info, t_motion_s=2.0, n_thresh=5)
             q = run_queue(s, pol, ScriptedOperator(sigma_px=sigma_px, seed=op_seed), scores, write=False)
             ours = [p["frame"] for p in q["proposals"] if p["accepted"]]
             annotate_frames(s, ours, ScriptedOperator(sigma_px=sigma_px, seed=op_seed))
             mine.append({**score_frames(s, ours), "proposed": len(q["proposals"])})
+            clear_annotations(s)
+            # the same candidates, chosen for the views' triangulation once a frame is annotated
+            pol = make_policy("atrous-views", t_info=t_info, t_motion_s=2.0, n_thresh=5, views=SessionViews(s))
+            q = run_queue(s, pol, ScriptedOperator(sigma_px=sigma_px, seed=op_seed), scores, write=False)
+            fr = [p["frame"] for p in q["proposals"] if p["accepted"]]
+            annotate_frames(s, fr, ScriptedOperator(sigma_px=sigma_px, seed=op_seed))
+            views.append({**score_frames(s, fr), "proposed": len(q["proposals"])})
             clear_annotations(s)
             if k == 0:                         # naive subsampling to as many frames as ours got
                 n = max(len(ours), 3)
@@ -132,6 +142,7 @@ def table3_run(seed: int, frames: int = 400, scenario: str = "bay-cinder", score
             hk.append({**score_frames(s, s.annotated_frames()), "proposed": len(q["proposals"])})
             clear_annotations(s)
         out["atrous (ours)"] = mine
+        out[VIEWS] = views
         out["huang-kaess random"] = hk
         inf = np.flatnonzero(y == 1).tolist()
         annotate_frames(s, inf, ScriptedOperator(sigma_px=sigma_px, seed=seed))
@@ -158,10 +169,10 @@ def table3(runs: int = 5, frames: int = 400, seed0: int = 51, progress=None) -> 
 
 def summarize_table3(per: list[dict], frames: int = 400) -> dict:
     """Table III from the dives' runs (table3_run's), so runs made apart can be joined."""
-    methods = ["every frame", "every informative frame", "subsample", "huang-kaess random", "atrous (ours)"]
+    methods = ["every frame", "every informative frame", "subsample", "huang-kaess random", "atrous (ours)", VIEWS]
     summary = {}
     for m in methods:
-        rows = [r for run in per for r in (run[m] if isinstance(run[m], list) else [run[m]])]
+        rows = [r for run in per if m in run for r in (run[m] if isinstance(run[m], list) else [run[m]])]
         summary[m] = {"sse_cm2": _stat([r.get("sse_cm2") for r in rows]),
                       "sse_shape_cm2": _stat([r.get("sse_shape_cm2") for r in rows]),
                       "frames": _stat([r.get("frames") for r in rows]),
@@ -186,8 +197,16 @@ def _paired(per: list[dict]) -> dict:
             else:
                 only_ours += ea is not None and eb is None
                 only_hk += eb is not None and ea is None
-    return {"pairs_both_reconstructed": both, "ours_lower": lower, "only_ours_reconstructed": only_ours,
-            "only_huang_kaess_reconstructed": only_hk}
+    out = {"pairs_both_reconstructed": both, "ours_lower": lower, "only_ours_reconstructed": only_ours,
+           "only_huang_kaess_reconstructed": only_hk}
+    pairs = [(a, b) for run in per for a, b in zip(run.get(VIEWS, []), run["atrous (ours)"])
+             if a.get("sse_shape_cm2") is not None and b.get("sse_shape_cm2") is not None]
+    if pairs:                 # the views' choice against the score's, operator by operator
+        out["views_against_atrous"] = {"pairs": len(pairs), "different": sum(a["sse_cm2"] != b["sse_cm2"] for a, b in pairs),
+                                       "shape_lower": sum(a["sse_shape_cm2"] < b["sse_shape_cm2"] for a, b in pairs),
+                                       "shape_higher": sum(a["sse_shape_cm2"] > b["sse_shape_cm2"] for a, b in pairs),
+                                       "absolute_lower": sum(a["sse_cm2"] < b["sse_cm2"] for a, b in pairs)}
+    return out
 
 
 def fig9(seed: int = 61, frames: int = 400, n_proposed: int = 7, scenario: str = "pool-x", png: str | None = None) -> dict:
