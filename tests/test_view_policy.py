@@ -68,3 +68,21 @@ def test_session_views_give_the_reconstruction_s_sonar_poses_and_the_stored_clic
         assert v.fan.max_range == s.spec.max_range and 0 < v.fan.half_elevation < np.pi / 4
     finally:
         s.close()
+
+
+class DriftingViews(FixedViews):
+    def __init__(self, poses, sd):
+        super().__init__(poses)
+        self.sd = sd
+
+    def nav_cov(self, frame):
+        return np.diag([self.sd[frame] ** 2] * 3 + [1e-6] * 3)
+
+
+def test_of_two_equal_views_the_one_the_navigation_drifted_less_from_is_proposed():
+    up = pose([0, 0, -1.0], (0, np.radians(-8), 0))
+    poses = {0: pose([0, 0, 0]), 50: pose([0.5, 0, 0]), 51: up, 52: up}
+    still = FixedViews(poses)                                     # no covariance: the same bound, the better score
+    assert _queue(ViewAwareGreedy(t_info=0.5, t_motion_s=2.0, views=still), still).frame == 52
+    drifting = DriftingViews(poses, {0: 0.02, 50: 0.03, 51: 0.03, 52: 0.30})   # 30 cm of drift at frame 52
+    assert _queue(ViewAwareGreedy(t_info=0.5, t_motion_s=2.0, views=drifting), drifting).frame == 51

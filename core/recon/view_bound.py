@@ -21,13 +21,22 @@ import numpy as np
 Seen = dict[int, dict[object, tuple[float, float, float]]]
 
 
-def click_information(T: np.ndarray, p_world: np.ndarray, sigma_r: float) -> np.ndarray:
-    """(3, 3) Fisher information about a world point of one (r, theta) click from sonar pose T (sonar -> world)."""
+def click_information(T: np.ndarray, p_world: np.ndarray, sigma_r: float, pose_cov: np.ndarray | None = None) -> np.ndarray:
+    """(3, 3) Fisher information about a world point of one (r, theta) click from sonar pose T (sonar -> world).
+    pose_cov: the view's own pose uncertainty (6 x 6, Pose3's tangent order: rotation, then translation in
+    the sonar frame), carried into the click as more noise: a view the navigation has drifted from is
+    worth less."""
     R, t = T[:3, :3], T[:3, 3]
     p = R.T @ (np.asarray(p_world, float) - t)
     rn, rho2 = float(np.linalg.norm(p)), float(p[0] ** 2 + p[1] ** 2)
-    J = np.vstack([p / rn, [-p[1] / rho2, p[0] / rho2, 0.0]]) @ R.T
-    return J.T @ np.diag([sigma_r ** -2, (sigma_r / rn) ** -2]) @ J
+    Js = np.vstack([p / rn, [-p[1] / rho2, p[0] / rho2, 0.0]])          # d(r, theta) / d(sonar point)
+    C = np.diag([sigma_r ** 2, (sigma_r / rn) ** 2])
+    if pose_cov is not None:      # T exp(w, v) moves the sonar point by p x w - v
+        skew = np.array([[0.0, -p[2], p[1]], [p[2], 0.0, -p[0]], [-p[1], p[0], 0.0]])
+        H = Js @ np.hstack([skew, -np.eye(3)])
+        C = C + H @ pose_cov @ H.T
+    J = Js @ R.T
+    return J.T @ np.linalg.solve(C, J)
 
 
 def _point_and_elevation_axis(T: np.ndarray, r: float, theta: float, phi: float) -> tuple[np.ndarray, np.ndarray]:
