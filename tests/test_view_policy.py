@@ -22,6 +22,9 @@ class FixedViews:
     def clicks(self, frame):
         return CLICKS
 
+    def nav_cov(self, frame):
+        return None
+
 
 def pose(xyz, rpy=(0.0, 0.0, 0.0)) -> np.ndarray:
     T = np.eye(4)

@@ -70,6 +70,8 @@ class SessionViews:
 
 @dataclass
 class ViewAwareGreedy(InformationGreedy):
+    """InformationGreedy whose pick, once a frame is annotated, is the candidate of least views' bound."""
+
     name: str = "atrous-views"
     views: SessionViews | None = None
     sigma_r: float = 0.015            # a click's range error, m (0.5 display px at 3 cm; the bearing's is sigma_r / r)
@@ -100,14 +102,14 @@ class ViewAwareGreedy(InformationGreedy):
             rt = [c[-2:] for c in clicks] if clicks is not None else self.views.clicks(f)
             if T is not None and rt:
                 if not self.annotated_poses:
-                    self.anchor_cov = self.views.nav_cov(f) if hasattr(self.views, "nav_cov") else None
+                    self.anchor_cov = self.views.nav_cov(f)
                 self._add_view(T, rt, self._drift(f, T))
         super().result(accepted)
 
     def _drift(self, frame: int, T: np.ndarray) -> np.ndarray | None:
         """How far the navigation may have drifted at this frame since the first annotated one (Pose3's
         tangent order): the growth of the track's covariance between them (graph.drift_growth)."""
-        if self.anchor_cov is None or not hasattr(self.views, "nav_cov"):
+        if self.anchor_cov is None:
             return None
         from ..recon.graph import drift_growth          # gtsam: only once a drift is there to measure
         cov = self.views.nav_cov(frame)
