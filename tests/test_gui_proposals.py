@@ -51,6 +51,7 @@ def test_queue_proposes_and_annotator_takes_clicks(win, qtbot, artifacts):
         assert r2 == pytest.approx(r, abs=0.1) and th2 == pytest.approx(th, abs=0.02)   # sub-pixel, from the click
     _click_polar(qtbot, win.sonar_view, *pts[-1], button=QtCore.Qt.RightButton)   # right-click deletes
     assert len(ann.points) == 3
+    assert win.statusBar().currentMessage().startswith("3 feature(s)")               # and says so
     win.resize(1600, 1000)
     qtbot.wait(100)
     win.grab().save(str(artifacts / "feature_annotation.png"))

@@ -80,9 +80,12 @@ class FeatureAnnotator(QtCore.QObject, OverlayLayer):
             self.status.emit(f"at most {self.MAX_FEATURES} features a frame: drag one or right-click to delete it")
             return
         self.points.append([r, theta])
+        self._say_count()
+        self._redraw()
+
+    def _say_count(self) -> None:
         self.status.emit(f"{len(self.points)} feature(s) on {frame_label(self.active_frame)}"
                          + ("; Enter accepts" if len(self.points) >= 3 else f"; {3 - len(self.points)} more needed"))
-        self._redraw()
 
     def _right_clicked(self, r: float, theta: float) -> None:
         if self.active_frame is not None:
@@ -94,6 +97,7 @@ class FeatureAnnotator(QtCore.QObject, OverlayLayer):
         x, y = self.view.to_view(r, theta)
         d = [np.hypot(*(np.subtract(self.view.to_view(*p), (x, y)))) for p in self.points]
         del self.points[int(np.argmin(d))]
+        self._say_count()             # the status bar said the count before the delete
         self._redraw()
 
     def accept(self) -> bool:
