@@ -50,7 +50,7 @@ class ProposalPanel(QtWidgets.QWidget):
         self.current = None
         self.policy_box = QtWidgets.QComboBox()
         self.policy_box.addItems(list(POLICIES))
-        self.policy_box.setItemData(1, "the atrous candidates; once a frame is annotated, the one whose view best "
+        self.policy_box.setItemData(POLICIES.index("atrous-views"), "the atrous candidates; once a frame is annotated, the one whose view best "
                                        "triangulates what was clicked", QtCore.Qt.ToolTipRole)
         self.t_info = QtWidgets.QDoubleSpinBox(minimum=0.0, maximum=1.0, decimals=3, singleStep=0.01,
                                                value=_suggested_t_info())

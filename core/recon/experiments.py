@@ -101,6 +101,15 @@ def clear_annotations(s: Session) -> None:
         s.commands.push(SetFrameFeatures(f, []))
 
 
+def _queue_and_click(s: Session, policy, scores, sigma_px: float, op_seed: int) -> tuple[list[int], int]:
+    """The queue played live with one scripted operator; the frames it accepted, clicked again by the same
+    operator (same seed, so the same clicks) and stored. Returns (accepted frames, frames proposed)."""
+    q = run_queue(s, policy, ScriptedOperator(sigma_px=sigma_px, seed=op_seed), scores, write=False)
+    frames = [p["frame"] for p in q["proposals"] if p["accepted"]]
+    annotate_frames(s, frames, ScriptedOperator(sigma_px=sigma_px, seed=op_seed))
+    return frames, len(q["proposals"])
+
+
 def table3_run(seed: int, frames: int = 400, scenario: str = "bay-cinder", scores_fn=None, hk_runs: int = 5,
                sigma_px: float = 0.5) -> dict:
     """One dive: every method's SSE. scores_fn(session) -> n_info per frame (default: the bundled weights)."""
@@ -117,29 +126,21 @@ def table3_run(seed: int, frames: int = 400, scenario: str = "bay-cinder", score
         mine, views, hk = [], [], []
         for k, op_seed in enumerate(ops):
             pol = make_policy("atrous", t_info=t_info, t_motion_s=2.0, n_thresh=5)
-            q = run_queue(s, pol, ScriptedOperator(sigma_px=sigma_px, seed=op_seed), scores, write=False)
-            ours = [p["frame"] for p in q["proposals"] if p["accepted"]]
-            annotate_frames(s, ours, ScriptedOperator(sigma_px=sigma_px, seed=op_seed))
-            mine.append({**score_frames(s, ours), "proposed": len(q["proposals"])})
+            ours, n = _queue_and_click(s, pol, scores, sigma_px, op_seed)
+            mine.append({**score_frames(s, ours), "proposed": n})
             clear_annotations(s)
             # the same candidates, chosen for the views' triangulation once a frame is annotated
             pol = make_policy("atrous-views", t_info=t_info, t_motion_s=2.0, n_thresh=5, views=SessionViews(s))
-            q = run_queue(s, pol, ScriptedOperator(sigma_px=sigma_px, seed=op_seed), scores, write=False)
-            fr = [p["frame"] for p in q["proposals"] if p["accepted"]]
-            annotate_frames(s, fr, ScriptedOperator(sigma_px=sigma_px, seed=op_seed))
-            views.append({**score_frames(s, fr), "proposed": len(q["proposals"])})
+            fr, n = _queue_and_click(s, pol, scores, sigma_px, op_seed)
+            views.append({**score_frames(s, fr), "proposed": n})
             clear_annotations(s)
             if k == 0:                         # naive subsampling to as many frames as ours got
-                n = max(len(ours), 3)
-                sub = np.linspace(0, len(s) - 1, n).astype(int).tolist()
+                sub = np.linspace(0, len(s) - 1, max(len(ours), 3)).astype(int).tolist()
                 annotate_frames(s, sub, ScriptedOperator(sigma_px=sigma_px, seed=op_seed))
                 out["subsample"] = score_frames(s, s.annotated_frames())
                 clear_annotations(s)
-            pol = make_policy("random", rate=0.05, n_thresh=5, seed=op_seed)
-            q = run_queue(s, pol, ScriptedOperator(sigma_px=sigma_px, seed=op_seed), scores, write=False)
-            fr = [p["frame"] for p in q["proposals"] if p["accepted"]]
-            annotate_frames(s, fr, ScriptedOperator(sigma_px=sigma_px, seed=op_seed))
-            hk.append({**score_frames(s, s.annotated_frames()), "proposed": len(q["proposals"])})
+            _, n = _queue_and_click(s, make_policy("random", rate=0.05, n_thresh=5, seed=op_seed), scores, sigma_px, op_seed)
+            hk.append({**score_frames(s, s.annotated_frames()), "proposed": n})
             clear_annotations(s)
         out["atrous (ours)"] = mine
         out[VIEWS] = views
