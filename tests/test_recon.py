@@ -157,6 +157,20 @@ def test_the_association_search_undoes_swapped_and_split_pairings_by_the_batch_s
     assert _partition(clicks) == truth
 
 
+def test_the_association_search_undoes_two_landmarks_swapped_in_a_run_of_frames():
+    """Two features paired the wrong way round in the last two of five views (each of those frames agrees
+    with the other, both disagree with the first three: the mirror case of views from two sides) come
+    back to the truth; undoing it one frame at a time cannot, as every single swap raises the cost."""
+    from sonardesk.core.recon.association_search import refine_association
+    poses, clicks = scene(n=5, noise=1.0, seed=2)
+    truth = _partition(clicks)
+    for c in clicks:
+        if c.frame >= 30 and c.truth in (1, 2):
+            c.landmark = 3 - c.truth
+    refine_association(poses, clicks, ReconParams())
+    assert _partition(clicks) == truth
+
+
 # --- the session pipeline ----------------------------------------------------------------------------------------
 @pytest.fixture
 def annotated(pool_x_copy):

@@ -15,10 +15,15 @@ so that explaining a click is worth what a click at the edge of its gate costs, 
 (three more unknowns, which can only lower the chi2) must pay for itself as the merge test's gate
 asks. Moves: join two landmarks no frame saw together (the fragments JCBB made of one feature);
 within one frame, swap the landmarks of two clicks, or give a click a landmark its frame does not see
-yet. (Making a click a landmark of its own was tried: the search then parked the clicks it could not
-place as single views, and got no closer to the truth.) The first move that lowers the cost is taken
-and the moves are tried again from the start (joins first), until none lowers it, within a budget of
-solves. Huang and Kaess reject frames that cannot be associated; this reconsiders the pairings of the
+yet; and swap two landmarks in every frame from one frame on. The last is the mirror ambiguity of
+views from two sides of an object: two corners close in the image are told apart by elevation only,
+and a run of frames can be paired each consistently with the others but swapped against the first
+views, which undoing one frame at a time cannot mend (every step raises the cost). (Making a click a
+landmark of its own was tried: the search then parked the clicks it could not place as single views,
+and got no closer to the truth.) The first move that lowers the cost is taken and the moves are tried
+again from the start (joins first, runs swapped last), until none lowers it, within a budget of
+solves. (Taking the move that lowers it most was tried: it found the same pairings where tried, at
+5-10 times the solves, and a wrong pairing takes LM some 50 ms to settle against 7 for a right one.) Huang and Kaess reject frames that cannot be associated; this reconsiders the pairings of the
 frames kept, using nothing but the clicks, the navigation and the solver.
 """
 
@@ -64,6 +69,11 @@ def _moves(labels: list[int], frames: list[int]):
                 m = list(labels)
                 m[i] = lid
                 yield m
+    for f in sorted(set(frames))[1:]:          # from the second frame on (from the first is a renaming)
+        for a in range(len(ids)):
+            for b in range(a + 1, len(ids)):
+                x, y = ids[a], ids[b]
+                yield [(y if v == x else x if v == y else v) if g >= f else v for v, g in zip(labels, frames)]
 
 
 def association_cost(poses: dict[int, np.ndarray], clicks: list[Click], labels: list[int], params: ReconParams,
@@ -104,7 +114,7 @@ def refine_association(poses: dict[int, np.ndarray], clicks: list[Click], params
     improved = True
     while improved and len(seen) < max_solves:
         improved = False
-        for m in _moves(labels, frames):          # first improvement: merges, then swaps, then moves
+        for m in _moves(labels, frames):          # first improvement: merges, swaps, moves, runs swapped
             if len(seen) >= max_solves:
                 break
             c = cost(m)
