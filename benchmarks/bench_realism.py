@@ -1,8 +1,9 @@
 """How like the real ARIS watertank frames the simulated ARIS 3000 is (issue 16's measurement): held-out
 ROC AUC of two discriminators (patch statistics; a small CNN), and the statistics side by side: with the
-8-bit chain in use (tank.ARIS_8BIT, the fitted power-law chain), with the fitted log chain
-(tank.LOG_8BIT), without the fitted crosstalk and range-row interference (the simulator before them),
-and real against real (the floor every figure is read against).
+8-bit chain in use (tank.ARIS_8BIT, the fitted power-law chain, drawn in the real pictures' own layout:
+core/sim/picture.py), with the fitted log chain (tank.LOG_8BIT), without the fitted crosstalk and
+range-row interference (the simulator before them), drawn with square pixels (as before stop 32), and
+real against real (the floor every figure is read against).
 
     .venv/bin/python benchmarks/bench_realism.py [--frames 60]
 """
@@ -29,8 +30,11 @@ log = realism(src, n_frames=a.frames, chain=LOG_8BIT)   # the log chain, measure
 log.pop("range_profile")
 before = realism(src, n_frames=a.frames, acoustics={"crosstalk_db": None, "row_gain_db": 0.0})
 before.pop("range_profile")
+square = realism(src, n_frames=a.frames, layout="square")   # drawn with square pixels, as before stop 32
+square.pop("range_profile")
 real = read_real_fans(src, 2 * a.frames)
 rr = compare(real[0::2], real[1::2])
 rr.pop("range_profile")
 emit("realism", {"simulated_vs_real": sim, "simulated_log_chain_vs_real": log,
-                 "simulated_without_crosstalk_vs_real": before, "real_vs_real": rr, "seconds": round(time.perf_counter() - t0, 1)})
+                 "simulated_without_crosstalk_vs_real": before,
+                 "simulated_square_pixels_vs_real": square, "real_vs_real": rr, "seconds": round(time.perf_counter() - t0, 1)})

@@ -37,13 +37,34 @@ def test_cli_measures_the_simulator(real, capsys):
     assert main(["simulate", "realism", "--real", str(WT), "--frames", "6"]) == 0
     r = json.loads(capsys.readouterr().out)
     assert r["frames"] == {"real": 6, "simulated": 6}
-    assert r["auc_patch_statistics"] > 0.9           # today the simulator is easy to tell apart (issue 16)
+    assert 0.5 < r["auc_patch_statistics"] <= 1.0    # still told apart (issue 16), less than drawn square
+    assert r["picture_layout"]["kind"] == "real" and r["picture_layout"]["aspect"] == pytest.approx(0.81, abs=0.02)
     assert set(r["statistics"]) == {"floor_mean", "speckle_range_px", "speckle_bearing_px", "object_floor_contrast", "banding",
                                     "row_streaks", "crosstalk_excess"}
     assert r["eight_bit_chain"] == {"kind": "PowerLawChain", "gamma": 0.2, "hi_pct": 99.8, "lo_pct": 0.0}
     assert main(["simulate", "realism", "--real", str(WT), "--frames", "6", "--chain", "log"]) == 0
     p = json.loads(capsys.readouterr().out)
     assert p["eight_bit_chain"] == {"kind": "EightBitChain", "floor_pct": 1.0, "dynamic_db": 40.0}
+    assert main(["simulate", "realism", "--real", str(WT), "--frames", "6", "--layout", "square"]) == 0
+    assert json.loads(capsys.readouterr().out)["picture_layout"] == "square"
+
+
+def test_simulated_pictures_are_drawn_in_the_real_pictures_layout(real):
+    """The watertank pictures are the 30 degree fan resized unevenly (a column 1.24 times a row's metres):
+    a simulated ping drawn in their layout has their wedge (apex, radii, aspect as the importer detects
+    them), where drawn with square pixels it is 375 rows tall in the same 480 x 320 frame."""
+    from sonardesk.core.io.fan_images import detect_fan, with_user_geometry
+    from sonardesk.core.sim.tank import display_fan, simulated_tank_pings, tank_layout
+    layout = tank_layout(real)
+    pings, g = simulated_tank_pings(1, 0, size=(real[0].shape[1], real[0].shape[0]))
+    drawn = display_fan(pings[0], g, layout=layout)
+    square = display_fan(pings[0], g)
+    want, got = (with_user_geometry(detect_fan(p), 30, None) for p in (np.max(real, 0), drawn))
+    assert drawn.shape == real[0].shape and square.shape[0] < 0.8 * drawn.shape[0]
+    assert got.aspect == pytest.approx(want.aspect, abs=0.02)
+    assert got.apex_v == pytest.approx(want.apex_v, rel=0.02) and got.r_max_px == pytest.approx(want.r_max_px, rel=0.02)
+    assert got.r_min_px == pytest.approx(want.r_min_px, rel=0.03)
+    assert (drawn > 0).sum() == pytest.approx((real[0] > 0).sum(), rel=0.05)
 
 
 def test_the_power_law_chain_skews_speckle_far_less_to_the_dark_side_than_the_log_chain():

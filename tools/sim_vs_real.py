@@ -3,7 +3,7 @@
     .venv/bin/python tools/sim_vs_real.py [--out sim_vs_real.png]
 The simulated frames use the ARIS 3000 preset (30 deg, 128 beams, 14 deg vertical) looking at debris-like
 objects (a tyre-sized torus stand-in, a bottle, a chain of boxes) on a concrete tank floor, shown with the
-same display chain (fan remap, 8-bit, percentile stretch) as the real 8-bit fans.
+same display chain as the real 8-bit fans (the fitted 8-bit chain, drawn in the real pictures' own layout).
 """
 
 import argparse
@@ -12,7 +12,8 @@ import os
 import cv2
 import numpy as np
 
-from sonardesk.core.sim.tank import display_fan, tank_simulator
+from sonardesk.core.sim.realism import read_real_fans
+from sonardesk.core.sim.tank import display_fan, tank_layout, tank_simulator
 from sonardesk.core.sonar import FanGeometry, Pose
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -25,11 +26,12 @@ if __name__ == "__main__":
     args = ap.parse_args()
     sim = tank_simulator()
     g = FanGeometry.fit(sim.bearings, sim.ranges, width=320, height=480)
+    real = [cv2.imread(os.path.join(REAL, f"marine-debris-aris3k-{i}.png"), 0) for i in (10, 120, 305)]
+    layout = tank_layout(read_real_fans(os.path.dirname(REAL), 60))     # the real pictures' own layout
     tiles = []
     for k, x in enumerate((0.0, 0.4, 0.8)):
         img, _ = sim.render(0.0, Pose(0, (x, 0.1 * k, 3.0), (0, 0, 0.05 * k)))
-        tiles.append(display_fan(img, g))
-    real = [cv2.imread(os.path.join(REAL, f"marine-debris-aris3k-{i}.png"), 0) for i in (10, 120, 305)]
+        tiles.append(display_fan(img, g, layout=layout))
     pad = lambda a: cv2.copyMakeBorder(cv2.resize(a, (320, 480)), 20, 4, 4, 4, cv2.BORDER_CONSTANT, value=40)
     top = np.hstack([pad(t) for t in tiles])
     bot = np.hstack([pad(r) for r in real])

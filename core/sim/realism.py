@@ -250,12 +250,13 @@ def fit_eight_bit_chain(real: list[np.ndarray], pings: list[np.ndarray], g,
                         floor_pcts=(0.5, 1.0, 2.0, 5.0), dynamic_dbs=(30.0, 35.0, 40.0, 45.0, 50.0)) -> dict:
     """The sonar's 8-bit log compression fitted to real pictures: the (floor percentile, dB range) whose
     simulated statistics are closest to the real ones (smallest worst relative difference over FITTED)."""
-    from .tank import EightBitChain, display_fan
+    from .tank import EightBitChain, display_fan, tank_layout
+    layout = tank_layout(real)
     sr = frame_statistics([to_polar(f) for f in real])
     trials = []
     for fp in floor_pcts:
         for dyn in dynamic_dbs:
-            ss = frame_statistics([to_polar(display_fan(p, g, EightBitChain(fp, dyn))) for p in pings])
+            ss = frame_statistics([to_polar(display_fan(p, g, EightBitChain(fp, dyn), layout)) for p in pings])
             worst = max(abs(ss[k] - sr[k]) / abs(sr[k]) for k in FITTED)
             trials.append((worst, fp, dyn))
     worst, fp, dyn = min(trials)
@@ -267,13 +268,14 @@ def fit_power_law_chain(real: list[np.ndarray], pings: list[np.ndarray], g, gamm
     """The power-law 8-bit chain (tank.PowerLawChain) fitted as fit_eight_bit_chain fits the log one: the
     (gamma, top and bottom percentiles) whose simulated statistics are closest to the real (smallest
     worst relative difference over FITTED)."""
-    from .tank import PowerLawChain, display_fan
+    from .tank import PowerLawChain, display_fan, tank_layout
+    layout = tank_layout(real)
     sr = frame_statistics([to_polar(f) for f in real])
     trials = []
     for ga in gammas:
         for hp in hi_pcts:
             for lp in lo_pcts:
-                ss = frame_statistics([to_polar(display_fan(p, g, PowerLawChain(ga, hp, lp))) for p in pings])
+                ss = frame_statistics([to_polar(display_fan(p, g, PowerLawChain(ga, hp, lp), layout)) for p in pings])
                 trials.append((max(abs(ss[k] - sr[k]) / abs(sr[k]) for k in FITTED), ga, hp, lp))
     worst, ga, hp, lp = min(trials)
     return {"gamma": ga, "hi_pct": hp, "lo_pct": lp, "worst_relative_difference": round(float(worst), 3),
@@ -297,11 +299,12 @@ def fit_speckle_grain(real: list[np.ndarray], n_sim: int = 20, sonar: str = "ari
     rng = np.random.default_rng(seed)
     want = _grain_statistics(real, rng)
     size = (real[0].shape[1], real[0].shape[0])
+    layout = tank.tank_layout(real, sonar)
     trials = []
     for gb in grains_bins:
         for gm in grains_beams:
             sim = tank.tank_simulator(sonar, seed + 2, speckle_grain_bins=gb, speckle_grain_beams=gm)
-            got = _grain_statistics(tank.simulated_tank_fans(n_sim, seed, sonar, size, simulator=sim), rng)
+            got = _grain_statistics(tank.simulated_tank_fans(n_sim, seed, sonar, size, simulator=sim, layout=layout), rng)
             worst = max(abs(got[k] - want[k]) / abs(want[k]) for k in want)
             trials.append((worst, gb, gm, got))
     worst, gb, gm, got = min(trials, key=lambda t: t[0])
@@ -317,10 +320,12 @@ def fit_banding(real: list[np.ndarray], n_sim: int = 20, sonar: str = "aris-3000
     from . import tank
     want = frame_statistics([to_polar(f) for f in real])["banding"]
     size = (real[0].shape[1], real[0].shape[0])
+    layout = tank.tank_layout(real, sonar)
     trials = []
     for sp in spreads:
         sim = tank.tank_simulator(sonar, seed + 2, sensitivity_spread=sp)
-        got = frame_statistics([to_polar(f) for f in tank.simulated_tank_fans(n_sim, seed, sonar, size, simulator=sim)])["banding"]
+        got = frame_statistics([to_polar(f) for f in tank.simulated_tank_fans(n_sim, seed, sonar, size, simulator=sim,
+                                                                               layout=layout)])["banding"]
         trials.append((abs(got - want) / want, sp, got))
     rel, sp, got = min(trials)
     return {"sensitivity_spread": sp, "banding_real": round(float(want), 4), "banding_simulated": round(float(got), 4),
@@ -328,18 +333,25 @@ def fit_banding(real: list[np.ndarray], n_sim: int = 20, sonar: str = "aris-3000
 
 
 def realism(real_dir, n_frames: int = 60, seed: int = 0, sonar: str = "aris-3000", cnn_epochs: int = 8,
-            chain="fitted", acoustics: dict | None = None) -> dict:
+            chain="fitted", acoustics: dict | None = None, layout: str = "real") -> dict:
     """The whole measurement: n_frames real pictures from real_dir against as many simulated ones, written
     by the sonar's 8-bit chain ("fitted": tank.ARIS_8BIT; a chain of tank's; None: the old linear stretch).
-    `acoustics` overrides the tank simulator's fitted AcousticParams (to measure without a phenomenon)."""
-    from .tank import ARIS_8BIT, display_fan, simulated_tank_pings, tank_simulator
+    `acoustics` overrides the tank simulator's fitted AcousticParams (to measure without a phenomenon).
+    layout "real": simulated pings drawn in the real pictures' own layout (picture.py); "square": with
+    square pixels in a frame of the real pictures' size (the measurement before stop 32)."""
+    from .tank import ARIS_8BIT, display_fan, simulated_tank_pings, tank_layout, tank_simulator
+    if layout not in ("real", "square"):
+        raise InputError(f"picture layout {layout!r}: give 'real' or 'square'")
     real = read_real_fans(real_dir, n_frames, seed)
     sim = tank_simulator(sonar, seed + 2, **acoustics) if acoustics else None
     pings, g = simulated_tank_pings(len(real), seed, sonar, size=(real[0].shape[1], real[0].shape[0]), simulator=sim)
     ch = ARIS_8BIT if chain == "fitted" else chain
-    sim = [display_fan(p, g, ch) for p in pings]
+    pl = tank_layout(real, sonar) if layout == "real" else None
+    sim = [display_fan(p, g, ch, pl) for p in pings]
     out = {"sonar": sonar, "real": str(real_dir), "acoustics_overridden": acoustics or {},
-           "eight_bit_chain": None if ch is None else {"kind": type(ch).__name__, **asdict(ch)}}
+           "eight_bit_chain": None if ch is None else {"kind": type(ch).__name__, **asdict(ch)},
+           "picture_layout": layout if pl is None else
+           {"kind": layout, "aspect": round(pl.fan.aspect, 4), "metres_per_row": round(pl.fan.metres_per_px, 5)}}
     return {**out, **compare(real, sim, seed=seed, cnn_epochs=cnn_epochs)}
 
 
@@ -353,11 +365,13 @@ def fit_crosstalk(real: list[np.ndarray], n_sim: int = 20, sonar: str = "aris-30
     keys = ("crosstalk_excess", "row_streaks")
     sr = frame_statistics([to_polar(f) for f in real])
     size = (real[0].shape[1], real[0].shape[0])
+    layout = tank.tank_layout(real, sonar)
     trials = []
     for lv in levels_db:
         for rg in row_gains_db:
             sim = tank.tank_simulator(sonar, seed + 2, crosstalk_db=lv, row_gain_db=rg)
-            ss = frame_statistics([to_polar(f) for f in tank.simulated_tank_fans(n_sim, seed, sonar, size, simulator=sim)])
+            ss = frame_statistics([to_polar(f) for f in tank.simulated_tank_fans(n_sim, seed, sonar, size, simulator=sim,
+                                                                                 layout=layout)])
             trials.append((max(abs(ss[k] - sr[k]) / abs(sr[k]) for k in keys), lv, rg, {k: round(ss[k], 3) for k in keys}))
     worst, lv, rg, got = min(trials, key=lambda t: t[0])
     return {"crosstalk_db": lv, "row_gain_db": rg, "worst_relative_difference": round(float(worst), 3),

@@ -14,7 +14,10 @@ from ..sonar.presets import preset
 from .acoustics import AcousticParams, SonarSimulator
 from .mesh import Mesh, box, ellipsoid, segment_pipe
 from .recording import ARIS_8BIT, LOG_8BIT, POWER_8BIT, Chain, EightBitChain, PowerLawChain  # noqa: F401
+from .picture import PictureLayout
 from .scene import Scene, SceneObject, Seabed
+
+TANK_RANGE = (2.9, 7.2)       # the dataset's range window, metres
 
 
 def tank_scene(rng: np.random.Generator) -> Scene:
@@ -48,7 +51,7 @@ def tank_simulator(sonar: str = "aris-3000", seed: int = 2, **acoustics) -> Sona
     AcousticParams (the fits in realism.py try their candidates this way). Its pings stay float
     intensities (no recording chain): the dataset's pictures are fans, so display_fan applies the chain
     to the fan picture, as the software that wrote them did."""
-    spec = replace(preset(sonar), min_range=2.9, max_range=7.2, n_bins=430)
+    spec = replace(preset(sonar), min_range=TANK_RANGE[0], max_range=TANK_RANGE[1], n_bins=430)
     params = dict(r_ref=3.0, noise_floor=3e-4, psf_beams=0.8, tvg_exponent=3.8, speckle_grain_bins=SPECKLE_GRAIN[0],
                   speckle_grain_beams=SPECKLE_GRAIN[1], sensitivity_spread=GAIN_SPREAD, crosstalk_db=CROSSTALK_DB,
                   row_gain_db=ROW_GAIN_DB) | acoustics
@@ -58,16 +61,21 @@ def tank_simulator(sonar: str = "aris-3000", seed: int = 2, **acoustics) -> Sona
 
 
 
-def display_fan(polar: np.ndarray, g: FanGeometry, chain: Chain | None = ARIS_8BIT) -> np.ndarray:
+def display_fan(polar: np.ndarray, g: FanGeometry, chain: Chain | None = ARIS_8BIT,
+                layout: PictureLayout | None = None) -> np.ndarray:
     """Polar intensities -> the 8-bit fan picture: the sonar's log compression, or (chain None) the old
-    linear 2nd-99.7th percentile stretch."""
-    f = g.remap(polar.astype(np.float32))
+    linear 2nd-99.7th percentile stretch. Drawn with square pixels in g's frame, or (layout given) in a
+    dataset's own picture layout (picture.py: the real tank pictures are the fan resized unevenly)."""
+    if layout is None:
+        f, valid = g.remap(polar.astype(np.float32)), g.valid_mask
+    else:
+        f, valid = layout.remap(polar, g.bearings, g.ranges), layout.valid_mask(g.bearings, g.ranges)
     if chain is not None:
-        return chain(f, g.valid_mask)
-    v = f[g.valid_mask]
+        return chain(f, valid)
+    v = f[valid]
     lo, hi = np.percentile(v, 2), np.percentile(v, 99.7)
     out = np.clip((f - lo) / max(hi - lo, 1e-9) * 255, 0, 255).astype(np.uint8)
-    out[~g.valid_mask] = 0
+    out[~valid] = 0
     return out
 
 
@@ -86,7 +94,13 @@ def simulated_tank_pings(n: int, seed: int = 0, sonar: str = "aris-3000", size: 
 
 
 def simulated_tank_fans(n: int, seed: int = 0, sonar: str = "aris-3000", size: tuple[int, int] = (320, 480),
-                        chain: Chain | None = ARIS_8BIT, simulator: SonarSimulator | None = None) -> list[np.ndarray]:
-    """n 8-bit fan pictures like the dataset's."""
+                        chain: Chain | None = ARIS_8BIT, simulator: SonarSimulator | None = None,
+                        layout: PictureLayout | None = None) -> list[np.ndarray]:
+    """n 8-bit fan pictures like the dataset's (in its own layout when given)."""
     pings, g = simulated_tank_pings(n, seed, sonar, size, simulator)
-    return [display_fan(p, g, chain) for p in pings]
+    return [display_fan(p, g, chain, layout) for p in pings]
+
+
+def tank_layout(real: list[np.ndarray], sonar: str = "aris-3000") -> PictureLayout:
+    """The real pictures' layout, with the sonar's field of view and the tank simulator's maximum range."""
+    return PictureLayout.of_pictures(real, preset(sonar).fov_h, TANK_RANGE[1])
