@@ -32,6 +32,10 @@ def tank_scene(rng: np.random.Generator) -> Scene:
     return Scene(bed, objs, surface_z=0.0, volume_scatter=10.0)
 
 
+# The grain, banding, 8-bit chain and crosstalk below were fitted on pictures drawn with square pixels (before
+# stop 32); the fits now draw in the real pictures' layout (picture.py) and were not all re-run. Re-run in that
+# layout, the grain barely moves lag-1 along columns (0.749-0.761 for grain 0-0.5 beams and PSF 0.4-0.8 beams,
+# against the real 0.671: the beams' interpolation sets it), so SPECKLE_GRAIN stays.
 # the speckle's grain (bins, beams), fitted by realism.fit_speckle_grain on 30 real frames apart from those
 # the realism figures use: worst of lag-1 range/bearing and 1/e lengths 18 % off (white speckle: lag-1
 # along range 0.25 against the real 0.57-0.61, the patch discriminator's giveaway)
