@@ -23,8 +23,9 @@ landmark of its own was tried: the search then parked the clicks it could not pl
 and got no closer to the truth.) The first move that lowers the cost is taken and the moves are tried
 again from the start (joins first, runs swapped last), until none lowers it, within a budget of
 solves. (Taking the move that lowers it most was tried: it found the same pairings where tried, at
-5-10 times the solves, and a wrong pairing takes LM some 50 ms to settle against 7 for a right one.) Huang and Kaess reject frames that cannot be associated; this reconsiders the pairings of the
-frames kept, using nothing but the clicks, the navigation and the solver.
+5-10 times the solves, and a wrong pairing takes LM some 50 ms to settle against 7 for a right one.)
+Huang and Kaess reject frames that cannot be associated; this reconsiders the pairings of the frames
+kept, using nothing but the clicks, the navigation and the solver.
 """
 
 from __future__ import annotations
