@@ -1,7 +1,8 @@
 """The statistics figure of the realism measurement (issue 16): real ARIS watertank frames beside the
 simulated ARIS 3000 as in use (drawn in the real pictures' layout, power-law chain), drawn with square
-pixels as before stop 32, and without the fitted crosstalk and range-row interference: floor intensity histograms, intensity along range, mean per beam (banding), and
-every statistic's relative difference with the +-20 % goal.
+pixels as before stop 32, and without the fitted crosstalk and range-row interference: floor intensity
+histograms, intensity along range, mean per beam (banding), and every statistic's relative difference
+with the +-20 % goal.
 
     .venv/bin/python tools/realism_figure.py [--bench realism.json] [--out docs/sim_vs_real_statistics.png]
 
