@@ -52,6 +52,8 @@ ap.add_argument("--ablation-seeds", type=int, default=0,
 ap.add_argument("--ablation-only", action="store_true", help="with --ablation-seeds: skip the SVM, CNN and ensemble figures")
 ap.add_argument("--vote-radius", type=float, default=12.0, help="polar pixels between centroids for --temporal-vote")
 ap.add_argument("--native", type=int, default=None, help="the CNN's native-scale window in frame pixels (default: CNNConfig's; 0: none)")
+ap.add_argument("--compare-engines", action="store_true",
+                help="time the networks in OpenCV's DNN engine and in TorchScript, frame by frame in turn")
 ap.add_argument("--no-refit", action="store_true", help="the CNN keeps its best held-back epoch instead of training again on every segment")
 args = ap.parse_args()
 
@@ -262,33 +264,54 @@ with tempfile.TemporaryDirectory() as d:
         cnn = train_model("cnn", timing_data, cnn_config=replace(BASE_CNN, epochs=2))
         ens = train_model("cnn", timing_data, cnn_config=replace(BASE_CNN, epochs=2, members=args.members)) if args.members > 1 else None
 
-        # 3. time per frame on one core
+        # 3. time per frame on one core (with --compare-engines: each engine's copies, frame by frame in turn)
         torch.set_num_threads(1)
         cv2.setNumThreads(1)
-        seg_ms, desc_ms, name_ms, ens_ms, n_segs = [], [], [], [], []
+        from sonardesk.core.segments.cnn import SegmentCNN
+        engines = ["auto", "torch"] if args.compare_engines else [os.environ.get("SONARDESK_INFERENCE", "auto")]
+        copies = {}
+        for e in engines:      # fresh copies made with the engine chosen (the networks are made on first use)
+            os.environ["SONARDESK_INFERENCE"] = e
+            g0 = LearnedSegmenter.from_bytes(best.to_bytes())
+            c0 = SegmentCNN.from_bytes(cnn.to_bytes())
+            e0 = SegmentCNN.from_bytes(ens.to_bytes()) if ens is not None else None
+            im0 = images[n // 2]
+            for m in (c0, e0):
+                if m is not None and g0(im0):
+                    name_segments(m, im0, g0(im0), describe_all(s.frames[frames[n // 2]], g0(im0)))
+            copies[e] = (g0, c0, e0)
+        T = {e: {k: [] for k in ("seg", "desc", "name", "ens", "n")} for e in engines}
         for k in range(n // 2, min(n, n // 2 + args.time_frames)):
             i, im = frames[k], images[k]
-            t = time.perf_counter()
-            g = best(im)
-            seg_ms.append((time.perf_counter() - t) * 1e3)
-            n_segs.append(len(g))
-            t = time.perf_counter()
-            desc = describe_all(s.frames[i], g)
-            desc_ms.append((time.perf_counter() - t) * 1e3)
-            t = time.perf_counter()
-            if g:
-                name_segments(cnn, im, g, desc)
-            name_ms.append((time.perf_counter() - t) * 1e3)
-            if ens is not None:
+            for e in engines:
+                g_, c_, e_ = copies[e]
+                t = time.perf_counter()
+                g = g_(im)
+                T[e]["seg"].append((time.perf_counter() - t) * 1e3)
+                T[e]["n"].append(len(g))
+                t = time.perf_counter()
+                desc = describe_all(s.frames[i], g)
+                T[e]["desc"].append((time.perf_counter() - t) * 1e3)
                 t = time.perf_counter()
                 if g:
-                    name_segments(ens, im, g, desc)
-                ens_ms.append((time.perf_counter() - t) * 1e3)
-        out["time_one_core_ms"] = {"polar_frame": list(images[n // 2].shape), "learned_segmentation": round(float(np.median(seg_ms)), 2),
-                                   "description": round(float(np.median(desc_ms)), 2), "cnn_naming": round(float(np.median(name_ms)), 2),
-                                   "total": round(float(np.median(np.add(np.add(seg_ms, desc_ms), name_ms))), 2),
-                                   "total_p90": round(float(np.percentile(np.add(np.add(seg_ms, desc_ms), name_ms), 90)), 2),
-                                   "cnn_ensemble_naming": round(float(np.median(ens_ms)), 2) if ens_ms else None,
-                                   "total_with_ensemble": round(float(np.median(np.add(np.add(seg_ms, desc_ms), ens_ms))), 2) if ens_ms else None,
-                                   "frames_timed": len(seg_ms), "segments_per_frame_median": float(np.median(n_segs))}
+                    name_segments(c_, im, g, desc)
+                T[e]["name"].append((time.perf_counter() - t) * 1e3)
+                if e_ is not None:
+                    t = time.perf_counter()
+                    if g:
+                        name_segments(e_, im, g, desc)
+                    T[e]["ens"].append((time.perf_counter() - t) * 1e3)
+
+        def timing(t, seg_copy):
+            tot = np.add(np.add(t["seg"], t["desc"]), t["name"])
+            return {"engine": seg_copy.engine, "polar_frame": list(images[n // 2].shape),
+                    "learned_segmentation": round(float(np.median(t["seg"])), 2),
+                    "description": round(float(np.median(t["desc"])), 2), "cnn_naming": round(float(np.median(t["name"])), 2),
+                    "total": round(float(np.median(tot)), 2), "total_p90": round(float(np.percentile(tot, 90)), 2),
+                    "cnn_ensemble_naming": round(float(np.median(t["ens"])), 2) if t["ens"] else None,
+                    "total_with_ensemble": round(float(np.median(np.add(np.add(t["seg"], t["desc"]), t["ens"]))), 2) if t["ens"] else None,
+                    "frames_timed": len(t["seg"]), "segments_per_frame_median": float(np.median(t["n"]))}
+        out["time_one_core_ms"] = timing(T[engines[0]], copies[engines[0]][0])
+        if args.compare_engines:
+            out["time_one_core_ms_torch"] = timing(T["torch"], copies["torch"][0])
 emit("learned_segmenter", out)

@@ -23,6 +23,7 @@ from ..errors import InputError
 from ..io.safetensors_meta import checked_metadata
 from .classifier import _transform
 from .features import FEATURE_SETS
+from .opencv_infer import OpenCVNet
 from .patches import augment, centre, patch_channels
 
 FORMAT = "sonardesk-segment-cnn/1"
@@ -193,17 +194,29 @@ class SegmentCNN:
 
     # --- use ----------------------------------------------------------------------------------
     def _logits(self, P: np.ndarray, S: np.ndarray) -> np.ndarray:
-        """The members' mean logits (one member: its logits), from a folded inference copy."""
+        """The members' mean logits (one member: its logits), from folded inference copies: each member
+        in OpenCV's DNN engine where that gives torch's outputs (opencv_infer.py), else the members as
+        one frozen TorchScript network (ensemble_merge.py). On one core, three members of three
+        segments: 1.6-2.6 ms one after another in OpenCV, 2.3-3.3 ms merged in TorchScript, 3.0-4.8 ms
+        merged in OpenCV (its grouped convolutions are slow); one member 0.6-1.0 against 1.4-2.3 ms."""
+        from .opencv_infer import opencv_copy
         from .torch_infer import inference_copy
         key = tuple(id(n) for n in self.nets)
         if self.__dict__.get("_fast_key") != key:
-            if len(self.nets) > 1:               # one pass for the whole ensemble (ensemble_merge.py)
+            rng = np.random.default_rng(0)
+            example = (rng.random((2,) + tuple(np.shape(P)[1:]), dtype=np.float32),
+                       rng.standard_normal((2, np.shape(S)[1])).astype(np.float32))
+            fast = [opencv_copy(inference_copy(n, channels_last=False), example, {0: "segments"}) for n in self.nets]
+            if any(f is None for f in fast):
                 from .ensemble_merge import merged_ensemble
-                self.__dict__["_fast"] = [inference_copy(merged_ensemble(self.nets), _example(P, S))]
-            else:
-                self.__dict__["_fast"] = [inference_copy(n, _example(P, S)) for n in self.nets]
+                net = merged_ensemble(self.nets) if len(self.nets) > 1 else self.nets[0]
+                fast = [inference_copy(net, _example(P, S))]
+            self.__dict__["_fast"] = fast
             self.__dict__["_fast_key"] = key
-        return _logits(self.__dict__["_fast"], P, S)
+        fast = self.__dict__["_fast"]
+        if isinstance(fast[0], OpenCVNet):
+            return fast[0](P, S) if len(fast) == 1 else np.mean([f(P, S) for f in fast], axis=0)
+        return _logits(fast, P, S)
 
     def predict_proba(self, patches: np.ndarray, scale: np.ndarray, X: np.ndarray | None) -> np.ndarray:
         if len(scale) == 0:

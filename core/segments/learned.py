@@ -145,11 +145,17 @@ class LearnedSegmenter:
 
     def __init__(self, config: SegmenterConfig, net, threshold: float = 0.5, min_px: int = 20,
                  history: list | None = None, trained_on: dict | None = None):
+        """The network runs in OpenCV's DNN engine where that gives torch's outputs (opencv_infer.py: a
+        third faster on one core), else in frozen TorchScript; `engine` says which."""
         import torch
+        from .opencv_infer import opencv_copy
         from .torch_infer import inference_copy
         self.config, self.net = config, net.eval()
-        example = torch.zeros((1, 1, 64, 32)).contiguous(memory_format=torch.channels_last)
-        self._fast = inference_copy(self.net, (example,))
+        example = np.random.default_rng(0).random((1, 1, 64, 32), dtype=np.float32)
+        self._cv = opencv_copy(inference_copy(self.net, channels_last=False), (example,), {2: "bins", 3: "beams"})
+        self._fast = None if self._cv is not None else inference_copy(
+            self.net, (torch.from_numpy(example).contiguous(memory_format=torch.channels_last),))
+        self.engine = "opencv" if self._cv is not None else "torch"
         self.threshold, self.min_px = float(threshold), int(min_px)
         self.history, self.trained_on = history or [], trained_on or {}
 
@@ -158,9 +164,13 @@ class LearnedSegmenter:
         import torch
         step = self.config.range_step
         x = floor_ratio(image, step)
-        t = torch.from_numpy(_pad4(x)[None, None]).contiguous(memory_format=torch.channels_last)
-        with torch.inference_mode():
-            p = torch.sigmoid(self._fast(t))[0, 0].numpy()[: x.shape[0], : x.shape[1]]
+        if self._cv is not None:
+            from scipy.special import expit
+            p = expit(self._cv(_pad4(x)[None, None])[0, 0, : x.shape[0], : x.shape[1]])
+        else:
+            t = torch.from_numpy(_pad4(x)[None, None]).contiguous(memory_format=torch.channels_last)
+            with torch.inference_mode():
+                p = torch.sigmoid(self._fast(t))[0, 0].numpy()[: x.shape[0], : x.shape[1]]
         h, w = np.shape(image)[-2:]
         if step > 1:   # block centres -> bins: linear in range, the edge blocks held
             p = cv2.resize(np.ascontiguousarray(p), (w, p.shape[0] * step), interpolation=cv2.INTER_LINEAR)
