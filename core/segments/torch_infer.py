@@ -9,6 +9,8 @@ frozen U-Net 8.8 -> 6.2 ms (medians of 150 runs taken in turn, on a busy machine
 The trained network is never changed and the stored weights stay the trained ones. `torch.jit.freeze`
 is deprecated in favour of `torch.compile`, which needs a C++ compiler at run time and tens of seconds
 to start: where freezing is unavailable or fails, the folded eager copy is used, with the same outputs.
+Where OpenCV's DNN engine runs a network as torch does, that is faster still and is used instead
+(opencv_infer.py); the folded eager copy is then what is exported, and the frozen one the fallback.
 """
 
 from __future__ import annotations
