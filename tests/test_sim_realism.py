@@ -67,6 +67,21 @@ def test_simulated_pictures_are_drawn_in_the_real_pictures_layout(real):
     assert (drawn > 0).sum() == pytest.approx((real[0] > 0).sum(), rel=0.05)
 
 
+def test_the_real_pictures_draw_each_beam_as_a_wedge_and_simulated_ones_are_drawn_so(real):
+    """The watertank pictures draw a beam as a wedge of one value (nearest beam): far out, neighbours
+    along a row are exactly equal several times as often as down a column. The layout detects it from
+    the pictures, simulated pings drawn in that layout show it, and drawn bilinearly they do not."""
+    from dataclasses import replace
+    from sonardesk.core.sim.picture import beams_drawn_as_wedges
+    from sonardesk.core.sim.tank import display_fan, simulated_tank_pings, tank_layout
+    layout = tank_layout(real)
+    assert layout.beam_wedges
+    pings, g = simulated_tank_pings(2, 0, size=(real[0].shape[1], real[0].shape[0]))
+    wedges = [display_fan(p, g, layout=layout) for p in pings]
+    bilinear = [display_fan(p, g, layout=replace(layout, beam_wedges=False, _maps={})) for p in pings]
+    assert beams_drawn_as_wedges(wedges, layout.fan) and not beams_drawn_as_wedges(bilinear, layout.fan)
+
+
 def test_the_power_law_chain_skews_speckle_far_less_to_the_dark_side_than_the_log_chain():
     """Fully developed speckle (exponential intensity) written by the log chain is strongly skewed to
     the dark side, where the real ARIS pictures' floor is skewed bright (the patch discriminator's

@@ -310,7 +310,8 @@ def fit_speckle_grain(real: list[np.ndarray], n_sim: int = 20, sonar: str = "ari
     worst, gb, gm, got = min(trials, key=lambda t: t[0])
     return {"speckle_grain_bins": gb, "speckle_grain_beams": gm, "worst_relative_difference": round(float(worst), 3),
             "real": {k: round(v, 3) for k, v in want.items()}, "simulated": {k: round(v, 3) for k, v in got.items()},
-            "trials": len(trials)}
+            "trials": [{"bins": t[1], "beams": t[2], "worst": round(float(t[0]), 3),
+                        **{k: round(v, 3) for k, v in t[3].items()}} for t in trials]}
 
 
 def fit_banding(real: list[np.ndarray], n_sim: int = 20, sonar: str = "aris-3000",
