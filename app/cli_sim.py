@@ -26,6 +26,9 @@ def register(sub) -> None:
     p.add_argument("--layout", choices=("real", "square"), default="real",
                    help="realism: simulated pictures drawn in the real pictures' own layout (as detected, with the "
                         "preset's field of view), or with square pixels (the measurement before stop 32)")
+    p.add_argument("--draw-beams", choices=("bilinear", "wedges"), default=None,
+                   help="realism: simulated beams drawn bilinearly (in use) or each as a wedge of one value, as the "
+                        "real pictures draw them, with the grain and crosstalk fitted so")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--frames", type=int)
     p.add_argument("--beams", type=int)
@@ -60,7 +63,7 @@ def run_realism(args) -> int:
         raise InputError("simulate realism: give --real DIR (a folder of real fan pictures)")
     from sonardesk.core.sim.tank import LOG_8BIT
     r = realism(args.real, n_frames=args.frames or 60, seed=args.seed, sonar=args.preset,
-                chain=LOG_8BIT if args.chain == "log" else "fitted", layout=args.layout)
+                chain=LOG_8BIT if args.chain == "log" else "fitted", layout=args.layout, beams=args.draw_beams)
     if not args.json:
         r.pop("range_profile")
     print_json(r)

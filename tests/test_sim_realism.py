@@ -47,6 +47,9 @@ def test_cli_measures_the_simulator(real, capsys):
     assert p["eight_bit_chain"] == {"kind": "EightBitChain", "floor_pct": 1.0, "dynamic_db": 40.0}
     assert main(["simulate", "realism", "--real", str(WT), "--frames", "6", "--layout", "square"]) == 0
     assert json.loads(capsys.readouterr().out)["picture_layout"] == "square"
+    assert main(["simulate", "realism", "--real", str(WT), "--frames", "6", "--draw-beams", "wedges"]) == 0
+    p = json.loads(capsys.readouterr().out)
+    assert p["picture_layout"]["beams"] == "wedges" and p["acoustics_overridden"]["speckle_grain_beams"] == 1.0
 
 
 def test_simulated_pictures_are_drawn_in_the_real_pictures_layout(real):
@@ -74,8 +77,8 @@ def test_the_real_pictures_draw_each_beam_as_a_wedge_and_simulated_ones_are_draw
     from dataclasses import replace
     from sonardesk.core.sim.picture import beams_drawn_as_wedges
     from sonardesk.core.sim.tank import display_fan, simulated_tank_pings, tank_layout
-    layout = tank_layout(real)
-    assert layout.beam_wedges
+    layout = tank_layout(real, beams="detected")
+    assert layout.beam_wedges and not tank_layout(real).beam_wedges      # detected; bilinear in use (tank.BEAMS)
     pings, g = simulated_tank_pings(2, 0, size=(real[0].shape[1], real[0].shape[0]))
     wedges = [display_fan(p, g, layout=layout) for p in pings]
     bilinear = [display_fan(p, g, layout=replace(layout, beam_wedges=False, _maps={})) for p in pings]

@@ -2,6 +2,7 @@
 frames (issue 16):
 
     .venv/bin/python tools/fit_tank_acoustics.py [--real ../shared/data/watertank-fls] [--fit crosstalk|grain|banding]
+        [--beams bilinear|wedges]   (wedges: drawn as the real pictures draw beams, from tank.WEDGE_ACOUSTICS)
 
 The fitting frames are files[5::20] of the folder less the three of them (345, 365, 385) that are also among
 the 60 the realism figures use (read_real_fans' evenly spread pick): 27 frames, none on both sides. (The
@@ -17,14 +18,17 @@ import numpy as np
 
 from sonardesk.core.io.fan_images import read_image
 from sonardesk.core.io.folder import list_images
+from sonardesk.core.sim import tank
 from sonardesk.core.sim.realism import fit_banding, fit_crosstalk, fit_speckle_grain
 
 ap = argparse.ArgumentParser()
 ap.add_argument("--real", default=str(Path(__file__).resolve().parents[2] / "shared" / "data" / "watertank-fls"))
 ap.add_argument("--fit", default="crosstalk", choices=("crosstalk", "grain", "banding"))
+ap.add_argument("--beams", default="bilinear", choices=("bilinear", "wedges"), help="how simulated pings are drawn")
 ap.add_argument("--grains-bins", default="0.8,0.9,1.0,1.2", help="--fit grain: the range grains tried (bins)")
 ap.add_argument("--grains-beams", default="0.5,0.6,0.7,0.8,0.9,1.0", help="--fit grain: the bearing grains tried (beams)")
 args = ap.parse_args()
+tank.BEAMS = args.beams          # the fits draw and simulate as this (tank.tank_layout, tank.tank_simulator)
 files = list_images(Path(args.real) / "images")
 eval_idx = set(np.linspace(0, len(files) - 1, min(60, len(files))).astype(int).tolist())
 fit_idx = [i for i in range(5, len(files), 20) if i not in eval_idx]
@@ -34,4 +38,4 @@ if args.fit == "grain":
                             grains_beams=tuple(map(float, args.grains_beams.split(","))))
 else:
     fit = fit_banding(real) if args.fit == "banding" else fit_crosstalk(real)
-print(json.dumps({"fitting_frames": len(real), "fit": args.fit, **fit}, indent=1))
+print(json.dumps({"fitting_frames": len(real), "fit": args.fit, "beams": args.beams, **fit}, indent=1))

@@ -17,7 +17,7 @@ some columns at the fan's centre, against 3 % of neighbours down a column (a pic
 in beams: 5 % against 3 %). Drawn bilinearly, simulated speckle is smoother across columns than any
 grain allows: lag-1 along a row of the far range 0.68 against the real 0.53, with white speckle per
 beam (nearest: 0.46, and the real value within reach of the fitted grain). `beams_drawn_as_wedges`
-measures it on the pictures, so that a dataset drawn the other way is drawn its way.
+measures it on the pictures; tank.BEAMS says which drawing the realism measurement uses and why.
 """
 
 from __future__ import annotations

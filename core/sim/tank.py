@@ -9,6 +9,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from ..errors import InputError
 from ..sonar import FanGeometry, Mounting, Pose
 from ..sonar.presets import preset
 from .acoustics import AcousticParams, SonarSimulator
@@ -33,9 +34,9 @@ def tank_scene(rng: np.random.Generator) -> Scene:
 
 
 # The grain, banding, 8-bit chain and crosstalk below were fitted on pictures drawn with square pixels (before
-# stop 32); the fits now draw in the real pictures' layout (picture.py) and were not all re-run. Re-run in that
-# layout, the grain barely moves lag-1 along columns (0.749-0.761 for grain 0-0.5 beams and PSF 0.4-0.8 beams,
-# against the real 0.671: the beams' interpolation sets it), so SPECKLE_GRAIN stays.
+# stop 32), bilinear in beams; the fits now draw in the real pictures' layout (picture.py) and were not all
+# re-run. Re-run in that layout, the grain barely moves lag-1 along columns (0.749-0.761 for grain 0-0.5
+# beams and PSF 0.4-0.8 beams, against the real 0.671: the interpolation between beams sets it).
 # the speckle's grain (bins, beams), fitted by realism.fit_speckle_grain on 30 real frames apart from those
 # the realism figures use: worst of lag-1 range/bearing and 1/e lengths 18 % off (white speckle: lag-1
 # along range 0.25 against the real 0.57-0.61, the patch discriminator's giveaway)
@@ -49,6 +50,18 @@ GAIN_SPREAD = 0.2
 # streakiness 2.95 against 3.04 (without them: 0.04 and 1.7); the log chain gives the same fit
 CROSSTALK_DB, ROW_GAIN_DB = -24.0, 1.0
 
+# How simulated pings are drawn into the real pictures' layout: "bilinear" between beams (in use), or
+# "wedges", each beam a wedge of one value, as the real pictures are drawn (picture.beams_drawn_as_wedges
+# detects it on them). Drawn as wedges, the grain and crosstalk fitted again so (tools/fit_tank_acoustics.py
+# --beams wedges --fit grain, then --fit crosstalk, on the 27 fitting frames) are WEDGE_ACOUSTICS: lag-1
+# along range/bearing 0.639/0.740 against the real 0.582/0.671, 1/e lengths 2.03/1.68 px against 2.23/1.81
+# (worst 10 %); crosstalk excess 4.61 against 4.79, row streaks 3.05 against 3.04 (worst 4 %; -30 dB is the
+# grid's edge). The patch discriminator then finds the pictures harder to tell (held-out AUC 0.772-0.785
+# over 3 seeds, against 0.811-0.828 bilinear) but the CNN easier (0.817-0.851 against 0.766-0.812): the
+# simulated wedges show a grain the real ones do not (issue 16's note), so bilinear stays in use.
+BEAMS = "bilinear"
+WEDGE_ACOUSTICS = {"speckle_grain_bins": 0.9, "speckle_grain_beams": 1.0, "crosstalk_db": -30.0, "row_gain_db": 1.5}
+
 
 def tank_simulator(sonar: str = "aris-3000", seed: int = 2, **acoustics) -> SonarSimulator:
     """The preset over the dataset's range window (2.9-7.2 m, 430 bins); `acoustics` overrides the fitted
@@ -58,7 +71,7 @@ def tank_simulator(sonar: str = "aris-3000", seed: int = 2, **acoustics) -> Sona
     spec = replace(preset(sonar), min_range=TANK_RANGE[0], max_range=TANK_RANGE[1], n_bins=430)
     params = dict(r_ref=3.0, noise_floor=3e-4, psf_beams=0.8, tvg_exponent=3.8, speckle_grain_bins=SPECKLE_GRAIN[0],
                   speckle_grain_beams=SPECKLE_GRAIN[1], sensitivity_spread=GAIN_SPREAD, crosstalk_db=CROSSTALK_DB,
-                  row_gain_db=ROW_GAIN_DB) | acoustics
+                  row_gain_db=ROW_GAIN_DB) | (WEDGE_ACOUSTICS if BEAMS == "wedges" else {}) | acoustics
     return SonarSimulator(tank_scene(np.random.default_rng(0)), spec, Mounting((0, 0, 0), (0, np.radians(-14), 0)),
                           AcousticParams(**params), seed=seed)
 
@@ -105,6 +118,11 @@ def simulated_tank_fans(n: int, seed: int = 0, sonar: str = "aris-3000", size: t
     return [display_fan(p, g, chain, layout) for p in pings]
 
 
-def tank_layout(real: list[np.ndarray], sonar: str = "aris-3000") -> PictureLayout:
-    """The real pictures' layout, with the sonar's field of view and the tank simulator's maximum range."""
-    return PictureLayout.of_pictures(real, preset(sonar).fov_h, TANK_RANGE[1])
+def tank_layout(real: list[np.ndarray], sonar: str = "aris-3000", beams: str | None = None) -> PictureLayout:
+    """The real pictures' layout, with the sonar's field of view and the tank simulator's maximum range;
+    beams "bilinear" or "wedges" (default BEAMS), or "detected": as the real pictures draw them."""
+    beams = beams or BEAMS
+    if beams not in ("bilinear", "wedges", "detected"):
+        raise InputError(f"beams {beams!r}: give bilinear, wedges or detected")
+    layout = PictureLayout.of_pictures(real, preset(sonar).fov_h, TANK_RANGE[1])
+    return layout if beams == "detected" else replace(layout, beam_wedges=beams == "wedges", _maps={})
