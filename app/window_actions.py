@@ -25,7 +25,8 @@ class FileActions:
 
         def done(r):
             self.open_path(r["to"])
-            self.statusBar().showMessage(f"salvaged into {r['to']}: {r['lost_rows']} unreadable row(s) left behind")
+            notes = "".join(f"; {n}" for n in r["tables"].get("settings", {}).get("notes", []))
+            self.statusBar().showMessage(f"salvaged into {r['to']}: {r['lost_rows']} unreadable row(s) left behind{notes}")
         self.run_job(f"Salvaging {os.path.basename(path)}…", lambda progress: salvage(path, out, progress), done)
 
     def save_copy_dialog(self) -> None:

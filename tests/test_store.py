@@ -242,3 +242,38 @@ def test_the_frame_count_is_a_seek_of_the_last_index_not_a_scan(tmp_path):
     assert other.frames.sync() == 42 == s.store.count("frames") and len(other) == 42
     other.close()
     s.close()
+
+
+def test_salvage_keeps_the_operator_s_choices_and_mends_one_whose_model_was_lost(tmp_path):
+    """The segmenter, the informative weights and the live link chosen in a session come through a
+    salvage; a chosen learned segmenter whose model row was lost goes back to the peak rule, and the
+    report says so (before, every such choice was dropped and the session forgot them)."""
+    import json
+    import sqlite3
+    import numpy as np
+    from sonardesk.core.session import Session
+    from sonardesk.core.session.salvage import salvage
+    from sonardesk.core.sonar import PolarFrame, SonarSpec
+    src = tmp_path / "a.sonardesk"
+    s = Session.create(src)
+    spec = SonarSpec(n_beams=8, n_bins=10)
+    s.append_frames(PolarFrame(np.zeros((10, 8), np.uint8), spec.bearings(), spec.ranges(), k) for k in range(3))
+    mid = s.add_model("learned-segmenter", "seg", {}, b"weights")
+    s.store.set_json("segmenter", {"kind": "learned", "model_id": mid})
+    s.store.set_meta("informative_weights", "atrous:abc123")
+    s.store.set_json("live", {"address": "tcp/127.0.0.1:7447", "sonar_topic": "sonar"})
+    s.close()
+    r = salvage(src, tmp_path / "b.sonardesk")
+    assert r["tables"]["settings"]["lost"] == 0 and r["lost_rows"] == 0
+    with Session.open(tmp_path / "b.sonardesk") as t:
+        assert t.store.get_json("segmenter") == {"kind": "learned", "model_id": mid}
+        assert t.store.get_meta("informative_weights") == "atrous:abc123"
+        assert t.store.get_json("live")["address"] == "tcp/127.0.0.1:7447"
+    c = sqlite3.connect(src)
+    c.execute("DELETE FROM models WHERE id=?", (mid,))          # the model's row is lost
+    c.commit()
+    c.close()
+    r = salvage(src, tmp_path / "c.sonardesk")
+    assert r["tables"]["settings"]["lost"] == 1 and "peak rule" in r["tables"]["settings"]["notes"][0]
+    with Session.open(tmp_path / "c.sonardesk") as t:
+        assert json.loads(t.store.get_meta("segmenter")) == {"kind": "peak"}

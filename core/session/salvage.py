@@ -6,6 +6,7 @@ bad page costs only the rows on it. The report counts what was copied and lost (
 
 from __future__ import annotations
 
+import json
 import os
 import sqlite3
 from pathlib import Path
@@ -16,7 +17,9 @@ from .store import SCHEMA_VERSION, SessionError, SessionStore
 TABLES = ["classes", "geometries", "sources", "frames", "nav", "nav_truth", "segments", "segment_labels",
           "frame_labels", "features", "proposals", "score_models", "scores", "models", "reconstructions",
           "cad_models", "map_runs", "cad_fits", "gt_frames", "gt_scene", "insonification", "events"]
-KEEP_META = {"name", "sonar_spec", "mounting", "scenario", "import", "fan_geometry", "class_map", "segmentation_params"}
+KEEP_META = {"name", "sonar_spec", "mounting", "scenario", "import", "fan_geometry", "class_map", "segmentation_params",
+             # the operator's choices and settings: the segmenter, the informative weights, the live link
+             "segmenter", "informative_weights", "live", "semantic_map"}
 
 
 def _scan(src: sqlite3.Connection, table: str, cols: str, chunk: int = 256):
@@ -80,6 +83,27 @@ def _renumber_frames(c: sqlite3.Connection, report: dict) -> None:
                 c.execute(f"UPDATE {t} SET frame_idx=? WHERE frame_idx=?", (k, old))
 
 
+def _check_choices(c: sqlite3.Connection, report: dict) -> None:
+    """A learned segmenter chosen in the session whose model was lost goes back to the peak rule (and
+    says so), rather than leaving a session that cannot segment. The informative weights' choice needs
+    nothing: a lost choice already falls back to the newest weights."""
+    row = c.execute("SELECT value FROM meta WHERE key='segmenter'").fetchone()
+    kept = [r[0] for r in c.execute("SELECT key FROM meta WHERE key IN (%s)" % ",".join("?" * len(KEEP_META)),
+                                   sorted(KEEP_META))]
+    notes = []
+    if row is not None:
+        try:
+            choice = json.loads(row[0])
+        except ValueError:
+            choice = {"kind": "garbled"}
+        mid = choice.get("model_id") if isinstance(choice, dict) else None
+        if choice.get("kind") != "peak" and (
+                mid is None or c.execute("SELECT 1 FROM models WHERE id=?", (mid,)).fetchone() is None):
+            c.execute("INSERT OR REPLACE INTO meta(key, value) VALUES ('segmenter', ?)", (json.dumps({"kind": "peak"}),))
+            notes.append(f"the chosen learned segmenter (model {mid}) was lost: the peak rule is chosen instead")
+    report["settings"] = {"copied": len(kept), "lost": len(notes), **({"notes": notes} if notes else {})}
+
+
 def salvage(path: str | os.PathLike, out: str | os.PathLike, progress=None) -> dict:
     path, out = Path(path), Path(out)
     if out.exists():
@@ -125,6 +149,7 @@ def salvage(path: str | os.PathLike, out: str | os.PathLike, progress=None) -> d
                 if progress is not None:
                     progress(n + 1, len(TABLES))
             _renumber_frames(c, report)
+            _check_choices(c, report)
     except BaseException:
         dst.close()
         src.close()
@@ -134,4 +159,4 @@ def salvage(path: str | os.PathLike, out: str | os.PathLike, progress=None) -> d
     src.close()
     dst.close()
     return {"from": str(path), "to": str(out), "schema_version": SCHEMA_VERSION, "tables": report,
-            "lost_rows": sum(v["lost"] for v in report.values() if isinstance(v.get("lost"), int))}
+            "lost_rows": sum(v["lost"] for k, v in report.items() if k != "settings" and isinstance(v.get("lost"), int))}
