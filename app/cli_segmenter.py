@@ -11,7 +11,10 @@ from .progress import TextProgress
 def register(ss) -> None:
     t = ss.add_parser("train-segmenter", help="train the learned segmenter (U-Net) on the session's object masks")
     t.add_argument("session")
-    t.add_argument("--frames", metavar="A:B", help="masked frames to train on (default: all)")
+    t.add_argument("--frames", metavar="A:B", help="masked (or labelled) frames to train on (default: all)")
+    t.add_argument("--from", dest="source", choices=("masks", "labels"), default="masks",
+                   help="masks: the session's per-pixel object masks; labels: masks made from the segments a person "
+                        "labelled (every other pixel of those frames background)")
     _config_args(t)
     t.add_argument("--out", help="also write it to this file (safetensors; never code)")
     t.add_argument("--use", action="store_true", help="make it the session's segmenter")
@@ -48,13 +51,13 @@ def _config(args):
 
 def run_train_segmenter(args) -> int:
     from sonardesk.core.io.export import parse_range
-    from sonardesk.core.segments.segmenters import choose, masked_frames, train_segmenter
+    from sonardesk.core.segments.segmenters import choose, labelled_frames, masked_frames, train_segmenter
     with Session.open(args.session) as s:
-        frames = masked_frames(s)
+        frames = labelled_frames(s) if args.source == "labels" else masked_frames(s)
         if args.frames:
             keep = set(parse_range(args.frames, len(s)))
             frames = [i for i in frames if i in keep]
-        seg, mid = train_segmenter(s, frames, _config(args), progress=TextProgress("train"))
+        seg, mid = train_segmenter(s, frames, _config(args), progress=TextProgress("train"), source=args.source)
         if args.out:
             seg.save(args.out)
         if args.use:

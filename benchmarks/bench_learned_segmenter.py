@@ -52,6 +52,9 @@ ap.add_argument("--ablation-seeds", type=int, default=0,
 ap.add_argument("--ablation-only", action="store_true", help="with --ablation-seeds: skip the SVM, CNN and ensemble figures")
 ap.add_argument("--vote-radius", type=float, default=12.0, help="polar pixels between centroids for --temporal-vote")
 ap.add_argument("--native", type=int, default=None, help="the CNN's native-scale window in frame pixels (default: CNNConfig's; 0: none)")
+ap.add_argument("--from-labels", action="store_true",
+                help="teach the segmenter from labelled segments, not masks: the peak rule's segments of the training "
+                     "frames labelled from the masks (majority class, at least half on objects), as an operator would")
 ap.add_argument("--compare-engines", action="store_true",
                 help="time the networks in OpenCV's DNN engine and in TorchScript, frame by frame in turn")
 ap.add_argument("--no-refit", action="store_true", help="the CNN keeps its best held-back epoch instead of training again on every segment")
@@ -174,13 +177,30 @@ with tempfile.TemporaryDirectory() as d:
     with Session.open(path) as s:
         runs = []
         from dataclasses import replace as _replace
+        if args.from_labels:
+            from sonardesk.core.segments.pipeline import ensure_frame_segments
+            from sonardesk.core.session import AddClass, LabelSegments, LabelSource
+            mf = masked_frames(s)
+            names = class_names(s)
+            _, mks = training_data(s, mf[: len(mf) // 2])
+            by_class: dict = {}
+            for i, m in zip(mf[: len(mf) // 2], mks):
+                for g in ensure_frame_segments(s, i):
+                    v = m[g.pixels()]
+                    if (v > 0).mean() >= 0.5:
+                        by_class.setdefault(names.get(int(np.bincount(v[v > 0]).argmax()), "object"), []).append(g.id)
+            for name, ids in by_class.items():
+                if s.class_by_name(name) is None:
+                    s.commands.push(AddClass(name, "#ffffff"))
+                s.commands.push(LabelSegments(ids, s.class_by_name(name).id, LabelSource.IMPORTED))
+            out["labels_taught"] = {k: len(v) for k, v in by_class.items()}
         from sonardesk.core.segments.learned import LearnedSegmenter
         for seed in range(0 if args.segmenter else args.seeds):
             t0 = time.perf_counter()
             cfg = SegmenterConfig(width=args.width, epochs=args.epochs, seed=seed, size_rule=args.size_rule)
             if args.range_step is not None:
                 cfg = _replace(cfg, range_step=args.range_step)
-            r = evaluate_segmenters(s, 0.5, cfg)
+            r = evaluate_segmenters(s, 0.5, cfg, source="labels" if args.from_labels else "masks")
             model = r.pop("model")
             runs.append({"seed": seed, "train_seconds": round(time.perf_counter() - t0, 1), "threshold": model.threshold,
                          "min_px": model.min_px, "validation": r["learned"]["validation"], "learned": brief(r["learned"])})

@@ -185,3 +185,39 @@ def test_range_blocks_are_the_mean_of_their_bins_the_last_filled_out_with_the_la
     assert out.shape == (-(-h // step), w)
     for k in range(out.shape[0]):
         assert np.allclose(out[k], padded[k * step:(k + 1) * step].mean(0), atol=1e-6)
+
+
+def test_a_segmenter_learns_from_the_operator_s_segment_labels(tmp_path, capsys):
+    """Without per-pixel masks, the operator's labelled segments are the training masks: a labelled
+    segment's pixels are objects, an unlabelled or only suggested one's background. The CLI trains from
+    them (--from labels) on the labelled frames, and says where its masks came from."""
+    from sonardesk.app.cli import main
+    from sonardesk.core.io import import_folder
+    from sonardesk.core.segments.pipeline import ensure_frame_segments
+    from sonardesk.core.segments.segmenters import label_mask, labelled_frames, train_segmenter
+    from sonardesk.core.session import AddClass, LabelSegments, Session
+    from sonardesk.core.session.provenance import LabelSource
+    src = watertank_slice(tmp_path, 6, start=300, step=30)
+    path = tmp_path / "wt.sonardesk"
+    import_folder(src, path)
+    with Session.open(path) as s:
+        with pytest.raises(InputError, match="labelled segments"):
+            train_segmenter(s, source="labels", config=TINY)
+        s.commands.push(AddClass("debris", "#ff0000"))
+        cid = s.class_by_name("debris").id
+        for i in range(4):
+            segs = ensure_frame_segments(s, i)
+            s.commands.push(LabelSegments([segs[0].id], cid))
+            if len(segs) > 1:
+                s.commands.push(LabelSegments([segs[1].id], cid, LabelSource.SUGGESTED, 0.6))   # a machine's guess
+        assert labelled_frames(s) == [0, 1, 2, 3]
+        k = next(i for i in range(4) if len(ensure_frame_segments(s, i)) > 1)
+        segs = ensure_frame_segments(s, k)
+        m = label_mask(s, k)
+        want = np.zeros_like(m)
+        want[segs[0].pixels()] = 1
+        assert np.array_equal(m, want) and m.sum() == segs[0].mask.sum() > 0
+    assert main(["segments", "train-segmenter", str(path), "--from", "labels", "--epochs", "2", "--width", "4"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert info["trained_on"]["source"] == "labels"
+    assert info["trained_on"]["n_train"] + info["trained_on"]["n_val"] == 4

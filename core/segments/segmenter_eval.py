@@ -26,8 +26,11 @@ def class_names(session: Session) -> dict[int, str]:
 
 
 def evaluate_segmenters(session: Session, test_fraction: float = 0.5, config: SegmenterConfig | None = None,
-                        progress: Callable[[int, int], bool | None] | None = None, timing_frames: int = 50) -> dict:
-    """Train a learned segmenter on the earlier (1 - test_fraction) masked frames; both segmenters on the rest."""
+                        progress: Callable[[int, int], bool | None] | None = None, timing_frames: int = 50,
+                        source: str = "masks") -> dict:
+    """Train a learned segmenter on the earlier (1 - test_fraction) masked frames; both segmenters on the rest.
+    source "labels": the network learns from masks made of the segments labelled on the earlier frames
+    (segmenters.label_mask) instead of their object masks; it is scored against the masks all the same."""
     frames = masked_frames(session)
     if len(frames) < 4:
         raise InputError(f"{session.path}: comparing segmenters needs at least 4 frames with object masks (found {len(frames)})")
@@ -36,11 +39,13 @@ def evaluate_segmenters(session: Session, test_fraction: float = 0.5, config: Se
         raise InputError(f"--held-out {test_fraction}: leaves no frames on one side of {len(frames)}")
     train, test = frames[:cut], frames[cut:]
     images, masks = training_data(session, frames)
-    model = LearnedSegmenter.train(images[:cut], masks[:cut], train, config, progress)
+    taught = masks[:cut] if source == "masks" else training_data(session, train, source)[1]
+    model = LearnedSegmenter.train(images[:cut], taught, train, config, progress)
     names = class_names(session)
     params = params_for_session(session)
     rule = PeakSegmenter(params)
     out = {"train_frames": [train[0], train[-1]], "test_frames": [test[0], test[-1]], "n_train": len(train), "n_test": len(test),
+           "taught_from": source,
            "learned": {"threshold": model.threshold, "min_px": model.min_px, "width": model.config.width,
                        "epochs": model.config.epochs, "validation": model.history[-1] if model.history else None}}
     peak_ms, net_ms, r_peak, r_net = [], [], [], []

@@ -73,35 +73,72 @@ def masked_frames(session: Session) -> list[int]:
     return [i for i in GroundTruth(session).masked_frames() if i < len(session)]
 
 
-def training_data(session: Session, frames) -> tuple[list[np.ndarray], list[np.ndarray]]:
-    """(insonification-corrected frames, object masks) of the given frames."""
+SOURCES = ("masks", "labels")
+
+
+def labelled_frames(session: Session) -> list[int]:
+    """Frames where a person decided at least one segment's class (LabelSource.is_training)."""
+    return sorted(int(i) for i in session.labelled_frames_between(0, max(len(session) - 1, 0)))
+
+
+def label_mask(session: Session, idx: int) -> np.ndarray:
+    """An object mask made from the operator's labels: the pixels of the frame's segments that carry a
+    label a person decided (any class) are objects, every other pixel background. Where the operator
+    left an object's segment unlabelled it counts as background, so frames labelled throughout train best."""
+    from ..session.provenance import LabelSource
+    from .pipeline import frame_segments
+    labels = session.segment_labels(idx)
+    f = session.frames[int(idx)]
+    mask = np.zeros(f.intensity.shape, np.uint8)
+    for seg in frame_segments(session, idx):
+        lab = labels.get(seg.id)
+        if lab is not None and LabelSource(lab[1]).is_training:
+            b, m = seg.pixels()
+            mask[b, m] = 1
+    return mask
+
+
+def training_data(session: Session, frames, source: str = "masks") -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """(insonification-corrected frames, object masks) of the given frames; source "masks": the per-pixel
+    masks the session holds (imported or the simulator's truth), "labels": made from the operator's
+    segment labels (label_mask)."""
     from ..session.ground_truth import GroundTruth
     from .pipeline import pattern_for
+    if source not in SOURCES:
+        raise InputError(f"{session.path}: train the segmenter from masks or labels (got {source!r})")
     gt = GroundTruth(session)
     images, masks = [], []
     for i in frames:
-        t = gt.frame(int(i))
-        if t is None or t.get("mask") is None:
-            raise InputError(f"{session.path}: frame {int(i)} has no object mask to train on")
+        if source == "labels":
+            masks.append(label_mask(session, int(i)))
+        else:
+            t = gt.frame(int(i))
+            if t is None or t.get("mask") is None:
+                raise InputError(f"{session.path}: frame {int(i)} has no object mask to train on")
+            masks.append(t["mask"])
         p = pattern_for(session, int(i))
         f = session.frames[int(i)]
         images.append(p.apply(f.intensity) if p is not None else f.intensity.astype(np.float32))
-        masks.append(t["mask"])
     return images, masks
 
 
 def train_segmenter(session: Session, frames=None, config: SegmenterConfig | None = None, store: bool = True,
-                    progress: Callable[[int, int], bool | None] | None = None) -> tuple[LearnedSegmenter, int | None]:
-    """Train on the session's masked frames (or the given ones); stored as the newest learned segmenter."""
-    frames = masked_frames(session) if frames is None else [int(i) for i in frames]
+                    progress: Callable[[int, int], bool | None] | None = None,
+                    source: str = "masks") -> tuple[LearnedSegmenter, int | None]:
+    """Train on the session's masked frames, or (source "labels") the frames whose segments the operator
+    labelled, or the given ones; stored as the newest learned segmenter."""
+    if frames is None:
+        frames = labelled_frames(session) if source == "labels" else masked_frames(session)
+    frames = [int(i) for i in frames]
     if len(frames) < 2:
-        raise InputError(f"{session.path}: a learned segmenter needs at least 2 frames with object masks "
-                         f"(found {len(frames)})")
-    images, masks = training_data(session, frames)
+        what = "labelled segments" if source == "labels" else "object masks"
+        raise InputError(f"{session.path}: a learned segmenter needs at least 2 frames with {what} (found {len(frames)})")
+    images, masks = training_data(session, frames, source)
     seg = LearnedSegmenter.train(images, masks, frames, config, progress)
+    seg.trained_on["source"] = source
     mid = None
     if store:
-        params = {"threshold": seg.threshold, "min_px": seg.min_px, "width": seg.config.width,
+        params = {"threshold": seg.threshold, "min_px": seg.min_px, "width": seg.config.width, "source": source,
                   "trained_on": seg.trained_on, "history": seg.history[-1:] if seg.history else []}
         mid = session.add_model(KIND, "learned segmenter", params, seg.to_bytes())
         _LOADED[(str(session.path), mid)] = seg
