@@ -75,6 +75,7 @@ from sonardesk.core.segments.held_out import SegmentData, _images, held_out, spl
 from sonardesk.core.segments.learned import SegmenterConfig  # noqa: E402
 from sonardesk.core.segments.naming import name_segments  # noqa: E402
 from sonardesk.core.segments.patches import cut_patches  # noqa: E402
+from sonardesk.core.segments.recall import mask_class  # noqa: E402
 from sonardesk.core.segments.segmenter import PeakSegmenter  # noqa: E402
 from sonardesk.core.segments.segmenter_eval import class_names, evaluate_segmenters  # noqa: E402
 from sonardesk.core.segments.segmenters import masked_frames, training_data  # noqa: E402
@@ -98,9 +99,9 @@ def naming_data(s, frames, images, masks, seg, names_map):
     for i, im, m in zip(frames, images, masks):
         keep = []
         for g in seg(im):
-            under = m[g.bins, g.beams]
-            if np.mean(under > 0) >= 0.5:
-                keep.append((g, names_map[int(np.bincount(under[under > 0]).argmax())]))
+            k = mask_class(m, g.bins, g.beams)
+            if k is not None:
+                keep.append((g, names_map[k]))
         if keep:
             desc = describe_all(s.frames[i], [g for g, _ in keep])
             p_, s_ = cut_patches(im, ((g.bbox, g.mask_patch()) for g, _ in keep), native=NATIVE)
@@ -186,9 +187,9 @@ with tempfile.TemporaryDirectory() as d:
             by_class: dict = {}
             for i, m in zip(mf[: len(mf) // 2], mks):
                 for g in ensure_frame_segments(s, i):
-                    v = m[g.pixels()]
-                    if (v > 0).mean() >= 0.5:
-                        by_class.setdefault(names.get(int(np.bincount(v[v > 0]).argmax()), "object"), []).append(g.id)
+                    k = mask_class(m, *g.pixels())
+                    if k is not None:
+                        by_class.setdefault(names.get(k, "object"), []).append(g.id)
             for name, ids in by_class.items():
                 if s.class_by_name(name) is None:
                     s.commands.push(AddClass(name, "#ffffff"))

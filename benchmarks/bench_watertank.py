@@ -54,7 +54,7 @@ from sonardesk.core.segments.naming import name_segments  # noqa: E402
 from sonardesk.core.segments.params import PRESETS  # noqa: E402
 from sonardesk.core.segments.patches import cut_patches  # noqa: E402
 from sonardesk.core.segments.pipeline import pattern_for  # noqa: E402
-from sonardesk.core.segments.recall import diagnose, summarise  # noqa: E402
+from sonardesk.core.segments.recall import diagnose, mask_class, summarise  # noqa: E402
 from sonardesk.core.segments.segmenter import PeakSegmenter  # noqa: E402
 from sonardesk.core.session import Session  # noqa: E402
 from sonardesk.core.session.ground_truth import GroundTruth  # noqa: E402
@@ -119,9 +119,9 @@ with tempfile.TemporaryDirectory() as d:
             desc = describe_all(s.frames[i], segs)
             keep = []
             for g, dsc in zip(segs, desc):
-                under = masks[i][g.bins, g.beams]
-                if np.mean(under > 0) >= 0.5:
-                    keep.append((g, dsc, NAMES[int(np.bincount(under[under > 0]).argmax())]))
+                k = mask_class(masks[i], g.bins, g.beams)
+                if k is not None:
+                    keep.append((g, dsc, NAMES[k]))
             if keep:
                 p_, s_ = cut_patches(images[i], ((g.bbox, g.mask_patch()) for g, _, _ in keep), native=NATIVE)
                 P.append(p_)
@@ -160,8 +160,8 @@ with tempfile.TemporaryDirectory() as d:
                 Sw.append(s_)
                 Fw += desc
                 for g in segs:
-                    under = masks[i][g.bins, g.beams]
-                    yw.append(NAMES[int(np.bincount(under[under > 0]).argmax())] if np.mean(under > 0) >= 0.5 else "floor")
+                    k = mask_class(masks[i], g.bins, g.beams)
+                    yw.append(NAMES[k] if k is not None else "floor")
                 frw += [i] * len(segs)
                 per_frame[i] = segs
             W = SegmentData(feature_matrix(Fw, names), np.array(yw), np.array(frw), names, np.concatenate(Pw), np.concatenate(Sw))

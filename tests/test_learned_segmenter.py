@@ -221,3 +221,21 @@ def test_a_segmenter_learns_from_the_operator_s_segment_labels(tmp_path, capsys)
     info = json.loads(capsys.readouterr().out)
     assert info["trained_on"]["source"] == "labels"
     assert info["trained_on"]["n_train"] + info["trained_on"]["n_val"] == 4
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.integers(1, 40))
+def test_a_segment_takes_the_class_most_of_its_object_pixels_show_when_half_of_it_is_on_objects(seed, n):
+    """recall.mask_class, the rule the benchmarks label segments by as an operator would."""
+    from sonardesk.core.segments.recall import mask_class
+    rng = np.random.default_rng(seed)
+    mask = rng.integers(0, 4, (20, 20)) * (rng.random((20, 20)) < rng.random())
+    bins, beams = rng.integers(0, 20, n), rng.integers(0, 20, n)
+    under = mask[bins, beams]
+    k = mask_class(mask, bins, beams)
+    if (under > 0).mean() >= 0.5:
+        on = under[under > 0]
+        assert k is not None and (on == k).sum() == np.bincount(on).max()
+    else:
+        assert k is None
+    assert mask_class(mask, bins[:0], beams[:0]) is None

@@ -52,6 +52,16 @@ def _hits(lab: np.ndarray, obj: np.ndarray, hit: float) -> tuple[bool, float]:
     return found, covered_off
 
 
+def mask_class(mask: np.ndarray, bins: np.ndarray, beams: np.ndarray) -> int | None:
+    """The mask class a segment's pixels show: the most common object class under it when at least half
+    of it lies on objects (how the benchmarks label segments as an operator would), else None."""
+    under = mask[bins, beams]
+    on = under[under > 0]
+    if under.size == 0 or on.size < 0.5 * under.size:
+        return None
+    return int(np.bincount(on).argmax())
+
+
 def _on_objects(segs: list[Segment], mask: np.ndarray) -> list[bool]:
     """Per segment: at least half of its pixels on labelled objects (a correct segment)."""
     return [bool(np.mean(mask[g.bins, g.beams] > 0) >= 0.5) for g in segs]
