@@ -125,31 +125,35 @@ def run_training(window, kind: str = "svm") -> None:
         window.run_job("Training the segment classifier…", train_job(str(s.path)), done)
 
 
-def segmenter_train_job(session_path: str, config=None):
-    """The learned segmenter from the session's masked frames; stored and made the session's segmenter."""
+def segmenter_train_job(session_path: str, config=None, source: str = "masks"):
+    """The learned segmenter from the session's masked frames (or, source "labels", the frames whose
+    segments the operator labelled); stored and made the session's segmenter."""
     def job(progress):
         from sonardesk.core.segments.learned import SegmenterConfig
         from sonardesk.core.segments.segmenters import choose, train_segmenter
         from sonardesk.core.session import Session
         with Session.open(session_path) as s:
-            seg, mid = train_segmenter(s, None, config or SegmenterConfig(), progress=progress)
+            seg, mid = train_segmenter(s, None, config or SegmenterConfig(), progress=progress, source=source)
             choose(s, "learned", mid)
-            return {"model_id": mid, "threshold": seg.threshold, "min_px": seg.min_px, "trained_on": seg.trained_on,
+            return {"model_id": mid, "source": source, "threshold": seg.threshold, "min_px": seg.min_px, "trained_on": seg.trained_on,
                     "validation": seg.history[-1] if seg.history else None}
     return job
 
 
 def segmenter_summary(r: dict) -> str:
     t, v = r["trained_on"], r["validation"]
+    labels = r.get("source") == "labels"
     text = (f"Learned segmenter #{r['model_id']} trained on frames {t['train_frames'][0] + 1}-{t['train_frames'][1] + 1} "
+            f"{'from your labelled segments' if labels else 'from their object masks'} "
             f"and now the session's segmenter (probability > {r['threshold']:.2f}, at least {r['min_px']} pixels).")
     if v:
-        text += (f"\nOn the later frames {t['val_frames'][0] + 1}-{t['val_frames'][1] + 1} it never trained on: "
-                 f"object recall {v['val_recall'] * 100:.1f} %, segment precision {v['val_precision'] * 100:.1f} %.")
+        against = "your labelled segments there" if labels else "their masks"
+        text += (f"\nOn the later frames {t['val_frames'][0] + 1}-{t['val_frames'][1] + 1} it never trained on, against "
+                 f"{against}: object recall {v['val_recall'] * 100:.1f} %, segment precision {v['val_precision'] * 100:.1f} %.")
     return text + "\nFrames already segmented keep their segments until re-segmented (Apply to unlabelled frames)."
 
 
-def run_segmenter_training(window, config=None) -> None:
+def run_segmenter_training(window, config=None, source: str = "masks") -> None:
     s = window.session
     if s is None:
         return window.show_error("open a session first")
@@ -162,4 +166,5 @@ def run_segmenter_training(window, config=None) -> None:
         box.show()
         window._segmenter_results = box
         window.segment_panel.apply_params()
-    window.run_job("Training the learned segmenter…", segmenter_train_job(str(s.path), config), done)
+    what = "labelled segments" if source == "labels" else "object masks"
+    window.run_job(f"Training the learned segmenter from {what}…", segmenter_train_job(str(s.path), config, source), done)

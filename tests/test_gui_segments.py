@@ -176,7 +176,8 @@ def test_training_and_choosing_the_learned_segmenter_in_the_panel(win, qtbot, ar
     from sonardesk.core.segments.learned import SegmenterConfig
     tiny = SegmenterConfig(width=4, epochs=10, steps_per_epoch=6, batch=4, eval_every=5)
     monkeypatch.setattr(segment_training, "segmenter_train_job",
-                        lambda path, config=None, job=segment_training.segmenter_train_job: job(path, tiny))
+                        lambda path, config=None, source="masks", job=segment_training.segmenter_train_job:
+                        job(path, tiny, source))
     p, s = win.segment_panel, win.session
     box = p.segmenter_box
     assert box.combo.count() == 1 and box.combo.currentData() is None        # the peak rule, nothing trained
@@ -201,3 +202,32 @@ def test_training_and_choosing_the_learned_segmenter_in_the_panel(win, qtbot, ar
     box.combo.setCurrentIndex(0)
     assert chosen(s) == {"kind": "peak"}
     assert np.all([g.mask.sum() > 0 for g in frame_segments(s, 6)])
+
+
+def test_training_the_learned_segmenter_from_labelled_segments(win, qtbot, monkeypatch):
+    """Where a session's frames carry no masks, the Train menu's second entry teaches the segmenter from
+    the segments the operator labelled; the menu counts what each source offers, and the result says
+    which it learned from."""
+    from sonardesk.app import segment_training
+    from sonardesk.core.segments.learned import SegmenterConfig
+    from sonardesk.core.segments.segmenters import chosen
+    tiny = SegmenterConfig(width=4, epochs=6, steps_per_epoch=4, batch=4, eval_every=3)
+    monkeypatch.setattr(segment_training, "segmenter_train_job",
+                        lambda path, config=None, source="masks", job=segment_training.segmenter_train_job:
+                        job(path, tiny, source))
+    p, s = win.segment_panel, win.session
+    box = p.segmenter_box
+    box._count_training_frames()
+    assert not box.labels_action.isEnabled() and "(0 frames)" in box.labels_action.text()
+    assert box.masks_action.isEnabled() and f"({len(s)} frames)" in box.masks_action.text()
+    assert _label_from_truth(s) >= 20
+    box.train_btn.menu().aboutToShow.emit()
+    assert box.labels_action.isEnabled() and f"({len(s)} frames)" in box.labels_action.text()
+    box.labels_action.trigger()
+    qtbot.waitUntil(lambda: getattr(win, "_segmenter_results", None) is not None, timeout=120000)
+    msg = win._segmenter_results
+    assert "from your labelled segments" in msg.text() and "never trained on" in msg.text()
+    msg.close()
+    c = chosen(s)
+    assert c["kind"] == "learned" and s.models("learned-segmenter")[-1].params["source"] == "labels"
+    assert box.combo.currentData() == c["model_id"]

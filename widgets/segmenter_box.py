@@ -1,5 +1,6 @@
 """Which segmenter the session uses: the paper's peak rule or a learned segmenter trained from the
-session's object masks. Choosing one is a session setting (core/segments/segmenters.py); the panel that
+session's object masks, or from the segments the operator labelled where a session has no masks (real
+sonar seldom does). Choosing one is a session setting (core/segments/segmenters.py); the panel that
 holds this box re-segments the current frame when it changes."""
 
 from __future__ import annotations
@@ -8,13 +9,13 @@ from PySide6 import QtCore, QtWidgets
 
 from sonardesk.core.errors import InputError
 from sonardesk.core.segments.learned import KIND
-from sonardesk.core.segments.segmenters import choose, chosen
+from sonardesk.core.segments.segmenters import choose, chosen, labelled_frames, masked_frames
 from sonardesk.core.session import Session
 
 
 class SegmenterBox(QtWidgets.QWidget):
     changed = QtCore.Signal()               # the session's segmenter was changed here
-    train_requested = QtCore.Signal()       # the app trains one in a worker
+    train_requested = QtCore.Signal(str)    # the app trains one in a worker, from "masks" or "labels"
 
     def __init__(self, parent=None):
         super().__init__(parent)
@@ -22,10 +23,20 @@ class SegmenterBox(QtWidgets.QWidget):
         self.combo = QtWidgets.QComboBox(objectName="segmenterChoice")
         self.combo.setToolTip("Peak rule: the paper's intensity-peak segmentation with the parameters below.\n"
                               "Learned: a U-Net trained from this session's per-pixel object masks.")
-        self.train_btn = QtWidgets.QPushButton("Train from masks…", objectName="trainSegmenter")
-        self.train_btn.setToolTip("Train a learned segmenter on the frames that carry object masks "
-                                  "(imported masks or the simulator's truth); the later frames check it")
-        self.train_btn.clicked.connect(self.train_requested.emit)
+        self.train_btn = QtWidgets.QToolButton(objectName="trainSegmenter", text="Train…")
+        self.train_btn.setPopupMode(QtWidgets.QToolButton.ToolButtonPopupMode.MenuButtonPopup)
+        self.train_btn.setToolTip("Train a learned segmenter on the frames that carry object masks (imported "
+                                  "masks or the simulator's truth), or where there are none on the frames whose "
+                                  "segments you labelled; the later frames check it. The arrow chooses which.")
+        menu = QtWidgets.QMenu(self.train_btn)
+        self.masks_action = menu.addAction("From object masks…", lambda: self.train_requested.emit("masks"))
+        self.labels_action = menu.addAction("From labelled segments…", lambda: self.train_requested.emit("labels"))
+        self.labels_action.setToolTip("A labelled segment's pixels are objects, the rest of its frame background: "
+                                      "label every object of a frame you label")
+        menu.setToolTipsVisible(True)
+        menu.aboutToShow.connect(self._count_training_frames)
+        self.train_btn.setMenu(menu)
+        self.train_btn.clicked.connect(lambda: self.train_requested.emit(self.default_source()))
         lay = QtWidgets.QHBoxLayout(self)
         lay.setContentsMargins(0, 0, 0, 0)
         lay.addWidget(QtWidgets.QLabel("Segmenter"))
@@ -58,6 +69,20 @@ class SegmenterBox(QtWidgets.QWidget):
             k = self.combo.findData(c.get("model_id")) if c.get("kind") == "learned" else 0
             self.combo.setCurrentIndex(max(k, 0))
         self._filling = False
+
+    def default_source(self) -> str:
+        """Masks where the session has them (they mark every object); otherwise the operator's labels."""
+        return "masks" if self.session is not None and len(masked_frames(self.session)) >= 2 else "labels"
+
+    def _count_training_frames(self) -> None:
+        """The menu says how many frames each source offers; a source with fewer than 2 is greyed."""
+        s = self.session
+        if s is None:
+            return
+        for action, what, n in ((self.masks_action, "object masks", len(masked_frames(s))),
+                                (self.labels_action, "labelled segments", len(labelled_frames(s)))):
+            action.setText(f"From {what} ({n} frame{'s' if n != 1 else ''})…")
+            action.setEnabled(n >= 2)
 
     def _picked(self, _i: int) -> None:
         if self._filling or self.session is None:
