@@ -54,7 +54,10 @@ def register(sub) -> None:
     q.add_argument("--policy", default="atrous", choices=list(POLICIES),
                    help="atrous-views: the atrous candidates, chosen for the views' triangulation once a frame is annotated")
     q.add_argument("--operator", default="scripted", choices=["scripted"])
-    q.add_argument("--t-info", type=float, default=0.99)
+    q.add_argument("--t-info", type=float, help="default: the queue's for the network (0.99, the paper's, "
+                   "for weights that suggest none)")
+    q.add_argument("--persist", type=int, help="a candidate's score must hold for this many frames (default: as "
+                   "T_info; 1 is the paper's rule)")
     q.add_argument("--t-motion", type=float, default=2.0)
     q.add_argument("--n-thresh", type=int, default=5)
     q.add_argument("--weights")
@@ -166,19 +169,27 @@ def _scorer(s, weights_path):
 
 def run_propose(args) -> int:
     from sonardesk.core.proposal.policy import make_policy
+    from sonardesk.core.proposal.queue_defaults import QueueDefaults, queue_defaults
     from sonardesk.core.proposal.scripted_operator import ScriptedOperator, run_queue
     from sonardesk.core.proposal.view_policy import SessionViews
     with Session.open(args.session) as s:
         scores = np.zeros(len(s))
+        qd = QueueDefaults(0.99, 1, "paper")
         if args.policy in ("atrous", "atrous-views", "informative"):
             sc = _scorer(s, args.weights)
+            qd = queue_defaults(sc.weights.sha256, sc.meta)
             scores = s.scores(sc.weights)
             if np.isnan(scores).any():
                 scores = sc.score_session(s)
         n = len(s)
-        pol = make_policy(args.policy, t_info=args.t_info, t_motion_s=args.t_motion, n_thresh=args.n_thresh,
+        t_info = qd.t_info if args.t_info is None else args.t_info
+        persist = qd.persist if args.persist is None else args.persist
+        if persist < 1:
+            raise InputError(f"{args.session}: --persist must be at least 1 frame (got {persist})")
+        pol = make_policy(args.policy, t_info=t_info, persist=persist, t_motion_s=args.t_motion, n_thresh=args.n_thresh,
                           every=max(n // max(args.n_thresh, 1), 1), views=SessionViews(s))
         r = run_queue(s, pol, ScriptedOperator(), np.nan_to_num(scores))
+        r = {"t_info": t_info, "persist": persist, **r}
     if not args.json:
         r = {k: v for k, v in r.items() if k != "proposals"} | {"frames": [p["frame"] for p in r["proposals"]]}
     print_json(r)

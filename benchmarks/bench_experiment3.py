@@ -18,7 +18,8 @@ sys.path.insert(0, os.path.dirname(__file__))
 import numpy as np  # noqa: E402
 from _util import emit  # noqa: E402
 
-from sonardesk.core.informative.scoring import FrameScorer, default_weights_path, load_weights  # noqa: E402
+from sonardesk.core.informative.scoring import FrameScorer  # noqa: E402
+from sonardesk.core.proposal.queue_defaults import queue_defaults  # noqa: E402
 from sonardesk.core.proposal.policy import make_policy  # noqa: E402
 from sonardesk.core.proposal.scripted_operator import ScriptedOperator  # noqa: E402
 from sonardesk.core.recon.graph import ReconParams, elevation_extent  # noqa: E402
@@ -34,8 +35,8 @@ args = ap.parse_args()
 p = tempfile.mktemp(suffix=".sonardesk")
 s = simulate(args.scenario, p, seed=args.seed, frames=args.frames, beams=128, bins=200)
 sc = FrameScorer.load()
-t_info = float(load_weights(default_weights_path())[2].get("suggested_t_info", 0.99))
-pol = make_policy("atrous", t_info=t_info, t_motion_s=2.0, n_thresh=5)
+q = queue_defaults()
+pol = make_policy("atrous", t_info=q.t_info, persist=q.persist, t_motion_s=2.0, n_thresh=5)
 op = ScriptedOperator(seed=args.seed)
 params = ReconParams(aperture_v=elevation_extent(s.spec))
 period = 1.0 / 20.0

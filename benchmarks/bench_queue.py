@@ -19,6 +19,7 @@ from _util import emit  # noqa: E402
 
 from sonardesk.core.informative.scoring import FrameScorer, default_weights_path, load_weights  # noqa: E402
 from sonardesk.core.proposal.policy import make_policy  # noqa: E402
+from sonardesk.core.proposal.queue_defaults import queue_defaults  # noqa: E402
 from sonardesk.core.proposal.scripted_operator import ScriptedOperator, run_queue  # noqa: E402
 from sonardesk.core.session.ground_truth import GroundTruth  # noqa: E402
 from sonardesk.core.sim import simulate  # noqa: E402
@@ -32,7 +33,9 @@ args = ap.parse_args()
 meta = load_weights(args.weights or default_weights_path())[2]
 t_info = float(meta.get("suggested_t_info", 0.99))
 sc = FrameScorer.load(args.weights)
-out = {"weights": sc.weights.key, "suggested_t_info": t_info, "recording": args.recording, "dives": []}
+qd = queue_defaults(sc.weights.sha256, meta)
+out = {"weights": sc.weights.key, "suggested_t_info": t_info, "queue": {"t_info": qd.t_info, "persist": qd.persist,
+       "source": qd.source}, "recording": args.recording, "dives": []}
 for seed in args.seeds:
     p = tempfile.mktemp(suffix=".sonardesk")
     s = simulate("bay-cinder", p, seed=seed, frames=args.frames, beams=128, bins=200, recording=args.recording)
@@ -41,8 +44,9 @@ for seed in args.seeds:
     from sklearn.metrics import average_precision_score
     d = {"seed": seed, "frames": len(s), "informative_by_truth": int((y == 1).sum()),
          "average_precision": round(float(average_precision_score(y == 1, scores)), 3) if (y == 1).any() else None}
-    for name, thr in (("atrous", t_info), ("atrous@0.99", 0.99), ("every", 0.0)):
-        pol = make_policy(name.split("@")[0], t_info=thr, t_motion_s=2.0, n_thresh=5, every=1)
+    for name, thr, k in (("atrous", qd.t_info, qd.persist), ("atrous@suggested", t_info, 1), ("atrous@0.99", 0.99, 1),
+                         ("every", 0.0, 1)):
+        pol = make_policy(name.split("@")[0], t_info=thr, persist=k, t_motion_s=2.0, n_thresh=5, every=1)
         r = run_queue(s, pol, ScriptedOperator(seed=seed), scores, write=False)
         frames = [q["frame"] for q in r["proposals"]]
         d[name] = {"proposed": len(frames), "annotated": r["annotated"],
@@ -51,7 +55,7 @@ for seed in args.seeds:
     out["dives"].append(d)
     s.close()
     os.remove(p)
-for k in ("atrous", "atrous@0.99", "every"):
+for k in ("atrous", "atrous@suggested", "atrous@0.99", "every"):
     ps = [d[k]["precision"] for d in out["dives"] if d[k]["precision"] is not None]
     out[f"{k}_precision_mean"] = round(float(np.mean(ps)), 3) if ps else None
     out[f"{k}_annotated_mean"] = round(float(np.mean([d[k]["annotated"] for d in out["dives"]])), 2)

@@ -20,7 +20,8 @@ sys.path.insert(0, os.path.dirname(__file__))
 import numpy as np  # noqa: E402
 from _util import emit  # noqa: E402
 
-from sonardesk.core.informative.scoring import FrameScorer, default_weights_path, load_weights  # noqa: E402
+from sonardesk.core.informative.scoring import FrameScorer  # noqa: E402
+from sonardesk.core.proposal.queue_defaults import queue_defaults  # noqa: E402
 from sonardesk.core.proposal.policy import InformationGreedy  # noqa: E402
 from sonardesk.core.proposal.scripted_operator import ScriptedOperator, run_queue  # noqa: E402
 from sonardesk.core.proposal.view_policy import SessionViews, ViewAwareGreedy  # noqa: E402
@@ -79,12 +80,12 @@ differ, differ_views, pool = 0, 0, []
 for seed in [int(v) for v in args.seeds.split(",")]:
     with simulated_dive("bay-cinder", seed, 400) as s:
         scores = FrameScorer.load().score_session(s)
-        t_info = float(load_weights(default_weights_path())[2].get("suggested_t_info", 0.99))
+        qd = queue_defaults()
         for k in range(args.operators):
             op_seed = seed * 10 + k
             picked = {}
             for name in rows:
-                pol = POLICY[name](t_info=t_info, t_motion_s=2.0, n_thresh=5)
+                pol = POLICY[name](t_info=qd.t_info, persist=qd.persist, t_motion_s=2.0, n_thresh=5)
                 if isinstance(pol, ViewAwareGreedy):
                     pol.views = SessionViews(s)
                 if isinstance(pol, BoundOracle):

@@ -101,6 +101,7 @@ def test_live_scoring_while_frames_arrive(qtbot, tmp_path, pool_x_copy):
     p = w.proposal_panel
     p.t_info.setValue(0.0)
     p.t_motion.setValue(0.0)
+    p.persist.setValue(1)        # every scored frame a candidate: the scorer drops frames when busy
     p.reset()
     for i in range(10):
         w.session.current_index = i

@@ -133,6 +133,37 @@ def test_information_greedy_thresholds_motion_clearing_and_stop():
     assert pol.propose() is None
 
 
+def test_a_score_must_persist_to_make_a_candidate():
+    """persist 2: a single frame above T_info (clutter lit by one ping) is no candidate; a run is, from its
+    second frame on. persist 1 is the paper's rule and takes the single frame."""
+    scores = [0.2, 0.95, 0.2, 0.2, 0.9, 0.96, 0.93, 0.2]
+    paper, held = InformationGreedy(t_info=0.8, t_motion_s=0.0), InformationGreedy(t_info=0.8, t_motion_s=0.0, persist=2)
+    for f, t, s in _stream(scores):
+        paper.offer(f, t, s)
+        held.offer(f, t, s)
+    assert [c.frame for c in paper.candidates] == [1, 4, 5, 6]
+    assert [c.frame for c in held.candidates] == [5, 6]
+    first = InformationGreedy(t_info=0.8, t_motion_s=0.0, persist=3)
+    for f, t, s in _stream([0.9, 0.9, 0.9]):
+        first.offer(f, t, s)
+    assert [c.frame for c in first.candidates] == [2]            # the stream's first frames have no history
+
+
+def test_the_queue_defaults_belong_to_the_bundled_weights():
+    """The tuned pair applies to the weights it was tuned for (their SHA-256 is in the file: retrained
+    weights without tools/tune_queue.py fail here); other weights keep their own suggested T_info and the
+    paper's rule."""
+    import json
+    from sonardesk.core.proposal.queue_defaults import queue_defaults, queue_file
+    q = queue_defaults()
+    stored = json.loads(queue_file().read_text())
+    assert q.source == "tuned" and (q.t_info, q.persist) == (stored["t_info"], stored["persist"])
+    assert stored["chosen"]["annotated"] >= stored["weights_suggested_t_info"]["annotated"]
+    other = queue_defaults("0" * 64, {"suggested_t_info": 0.8})
+    assert (other.t_info, other.persist, other.source) == (0.8, 1, "weights")
+    assert queue_defaults("0" * 64, {}).t_info == 0.99
+
+
 def test_rejected_proposals_do_not_count_and_end_of_stream():
     pol = InformationGreedy(t_info=0.5, t_motion_s=0.0, n_thresh=3)
     pol.offer(0, 0, 0.9)

@@ -13,6 +13,7 @@ from PySide6 import QtCore, QtGui, QtWidgets
 
 from sonardesk.core.informative import weights as weights_choice
 from sonardesk.core.proposal.policy import POLICIES, make_policy
+from sonardesk.core.proposal.queue_defaults import QueueDefaults, queue_defaults
 from sonardesk.core.proposal.view_policy import SessionViews
 from sonardesk.core.session import ProposeFrame, ResolveProposal, Session
 from sonardesk.core.session.ground_truth import GroundTruth
@@ -28,12 +29,11 @@ def thumbnail(intensity: np.ndarray, size: int = 64) -> QtGui.QPixmap:
     return QtGui.QPixmap.fromImage(img)
 
 
-def _suggested_t_info() -> float:
+def _queue_defaults() -> QueueDefaults:
     try:
-        from sonardesk.core.informative.scoring import default_weights_path, load_weights
-        return float(load_weights(default_weights_path())[2].get("suggested_t_info", 0.99))
+        return queue_defaults()
     except (OSError, ValueError):
-        return 0.99
+        return QueueDefaults(0.99, 1, "paper")
 
 
 class ProposalPanel(QtWidgets.QWidget):
@@ -52,10 +52,13 @@ class ProposalPanel(QtWidgets.QWidget):
         self.policy_box.addItems(list(POLICIES))
         self.policy_box.setItemData(POLICIES.index("atrous-views"), "the atrous candidates; once a frame is annotated, the one whose view best "
                                        "triangulates what was clicked", QtCore.Qt.ToolTipRole)
-        self.t_info = QtWidgets.QDoubleSpinBox(minimum=0.0, maximum=1.0, decimals=3, singleStep=0.01,
-                                               value=_suggested_t_info())
-        self.t_info.setToolTip("the paper uses 0.99; the default here is the bundled network's threshold for 90% "
-                               "precision on its held-out frames")
+        qd = _queue_defaults()
+        self.t_info = QtWidgets.QDoubleSpinBox(minimum=0.0, maximum=1.0, decimals=3, singleStep=0.01, value=qd.t_info)
+        self.t_info.setToolTip("the paper uses 0.99; the default here is the bundled network's, chosen with Persist "
+                               "by playing the queue on dives it never saw (tools/tune_queue.py)")
+        self.persist = QtWidgets.QSpinBox(minimum=1, maximum=20, suffix=" frames", value=qd.persist)
+        self.persist.setToolTip("a frame is a candidate only when this many frames up to it all reach T_info: an "
+                                "object stays in view, clutter lit by one ping does not (1: the paper's rule)")
         self.t_motion = QtWidgets.QDoubleSpinBox(minimum=0.0, maximum=60.0, suffix=" s", value=2.0)
         self.n_thresh = QtWidgets.QSpinBox(minimum=1, maximum=100, value=5)
         self.network_box = QtWidgets.QComboBox()
@@ -66,6 +69,7 @@ class ProposalPanel(QtWidgets.QWidget):
         form.addRow("Network", self.network_box)
         form.addRow("Policy", self.policy_box)
         form.addRow("T_info", self.t_info)
+        form.addRow("Persist", self.persist)
         form.addRow("T_motion", self.t_motion)
         form.addRow("N_thresh", self.n_thresh)
         self.reset_btn = QtWidgets.QPushButton("Start queue")
@@ -183,7 +187,8 @@ class ProposalPanel(QtWidgets.QWidget):
 
     def reset(self) -> None:
         n = len(self.session) if self.session is not None else 0
-        self.policy = make_policy(self.policy_box.currentText(), t_info=self.t_info.value(), t_motion_s=self.t_motion.value(),
+        self.policy = make_policy(self.policy_box.currentText(), t_info=self.t_info.value(), persist=self.persist.value(),
+                                  t_motion_s=self.t_motion.value(),
                                   n_thresh=self.n_thresh.value(), every=max(n // max(self.n_thresh.value(), 1), 1),
                                   views=SessionViews(self.session) if self.session is not None else None)
         self.current = None

@@ -98,12 +98,15 @@ class FrameScorer:
         self.name = name
         self.a, self.b = calibration
         self.weights = weights or _state_id(model, name)
+        self.meta: dict = {}
         torch.set_num_threads(2)
 
     @classmethod
     def from_bytes(cls, data: bytes, origin: str, where: str | None = None) -> "FrameScorer":
         model, arch, meta = load_weights_bytes(data, where or origin)
-        return cls(model, arch, tuple(meta.get("calibration", (1.0, 0.0))), WeightsId.of_bytes(arch, data, origin))
+        scorer = cls(model, arch, tuple(meta.get("calibration", (1.0, 0.0))), WeightsId.of_bytes(arch, data, origin))
+        scorer.meta = meta                 # what the weights say of themselves (suggested_t_info, their dives)
+        return scorer
 
     @classmethod
     def load(cls, path=None) -> "FrameScorer":

@@ -69,10 +69,16 @@ class InformationGreedy(ProposalPolicy):
     # a long dive with nobody taking proposals keeps at most this many: the least informative (oldest
     # among equals) goes first, so memory and each Ready stay bounded and the newest views are kept
     max_candidates: int = 500
+    # a frame joins N only when the `persist` frames up to it all reach T_info: an object stays in view
+    # for many pings at 20 Hz, clutter lit by one ping's speckle does not (1: the paper's rule)
+    persist: int = 1
+    _recent: list[float] = field(default_factory=list, repr=False)
 
     def offer(self, frame, t_ns, score):
+        self._recent = (self._recent + [score])[-max(self.persist, 1):]
+        held = len(self._recent) >= self.persist and min(self._recent) >= self.t_info
         last = self.proposed[-1].t_ns if self.proposed else None
-        if score >= self.t_info and (last is None or abs(t_ns - last) * 1e-9 >= self.t_motion_s):
+        if held and (last is None or abs(t_ns - last) * 1e-9 >= self.t_motion_s):
             self.candidates.append(Candidate(frame, t_ns, score))
             if len(self.candidates) > self.max_candidates:
                 self.candidates.remove(min(self.candidates, key=lambda c: (c.score, c.t_ns)))

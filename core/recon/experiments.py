@@ -2,7 +2,8 @@
 
 - Table III: reconstruction SSE for every frame, every informative frame (annotated off the clock: they
   cannot be annotated live), naive subsampling to as many frames as ours, Huang and Kaess's random
-  proposal with association rejection, and our atrous proposal with N_thresh = 5; also atrous-views, the
+  proposal with association rejection, and our atrous proposal with N_thresh = 5 (T_info and persistence:
+  the queue's pair for the bundled weights, core/proposal/queue_defaults.py); also atrous-views, the
   same candidates chosen for the views' triangulation (core/proposal/view_policy.py). Ours, atrous-views
   and Huang-Kaess run with the same scripted operators (`hk_runs` of them per dive), so each gives pairs.
 - Fig. 9: all k-subsets (k = 3..6) of 7 proposed frames: SSE mean and variance per k.
@@ -25,6 +26,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..proposal.policy import make_policy
+from ..proposal.queue_defaults import queue_defaults
 from ..proposal.scripted_operator import ScriptedOperator, run_queue
 from ..proposal.view_policy import SessionViews
 from ..session.ground_truth import GroundTruth
@@ -113,24 +115,25 @@ def _queue_and_click(s: Session, policy, scores, sigma_px: float, op_seed: int) 
 def table3_run(seed: int, frames: int = 400, scenario: str = "bay-cinder", scores_fn=None, hk_runs: int = 5,
                sigma_px: float = 0.5) -> dict:
     """One dive: every method's SSE. scores_fn(session) -> n_info per frame (default: the bundled weights)."""
-    from ..informative.scoring import FrameScorer, default_weights_path, load_weights
+    from ..informative.scoring import FrameScorer
     with simulated_dive(scenario, seed, frames) as s:
         gt = GroundTruth(s)
         y = gt.informative()
         scores = scores_fn(s) if scores_fn else FrameScorer.load().score_session(s)
-        t_info = float(load_weights(default_weights_path())[2].get("suggested_t_info", 0.99))
-        out = {"seed": seed}
+        q = queue_defaults()
+        out = {"seed": seed, "queue": {"t_info": q.t_info, "persist": q.persist, "source": q.source}}
         # ours and Huang-Kaess with the same operators (one per run, paired): the atrous queue live,
         # N_thresh = 5, the operator busy 2.6 s per frame; random proposal with association rejection
         ops = [seed * 10 + k for k in range(max(hk_runs, 1))]
         mine, views, hk = [], [], []
         for k, op_seed in enumerate(ops):
-            pol = make_policy("atrous", t_info=t_info, t_motion_s=2.0, n_thresh=5)
+            pol = make_policy("atrous", t_info=q.t_info, persist=q.persist, t_motion_s=2.0, n_thresh=5)
             ours, n = _queue_and_click(s, pol, scores, sigma_px, op_seed)
             mine.append({**score_frames(s, ours), "proposed": n})
             clear_annotations(s)
             # the same candidates, chosen for the views' triangulation once a frame is annotated
-            pol = make_policy("atrous-views", t_info=t_info, t_motion_s=2.0, n_thresh=5, views=SessionViews(s))
+            pol = make_policy("atrous-views", t_info=q.t_info, persist=q.persist, t_motion_s=2.0, n_thresh=5,
+                              views=SessionViews(s))
             fr, n = _queue_and_click(s, pol, scores, sigma_px, op_seed)
             views.append({**score_frames(s, fr), "proposed": n})
             clear_annotations(s)
@@ -212,11 +215,11 @@ def _paired(per: list[dict]) -> dict:
 
 def fig9(seed: int = 61, frames: int = 400, n_proposed: int = 7, scenario: str = "pool-x", png: str | None = None) -> dict:
     """SSE over all k-subsets of 7 frames the atrous queue proposed (N_thresh raised to 7)."""
-    from ..informative.scoring import FrameScorer, default_weights_path, load_weights
+    from ..informative.scoring import FrameScorer
     with simulated_dive(scenario, seed, frames) as s:
         scores = FrameScorer.load().score_session(s)
-        t_info = float(load_weights(default_weights_path())[2].get("suggested_t_info", 0.99))
-        pol = make_policy("atrous", t_info=t_info, t_motion_s=1.0, n_thresh=n_proposed)
+        q = queue_defaults()
+        pol = make_policy("atrous", t_info=q.t_info, persist=q.persist, t_motion_s=1.0, n_thresh=n_proposed)
         q = run_queue(s, pol, ScriptedOperator(seed=seed, delay_s=1.0), scores, write=False)
         got = [p["frame"] for p in q["proposals"] if p["accepted"]][:n_proposed]
         annotate_frames(s, got, ScriptedOperator(sigma_px=0.5, seed=seed))
