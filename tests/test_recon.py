@@ -171,6 +171,37 @@ def test_the_association_search_undoes_two_landmarks_swapped_in_a_run_of_frames(
     assert _partition(clicks) == truth
 
 
+def _mirror_run_case():
+    """Clicks, poses and navigation covariances of a Table III reconstruction (bay-cinder seed 60, views
+    policy, operator 0, frames 11, 61, 256, 298, 340; tests/data, saved from the pipeline) where JCBB
+    paired corners 2 and 3 swapped in frames 61 and 340."""
+    import json
+    from pathlib import Path
+    d = np.load(Path(__file__).parent / "data" / "mirror_run_bay_cinder_seed60.npz")
+    frames = [int(f) for f in d["frames"]]
+    p = json.loads(str(d["params"]))
+    p["nav_white"] = tuple(p["nav_white"])
+    clicks = [Click(int(f), float(r), float(th), int(lm), int(tr)) for f, r, th, lm, tr in d["clicks"]]
+    return dict(zip(frames, d["poses"])), clicks, ReconParams(**p), dict(zip(frames, d["covs"]))
+
+
+def test_the_association_search_undoes_a_swap_in_a_run_of_frames_inside_the_set(monkeypatch):
+    """The case above: taking the first move that lowers the cost (swap the pair in frame 11) leaves
+    frames 11, 61 and 340 swapped against 256 and 298, and no single-frame or suffix swap lowers it from
+    there. Swapping the pair in the run 256-298 does (cost 100.7 -> 56.0, the truth's)."""
+    from sonardesk.core.recon import association_search
+    poses, clicks, params, covs = _mirror_run_case()
+    truth = _partition([Click(c.frame, c.r, c.theta, c.truth, c.truth) for c in clicks])
+    assert _partition(clicks) != truth
+    monkeypatch.setattr(association_search, "RUN_SWAPS", False)
+    stuck = [Click(c.frame, c.r, c.theta, c.landmark, c.truth) for c in clicks]
+    association_search.refine_association(poses, stuck, params, covs)
+    assert _partition(stuck) != truth                  # without the move the search stops short
+    monkeypatch.setattr(association_search, "RUN_SWAPS", True)
+    r = association_search.refine_association(poses, clicks, params, covs)
+    assert _partition(clicks) == truth and r["cost_after"] < r["cost_before"] - 50
+
+
 # --- the session pipeline ----------------------------------------------------------------------------------------
 @pytest.fixture
 def annotated(pool_x_copy):

@@ -15,10 +15,13 @@ so that explaining a click is worth what a click at the edge of its gate costs, 
 (three more unknowns, which can only lower the chi2) must pay for itself as the merge test's gate
 asks. Moves: join two landmarks no frame saw together (the fragments JCBB made of one feature);
 within one frame, swap the landmarks of two clicks, or give a click a landmark its frame does not see
-yet; and swap two landmarks in every frame from one frame on. The last is the mirror ambiguity of
-views from two sides of an object: two corners close in the image are told apart by elevation only,
-and a run of frames can be paired each consistently with the others but swapped against the first
-views, which undoing one frame at a time cannot mend (every step raises the cost). (Making a click a
+yet; swap two landmarks in every frame from one frame on; and swap them in a run of frames inside
+the set. The last two are the mirror ambiguity of views from two sides of an object: two corners close
+in the image are told apart by elevation only, and a run of frames can be paired each consistently with
+the others but swapped against the rest, which undoing one frame at a time cannot mend (every step
+raises the cost). A run inside arises from the first-improvement order itself: on bay-cinder seed 60
+(Table III) JCBB swapped a pair in frames 61 and 340, the first move that lowered the cost swapped it
+in frame 11 too, and only the run 256-298 swapped back reaches the truth (cost 100.7 -> 56.0). (Making a click a
 landmark of its own was tried: the search then parked the clicks it could not place as single views,
 and got no closer to the truth.) The first move that lowers the cost is taken and the moves are tried
 again from the start (joins first, runs swapped last), until none lowers it, within a budget of
@@ -37,6 +40,7 @@ from .graph import Click, ReconParams, batch_error
 
 
 MIN_GAIN = 0.5          # chi2 a move must save (less is noise in LM's convergence)
+RUN_SWAPS = True        # swap two landmarks in a run of frames inside the set (the last moves tried)
 
 
 def _canonical(labels: list[int]) -> tuple[int, ...]:
@@ -70,11 +74,22 @@ def _moves(labels: list[int], frames: list[int]):
                 m = list(labels)
                 m[i] = lid
                 yield m
-    for f in sorted(set(frames))[1:]:          # from the second frame on (from the first is a renaming)
+    fs = sorted(set(frames))
+    for f in fs[1:]:                           # from the second frame on (from the first is a renaming)
         for a in range(len(ids)):
             for b in range(a + 1, len(ids)):
                 x, y = ids[a], ids[b]
                 yield [(y if v == x else x if v == y else v) if g >= f else v for v, g in zip(labels, frames)]
+    if RUN_SWAPS:
+        # a run of 2+ frames inside (neither first nor last: those are the suffix swaps, renamed)
+        for i in range(1, len(fs) - 1):
+            for j in range(i + 1, len(fs) - 1):
+                lo, hi = fs[i], fs[j]
+                for a in range(len(ids)):
+                    for b in range(a + 1, len(ids)):
+                        x, y = ids[a], ids[b]
+                        yield [(y if v == x else x if v == y else v) if lo <= g <= hi else v
+                               for v, g in zip(labels, frames)]
 
 
 def association_cost(poses: dict[int, np.ndarray], clicks: list[Click], labels: list[int], params: ReconParams,
