@@ -51,8 +51,9 @@ def register(sub) -> None:
     w.set_defaults(func=run_sweep)
     q = sub.add_parser("propose", help="run the proposal queue over a recorded session as if live")
     q.add_argument("session")
-    q.add_argument("--policy", default="atrous", choices=list(POLICIES),
-                   help="atrous-views: the atrous candidates, chosen for the views' triangulation once a frame is annotated")
+    q.add_argument("--policy", default="atrous-views", choices=list(POLICIES),
+                   help="atrous-views (default): the atrous candidates, chosen for the views' triangulation once a "
+                        "frame is annotated; atrous: the paper's, the candidate of highest n_info")
     q.add_argument("--operator", default="scripted", choices=["scripted"])
     q.add_argument("--t-info", type=float, help="default: the queue's for the network (0.99, the paper's, "
                    "for weights that suggest none)")

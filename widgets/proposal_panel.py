@@ -52,6 +52,8 @@ class ProposalPanel(QtWidgets.QWidget):
         self.policy_box.addItems(list(POLICIES))
         self.policy_box.setItemData(POLICIES.index("atrous-views"), "the atrous candidates; once a frame is annotated, the one whose view best "
                                        "triangulates what was clicked", QtCore.Qt.ToolTipRole)
+        self.policy_box.setItemData(POLICIES.index("atrous"), "the paper's: the candidate of highest n_info", QtCore.Qt.ToolTipRole)
+        self.policy_box.setCurrentText("atrous-views")     # lower shape and absolute error in Table III (issue 13)
         qd = _queue_defaults()
         self.t_info = QtWidgets.QDoubleSpinBox(minimum=0.0, maximum=1.0, decimals=3, singleStep=0.01, value=qd.t_info)
         self.t_info.setToolTip("the paper uses 0.99; the default here is the bundled network's, chosen with Persist "
