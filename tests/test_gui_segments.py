@@ -165,29 +165,41 @@ def test_training_the_cnn_from_the_panel(win, qtbot, artifacts, monkeypatch):
     assert p.suggestions and all(c in p.model.classes for c, _ in p.suggestions.values())
 
 
+def _train_tiny_segmenters(monkeypatch, epochs: int, steps: int) -> None:
+    """The panel's segmenter training with a tiny U-Net: the flow is under test, not the network."""
+    from sonardesk.app import segment_training
+    from sonardesk.core.segments.learned import SegmenterConfig
+    tiny = SegmenterConfig(width=4, epochs=epochs, steps_per_epoch=steps, batch=4, eval_every=max(epochs // 2, 1))
+    monkeypatch.setattr(segment_training, "segmenter_train_job",
+                        lambda path, config=None, source="masks", job=segment_training.segmenter_train_job:
+                        job(path, tiny, source))
+
+
+def _segmenter_result(win, qtbot) -> str:
+    """The text of the result box the training shows when its worker is done (the box is closed)."""
+    qtbot.waitUntil(lambda: getattr(win, "_segmenter_results", None) is not None, timeout=120000)
+    msg = win._segmenter_results
+    text = msg.text()
+    msg.close()
+    return text
+
+
 def test_training_and_choosing_the_learned_segmenter_in_the_panel(win, qtbot, artifacts, monkeypatch):
     """Train from masks (the simulator's truth) in the worker; it becomes the session's segmenter, the
     current frame is re-segmented with it, and choosing the peak rule again goes back."""
     import numpy as np
-    from sonardesk.app import segment_training
     from sonardesk.core.segments.learned import LearnedSegmenter
     from sonardesk.core.segments.pipeline import frame_segments
     from sonardesk.core.segments.segmenters import chosen, segmenter_for_session
-    from sonardesk.core.segments.learned import SegmenterConfig
-    tiny = SegmenterConfig(width=4, epochs=10, steps_per_epoch=6, batch=4, eval_every=5)
-    monkeypatch.setattr(segment_training, "segmenter_train_job",
-                        lambda path, config=None, source="masks", job=segment_training.segmenter_train_job:
-                        job(path, tiny, source))
+    _train_tiny_segmenters(monkeypatch, epochs=10, steps=6)
     p, s = win.segment_panel, win.session
     box = p.segmenter_box
     assert box.combo.count() == 1 and box.combo.currentData() is None        # the peak rule, nothing trained
     s.current_index = 6
     qtbot.waitUntil(lambda: p._last_frame == 6, timeout=5000)
     box.train_btn.click()
-    qtbot.waitUntil(lambda: getattr(win, "_segmenter_results", None) is not None, timeout=120000)
-    msg = win._segmenter_results
-    assert "never trained on" in msg.text() and "session's segmenter" in msg.text()
-    msg.close()
+    text = _segmenter_result(win, qtbot)
+    assert "never trained on" in text and "session's segmenter" in text
     c = chosen(s)
     assert c["kind"] == "learned" and box.combo.currentData() == c["model_id"] and box.combo.count() == 2
     seg = segmenter_for_session(s)
@@ -208,13 +220,8 @@ def test_training_the_learned_segmenter_from_labelled_segments(win, qtbot, monke
     """Where a session's frames carry no masks, the Train menu's second entry teaches the segmenter from
     the segments the operator labelled; the menu counts what each source offers, and the result says
     which it learned from."""
-    from sonardesk.app import segment_training
-    from sonardesk.core.segments.learned import SegmenterConfig
     from sonardesk.core.segments.segmenters import chosen
-    tiny = SegmenterConfig(width=4, epochs=6, steps_per_epoch=4, batch=4, eval_every=3)
-    monkeypatch.setattr(segment_training, "segmenter_train_job",
-                        lambda path, config=None, source="masks", job=segment_training.segmenter_train_job:
-                        job(path, tiny, source))
+    _train_tiny_segmenters(monkeypatch, epochs=6, steps=4)
     p, s = win.segment_panel, win.session
     box = p.segmenter_box
     box._count_training_frames()
@@ -224,10 +231,8 @@ def test_training_the_learned_segmenter_from_labelled_segments(win, qtbot, monke
     box.train_btn.menu().aboutToShow.emit()
     assert box.labels_action.isEnabled() and f"({len(s)} frames)" in box.labels_action.text()
     box.labels_action.trigger()
-    qtbot.waitUntil(lambda: getattr(win, "_segmenter_results", None) is not None, timeout=120000)
-    msg = win._segmenter_results
-    assert "from your labelled segments" in msg.text() and "never trained on" in msg.text()
-    msg.close()
+    text = _segmenter_result(win, qtbot)
+    assert "from your labelled segments" in text and "never trained on" in text
     c = chosen(s)
     assert c["kind"] == "learned" and s.models("learned-segmenter")[-1].params["source"] == "labels"
     assert box.combo.currentData() == c["model_id"]

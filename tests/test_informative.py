@@ -164,6 +164,16 @@ def test_the_queue_defaults_belong_to_the_bundled_weights():
     assert queue_defaults("0" * 64, {}).t_info == 0.99
 
 
+def test_a_damaged_queue_file_is_named(monkeypatch, tmp_path):
+    from sonardesk.core.errors import InputError
+    from sonardesk.core.proposal import queue_defaults as qd
+    bad = tmp_path / "atrous.queue.json"
+    bad.write_text('{"weights_sha256": "ab", "t_info": ')
+    monkeypatch.setattr(qd, "queue_file", lambda: bad)
+    with pytest.raises(InputError, match="atrous.queue.json: not a queue file"):
+        qd.queue_defaults("ab", {})
+
+
 def test_rejected_proposals_do_not_count_and_end_of_stream():
     pol = InformationGreedy(t_info=0.5, t_motion_s=0.0, n_thresh=3)
     pol.offer(0, 0, 0.9)

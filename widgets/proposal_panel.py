@@ -32,7 +32,7 @@ def thumbnail(intensity: np.ndarray, size: int = 64) -> QtGui.QPixmap:
 def _queue_defaults() -> QueueDefaults:
     try:
         return queue_defaults()
-    except (OSError, ValueError):
+    except (OSError, ValueError):          # a damaged resource (InputError) must not keep the window from opening
         return QueueDefaults(0.99, 1, "paper")
 
 

@@ -17,6 +17,8 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
+from ..errors import InputError
+
 QUEUE_FILE = "weights/atrous.queue.json"
 
 
@@ -44,9 +46,12 @@ def queue_defaults(weights_sha256: str | None = None, meta: dict | None = None) 
         meta = meta if meta is not None else load_weights(p)[2]
     f = queue_file()
     if f.exists():
-        q = json.loads(f.read_text())
-        if q.get("weights_sha256") == weights_sha256:
-            return QueueDefaults(float(q["t_info"]), int(q["persist"]), "tuned")
+        try:
+            q = json.loads(f.read_text())
+            if q.get("weights_sha256") == weights_sha256:
+                return QueueDefaults(float(q["t_info"]), max(int(q["persist"]), 1), "tuned")
+        except (ValueError, KeyError, TypeError, AttributeError) as e:
+            raise InputError(f"{f}: not a queue file (T_info and persist for weights): {e}") from None
     if "suggested_t_info" in (meta or {}):
         return QueueDefaults(float(meta["suggested_t_info"]), 1, "weights")
     return QueueDefaults(0.99, 1, "paper")
