@@ -37,13 +37,13 @@ def queue_file() -> Path:
 def queue_defaults(weights_sha256: str | None = None, meta: dict | None = None) -> QueueDefaults:
     """The tuned pair for these weights (the bundled ones when no SHA is given); else their suggested
     T_info with the paper's rule; else the paper's 0.99."""
-    from ..informative.scoring import default_weights_path, load_weights
     if weights_sha256 is None or meta is None:
         import hashlib
-        p = default_weights_path()
-        if weights_sha256 is None:
-            weights_sha256 = hashlib.sha256(p.read_bytes()).hexdigest()
-        meta = meta if meta is not None else load_weights(p)[2]
+        from ..informative.scoring import default_weights_path
+        from ..io.safetensors_meta import header_metadata
+        data = default_weights_path().read_bytes()       # the header only: no network is built to read it
+        weights_sha256 = weights_sha256 or hashlib.sha256(data).hexdigest()
+        meta = meta if meta is not None else json.loads(header_metadata(data).get("meta", "{}"))
     f = queue_file()
     if f.exists():
         try:

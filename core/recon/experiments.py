@@ -218,8 +218,8 @@ def fig9(seed: int = 61, frames: int = 400, n_proposed: int = 7, scenario: str =
     from ..informative.scoring import FrameScorer
     with simulated_dive(scenario, seed, frames) as s:
         scores = FrameScorer.load().score_session(s)
-        q = queue_defaults()
-        pol = make_policy("atrous", t_info=q.t_info, persist=q.persist, t_motion_s=1.0, n_thresh=n_proposed)
+        qd = queue_defaults()
+        pol = make_policy("atrous", t_info=qd.t_info, persist=qd.persist, t_motion_s=1.0, n_thresh=n_proposed)
         q = run_queue(s, pol, ScriptedOperator(seed=seed, delay_s=1.0), scores, write=False)
         got = [p["frame"] for p in q["proposals"] if p["accepted"]][:n_proposed]
         annotate_frames(s, got, ScriptedOperator(sigma_px=0.5, seed=seed))
