@@ -59,14 +59,24 @@ def test_cancelled_scoring_in_the_window(win, qtbot):
 def test_network_chooser_lists_bundled_and_trained(win, qtbot):
     from sonardesk.core.informative import weights
     from sonardesk.core.informative.networks import build
+    from sonardesk.core.proposal.queue_defaults import queue_defaults
     p = win.proposal_panel
     assert p.network_box.count() == 1 and "bundled" in p.network_box.itemText(0)
-    trained = weights.store_trained(win.session, build("atrous"), "atrous", {}, {})
+    tuned = queue_defaults()
+    assert (p.t_info.value(), p.persist.value()) == (round(tuned.t_info, 3), tuned.persist)
+    p.t_info.setValue(0.5)                     # the operator's own value stays while the network does
+    win.session.events.models_changed.emit()
+    assert p.t_info.value() == 0.5
+    # weights trained in the session bring their own pair: their suggested T_info, the paper's persist 1
+    trained = weights.store_trained(win.session, build("atrous"), "atrous", {}, {"suggested_t_info": 0.8})
     qtbot.wait(50)
     assert p.network_box.count() == 2 and p.network.id == trained.id
+    assert (p.t_info.value(), p.persist.value()) == (0.8, 1) and "suggested" in p.t_info.toolTip()
     p.network_box.setCurrentIndex(0)
     p._network_chosen(0)
     assert weights.chosen(win.session).model_id is None and p.network.model_id is None
+    assert (p.t_info.value(), p.persist.value()) == (round(tuned.t_info, 3), tuned.persist)
+    assert "tune_queue" in p.t_info.toolTip()
 
 
 def test_class_editor_edits_are_undoable(win, qtbot):

@@ -56,8 +56,6 @@ class ProposalPanel(QtWidgets.QWidget):
         self.policy_box.setCurrentText("atrous-views")     # lower shape and absolute error in Table III (issue 13)
         qd = _queue_defaults()
         self.t_info = QtWidgets.QDoubleSpinBox(minimum=0.0, maximum=1.0, decimals=3, singleStep=0.01, value=qd.t_info)
-        self.t_info.setToolTip("the paper uses 0.99; the default here is the bundled network's, chosen with Persist "
-                               "by playing the queue on dives it never saw (tools/tune_queue.py)")
         self.persist = QtWidgets.QSpinBox(minimum=1, maximum=20, suffix=" frames", value=qd.persist)
         self.persist.setToolTip("a frame is a candidate only when this many frames up to it all reach T_info: an "
                                 "object stays in view, clutter lit by one ping does not (1: the paper's rule)")
@@ -154,6 +152,7 @@ class ProposalPanel(QtWidgets.QWidget):
 
     # --- which network ------------------------------------------------------------------------------
     def _refresh_networks(self) -> None:
+        before = self.network.id.key if self.network is not None else None
         self.network_box.blockSignals(True)
         self.network_box.clear()
         self.network = None
@@ -169,6 +168,21 @@ class ProposalPanel(QtWidgets.QWidget):
                 if self.network is not None and c.id == self.network.id:
                     self.network_box.setCurrentIndex(self.network_box.count() - 1)
         self.network_box.blockSignals(False)
+        if self.network is not None and self.network.id.key != before:
+            self._follow_network()
+
+    def _follow_network(self) -> None:
+        """T_info and Persist belong to a network (queue_defaults): a new choice brings its own pair; the
+        operator's own values stay until the network changes."""
+        try:
+            qd = weights_choice.queue_pair(self.session, self.network)
+        except (OSError, ValueError):
+            qd = QueueDefaults(0.99, 1, "paper")
+        self.t_info.setValue(qd.t_info)
+        self.persist.setValue(qd.persist)
+        why = {"tuned": "chosen with Persist by playing the queue on dives it never saw (tools/tune_queue.py)",
+               "weights": "the network's own suggested threshold", "paper": "the paper's value"}[qd.source]
+        self.t_info.setToolTip(f"{qd.t_info:.3f} for {self.network.label}: {why}; the paper uses 0.99")
 
     def _network_chosen(self, i: int) -> None:
         c = self.network_box.itemData(i)

@@ -72,3 +72,14 @@ def store_trained(session: Session, model, arch: str, hparams: dict, meta: dict)
     c = WeightsChoice(WeightsId(arch, wid.sha256, f"trained in this session #{mid}"), mid)
     choose(session, c)
     return c
+
+
+def queue_pair(session: Session, choice: WeightsChoice | None = None):
+    """The queue's (T_info, persist) for this network (queue_defaults): the tuned pair of the bundled
+    weights; for weights trained in the session, their own suggested T_info and the paper's persist 1."""
+    from ..proposal.queue_defaults import queue_defaults
+    c = choice or chosen(session)
+    if c.model_id is None:
+        return queue_defaults()
+    params = next((m.params for m in session.models(KIND) if m.id == c.model_id), {})
+    return queue_defaults(c.id.sha256, params)
