@@ -83,10 +83,13 @@ def test_components_are_the_connected_regions_above_threshold(seed, thr, min_px)
         assert p[g.peak] == p[g.bins, g.beams].max()
         seen[g.bins, g.beams] += 1
     assert seen.max(initial=0) <= 1                       # no pixel in two segments
-    import cv2
-    n, lab = cv2.connectedComponents((p > thr).astype(np.uint8), connectivity=8)
-    sizes = np.bincount(lab.ravel())[1:]
-    assert len(segs) == int(np.sum(sizes >= min_px))
+    from scipy import ndimage                             # another labelling: the same regions, each one's
+    lab, n = ndimage.label(p > thr, np.ones((3, 3)))      # pixels in raster order
+    want = [np.nonzero(lab == k) for k in range(1, n + 1)]
+    want = [w for w in want if w[0].size >= min_px]
+    assert len(segs) == len(want)
+    for g, (b, m) in zip(sorted(segs, key=lambda g: (g.bins[0], g.beams[0])), want):
+        assert np.array_equal(g.bins, b) and np.array_equal(g.beams, m) and g.bins.dtype == np.int32
 
 
 def test_the_threshold_search_keeps_whole_objects_when_the_targets_allow_it():

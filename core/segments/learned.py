@@ -78,10 +78,15 @@ def range_mean(a: np.ndarray, step: int) -> np.ndarray:
     copies of the last bin."""
     if step <= 1:
         return a
+    if not np.issubdtype(a.dtype, np.floating):
+        a = a.astype(np.float64)
     h = a.shape[-2]
     r = h % step
     q = h - r
-    out = a[..., :q, :].reshape(a.shape[:-2] + (q // step, step, a.shape[-1])).mean(-2)
+    out = a[..., 0:q:step, :] + a[..., 1:q:step, :]       # the blocks summed in order, then divided: the same
+    for j in range(2, step):                              # float32 values as .mean over a reshape, 4x faster
+        out += a[..., j:q:step, :]
+    out /= step
     if r:
         tail = (a[..., q:, :].sum(-2) + (step - r) * a[..., -1, :]) / step
         out = np.concatenate([out, tail[..., None, :]], -2)
@@ -126,17 +131,28 @@ def _pad4(x: np.ndarray) -> np.ndarray:
 
 
 def components(prob: np.ndarray, threshold: float, min_px: int) -> list[Segment]:
-    """The 8-connected regions above threshold, at least min_px each, as segments (peak: most probable pixel)."""
-    n, lab, stats, _ = cv2.connectedComponentsWithStats((prob > threshold).astype(np.uint8), connectivity=8)
-    out = []
-    for k in range(1, n):
-        if stats[k, cv2.CC_STAT_AREA] < min_px:
-            continue
-        x, y, w, h = stats[k, :4]
-        b, m = np.nonzero(lab[y:y + h, x:x + w] == k)
-        b, m = (b + y).astype(np.int32), (m + x).astype(np.int32)
-        j = int(np.argmax(prob[b, m]))
-        out.append(Segment(b, m, (int(b[j]), int(m[j])), float(threshold)))
+    """The 8-connected regions above threshold, at least min_px each, as segments (peak: most probable
+    pixel), in label order. The labels alone are taken from OpenCV (its statistics cost 5 times the
+    labelling on a watertank frame); each region's pixels come from one stable sort of the lit pixels by
+    label, so they are in raster order, as np.nonzero gives them."""
+    above = prob > threshold
+    n, lab = cv2.connectedComponents(above.view(np.uint8), connectivity=8, ltype=cv2.CV_32S)
+    if n <= 1:
+        return []
+    flat = lab.ravel()
+    lit = np.flatnonzero(above)                # the labelled pixels (nonzero of a bool array: 7x faster)
+    which = flat[lit]
+    pix = lit[np.argsort(which, kind="stable")]
+    ends = np.cumsum(np.bincount(which, minlength=n)[1:])
+    pflat, width = prob.ravel(), lab.shape[1]
+    out, start = [], 0
+    for end in ends.tolist():
+        if end - start >= min_px:
+            p = pix[start:end]
+            b, m = (p // width).astype(np.int32), (p % width).astype(np.int32)
+            j = int(np.argmax(pflat[p]))
+            out.append(Segment(b, m, (int(b[j]), int(m[j])), float(threshold)))
+        start = end
     return out
 
 
