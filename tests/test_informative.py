@@ -71,6 +71,20 @@ def test_average_precision_matches_sklearn():
     assert ap == pytest.approx(np.sum(prec * hits) / hits.sum())
 
 
+def test_one_run_of_table_ii_repeats_alone():
+    """A run's network starts from its own seed, not from wherever the runs before it left torch's
+    generator: run 1 alone gives what it gives after run 0."""
+    import torch
+    from sonardesk.core.informative.experiment import fit_predict
+    x, y = _toy(40, seed=2)
+    after = (fit_predict("kim2", x[:30], y[:30], x[30:], seed=0, epochs=1),
+             fit_predict("kim2", x[:30], y[:30], x[30:], seed=1, epochs=1))[1]
+    torch.manual_seed(1234)
+    torch.rand(100)
+    alone = fit_predict("kim2", x[:30], y[:30], x[30:], seed=1, epochs=1)
+    assert np.array_equal(after, alone)
+
+
 def test_dct_features_are_the_orthonormal_dct():
     x = np.random.default_rng(0).normal(size=(2, 1, 8, 8)).astype(np.float32)
     f = dct_features(x, k=8)

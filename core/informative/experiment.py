@@ -14,6 +14,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import torch
 from sklearn.metrics import average_precision_score
 
 from ..session.ground_truth import GroundTruth
@@ -53,6 +54,7 @@ def load_dataset(s: Session) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 def fit_predict(method: str, xtr, ytr, xte, seed: int, epochs: int) -> np.ndarray:
     if method == "dct":
         return DCTClassifier().fit(xtr, ytr).predict_proba(xte)
+    torch.manual_seed(seed)        # the initial weights are the run's too: one run repeats alone
     model = build(method)
     train(model, xtr, ytr, epochs=epochs, seed=seed)
     return predict(model, xte)

@@ -6,6 +6,7 @@ from __future__ import annotations
 import itertools
 
 import numpy as np
+import torch
 from sklearn.metrics import average_precision_score
 
 from .networks import AtrousNet, CombinedNet, MultiRateNet
@@ -33,6 +34,7 @@ def sweep(xtr, ytr, xva, yva, families=("atrous", "combined", "multirate"), runs
     for k, (fam, cfg) in enumerate(jobs):
         aps = []
         for r in range(runs):
+            torch.manual_seed(r)       # the initial weights are the run's too: one configuration repeats alone
             m = BUILD[fam](**cfg)
             train(m, xtr, ytr, epochs=epochs, seed=r)
             aps.append(float(average_precision_score(yva, predict(m, xva))))
