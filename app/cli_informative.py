@@ -79,10 +79,9 @@ def _labels(s: Session) -> np.ndarray:
 
 def run_train(args) -> int:
     from sonardesk.core.informative.data import prepare_many
-    from sonardesk.core.informative.networks import build
+    from sonardesk.core.informative.fit import fit_frame_scorer
     from sonardesk.core.informative.scoring import save_weights
-    from sonardesk.core.informative.training import train
-    xs, ys, jobs = [], [], []
+    xs, ys, jobs, kept = [], [], [], []
     distributed = bool(getattr(args, "workers", None) or getattr(args, "scheduler", None))
     for path in args.sessions:
         with Session.open(path) as s:
@@ -90,6 +89,7 @@ def run_train(args) -> int:
             keep = np.flatnonzero(y >= 0)
             if keep.size == 0:
                 raise InputError(f"{path}: no informative labels or ground truth")
+            kept.append(keep)
             if distributed:
                 jobs.append((str(path), keep))
             else:
@@ -107,17 +107,14 @@ def run_train(args) -> int:
             if cluster is not None:
                 cluster.close()
     x, y = np.concatenate(xs), np.concatenate(ys)
-    val = np.random.default_rng(args.seed).random(len(y)) < 0.2     # held out to calibrate n_info
-    if len(set(y[val])) < 2:
-        val[:] = False
-    model = build(args.arch)
-    r = train(model, x[~val], y[~val], epochs=args.epochs, seed=args.seed, progress=TextProgress("train"))
-    from sonardesk.core.informative.scoring import calibrate
-    cal = calibrate(model, x[val], y[val]) if val.any() else (1.0, 0.0)
-    save_weights(model, args.arch, {}, args.out, {"frames": int(len(y)), "informative": float(y.mean()),
-                                                  "sessions": [str(p) for p in args.sessions], "epochs": args.epochs,
-                                                  "calibration": cal})
-    print_json({"weights": args.out, "arch": args.arch, "frames": int(len(y)), "loss": r.losses})
+    frames = np.concatenate(kept)                # calibrated on the latest fifth of each session's frames
+    groups = np.concatenate([np.full(len(k), i) for i, k in enumerate(kept)])
+    f = fit_frame_scorer(x, y, frames, groups, args.arch, args.epochs, args.seed, progress=TextProgress("train"))
+    save_weights(f.model, args.arch, {}, args.out, {"frames": int(len(y)), "informative": float(y.mean()),
+                                                    "sessions": [str(p) for p in args.sessions], "epochs": args.epochs,
+                                                    **f.meta()})
+    print_json({"weights": args.out, "arch": args.arch, "frames": int(len(y)), "loss": f.losses,
+                "held_back_frames": f.held_back, "suggested_t_info": f.suggested_t_info})
     return 0
 
 

@@ -98,7 +98,8 @@ class InformativeActions:
 
     def train_network(self) -> None:
         """Retrain the informative-frame network on this session's labels (operator labels win over
-        ground truth); the weights are saved beside the session and used for scoring it."""
+        ground truth), calibrated and given a suggested T_info on the latest fifth of the labelled frames
+        (core/informative/fit.py); the weights are kept in the session and used for scoring it."""
         if self.session is None:
             return self.show_error("open a session first")
         path = str(self.session.path)
@@ -107,8 +108,7 @@ class InformativeActions:
             import numpy as np
             from sonardesk.core.informative import weights
             from sonardesk.core.informative.data import prepare_many
-            from sonardesk.core.informative.networks import build
-            from sonardesk.core.informative.training import train
+            from sonardesk.core.informative.fit import fit_frame_scorer
             from sonardesk.core.session.ground_truth import GroundTruth
             with Session.open(path, check=False) as s:
                 y = GroundTruth(s).informative().astype(int) if GroundTruth(s) else np.full(len(s), -1)
@@ -117,9 +117,9 @@ class InformativeActions:
                 keep = np.flatnonzero(y >= 0)
                 if keep.size < 10 or len(set(y[keep])) < 2:
                     raise InputError(f"{path}: label at least 10 frames, informative and not, before training")
-                model = build("atrous")
-                train(model, prepare_many(s.frames[int(i)] for i in keep), y[keep], epochs=10, progress=progress)
-                choice = weights.store_trained(s, model, "atrous", {}, {"frames": int(keep.size)})
+                f = fit_frame_scorer(prepare_many(s.frames[int(i)] for i in keep), y[keep], keep, epochs=10,
+                                     progress=progress)
+                choice = weights.store_trained(s, f.model, "atrous", {}, {"frames": int(keep.size), **f.meta()})
                 weights.scorer(s, choice).score_session(s)
             return choice
         self.run_job("Training the informative-frame network…", job, lambda c: (

@@ -153,4 +153,7 @@ def test_training_frames_prepared_on_the_cluster_equal_the_local_ones(client, si
     r = subprocess.run([sys.executable, "-m", "sonardesk.app", "informative", "train", str(sim_pool_x), str(sim_pool_x),
                         "--workers", "1", "--epochs", "1", "--arch", "cnn3", "--out", str(out)], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
-    assert json.loads(r.stdout)["frames"] == 80 and out.exists()
+    got = json.loads(r.stdout)
+    assert got["frames"] == 80 and out.exists()
+    # the latest fifth of each session's labelled frames calibrates, where it holds both kinds of frame
+    assert got["held_back_frames"] in (0, 16) and (got["suggested_t_info"] is None) == (got["held_back_frames"] == 0)

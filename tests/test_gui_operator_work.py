@@ -79,6 +79,23 @@ def test_network_chooser_lists_bundled_and_trained(win, qtbot):
     assert "tune_queue" in p.t_info.toolTip()
 
 
+def test_a_network_trained_in_the_window_brings_its_own_t_info(win, qtbot):
+    """Train network… holds back the latest fifth of the labelled frames to calibrate the scores and
+    suggest a T_info; the Proposals panel takes the new network's pair."""
+    from sonardesk.core.informative import weights
+    from sonardesk.core.session import SetFrameInformative
+    p = win.proposal_panel
+    for f in range(32, 40):                  # the operator's word on the latest frames, both kinds
+        win.session.commands.push(SetFrameInformative(f, f % 2 == 0))
+    win.train_network()
+    qtbot.waitUntil(lambda: not win.workers and p.network is not None and p.network.model_id is not None, timeout=120000)
+    (m,) = [m for m in win.session.models(weights.KIND) if m.id == p.network.model_id]
+    assert m.params["held_back_frames"] == 8 and "by frame index" in m.params["held_back_rule"]
+    q = weights.queue_pair(win.session)
+    assert (p.t_info.value(), p.persist.value()) == (round(q.t_info, 3), 1)
+    assert q.source == "weights" and q.t_info == m.params["suggested_t_info"]
+
+
 def test_class_editor_edits_are_undoable(win, qtbot):
     ed, s = win.segment_panel.class_list, win.session
     pole = s.class_by_name("pole")

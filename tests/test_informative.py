@@ -85,6 +85,28 @@ def test_one_run_of_table_ii_repeats_alone():
     assert np.array_equal(after, alone)
 
 
+def test_a_network_trained_on_a_team_s_frames_is_calibrated_on_its_latest_frames():
+    """The latest fifth of each session's labelled frames (by frame index, never a random draw) is held
+    back: the network never trains on it; calibration and the suggested T_info come from it, and the
+    queue takes that T_info with persist 1 for those weights."""
+    from sonardesk.core.informative.fit import fit_frame_scorer, latest_frames
+    from sonardesk.core.proposal.queue_defaults import queue_defaults
+    frames = np.r_[np.arange(100, 140)[::-1], np.arange(0, 60, 3)]
+    groups = np.r_[np.zeros(40, int), np.ones(20, int)]
+    m = latest_frames(frames, groups)
+    assert set(frames[m & (groups == 0)]) == set(range(132, 140)) and set(frames[m & (groups == 1)]) == {48, 51, 54, 57}
+    x, y = _toy(60, seed=3)
+    f = fit_frame_scorer(x, y, frames, groups, arch="kim2", epochs=2)
+    assert f.held_back == 12 and f.calibration != (1.0, 0.0)
+    assert f.suggested_t_info is not None and 0.0 < f.suggested_t_info < 1.0
+    meta = f.meta()
+    assert "by frame index" in meta["held_back_rule"]
+    q = queue_defaults("0" * 64, meta)
+    assert (q.t_info, q.persist, q.source) == (f.suggested_t_info, 1, "weights")
+    one_class = fit_frame_scorer(x, np.where(m, 0, y), frames, groups, arch="kim2", epochs=1)   # nothing to measure
+    assert one_class.held_back == 0 and "suggested_t_info" not in one_class.meta()
+
+
 def test_dct_features_are_the_orthonormal_dct():
     x = np.random.default_rng(0).normal(size=(2, 1, 8, 8)).astype(np.float32)
     f = dct_features(x, k=8)
