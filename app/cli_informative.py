@@ -114,7 +114,7 @@ def run_train(args) -> int:
                                                     "sessions": [str(p) for p in args.sessions], "epochs": args.epochs,
                                                     **f.meta()})
     print_json({"weights": args.out, "arch": args.arch, "frames": int(len(y)), "loss": f.losses,
-                "held_back_frames": f.held_back, "suggested_t_info": f.suggested_t_info})
+                "held_back_frames": f.held_back, "suggested_t_info": f.suggested_t_info, "restarts": f.restarts})
     return 0
 
 

@@ -107,6 +107,28 @@ def test_a_network_trained_on_a_team_s_frames_is_calibrated_on_its_latest_frames
     assert one_class.held_back == 0 and "suggested_t_info" not in one_class.meta()
 
 
+def test_a_dead_start_is_trained_again_from_fresh_weights():
+    """A network whose dense layer is silent for every frame gives every frame one score and cannot learn
+    (Table II's atrous run 1 did so); training sees it and starts again, and a living start is untouched."""
+    import torch
+    from sonardesk.core.informative.networks import build
+    from sonardesk.core.informative.training import collapsed, predict, train
+    x, y = _toy(40, seed=4)
+    torch.manual_seed(0)
+    dead = build("kim2")
+    with torch.no_grad():
+        dead.head[0].weight.zero_()
+        dead.head[0].bias.fill_(-1.0)          # ReLU(-1) = 0 for every frame: nothing flows back
+    probe = torch.from_numpy(x)
+    assert collapsed(dead, probe)
+    r = train(dead, x, y, epochs=2, seed=0)
+    assert r.restarts == 1 and not collapsed(dead, probe) and np.ptp(predict(dead, x)) > 0.01
+    torch.manual_seed(0)
+    a = build("kim2")
+    ra = train(a, x, y, epochs=2, seed=0)
+    assert ra.restarts == 0 and not collapsed(a, probe)
+
+
 def test_dct_features_are_the_orthonormal_dct():
     x = np.random.default_rng(0).normal(size=(2, 1, 8, 8)).astype(np.float32)
     f = dct_features(x, k=8)

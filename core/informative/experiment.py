@@ -51,12 +51,15 @@ def load_dataset(s: Session) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return prepare_many(s.frames[i] for i in range(len(s))), y, x_seen
 
 
-def fit_predict(method: str, xtr, ytr, xte, seed: int, epochs: int) -> np.ndarray:
+def fit_predict(method: str, xtr, ytr, xte, seed: int, epochs: int, restarts: list | None = None) -> np.ndarray:
+    """Scores of xte; `restarts` (when given) gets the number of dead starts trained again."""
     if method == "dct":
         return DCTClassifier().fit(xtr, ytr).predict_proba(xte)
     torch.manual_seed(seed)        # the initial weights are the run's too: one run repeats alone
     model = build(method)
-    train(model, xtr, ytr, epochs=epochs, seed=seed)
+    r = train(model, xtr, ytr, epochs=epochs, seed=seed)
+    if restarts is not None:
+        restarts.append(r.restarts)
     return predict(model, xte)
 
 
@@ -79,6 +82,7 @@ def run_experiment(runs: int = 3, x_frames: int = 600, seed_frames: int = 300, t
         "no_seeding_no_x": ((X_x, y_x), ~seen_t),
     }
     res: dict = {m: {k: [] for k in scen} for m in methods}
+    restarts: dict = {m: [] for m in methods}
     total = runs * len(methods) * 2
     done = 0
     for r in range(runs):
@@ -87,7 +91,7 @@ def run_experiment(runs: int = 3, x_frames: int = 600, seed_frames: int = 300, t
             for key, ((xtr, ytr), sel) in scen.items():
                 tr_key = id(xtr)
                 if tr_key not in cache_pred:
-                    cache_pred[tr_key] = fit_predict(m, xtr, ytr, X_t, seed=r, epochs=epochs)
+                    cache_pred[tr_key] = fit_predict(m, xtr, ytr, X_t, seed=r, epochs=epochs, restarts=restarts[m])
                     done += 1
                     if progress is not None:
                         progress(done, total)
@@ -96,7 +100,7 @@ def run_experiment(runs: int = 3, x_frames: int = 600, seed_frames: int = 300, t
                 res[m][key].append(float(average_precision_score(yy, p)) if yy.any() else float("nan"))
     table = {m: {k: {"mean": float(np.nanmean(v)), "std": float(np.nanstd(v)), "runs": v} for k, v in d.items()}
              for m, d in res.items()}
-    return {"table": table, "paper": {m: dict(zip(scen, PAPER[m])) for m in methods if m in PAPER},
+    return {"table": table, "training_restarts": restarts, "paper": {m: dict(zip(scen, PAPER[m])) for m in methods if m in PAPER},
             "data": {"x_frames": len(y_x), "seed_frames": len(y_m), "test_frames": len(y_t),
                      "test_frames_without_x": int((~seen_t).sum()), "informative_fraction": {
                          "x": float(y_x.mean()), "multi_seed": float(y_m.mean()), "multi_test": float(y_t.mean())},

@@ -25,10 +25,11 @@ class FittedScorer:
     suggested_t_info: float | None
     held_back: int
     losses: list[float] = field(default_factory=list)
+    restarts: int = 0                  # dead starts trained again (training.train)
 
     def meta(self) -> dict:
         """What the weights file says of itself (read back by FrameScorer and queue_defaults)."""
-        out = {"calibration": self.calibration, "held_back_frames": self.held_back,
+        out = {"calibration": self.calibration, "held_back_frames": self.held_back, "training_restarts": self.restarts,
                "held_back_rule": f"the latest {HOLD_BACK:.0%} of each session's labelled frames, by frame index"}
         if self.suggested_t_info is not None:
             out["suggested_t_info"] = self.suggested_t_info
@@ -63,10 +64,10 @@ def fit_frame_scorer(x: np.ndarray, y: np.ndarray, frames: np.ndarray, groups: n
     model = build(arch)
     r = train(model, x[~val], y[~val], epochs=epochs, seed=seed, progress=progress)
     if not val.any():
-        return FittedScorer(model, (1.0, 0.0), None, 0, r.losses)
+        return FittedScorer(model, (1.0, 0.0), None, 0, r.losses, r.restarts)
     a, b = calibrate(model, x[val], y[val])
     model.eval()
     with torch.no_grad():
         logits = torch.cat([model(torch.from_numpy(x[val][s:s + 256])) for s in range(0, int(val.sum()), 256)])
     scores = torch.sigmoid(a * logits + b).numpy()
-    return FittedScorer(model, (a, b), round(suggest_t_info(scores, y[val]), 4), int(val.sum()), r.losses)
+    return FittedScorer(model, (a, b), round(suggest_t_info(scores, y[val]), 4), int(val.sum()), r.losses, r.restarts)
