@@ -29,6 +29,9 @@ def register(sub) -> None:
     p.add_argument("--draw-beams", choices=("bilinear", "wedges"), default=None,
                    help="realism: simulated beams drawn bilinearly (in use) or each as a wedge of one value, as the "
                         "real pictures draw them, with the grain and crosstalk fitted so")
+    p.add_argument("--coherent-share", type=float, default=None, metavar="K",
+                   help="realism: Rician speckle, coherent-to-diffuse power K x (echo / the frame's median echo), so "
+                        "bright returns are smoother (0: fully developed speckle, in use)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--frames", type=int)
     p.add_argument("--beams", type=int)
@@ -62,8 +65,12 @@ def run_realism(args) -> int:
     if not args.real:
         raise InputError("simulate realism: give --real DIR (a folder of real fan pictures)")
     from sonardesk.core.sim.tank import LOG_8BIT
+    if args.coherent_share is not None and args.coherent_share < 0:
+        raise InputError(f"simulate realism: --coherent-share must be 0 or more (got {args.coherent_share})")
+    acoustics = {"coherent_share": args.coherent_share} if args.coherent_share is not None else None
     r = realism(args.real, n_frames=args.frames or 60, seed=args.seed, sonar=args.preset,
-                chain=LOG_8BIT if args.chain == "log" else "fitted", layout=args.layout, beams=args.draw_beams)
+                chain=LOG_8BIT if args.chain == "log" else "fitted", layout=args.layout, beams=args.draw_beams,
+                acoustics=acoustics)
     if not args.json:
         r.pop("range_profile")
     print_json(r)

@@ -109,6 +109,21 @@ def test_coherent_speckle_has_the_grain_of_its_point_spread(sigma):
     assert S4.var() == pytest.approx(0.25, rel=0.15)
 
 
+def test_rician_speckle_is_smoother_where_the_echo_is_strong():
+    """With a coherent share k, a cell of level L is a constant phasor plus the random sum, coherent-to-
+    diffuse ratio K = k L: unit mean at every level, intensity variance (1 + 2K) / (1 + K)^2 (Goodman's
+    Rician law), and k = 0 is the fully developed law draw for draw."""
+    from sonardesk.core.sim.receiver import coherent_speckle
+    level = np.repeat([[0.0], [1.0], [4.0]], 400, axis=0) * np.ones((1, 300))
+    S = coherent_speckle(np.random.default_rng(7), level.shape, 1.0, 0.8, 0.5, level, 0.5)
+    for rows, L in ((slice(0, 400), 0.0), (slice(400, 800), 1.0), (slice(800, 1200), 4.0)):
+        K = 0.5 * L
+        assert S[rows].mean() == pytest.approx(1.0, abs=0.03)
+        assert S[rows].var() == pytest.approx((1 + 2 * K) / (1 + K) ** 2, rel=0.12)
+    same = coherent_speckle(np.random.default_rng(8), (50, 40), 1.0, 0.8, 0.5)
+    assert np.array_equal(same, coherent_speckle(np.random.default_rng(8), (50, 40), 1.0, 0.8, 0.5, np.ones((50, 40)), 0.0))
+
+
 @pytest.mark.parametrize("level_db", [-30.0, -20.0])
 def test_crosstalk_leaks_a_return_into_the_other_beams_at_its_range(level_db):
     """A point return leaks 10**(L/10) / d of its energy into the beam d away at its own range, on both

@@ -40,7 +40,7 @@ def test_cli_measures_the_simulator(real, capsys):
     assert 0.5 < r["auc_patch_statistics"] <= 1.0    # still told apart (issue 16), less than drawn square
     assert r["picture_layout"]["kind"] == "real" and r["picture_layout"]["aspect"] == pytest.approx(0.81, abs=0.02)
     assert set(r["statistics"]) == {"floor_mean", "speckle_range_px", "speckle_bearing_px", "object_floor_contrast", "banding",
-                                    "row_streaks", "crosstalk_excess"}
+                                    "row_streaks", "crosstalk_excess", "texture_by_level"}
     assert r["eight_bit_chain"] == {"kind": "PowerLawChain", "gamma": 0.2, "hi_pct": 99.8, "lo_pct": 0.0}
     assert main(["simulate", "realism", "--real", str(WT), "--frames", "6", "--chain", "log"]) == 0
     p = json.loads(capsys.readouterr().out)
@@ -50,6 +50,8 @@ def test_cli_measures_the_simulator(real, capsys):
     assert main(["simulate", "realism", "--real", str(WT), "--frames", "6", "--draw-beams", "wedges"]) == 0
     p = json.loads(capsys.readouterr().out)
     assert p["picture_layout"]["beams"] == "wedges" and p["acoustics_overridden"]["speckle_grain_beams"] == 1.0
+    assert main(["simulate", "realism", "--real", str(WT), "--frames", "6", "--coherent-share", "0.5"]) == 0
+    assert json.loads(capsys.readouterr().out)["acoustics_overridden"] == {"coherent_share": 0.5}
 
 
 def test_simulated_pictures_are_drawn_in_the_real_pictures_layout(real):
@@ -117,3 +119,16 @@ def test_streak_and_crosstalk_statistics_see_lit_rows_and_leaking_returns():
         leak[row] += 10
         leak[row, 30:70] = 255
     assert crosstalk_excess(leak) == pytest.approx(10.0, abs=2.5)
+
+
+def test_texture_by_level_sees_bright_returns_smoother_than_dim_ones(real):
+    """1 where speckle is the same at every level; below 1 where bright blocks are smoother (the real
+    frames: about 0.6)."""
+    from sonardesk.core.sim.realism import texture_by_level, to_polar
+    rng = np.random.default_rng(0)
+    level = np.repeat(np.linspace(40, 160, 16), 8)[:, None] * np.ones((1, 128))
+    same = np.clip(level * rng.gamma(16, 1 / 16, level.shape), 1, 255)
+    smooth = np.clip(level * rng.gamma(16 * (level / 40) ** 2, 1 / (16 * (level / 40) ** 2)), 1, 255)
+    assert texture_by_level(same) == pytest.approx(1.0, abs=0.1)
+    assert texture_by_level(smooth) < 0.5
+    assert 0.4 < np.median([texture_by_level(to_polar(f)) for f in real[:6]]) < 0.8

@@ -62,6 +62,9 @@ class AcousticParams:
     # spread over which neighbouring cells share scatterers; 0 and 0: independent cells (the old law)
     speckle_grain_bins: float = 0.0
     speckle_grain_beams: float = 0.0
+    # Rician speckle (coherent_speckle): coherent-to-diffuse power K = coherent_share * (echo / the frame's
+    # median echo), so bright returns are smoother; 0: fully developed speckle everywhere (the old law)
+    coherent_share: float = 0.0
     # beam crosstalk: each return leaks into the other beams at its range (the beamformer's or lens's
     # sidelobes and the receive channels' coupling), at this level one beam off, falling as 1/offset
     # beyond; None: no crosstalk (the old law). See crosstalk_kernel.
@@ -169,9 +172,14 @@ class SonarSimulator:
         E_obj_b = cv2.GaussianBlur(E_obj.astype(np.float32), (0, 0), sigmaX=p.psf_beams, sigmaY=p.psf_range_bins)
         if p.crosstalk_db is not None:
             E = add_crosstalk(E, p.crosstalk_db)
+        level = None
+        if p.coherent_share > 0:            # each cell's echo against the frame's typical one
+            lit = E[E > 0]
+            level = E / max(float(np.median(lit)) if lit.size else 1.0, 1e-12)
         E *= self.sensitivity[None, :].astype(np.float32)
         if p.speckle_looks > 0 and (p.speckle_grain_bins > 0 or p.speckle_grain_beams > 0):
-            E *= coherent_speckle(self.rng, E.shape, p.speckle_looks, p.speckle_grain_bins, p.speckle_grain_beams)
+            E *= coherent_speckle(self.rng, E.shape, p.speckle_looks, p.speckle_grain_bins, p.speckle_grain_beams,
+                                  level, p.coherent_share)
         elif p.speckle_looks > 0:
             E *= self.rng.gamma(p.speckle_looks, 1.0 / p.speckle_looks, E.shape).astype(np.float32)
         if p.row_gain_db > 0:

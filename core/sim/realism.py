@@ -150,6 +150,22 @@ def _highpass(polar: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.where(ok, a - local, 0), ok
 
 
+def texture_by_level(polar: np.ndarray, block: int = 8) -> float:
+    """How much smoother bright returns are than dim ones: the median std/mean of the brightest quarter
+    of 8 x 8 blocks (wholly inside the fan) over that of the dimmest quarter; 1 where speckle is the same
+    at every level. Real ARIS frames: about 0.6 (bright returns smooth, dim ones grainy)."""
+    h, w = (polar.shape[0] // block) * block, (polar.shape[1] // block) * block
+    b = polar[:h, :w].astype(np.float64).reshape(h // block, block, w // block, block).transpose(0, 2, 1, 3)
+    b = b.reshape(-1, block * block)
+    b = b[(b > 0).all(1)]
+    if len(b) < 16:
+        return float("nan")
+    m = b.mean(1)
+    cov = b.std(1) / np.maximum(m, 1e-9)
+    lo, hi = np.percentile(m, [25, 75])
+    return float(np.median(cov[m >= hi]) / max(np.median(cov[m <= lo]), 1e-9))
+
+
 def streakiness(polar: np.ndarray) -> float:
     """How much whole range rows light up together across the beams: the spread of the rows' means of
     the high-passed frame over what independent pixels would give (std / sqrt(beams)); 1 for none.
@@ -188,7 +204,7 @@ def crosstalk_excess(polar: np.ndarray, gap: int = 12, off: int = 8) -> float:
 
 def frame_statistics(polars: list[np.ndarray]) -> dict:
     """Medians over frames of what a sonar engineer compares (8-bit polar frames)."""
-    floor_px, ar, ab, contrast, band, prof, streak, xtalk = [], [], [], [], [], [], [], []
+    floor_px, ar, ab, contrast, band, prof, streak, xtalk, tex = [], [], [], [], [], [], [], [], []
     for p in polars:
         v = p[p > 0].astype(np.float64)
         if v.size < 100:
@@ -203,17 +219,19 @@ def frame_statistics(polars: list[np.ndarray]) -> dict:
         rows = np.array([r[r > 0].mean() if np.any(r > 0) else np.nan for r in p])
         streak.append(streakiness(p))
         xtalk.append(crosstalk_excess(p))
+        tex.append(texture_by_level(p))
         prof.append(np.interp(np.linspace(0, 1, 50), np.linspace(0, 1, rows.size), np.nan_to_num(rows / np.nanmean(rows))))
     return {"floor": np.concatenate(floor_px), "speckle_range_px": float(np.median(ar)), "speckle_bearing_px": float(np.median(ab)),
             "object_floor_contrast": float(np.median(contrast)), "banding": float(np.median(band)),
             "floor_mean": float(np.mean(np.concatenate(floor_px))), "range_profile": np.median(prof, axis=0),
-            "row_streaks": float(np.nanmedian(streak)), "crosstalk_excess": float(np.nanmean(xtalk))}
+            "row_streaks": float(np.nanmedian(streak)), "crosstalk_excess": float(np.nanmean(xtalk)),
+            "texture_by_level": float(np.nanmedian(tex))}
 
 
 # what compare() puts side by side: the issue's statistics, then the row streaks and crosstalk added with
 # the crosstalk and interference of the simulator (fit_crosstalk)
 STATISTICS = ("floor_mean", "speckle_range_px", "speckle_bearing_px", "object_floor_contrast", "banding", "row_streaks",
-              "crosstalk_excess")
+              "crosstalk_excess", "texture_by_level")
 
 
 def compare(real: list[np.ndarray], sim: list[np.ndarray], per_frame: int = 24, seed: int = 0, cnn_epochs: int = 8) -> dict:
@@ -383,3 +401,21 @@ def fit_crosstalk(real: list[np.ndarray], n_sim: int = 20, sonar: str = "aris-30
     worst, lv, rg, got = min(trials, key=lambda t: t[0])
     return {"crosstalk_db": lv, "row_gain_db": rg, "worst_relative_difference": round(float(worst), 3),
             "real": {k: round(sr[k], 3) for k in keys}, "simulated": got, "trials": len(trials)}
+
+
+def fit_coherence(real: list[np.ndarray], shares=(0.0, 0.1, 0.25, 0.5, 0.75, 1.0), sonar: str = "aris-3000",
+                  seed: int = 100) -> dict:
+    """The Rician speckle's coherent share (AcousticParams.coherent_share) fitted to real pictures: the
+    share whose simulated pictures the patch discriminator tells apart from these least (its held-out
+    AUC, as `compare` measures it, against as many simulated pings drawn in their layout). No single
+    statistic pins it: texture_by_level asks for more smoothing than the pictures as a whole bear."""
+    from . import tank
+    layout = tank.tank_layout(real, sonar)
+    size = (real[0].shape[1], real[0].shape[0])
+    trials = []
+    for k in shares:
+        sim = tank.tank_simulator(sonar, seed + 2, coherent_share=k)
+        fans = tank.simulated_tank_fans(len(real), seed, sonar, size, simulator=sim, layout=layout)
+        trials.append((compare(real, fans, seed=0)["auc_patch_statistics"], k))
+    auc, k = min(trials, key=lambda t: (t[0], t[1]))
+    return {"coherent_share": k, "auc_patch_statistics": auc, "trials": [{"coherent_share": s, "auc": a} for a, s in trials]}

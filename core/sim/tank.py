@@ -49,6 +49,13 @@ GAIN_SPREAD = 0.2
 # realism figures use, through the chain in use: crosstalk excess 4.6 against the real 4.8 levels, row
 # streakiness 2.95 against 3.04 (without them: 0.04 and 1.7); the log chain gives the same fit
 CROSSTALK_DB, ROW_GAIN_DB = -24.0, 1.0
+# Rician speckle (receiver.coherent_speckle): coherent-to-diffuse power 0.5 x (echo / the frame's median),
+# so bright returns are smoother, as in the real frames. Chosen from {0, 0.1, 0.25, 0.5, 0.75, 1} by the
+# patch discriminator's AUC on the 27 fitting frames against 27 simulated pings (seed 100): 0.819, 0.787,
+# 0.770, 0.754, 0.780, 0.814 (tools/fit_tank_acoustics.py --fit coherence). On the 60 evaluation frames:
+# AUC 0.812 -> 0.750 (patch), 0.795 -> 0.649 (CNN); the speckle length along range and the crosstalk
+# excess leave the 20 % band (the grain and crosstalk were fitted without it and are not refitted yet).
+COHERENT_SHARE = 0.5
 
 # How simulated pings are drawn into the real pictures' layout: "bilinear" between beams (in use), or
 # "wedges", each beam a wedge of one value, as the real pictures are drawn (picture.beams_drawn_as_wedges
@@ -71,7 +78,7 @@ def tank_simulator(sonar: str = "aris-3000", seed: int = 2, **acoustics) -> Sona
     spec = replace(preset(sonar), min_range=TANK_RANGE[0], max_range=TANK_RANGE[1], n_bins=430)
     params = dict(r_ref=3.0, noise_floor=3e-4, psf_beams=0.8, tvg_exponent=3.8, speckle_grain_bins=SPECKLE_GRAIN[0],
                   speckle_grain_beams=SPECKLE_GRAIN[1], sensitivity_spread=GAIN_SPREAD, crosstalk_db=CROSSTALK_DB,
-                  row_gain_db=ROW_GAIN_DB) | (WEDGE_ACOUSTICS if BEAMS == "wedges" else {}) | acoustics
+                  row_gain_db=ROW_GAIN_DB, coherent_share=COHERENT_SHARE) | (WEDGE_ACOUSTICS if BEAMS == "wedges" else {}) | acoustics
     return SonarSimulator(tank_scene(np.random.default_rng(0)), spec, Mounting((0, 0, 0), (0, np.radians(-14), 0)),
                           AcousticParams(**params), seed=seed)
 
