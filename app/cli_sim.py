@@ -31,7 +31,8 @@ def register(sub) -> None:
                         "real pictures draw them, with the grain and crosstalk fitted so")
     p.add_argument("--coherent-share", type=float, default=None, metavar="K",
                    help="realism: Rician speckle, coherent-to-diffuse power K x (echo / the frame's median echo), so "
-                        "bright returns are smoother (0: fully developed speckle, in use)")
+                        "bright returns are smoother (default: the preset's fitted share, 0.5 for the ARIS 3000 tank; 0: fully "
+                        "developed speckle)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--frames", type=int)
     p.add_argument("--beams", type=int)

@@ -56,6 +56,8 @@ class ProposalPanel(QtWidgets.QWidget):
         self.policy_box.setCurrentText("atrous-views")     # lower shape and absolute error in Table III (issue 13)
         qd = _queue_defaults()
         self.t_info = QtWidgets.QDoubleSpinBox(minimum=0.0, maximum=1.0, decimals=3, singleStep=0.01, value=qd.t_info)
+        self.t_info.setToolTip("the chosen network's threshold (the bundled one's was chosen with Persist by playing "
+                               "the queue on dives it never saw, tools/tune_queue.py); the paper uses 0.99")
         self.persist = QtWidgets.QSpinBox(minimum=1, maximum=20, suffix=" frames", value=qd.persist)
         self.persist.setToolTip("a frame is a candidate only when this many frames up to it all reach T_info: an "
                                 "object stays in view, clutter lit by one ping does not (1: the paper's rule)")

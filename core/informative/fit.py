@@ -54,7 +54,7 @@ def fit_frame_scorer(x: np.ndarray, y: np.ndarray, frames: np.ndarray, groups: n
     """Train on the earlier frames, calibrate and suggest T_info on the later ones (see the module)."""
     import torch
     from .networks import build
-    from .scoring import calibrate, suggest_t_info
+    from .scoring import logits_of, platt, suggest_t_info
     from .training import train
     y = np.asarray(y).astype(int)
     val = latest_frames(frames, groups)
@@ -65,9 +65,7 @@ def fit_frame_scorer(x: np.ndarray, y: np.ndarray, frames: np.ndarray, groups: n
     r = train(model, x[~val], y[~val], epochs=epochs, seed=seed, progress=progress)
     if not val.any():
         return FittedScorer(model, (1.0, 0.0), None, 0, r.losses, r.restarts)
-    a, b = calibrate(model, x[val], y[val])
-    model.eval()
-    with torch.no_grad():
-        logits = torch.cat([model(torch.from_numpy(x[val][s:s + 256])) for s in range(0, int(val.sum()), 256)])
-    scores = torch.sigmoid(a * logits + b).numpy()
+    logits = logits_of(model, x[val])              # one pass: the calibration and the threshold share it
+    a, b = platt(logits, y[val])
+    scores = 1.0 / (1.0 + np.exp(-(a * logits + b)))
     return FittedScorer(model, (a, b), round(suggest_t_info(scores, y[val]), 4), int(val.sum()), r.losses, r.restarts)

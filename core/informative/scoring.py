@@ -36,10 +36,18 @@ def weights_bytes(model, arch: str, hparams: dict, meta: dict | None = None) -> 
 def calibrate(model, x_val: np.ndarray, y_val: np.ndarray) -> tuple[float, float]:
     """Platt scaling on held-out frames: n_info = sigmoid(a * logit + b), so that thresholds such as the
     paper's T_info = 0.99 mean a calibrated confidence rather than whatever the class weighting left."""
-    from sklearn.linear_model import LogisticRegression
+    return platt(logits_of(model, x_val), y_val)
+
+
+def logits_of(model, x: np.ndarray) -> np.ndarray:
     with torch.no_grad():
-        logits = torch.cat([model(torch.from_numpy(x_val[s:s + 256])) for s in range(0, len(x_val), 256)]).numpy()
-    lr = LogisticRegression(C=100.0).fit(logits[:, None], y_val.astype(int))
+        return torch.cat([model(torch.from_numpy(x[s:s + 256])) for s in range(0, len(x), 256)]).numpy()
+
+
+def platt(logits: np.ndarray, y: np.ndarray) -> tuple[float, float]:
+    """(a, b) of the logistic fit of y on the logits (calibrate, from logits already computed)."""
+    from sklearn.linear_model import LogisticRegression
+    lr = LogisticRegression(C=100.0).fit(np.asarray(logits)[:, None], np.asarray(y).astype(int))
     return float(lr.coef_[0, 0]), float(lr.intercept_[0])
 
 
