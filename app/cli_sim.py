@@ -31,8 +31,11 @@ def register(sub) -> None:
                         "real pictures draw them, with the grain and crosstalk fitted so")
     p.add_argument("--coherent-share", type=float, default=None, metavar="K",
                    help="realism: Rician speckle, coherent-to-diffuse power K x (echo / the frame's median echo), so "
-                        "bright returns are smoother (default: the preset's fitted share, 0.5 for the ARIS 3000 tank; 0: fully "
-                        "developed speckle)")
+                        "bright returns are smoother (default: the preset's fitted share, 0.75 for the ARIS 3000 tank; 0: "
+                        "fully developed speckle)")
+    p.add_argument("--debris", choices=("all", "three"), default="all",
+                   help="realism: the simulated tank's debris: every kind the watertank masks name and the tank's wall "
+                        "(in use), or the tyre, bottle and chain of the scene before stop 36")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--frames", type=int)
     p.add_argument("--beams", type=int)
@@ -71,7 +74,7 @@ def run_realism(args) -> int:
     acoustics = {"coherent_share": args.coherent_share} if args.coherent_share is not None else None
     r = realism(args.real, n_frames=args.frames or 60, seed=args.seed, sonar=args.preset,
                 chain=LOG_8BIT if args.chain == "log" else "fitted", layout=args.layout, beams=args.draw_beams,
-                acoustics=acoustics)
+                acoustics=acoustics, debris=args.debris)
     if not args.json:
         r.pop("range_profile")
     print_json(r)

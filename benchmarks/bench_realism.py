@@ -3,8 +3,8 @@ ROC AUC of two discriminators (patch statistics; a small CNN), and the statistic
 8-bit chain in use (tank.ARIS_8BIT, the fitted power-law chain, drawn in the real pictures' own layout:
 core/sim/picture.py), with the fitted log chain (tank.LOG_8BIT), without the fitted crosstalk and
 range-row interference (the simulator before them), drawn with square pixels (as before stop 32), with
-each beam drawn as a wedge of one value as the real pictures draw them (tank.WEDGE_ACOUSTICS), and real
-against real (the floor every figure is read against).
+each beam drawn as a wedge of one value as the real pictures draw them (tank.WEDGE_ACOUSTICS), the tank scene
+before stop 36 (three objects, no wall), the in-use simulator at seeds 1 and 2, and real against real (the floor every figure is read against).
 
     .venv/bin/python benchmarks/bench_realism.py [--frames 60]
 """
@@ -35,10 +35,16 @@ square = realism(src, n_frames=a.frames, layout="square")   # drawn with square 
 square.pop("range_profile")
 wedges = realism(src, n_frames=a.frames, beams="wedges")    # each beam a wedge of one value, as the real pictures
 wedges.pop("range_profile")
+three = realism(src, n_frames=a.frames, debris="three")   # the tank scene before stop 36: tyre, bottle, chain
+three.pop("range_profile")
+seeds = [realism(src, n_frames=a.frames, seed=s) for s in (1, 2)]   # other simulated pings, patches, CNN starts
+for r in seeds:
+    r.pop("range_profile")
 real = read_real_fans(src, 2 * a.frames)
 rr = compare(real[0::2], real[1::2])
 rr.pop("range_profile")
 emit("realism", {"simulated_vs_real": sim, "simulated_log_chain_vs_real": log,
                  "simulated_without_crosstalk_vs_real": before,
                  "simulated_square_pixels_vs_real": square, "simulated_beams_as_wedges_vs_real": wedges,
+                 "simulated_three_objects_vs_real": three, "simulated_vs_real_seeds_1_2": seeds,
                  "real_vs_real": rr, "seconds": round(time.perf_counter() - t0, 1)})

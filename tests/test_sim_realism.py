@@ -50,8 +50,11 @@ def test_cli_measures_the_simulator(real, capsys):
     assert main(["simulate", "realism", "--real", str(WT), "--frames", "6", "--draw-beams", "wedges"]) == 0
     p = json.loads(capsys.readouterr().out)
     assert p["picture_layout"]["beams"] == "wedges" and p["acoustics_overridden"]["speckle_grain_beams"] == 1.0
-    assert main(["simulate", "realism", "--real", str(WT), "--frames", "6", "--coherent-share", "0.5"]) == 0
-    assert json.loads(capsys.readouterr().out)["acoustics_overridden"] == {"coherent_share": 0.5}
+    assert r["debris"] == "all"
+    assert main(["simulate", "realism", "--real", str(WT), "--frames", "6", "--coherent-share", "0.5",
+                 "--debris", "three"]) == 0
+    p = json.loads(capsys.readouterr().out)
+    assert p["acoustics_overridden"] == {"coherent_share": 0.5} and p["debris"] == "three"
 
 
 def test_simulated_pictures_are_drawn_in_the_real_pictures_layout(real):
@@ -132,3 +135,23 @@ def test_texture_by_level_sees_bright_returns_smoother_than_dim_ones(real):
     assert texture_by_level(same) == pytest.approx(1.0, abs=0.1)
     assert texture_by_level(smooth) < 0.5
     assert 0.4 < np.median([texture_by_level(to_polar(f)) for f in real[:6]]) < 0.8
+
+
+def test_the_tank_scene_holds_the_datasets_debris_and_its_wall_crosses_some_fans():
+    """Issue 16's matching scene: every kind the issue names from the masks, and the wall seen in some
+    poses and not others (53 % of the real frames), with two or more objects in a typical fan."""
+    from sonardesk.core.sim.tank import tank_scene, tank_simulator
+    from sonardesk.core.sonar import Pose
+    kinds = {o.class_name for o in tank_scene(np.random.default_rng(0)).objects}
+    assert {"bottle", "can", "chain", "tire", "hook", "propeller", "valve", "wall", "drink-carton"} <= kinds
+    assert {o.class_name for o in tank_scene(np.random.default_rng(0), "three").objects} == {"tire", "bottle", "chain"}
+    sim = tank_simulator(speckle_looks=0)
+    walls, seen = [], []
+    for x, y in ((-0.4, 0.0), (0.2, 0.3), (1.0, 0.4), (1.0, -0.4)):
+        _, truth = sim.render(0.0, Pose(0, (x, y, 3.0), (0, 0, 0)))
+        ids = {int(i) - 1 for i in np.unique(truth.object_mask) if i > 0}
+        names = {truth.objects[i]["class"] for i in ids}
+        walls.append("wall" in names)
+        seen.append(len(names - {"wall"}))
+    assert any(walls) and not all(walls), walls
+    assert np.median(seen) >= 2, seen

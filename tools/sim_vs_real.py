@@ -1,8 +1,9 @@
 """Side-by-side picture: simulated ARIS 3000 fans next to real ARIS frames of the watertank data.
 
     .venv/bin/python tools/sim_vs_real.py [--out sim_vs_real.png]
-The simulated frames use the ARIS 3000 preset (30 deg, 128 beams, 14 deg vertical) looking at debris-like
-objects (a tyre-sized torus stand-in, a bottle, a chain of boxes) on a concrete tank floor, shown with the
+The simulated frames use the ARIS 3000 preset (30 deg, 128 beams, 14 deg vertical) looking at the debris the
+dataset's masks name (tyre, bottle, chain, can, drink carton, valve, propeller, hook) on a concrete tank floor,
+with the tank's wall across the far range (core/sim/tank.py tank_scene), shown with the
 same display chain as the real 8-bit fans (the fitted 8-bit chain, drawn in the real pictures' own layout).
 """
 
@@ -29,8 +30,8 @@ if __name__ == "__main__":
     real = [cv2.imread(os.path.join(REAL, f"marine-debris-aris3k-{i}.png"), 0) for i in (10, 120, 305)]
     layout = tank_layout(read_real_fans(os.path.dirname(REAL), 60))     # the real pictures' own layout
     tiles = []
-    for k, x in enumerate((0.0, 0.4, 0.8)):
-        img, _ = sim.render(0.0, Pose(0, (x, 0.1 * k, 3.0), (0, 0, 0.05 * k)))
+    for x, y, yaw in ((0.0, 0.0, 0.0), (0.4, 0.1, -0.25), (0.9, 0.3, 0.25)):    # ahead, and turned to each side
+        img, _ = sim.render(0.0, Pose(0, (x, y, 3.0), (0, 0, yaw)))
         tiles.append(display_fan(img, g, layout=layout))
     pad = lambda a: cv2.copyMakeBorder(cv2.resize(a, (320, 480)), 20, 4, 4, 4, cv2.BORDER_CONSTANT, value=40)
     top = np.hstack([pad(t) for t in tiles])

@@ -352,14 +352,16 @@ def fit_banding(real: list[np.ndarray], n_sim: int = 20, sonar: str = "aris-3000
 
 
 def realism(real_dir, n_frames: int = 60, seed: int = 0, sonar: str = "aris-3000", cnn_epochs: int = 8,
-            chain="fitted", acoustics: dict | None = None, layout: str = "real", beams: str | None = None) -> dict:
+            chain="fitted", acoustics: dict | None = None, layout: str = "real", beams: str | None = None,
+            debris: str = "all") -> dict:
     """The whole measurement: n_frames real pictures from real_dir against as many simulated ones, written
     by the sonar's 8-bit chain ("fitted": tank.ARIS_8BIT; a chain of tank's; None: the old linear stretch).
     `acoustics` overrides the tank simulator's fitted AcousticParams (to measure without a phenomenon).
     layout "real": simulated pings drawn in the real pictures' own layout (picture.py); "square": with
     square pixels in a frame of the real pictures' size (the measurement before stop 32). beams: how the
     real layout draws the beams (tank.BEAMS by default; "wedges" also takes tank.WEDGE_ACOUSTICS, the
-    fits made so, under any `acoustics` given)."""
+    fits made so, under any `acoustics` given). debris: the tank scene's (tank.tank_scene: "all" the
+    dataset's kinds and the wall; "three" the scene before stop 36)."""
     from .tank import ARIS_8BIT, BEAMS, WEDGE_ACOUSTICS, display_fan, simulated_tank_pings, tank_layout, tank_simulator
     if layout not in ("real", "square"):
         raise InputError(f"picture layout {layout!r}: give 'real' or 'square'")
@@ -367,12 +369,13 @@ def realism(real_dir, n_frames: int = 60, seed: int = 0, sonar: str = "aris-3000
     if beams == "wedges":
         acoustics = {**WEDGE_ACOUSTICS, **(acoustics or {})}
     real = read_real_fans(real_dir, n_frames, seed)
-    sim = tank_simulator(sonar, seed + 2, **acoustics) if acoustics else None
-    pings, g = simulated_tank_pings(len(real), seed, sonar, size=(real[0].shape[1], real[0].shape[0]), simulator=sim)
+    sim = tank_simulator(sonar, seed + 2, debris, **(acoustics or {})) if acoustics or debris != "all" else None
+    pings, g = simulated_tank_pings(len(real), seed, sonar, size=(real[0].shape[1], real[0].shape[0]), simulator=sim,
+                                    yaw_swing=0.3 if debris == "all" else 0.12)
     ch = ARIS_8BIT if chain == "fitted" else chain
     pl = tank_layout(real, sonar, beams) if layout == "real" else None
     sim = [display_fan(p, g, ch, pl) for p in pings]
-    out = {"sonar": sonar, "real": str(real_dir), "acoustics_overridden": acoustics or {},
+    out = {"sonar": sonar, "real": str(real_dir), "acoustics_overridden": acoustics or {}, "debris": debris, "seed": seed,
            "eight_bit_chain": None if ch is None else {"kind": type(ch).__name__, **asdict(ch)},
            "picture_layout": layout if pl is None else
            {"kind": layout, "aspect": round(pl.fan.aspect, 4), "metres_per_row": round(pl.fan.metres_per_px, 5),

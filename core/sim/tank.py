@@ -1,6 +1,6 @@
-"""A water-tank scene like the real ARIS watertank frames' (../shared/data/watertank-fls): debris on a
-concrete floor seen by an ARIS 3000 from 1 m up, tilted 14 deg down, and the display chain (fan remap,
-8-bit, percentile stretch) that turns a rendered ping into a picture like the dataset's. Used by the
+"""A water-tank scene like the real ARIS watertank frames' (../shared/data/watertank-fls): the debris its
+masks name on a concrete floor, and the tank's wall, seen by an ARIS 3000 from 1 m up, tilted 14 deg down,
+and the display chain (fan remap, 8-bit, percentile stretch) that turns a rendered ping into a picture like the dataset's. Used by the
 side-by-side picture (tools/sim_vs_real.py) and the realism measurement (realism.py)."""
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ from ..errors import InputError
 from ..sonar import FanGeometry, Mounting, Pose
 from ..sonar.presets import preset
 from .acoustics import AcousticParams, SonarSimulator
-from .mesh import Mesh, box, ellipsoid, segment_pipe
+from .mesh import Mesh, box, cylinder, ellipsoid, segment_pipe
 from .recording import ARIS_8BIT, LOG_8BIT, POWER_8BIT, Chain, EightBitChain, PowerLawChain  # noqa: F401
 from .picture import PictureLayout
 from .scene import Scene, SceneObject, Seabed
@@ -21,7 +21,12 @@ from .scene import Scene, SceneObject, Seabed
 TANK_RANGE = (2.9, 7.2)       # the dataset's range window, metres
 
 
-def tank_scene(rng: np.random.Generator) -> Scene:
+def tank_scene(rng: np.random.Generator, debris: str = "all") -> Scene:
+    """The tank: a rough concrete floor 1 m below the sonar, the debris the dataset's masks name, and the
+    tank's wall. debris "all": every kind the masks name (bottle, can, chain, drink carton, hook,
+    propeller, tyre, valve, wall): the tyre, bottle and chain ahead, the others 20-25 deg to the sides, so
+    a fan swung +-17 deg (simulated_tank_pings) sees 3-6 of them (the real frames: 1-3) and the far wall
+    crosses a corner of about half the fans (the real: 53 %); "three": the scene before stop 36."""
     bed = Seabed.rough(4.0, rng, (-10, 20, -10, 10), 0.25, relief=0.02, reflectivity=0.9, patchiness=0.3)
     ring = [(0.3 * np.cos(a), 0.3 * np.sin(a), -0.1) for a in np.linspace(0, 2 * np.pi, 17)]
     tyre = Mesh.merge([segment_pipe(a, b, 0.09, 8) for a, b in zip(ring[:-1], ring[1:])])
@@ -30,7 +35,35 @@ def tank_scene(rng: np.random.Generator) -> Scene:
                         reflectivity=3.0, specular=True),
             SceneObject("chain", "chain", Mesh.merge([box((0.06, 0.04, 0.03), (0.07 * k, 0.02 * np.sin(k), -0.02))
                                                        for k in range(12)]), (5.2, 0.4, 4.0), 0.8, reflectivity=2.0)]
+    if debris == "all":
+        objs += _more_debris()
     return Scene(bed, objs, surface_z=0.0, volume_scatter=10.0)
+
+
+def _more_debris() -> list[SceneObject]:
+    """The dataset's other debris at their real sizes (a drinks can, a carton, a valve, a boat propeller,
+    a hook) and the tank's concrete wall across the far range. The real wall fills 0.4-0.6 m of range in
+    each beam; a vertical face would be a line of a few centimetres (its foot and top are nearly at one
+    range), so the wall's foot is modelled as a 45 deg slope."""
+    hook = Mesh.merge([segment_pipe(a, b, 0.012, 6) for a, b in zip(
+        [(0.0, 0.0, -0.012), (0.16, 0.0, -0.012), (0.21, 0.03, -0.012), (0.19, 0.07, -0.012)],
+        [(0.16, 0.0, -0.012), (0.21, 0.03, -0.012), (0.19, 0.07, -0.012), (0.15, 0.08, -0.012)])])
+    blades = [box((0.16, 0.05, 0.01), (0.09, 0.0, -0.03)).transformed(
+        np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1]]), (0, 0, 0))
+        for a in (0.0, 2.09, 4.19)]
+    propeller = Mesh.merge([cylinder(0.035, 0.06, 10, "z", (0, 0, -0.03))] + blades)
+    valve = Mesh.merge([box((0.12, 0.08, 0.08), (0, 0, -0.04)), cylinder(0.025, 0.22, 10, "x", (0, 0, -0.04)),
+                        cylinder(0.01, 0.08, 6, "z", (0, 0, -0.12))])
+    c, s = np.cos(np.radians(-45)), np.sin(np.radians(-45))
+    wall = box((0.3, 9.0, 2.0), (0, 0, -1.0)).transformed(np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]]), (0, 0, 0))
+    return [SceneObject("can", "can", cylinder(0.033, 0.12, 12, "x", (0, 0, -0.033)), (3.5, -1.6, 4.0), 0.6,
+                        reflectivity=3.0),
+            SceneObject("drink carton", "drink-carton", box((0.12, 0.07, 0.04), (0, 0, -0.02)), (4.6, 1.9, 4.0), -0.4,
+                        reflectivity=1.5),
+            SceneObject("valve", "valve", valve, (3.2, 1.3, 4.0), 1.2, reflectivity=2.5),
+            SceneObject("propeller", "propeller", propeller, (4.8, -2.2, 4.0), 0.3, reflectivity=2.5),
+            SceneObject("hook", "hook", hook, (5.6, -1.0, 4.0), 2.0, reflectivity=2.0),
+            SceneObject("wall", "wall", wall, (7.6, 0.8, 4.0), 0.45, reflectivity=0.8, is_target=False)]
 
 
 # The grain, banding, 8-bit chain and crosstalk below were fitted on pictures drawn with square pixels (before
@@ -49,13 +82,19 @@ GAIN_SPREAD = 0.2
 # realism figures use, through the chain in use: crosstalk excess 4.6 against the real 4.8 levels, row
 # streakiness 2.95 against 3.04 (without them: 0.04 and 1.7); the log chain gives the same fit
 CROSSTALK_DB, ROW_GAIN_DB = -24.0, 1.0
-# Rician speckle (receiver.coherent_speckle): coherent-to-diffuse power 0.5 x (echo / the frame's median),
+# Rician speckle (receiver.coherent_speckle): coherent-to-diffuse power 0.75 x (echo / the frame's median),
 # so bright returns are smoother, as in the real frames. Chosen from {0, 0.1, 0.25, 0.5, 0.75, 1} by the
-# patch discriminator's AUC on the 27 fitting frames against 27 simulated pings (seed 100): 0.819, 0.787,
-# 0.770, 0.754, 0.780, 0.814 (tools/fit_tank_acoustics.py --fit coherence). On the 60 evaluation frames:
-# AUC 0.812 -> 0.750 (patch), 0.795 -> 0.649 (CNN); the speckle length along range and the crosstalk
-# excess leave the 20 % band (the grain and crosstalk were fitted without it and are not refitted yet).
-COHERENT_SHARE = 0.5
+# patch discriminator's AUC on the 27 fitting frames against 27 simulated pings (seed 100) of the tank scene
+# with all the dataset's debris and its wall (stop 36): 0.825, 0.801, 0.775, 0.753, 0.749, 0.768
+# (tools/fit_tank_acoustics.py --fit coherence). Fitted on the three-object scene at stop 35, it was 0.5
+# (0.819, 0.787, 0.770, 0.754, 0.780, 0.814). The crosstalk fit, re-run on the new scene at share 0.5, kept
+# -24 dB and 1.0 dB (crosstalk excess 4.63 against the real 4.79, row streaks 2.83 against 3.04). The grain
+# refitted under the Rician speckle (0.5 bins: 1/e lengths and lag-1s within 15 %) raised the fitting
+# frames' patch AUC from 0.754 to 0.888, so the grain stays as fitted before it. On the 60 evaluation
+# frames (benchmarks/bench_realism.py), simulated seeds 0 / 1 / 2: AUC 0.762 / 0.740 / 0.734 (patch) and
+# 0.732 / 0.667 / 0.811 (CNN); the three-object scene at 0.5 (stop 35): 0.750 / 0.757 / 0.720 and
+# 0.649 / 0.789 / 0.826.
+COHERENT_SHARE = 0.75
 
 # How simulated pings are drawn into the real pictures' layout: "bilinear" between beams (in use), or
 # "wedges", each beam a wedge of one value, as the real pictures are drawn (picture.beams_drawn_as_wedges
@@ -70,16 +109,16 @@ BEAMS = "bilinear"
 WEDGE_ACOUSTICS = {"speckle_grain_bins": 0.9, "speckle_grain_beams": 1.0, "crosstalk_db": -30.0, "row_gain_db": 1.5}
 
 
-def tank_simulator(sonar: str = "aris-3000", seed: int = 2, **acoustics) -> SonarSimulator:
+def tank_simulator(sonar: str = "aris-3000", seed: int = 2, debris: str = "all", **acoustics) -> SonarSimulator:
     """The preset over the dataset's range window (2.9-7.2 m, 430 bins); `acoustics` overrides the fitted
-    AcousticParams (the fits in realism.py try their candidates this way). Its pings stay float
-    intensities (no recording chain): the dataset's pictures are fans, so display_fan applies the chain
+    AcousticParams (the fits in realism.py try their candidates this way); debris as tank_scene's. Its
+    pings stay float intensities (no recording chain): the dataset's pictures are fans, so display_fan applies the chain
     to the fan picture, as the software that wrote them did."""
     spec = replace(preset(sonar), min_range=TANK_RANGE[0], max_range=TANK_RANGE[1], n_bins=430)
     params = dict(r_ref=3.0, noise_floor=3e-4, psf_beams=0.8, tvg_exponent=3.8, speckle_grain_bins=SPECKLE_GRAIN[0],
                   speckle_grain_beams=SPECKLE_GRAIN[1], sensitivity_spread=GAIN_SPREAD, crosstalk_db=CROSSTALK_DB,
                   row_gain_db=ROW_GAIN_DB, coherent_share=COHERENT_SHARE) | (WEDGE_ACOUSTICS if BEAMS == "wedges" else {}) | acoustics
-    return SonarSimulator(tank_scene(np.random.default_rng(0)), spec, Mounting((0, 0, 0), (0, np.radians(-14), 0)),
+    return SonarSimulator(tank_scene(np.random.default_rng(0), debris), spec, Mounting((0, 0, 0), (0, np.radians(-14), 0)),
                           AcousticParams(**params), seed=seed)
 
 
@@ -104,15 +143,16 @@ def display_fan(polar: np.ndarray, g: FanGeometry, chain: Chain | None = ARIS_8B
 
 
 def simulated_tank_pings(n: int, seed: int = 0, sonar: str = "aris-3000", size: tuple[int, int] = (320, 480),
-                         simulator: SonarSimulator | None = None):
-    """n rendered pings (polar intensities) from poses moving over the debris, and the fan geometry of
-    pictures of `size` (width, height; the dataset's 320 x 480)."""
+                         simulator: SonarSimulator | None = None, yaw_swing: float = 0.3):
+    """n rendered pings (polar intensities) from poses moving over the debris, turned up to yaw_swing
+    (rad) either way (0.12 before stop 36, when the scene held three objects ahead), and the fan
+    geometry of pictures of `size` (width, height; the dataset's 320 x 480)."""
     sim = simulator or tank_simulator(sonar, seed + 2)
     g = FanGeometry.fit(sim.bearings, sim.ranges, width=size[0], height=size[1])
     rng = np.random.default_rng(seed)
     out = []
     for k in range(n):
-        pose = Pose(0, (rng.uniform(-0.4, 1.0), rng.uniform(-0.4, 0.4), 3.0), (0, 0, rng.uniform(-0.12, 0.12)))
+        pose = Pose(0, (rng.uniform(-0.4, 1.0), rng.uniform(-0.4, 0.4), 3.0), (0, 0, rng.uniform(-yaw_swing, yaw_swing)))
         out.append(sim.render(0.1 * k, pose)[0])
     return out, g
 
