@@ -109,16 +109,18 @@ BEAMS = "bilinear"
 WEDGE_ACOUSTICS = {"speckle_grain_bins": 0.9, "speckle_grain_beams": 1.0, "crosstalk_db": -30.0, "row_gain_db": 1.5}
 
 
-def tank_simulator(sonar: str = "aris-3000", seed: int = 2, debris: str = "all", **acoustics) -> SonarSimulator:
+def tank_simulator(sonar: str = "aris-3000", seed: int = 2, debris: str = "all", tilt_deg: float = 14.0,
+                   **acoustics) -> SonarSimulator:
     """The preset over the dataset's range window (2.9-7.2 m, 430 bins); `acoustics` overrides the fitted
-    AcousticParams (the fits in realism.py try their candidates this way); debris as tank_scene's. Its
+    AcousticParams (the fits in realism.py try their candidates this way); debris as tank_scene's; tilt_deg
+    the sonar's tilt below the horizontal (the dataset's 14 deg; 10 fits the range profile better). Its
     pings stay float intensities (no recording chain): the dataset's pictures are fans, so display_fan applies the chain
     to the fan picture, as the software that wrote them did."""
     spec = replace(preset(sonar), min_range=TANK_RANGE[0], max_range=TANK_RANGE[1], n_bins=430)
     params = dict(r_ref=3.0, noise_floor=3e-4, psf_beams=0.8, tvg_exponent=3.8, speckle_grain_bins=SPECKLE_GRAIN[0],
                   speckle_grain_beams=SPECKLE_GRAIN[1], sensitivity_spread=GAIN_SPREAD, crosstalk_db=CROSSTALK_DB,
                   row_gain_db=ROW_GAIN_DB, coherent_share=COHERENT_SHARE) | (WEDGE_ACOUSTICS if BEAMS == "wedges" else {}) | acoustics
-    return SonarSimulator(tank_scene(np.random.default_rng(0), debris), spec, Mounting((0, 0, 0), (0, np.radians(-14), 0)),
+    return SonarSimulator(tank_scene(np.random.default_rng(0), debris), spec, Mounting((0, 0, 0), (0, np.radians(-tilt_deg), 0)),
                           AcousticParams(**params), seed=seed)
 
 
