@@ -155,3 +155,11 @@ def test_the_tank_scene_holds_the_datasets_debris_and_its_wall_crosses_some_fans
         seen.append(len(names - {"wall"}))
     assert any(walls) and not all(walls), walls
     assert np.median(seen) >= 2, seen
+
+
+def test_the_fitting_frames_are_never_evaluation_frames():
+    from sonardesk.core.sim.realism import evaluation_frame_indices, fitting_frame_indices
+    fit, ev = fitting_frame_indices(600), evaluation_frame_indices(600)
+    assert len(ev) == 60 and len(fit) == 27 and not set(fit) & set(ev)
+    assert {345, 365, 385} <= set(ev) and fit[:3] == [5, 25, 45]
+    assert fitting_frame_indices(10, 3) == [5] and evaluation_frame_indices(3) == [0, 1, 2]

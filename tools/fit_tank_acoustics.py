@@ -5,7 +5,7 @@ frames (issue 16):
         [--fit coherence]           (the Rician speckle's coherent share, by the patch discriminator's AUC)
         [--beams bilinear|wedges]   (wedges: drawn as the real pictures draw beams, from tank.WEDGE_ACOUSTICS)
 
-The fitting frames are files[5::20] of the folder less the three of them (345, 365, 385) that are also among
+The fitting frames (realism.read_fitting_fans) are files[5::20] of the folder less the three of them (345, 365, 385) that are also among
 the 60 the realism figures use (read_real_fans' evenly spread pick): 27 frames, none on both sides. (The
 earlier fits of the grain, banding and 8-bit chain used all 30, so those three were on both sides.) Prints JSON; the
 values go into core/sim/tank.py by hand, with the command that found them.
@@ -15,12 +15,10 @@ import argparse
 import json
 from pathlib import Path
 
-import numpy as np
 
-from sonardesk.core.io.fan_images import read_image
-from sonardesk.core.io.folder import list_images
 from sonardesk.core.sim import tank
-from sonardesk.core.sim.realism import fit_banding, fit_coherence, fit_crosstalk, fit_power_law_chain, fit_speckle_grain
+from sonardesk.core.sim.realism import (fit_banding, fit_coherence, fit_crosstalk, fit_power_law_chain, fit_speckle_grain,
+                                        read_fitting_fans)
 
 ap = argparse.ArgumentParser()
 ap.add_argument("--real", default=str(Path(__file__).resolve().parents[2] / "shared" / "data" / "watertank-fls"))
@@ -30,10 +28,7 @@ ap.add_argument("--grains-bins", default="0.8,0.9,1.0,1.2", help="--fit grain: t
 ap.add_argument("--grains-beams", default="0.5,0.6,0.7,0.8,0.9,1.0", help="--fit grain: the bearing grains tried (beams)")
 args = ap.parse_args()
 tank.BEAMS = args.beams          # the fits draw and simulate as this (tank.tank_layout, tank.tank_simulator)
-files = list_images(Path(args.real) / "images")
-eval_idx = set(np.linspace(0, len(files) - 1, min(60, len(files))).astype(int).tolist())
-fit_idx = [i for i in range(5, len(files), 20) if i not in eval_idx]
-real = [read_image(files[i]) for i in fit_idx]
+real = read_fitting_fans(args.real)
 if args.fit == "grain":
     fit = fit_speckle_grain(real, grains_bins=tuple(map(float, args.grains_bins.split(","))),
                             grains_beams=tuple(map(float, args.grains_beams.split(","))))

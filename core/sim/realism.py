@@ -33,14 +33,35 @@ def read_real_fans(folder, n: int, seed: int = 0) -> list[np.ndarray]:
     files = list_images(d)
     if len(files) < 4:
         raise InputError(f"{folder}: {len(files)} fan images; at least 4 are needed")
-    pick = np.linspace(0, len(files) - 1, min(n, len(files))).astype(int)
     out = []
-    for i in pick:
+    for i in evaluation_frame_indices(len(files), n):
         a = read_image(files[i])
         if a.dtype != np.uint8:
             a = (a / 257).astype(np.uint8)
         out.append(a)
     return out
+
+
+def read_fitting_fans(folder, n_eval: int = 60) -> list[np.ndarray]:
+    """The frames the simulator's parameters are fitted on: every 20th from the 5th (files[5::20]), less
+    those among the n_eval that read_real_fans picks for the measurement, so no frame is on both sides
+    (27 of the watertank's 600)."""
+    from ..io.fan_images import read_image
+    from ..io.folder import list_images
+    d = Path(folder)
+    files = list_images(d / "images" if (d / "images").is_dir() else d)
+    return [read_image(files[i]) for i in fitting_frame_indices(len(files), n_eval)]
+
+
+def fitting_frame_indices(n_files: int, n_eval: int = 60) -> list[int]:
+    """read_fitting_fans' frames by index: every 20th from the 5th, less read_real_fans' n_eval."""
+    held = set(evaluation_frame_indices(n_files, n_eval))
+    return [i for i in range(5, n_files, 20) if i not in held]
+
+
+def evaluation_frame_indices(n_files: int, n: int = 60) -> list[int]:
+    """read_real_fans' pick: n frames evenly spread over the folder."""
+    return np.linspace(0, n_files - 1, min(n, n_files)).astype(int).tolist()
 
 
 def to_polar(fan: np.ndarray, n_beams: int = 128) -> np.ndarray:
