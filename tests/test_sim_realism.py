@@ -145,6 +145,9 @@ def test_the_tank_scene_holds_the_datasets_debris_and_its_wall_crosses_some_fans
     kinds = {o.class_name for o in tank_scene(np.random.default_rng(0)).objects}
     assert {"bottle", "can", "chain", "tire", "hook", "propeller", "valve", "wall", "drink-carton"} <= kinds
     assert {o.class_name for o in tank_scene(np.random.default_rng(0), "three").objects} == {"tire", "bottle", "chain"}
+    from sonardesk.core.errors import InputError
+    with pytest.raises(InputError, match="'some'"):
+        tank_scene(np.random.default_rng(0), "some")
     sim = tank_simulator(speckle_looks=0)
     walls, seen = [], []
     for x, y in ((-0.4, 0.0), (0.2, 0.3), (1.0, 0.4), (1.0, -0.4)):

@@ -33,13 +33,11 @@ def read_real_fans(folder, n: int, seed: int = 0) -> list[np.ndarray]:
     files = list_images(d)
     if len(files) < 4:
         raise InputError(f"{folder}: {len(files)} fan images; at least 4 are needed")
-    out = []
-    for i in evaluation_frame_indices(len(files), n):
-        a = read_image(files[i])
-        if a.dtype != np.uint8:
-            a = (a / 257).astype(np.uint8)
-        out.append(a)
-    return out
+    return [_eight_bit(read_image(files[i])) for i in evaluation_frame_indices(len(files), n)]
+
+
+def _eight_bit(a: np.ndarray) -> np.ndarray:
+    return a if a.dtype == np.uint8 else (a / 257).astype(np.uint8)
 
 
 def read_fitting_fans(folder, n_eval: int = 60) -> list[np.ndarray]:
@@ -50,7 +48,7 @@ def read_fitting_fans(folder, n_eval: int = 60) -> list[np.ndarray]:
     from ..io.folder import list_images
     d = Path(folder)
     files = list_images(d / "images" if (d / "images").is_dir() else d)
-    return [read_image(files[i]) for i in fitting_frame_indices(len(files), n_eval)]
+    return [_eight_bit(read_image(files[i])) for i in fitting_frame_indices(len(files), n_eval)]
 
 
 def fitting_frame_indices(n_files: int, n_eval: int = 60) -> list[int]:

@@ -27,6 +27,8 @@ def tank_scene(rng: np.random.Generator, debris: str = "all") -> Scene:
     propeller, tyre, valve, wall): the tyre, bottle and chain ahead, the others 20-25 deg to the sides, so
     a fan swung +-17 deg (simulated_tank_pings) sees 3-6 of them (the real frames: 1-3) and the far wall
     crosses a corner of about half the fans (the real: 53 %); "three": the scene before stop 36."""
+    if debris not in ("all", "three"):
+        raise InputError(f"tank scene debris {debris!r}: give 'all' or 'three'")
     bed = Seabed.rough(4.0, rng, (-10, 20, -10, 10), 0.25, relief=0.02, reflectivity=0.9, patchiness=0.3)
     ring = [(0.3 * np.cos(a), 0.3 * np.sin(a), -0.1) for a in np.linspace(0, 2 * np.pi, 17)]
     tyre = Mesh.merge([segment_pipe(a, b, 0.09, 8) for a, b in zip(ring[:-1], ring[1:])])
