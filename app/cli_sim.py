@@ -37,6 +37,9 @@ def register(sub) -> None:
                    help="realism: the simulated tank's debris: every kind the watertank masks name and the tank's wall "
                         "(in use), or the tyre, bottle and chain of the scene before stop 36")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seeds", type=int, default=1, metavar="N",
+                   help="realism: measure at seeds SEED..SEED+N-1 (other simulated pings, patches and CNN starts) and "
+                        "print each run and the medians")
     p.add_argument("--frames", type=int)
     p.add_argument("--beams", type=int)
     p.add_argument("--bins", type=int)
@@ -65,17 +68,25 @@ def run_simulate(args) -> int:
 
 def run_realism(args) -> int:
     """Discriminator AUCs (0.5: simulated and real cannot be told apart) and the statistics side by side."""
-    from sonardesk.core.sim.realism import realism
+    from sonardesk.core.sim.realism import realism, realism_over_seeds
     if not args.real:
         raise InputError("simulate realism: give --real DIR (a folder of real fan pictures)")
     from sonardesk.core.sim.tank import LOG_8BIT
     if args.coherent_share is not None and args.coherent_share < 0:
         raise InputError(f"simulate realism: --coherent-share must be 0 or more (got {args.coherent_share})")
+    if args.seeds < 1:
+        raise InputError(f"simulate realism: --seeds must be 1 or more (got {args.seeds})")
     acoustics = {"coherent_share": args.coherent_share} if args.coherent_share is not None else None
-    r = realism(args.real, n_frames=args.frames or 60, seed=args.seed, sonar=args.preset,
-                chain=LOG_8BIT if args.chain == "log" else "fitted", layout=args.layout, beams=args.draw_beams,
-                acoustics=acoustics, debris=args.debris)
+    kw = dict(n_frames=args.frames or 60, sonar=args.preset, chain=LOG_8BIT if args.chain == "log" else "fitted",
+              layout=args.layout, beams=args.draw_beams, acoustics=acoustics, debris=args.debris)
+    if args.seeds == 1:
+        r = realism(args.real, seed=args.seed, **kw)
+        runs = [r]
+    else:
+        r = realism_over_seeds(args.real, range(args.seed, args.seed + args.seeds), **kw)
+        runs = r["runs"]
     if not args.json:
-        r.pop("range_profile")
+        for run in runs:
+            run.pop("range_profile")
     print_json(r)
     return 0

@@ -55,6 +55,13 @@ def test_cli_measures_the_simulator(real, capsys):
                  "--debris", "three"]) == 0
     p = json.loads(capsys.readouterr().out)
     assert p["acoustics_overridden"] == {"coherent_share": 0.5} and p["debris"] == "three"
+    assert main(["simulate", "realism", "--real", str(WT), "--frames", "6", "--seeds", "2", "--seed", "3"]) == 0
+    p = json.loads(capsys.readouterr().out)
+    assert p["seeds"] == [3, 4] and [q["seed"] for q in p["runs"]] == [3, 4]
+    aucs = [q["auc_cnn"] for q in p["runs"]]
+    assert p["median"]["auc_cnn"] == pytest.approx(float(np.median(aucs))) and "range_profile" not in p["runs"][0]
+    assert main(["simulate", "realism", "--real", str(WT), "--seeds", "0"]) == 2
+    assert "--seeds must be 1 or more" in capsys.readouterr().err
 
 
 def test_simulated_pictures_are_drawn_in_the_real_pictures_layout(real):

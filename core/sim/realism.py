@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from dataclasses import asdict
 from pathlib import Path
+from typing import Sequence
 
 import numpy as np
 
@@ -400,6 +401,15 @@ def realism(real_dir, n_frames: int = 60, seed: int = 0, sonar: str = "aris-3000
            {"kind": layout, "aspect": round(pl.fan.aspect, 4), "metres_per_row": round(pl.fan.metres_per_px, 5),
             "beams": "wedges" if pl.beam_wedges else "bilinear"}}
     return {**out, **compare(real, sim, seed=seed, cnn_epochs=cnn_epochs)}
+
+
+def realism_over_seeds(real_dir, seeds: Sequence[int], **kw) -> dict:
+    """realism() at each seed (other simulated pings, patches and CNN starts; the same real frames) and
+    the medians of its headline figures: on the watertank frames the CNN AUC differs by up to 0.18 between
+    seeds."""
+    runs = [realism(real_dir, seed=s, **kw) for s in seeds]
+    keys = ("auc_patch_statistics", "auc_cnn", "floor_histogram_ks", "statistics_within_20pct")
+    return {"seeds": list(seeds), "median": {k: float(np.median([r[k] for r in runs])) for k in keys}, "runs": runs}
 
 
 def fit_crosstalk(real: list[np.ndarray], n_sim: int = 20, sonar: str = "aris-3000",
