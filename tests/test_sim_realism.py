@@ -173,3 +173,12 @@ def test_the_fitting_frames_are_never_evaluation_frames():
     assert len(ev) == 60 and len(fit) == 27 and not set(fit) & set(ev)
     assert {345, 365, 385} <= set(ev) and fit[:3] == [5, 25, 45]
     assert fitting_frame_indices(10, 3) == [5] and evaluation_frame_indices(3) == [0, 1, 2]
+
+
+def test_a_fit_keeps_the_candidate_closest_to_the_real_frames(real):
+    """realism_fit's fits: of a gain spread of none, the fitted one and three times it, the banding of the
+    real frames picks the fitted one."""
+    from sonardesk.core.sim.realism_fit import fit_banding
+    r = fit_banding(real[:6], n_sim=3, spreads=(0.0, 0.2, 0.6))
+    assert r["sensitivity_spread"] == 0.2 and r["trials"] == 3
+    assert r["relative_difference"] == pytest.approx(abs(r["banding_simulated"] - r["banding_real"]) / r["banding_real"], abs=0.01)

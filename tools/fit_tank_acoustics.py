@@ -17,8 +17,8 @@ from pathlib import Path
 
 
 from sonardesk.core.sim import tank
-from sonardesk.core.sim.realism import (fit_banding, fit_coherence, fit_crosstalk, fit_power_law_chain, fit_speckle_grain,
-                                        read_fitting_fans)
+from sonardesk.core.sim.realism import read_fitting_fans
+from sonardesk.core.sim.realism_fit import fit_banding, fit_coherence, fit_crosstalk, fit_power_law_chain, fit_speckle_grain
 
 ap = argparse.ArgumentParser()
 ap.add_argument("--real", default=str(Path(__file__).resolve().parents[2] / "shared" / "data" / "watertank-fls"))

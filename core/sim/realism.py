@@ -249,7 +249,7 @@ def frame_statistics(polars: list[np.ndarray]) -> dict:
 
 
 # what compare() puts side by side: the issue's statistics, then the row streaks and crosstalk added with
-# the crosstalk and interference of the simulator (fit_crosstalk)
+# the crosstalk and interference of the simulator (realism_fit.fit_crosstalk)
 STATISTICS = ("floor_mean", "speckle_range_px", "speckle_bearing_px", "object_floor_contrast", "banding", "row_streaks",
               "crosstalk_excess", "texture_by_level")
 
@@ -279,96 +279,6 @@ def compare(real: list[np.ndarray], sim: list[np.ndarray], per_frame: int = 24, 
             "statistics": stats, "statistics_within_20pct": int(sum(within)), "statistics_compared": len(within),
             "range_profile": {"real": [round(float(v), 3) for v in sr["range_profile"]],
                               "simulated": [round(float(v), 3) for v in ss["range_profile"]]}}
-
-
-FITTED = ("floor_mean", "object_floor_contrast", "speckle_range_px", "speckle_bearing_px")
-
-
-def fit_eight_bit_chain(real: list[np.ndarray], pings: list[np.ndarray], g,
-                        floor_pcts=(0.5, 1.0, 2.0, 5.0), dynamic_dbs=(30.0, 35.0, 40.0, 45.0, 50.0)) -> dict:
-    """The sonar's 8-bit log compression fitted to real pictures: the (floor percentile, dB range) whose
-    simulated statistics are closest to the real ones (smallest worst relative difference over FITTED)."""
-    from .tank import EightBitChain, display_fan, tank_layout
-    layout = tank_layout(real)
-    sr = frame_statistics([to_polar(f) for f in real])
-    trials = []
-    for fp in floor_pcts:
-        for dyn in dynamic_dbs:
-            ss = frame_statistics([to_polar(display_fan(p, g, EightBitChain(fp, dyn), layout)) for p in pings])
-            worst = max(abs(ss[k] - sr[k]) / abs(sr[k]) for k in FITTED)
-            trials.append((worst, fp, dyn))
-    worst, fp, dyn = min(trials)
-    return {"floor_pct": fp, "dynamic_db": dyn, "worst_relative_difference": round(float(worst), 3), "trials": len(trials)}
-
-
-def fit_power_law_chain(real: list[np.ndarray], pings: list[np.ndarray], g, gammas=(0.15, 0.2, 0.25),
-                        hi_pcts=(99.8,), lo_pcts=(0.0, 0.5, 1.0, 2.0, 5.0)) -> dict:
-    """The power-law 8-bit chain (tank.PowerLawChain) fitted as fit_eight_bit_chain fits the log one: the
-    (gamma, top and bottom percentiles) whose simulated statistics are closest to the real (smallest
-    worst relative difference over FITTED)."""
-    from .tank import PowerLawChain, display_fan, tank_layout
-    layout = tank_layout(real)
-    sr = frame_statistics([to_polar(f) for f in real])
-    trials = []
-    for ga in gammas:
-        for hp in hi_pcts:
-            for lp in lo_pcts:
-                ss = frame_statistics([to_polar(display_fan(p, g, PowerLawChain(ga, hp, lp), layout)) for p in pings])
-                trials.append((max(abs(ss[k] - sr[k]) / abs(sr[k]) for k in FITTED), ga, hp, lp))
-    worst, ga, hp, lp = min(trials)
-    return {"gamma": ga, "hi_pct": hp, "lo_pct": lp, "worst_relative_difference": round(float(worst), 3),
-            "trials": len(trials)}
-
-
-def _grain_statistics(fans: list[np.ndarray], rng: np.random.Generator) -> dict:
-    P, _ = sample_patches(fans, 24, rng)
-    S = patch_statistics(P)
-    st = frame_statistics([to_polar(f) for f in fans])
-    return {"lag1_range": float(np.median(S[:, 6])), "lag1_bearing": float(np.median(S[:, 7])),
-            "speckle_range_px": st["speckle_range_px"], "speckle_bearing_px": st["speckle_bearing_px"]}
-
-
-def fit_speckle_grain(real: list[np.ndarray], n_sim: int = 20, sonar: str = "aris-3000",
-                      grains_bins=(0.8, 1.0, 1.2), grains_beams=(0.0, 0.3, 0.5, 0.8), seed: int = 0) -> dict:
-    """The speckle grain (AcousticParams.speckle_grain_bins/beams) fitted to real pictures: the pair whose
-    simulated lag-1 correlations (range, bearing) and 1/e speckle lengths are closest to the real ones
-    (smallest worst relative difference). Lag-1 along range was the patch discriminator's giveaway."""
-    from . import tank
-    rng = np.random.default_rng(seed)
-    want = _grain_statistics(real, rng)
-    size = (real[0].shape[1], real[0].shape[0])
-    layout = tank.tank_layout(real, sonar)
-    trials = []
-    for gb in grains_bins:
-        for gm in grains_beams:
-            sim = tank.tank_simulator(sonar, seed + 2, speckle_grain_bins=gb, speckle_grain_beams=gm)
-            got = _grain_statistics(tank.simulated_tank_fans(n_sim, seed, sonar, size, simulator=sim, layout=layout), rng)
-            worst = max(abs(got[k] - want[k]) / abs(want[k]) for k in want)
-            trials.append((worst, gb, gm, got))
-    worst, gb, gm, got = min(trials, key=lambda t: t[0])
-    return {"speckle_grain_bins": gb, "speckle_grain_beams": gm, "worst_relative_difference": round(float(worst), 3),
-            "real": {k: round(v, 3) for k, v in want.items()}, "simulated": {k: round(v, 3) for k, v in got.items()},
-            "trials": [{"bins": t[1], "beams": t[2], "worst": round(float(t[0]), 3),
-                        **{k: round(v, 3) for k, v in t[3].items()}} for t in trials]}
-
-
-def fit_banding(real: list[np.ndarray], n_sim: int = 20, sonar: str = "aris-3000",
-                spreads=(0.08, 0.12, 0.16, 0.2, 0.24, 0.3), seed: int = 0) -> dict:
-    """The per-transducer gain spread (AcousticParams.sensitivity_spread: the per-beam gain steps that
-    show as banding) fitted to real pictures: the spread whose banding statistic is closest to the real."""
-    from . import tank
-    want = frame_statistics([to_polar(f) for f in real])["banding"]
-    size = (real[0].shape[1], real[0].shape[0])
-    layout = tank.tank_layout(real, sonar)
-    trials = []
-    for sp in spreads:
-        sim = tank.tank_simulator(sonar, seed + 2, sensitivity_spread=sp)
-        got = frame_statistics([to_polar(f) for f in tank.simulated_tank_fans(n_sim, seed, sonar, size, simulator=sim,
-                                                                               layout=layout)])["banding"]
-        trials.append((abs(got - want) / want, sp, got))
-    rel, sp, got = min(trials)
-    return {"sensitivity_spread": sp, "banding_real": round(float(want), 4), "banding_simulated": round(float(got), 4),
-            "relative_difference": round(float(rel), 3), "trials": len(trials)}
 
 
 def realism(real_dir, n_frames: int = 60, seed: int = 0, sonar: str = "aris-3000", cnn_epochs: int = 8,
@@ -410,44 +320,3 @@ def realism_over_seeds(real_dir, seeds: Sequence[int], **kw) -> dict:
     runs = [realism(real_dir, seed=s, **kw) for s in seeds]
     keys = ("auc_patch_statistics", "auc_cnn", "floor_histogram_ks", "statistics_within_20pct")
     return {"seeds": list(seeds), "median": {k: float(np.median([r[k] for r in runs])) for k in keys}, "runs": runs}
-
-
-def fit_crosstalk(real: list[np.ndarray], n_sim: int = 20, sonar: str = "aris-3000",
-                  levels_db=(-30.0, -27.0, -24.0, -21.0, -18.0), row_gains_db=(0.5, 1.0, 1.5, 2.0, 3.0),
-                  seed: int = 0) -> dict:
-    """Beam crosstalk and the interference common to all beams at one range (AcousticParams.crosstalk_db,
-    row_gain_db) fitted to real pictures: the pair whose crosstalk excess and row streakiness are closest
-    to the real ones (smallest worst relative difference)."""
-    from . import tank
-    keys = ("crosstalk_excess", "row_streaks")
-    sr = frame_statistics([to_polar(f) for f in real])
-    size = (real[0].shape[1], real[0].shape[0])
-    layout = tank.tank_layout(real, sonar)
-    trials = []
-    for lv in levels_db:
-        for rg in row_gains_db:
-            sim = tank.tank_simulator(sonar, seed + 2, crosstalk_db=lv, row_gain_db=rg)
-            ss = frame_statistics([to_polar(f) for f in tank.simulated_tank_fans(n_sim, seed, sonar, size, simulator=sim,
-                                                                                 layout=layout)])
-            trials.append((max(abs(ss[k] - sr[k]) / abs(sr[k]) for k in keys), lv, rg, {k: round(ss[k], 3) for k in keys}))
-    worst, lv, rg, got = min(trials, key=lambda t: t[0])
-    return {"crosstalk_db": lv, "row_gain_db": rg, "worst_relative_difference": round(float(worst), 3),
-            "real": {k: round(sr[k], 3) for k in keys}, "simulated": got, "trials": len(trials)}
-
-
-def fit_coherence(real: list[np.ndarray], shares=(0.0, 0.1, 0.25, 0.5, 0.75, 1.0), sonar: str = "aris-3000",
-                  seed: int = 100) -> dict:
-    """The Rician speckle's coherent share (AcousticParams.coherent_share) fitted to real pictures: the
-    share whose simulated pictures the patch discriminator tells apart from these least (its held-out
-    AUC, as `compare` measures it, against as many simulated pings drawn in their layout). No single
-    statistic pins it: texture_by_level asks for more smoothing than the pictures as a whole bear."""
-    from . import tank
-    layout = tank.tank_layout(real, sonar)
-    size = (real[0].shape[1], real[0].shape[0])
-    trials = []
-    for k in shares:
-        sim = tank.tank_simulator(sonar, seed + 2, coherent_share=k)
-        fans = tank.simulated_tank_fans(len(real), seed, sonar, size, simulator=sim, layout=layout)
-        trials.append((compare(real, fans, seed=0)["auc_patch_statistics"], k))
-    auc, k = min(trials, key=lambda t: (t[0], t[1]))
-    return {"coherent_share": k, "auc_patch_statistics": auc, "trials": [{"coherent_share": s, "auc": a} for a, s in trials]}

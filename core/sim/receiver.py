@@ -11,7 +11,7 @@ def crosstalk_kernel(n_beams: int, level_db: float) -> np.ndarray:
     """Leakage of a beam's energy into the beams `d` away (d = 1 .. n-1): 10**(level_db/10) / d. A line
     array's sidelobes fall off as 1/d in amplitude squared only far out; the 1/d law is the envelope
     of a tapered array's far sidelobes (Urick, Principles of Underwater Sound, 1983, ch. 3) and of the
-    channel coupling that makes the ARIS streaks; its level is fitted to real frames (realism.fit_crosstalk)."""
+    channel coupling that makes the ARIS streaks; its level is fitted to real frames (realism_fit.fit_crosstalk)."""
     d = np.arange(1, n_beams, dtype=np.float64)
     return 10 ** (level_db / 10) / d
 

@@ -2,7 +2,7 @@
 samples. ARIS and Gemini software store 8-bit samples, compressed after the operator's gain (the ARIS
 file format's 8-bit frames; Gemini's GLF ping lines), so a simulated ping of those sonars is stored the
 same way: the simulator's float intensities go through the chain fitted to the real ARIS watertank
-frames (ARIS_8BIT: a low power of intensity, realism.fit_power_law_chain; the log chain is kept beside
+frames (ARIS_8BIT: a low power of intensity, realism_fit.fit_power_law_chain; the log chain is kept beside
 it). Sonars whose software records wider samples (BlueView's 16-bit magnitudes, the profiler's ranges)
 keep the linear 16-bit counts. The chain is fitted on ARIS only: the
 Gemini shares it for want of real Gemini frames to fit (an assumption, documented here and in the
@@ -23,7 +23,7 @@ class EightBitChain:
     """How an imaging sonar writes its 8-bit pictures: intensity in dB, `dynamic_db` of it mapped onto
     0-255 from the frame's `floor_pct` percentile up (ARIS software writes log-compressed 8-bit frames;
     a linear stretch instead leaves the floor black under bright objects). Fitted to the real watertank
-    frames by realism.fit_eight_bit_chain; None of it is a pasted texture."""
+    frames by realism_fit.fit_eight_bit_chain; None of it is a pasted texture."""
     floor_pct: float = 1.0
     dynamic_db: float = 40.0
 
@@ -43,7 +43,7 @@ class PowerLawChain:
     log of fully developed speckle has skewness -0.85, its 0.2th power -0.25, and the scene's own
     variations then leave the simulated patches skewed bright as the real ones (median 0.24 against
     0.18 on the fitting frames). gamma -> 0 tends to the log chain. Fitted by
-    realism.fit_power_law_chain on the fitting frames."""
+    realism_fit.fit_power_law_chain on the fitting frames."""
     gamma: float = 0.2
     hi_pct: float = 99.8
     lo_pct: float = 0.0
@@ -56,8 +56,8 @@ class PowerLawChain:
         return out
 
 
-LOG_8BIT = EightBitChain(1.0, 40.0)       # fitted: see realism.fit_eight_bit_chain and the issue-16 note
-# the power law fitted by realism.fit_power_law_chain on 30 real frames (files[5::20]; three of them are
+LOG_8BIT = EightBitChain(1.0, 40.0)       # fitted: see realism_fit.fit_eight_bit_chain and the issue-16 note
+# the power law fitted by realism_fit.fit_power_law_chain on 30 real frames (files[5::20]; three of them are
 # also among the 60 the realism figures use). Alone it put the floor mean 25 % off the real (the log
 # chain: 7 %); with the fitted beam crosstalk and range-row interference (tank.py) the floor is 12 % off
 # and every statistic within 20 %, and both discriminators' AUC is lower than with the log chain, on

@@ -72,15 +72,15 @@ def _more_debris() -> list[SceneObject]:
 # stop 32), bilinear in beams; the fits now draw in the real pictures' layout (picture.py) and were not all
 # re-run. Re-run in that layout, the grain barely moves lag-1 along columns (0.749-0.761 for grain 0-0.5
 # beams and PSF 0.4-0.8 beams, against the real 0.671: the interpolation between beams sets it).
-# the speckle's grain (bins, beams), fitted by realism.fit_speckle_grain on 30 real frames apart from those
+# the speckle's grain (bins, beams), fitted by realism_fit.fit_speckle_grain on 30 real frames apart from those
 # the realism figures use: worst of lag-1 range/bearing and 1/e lengths 18 % off (white speckle: lag-1
 # along range 0.25 against the real 0.57-0.61, the patch discriminator's giveaway)
 SPECKLE_GRAIN = (0.8, 0.5)
-# the per-transducer gain spread (banding), fitted by realism.fit_banding on the same 30 frames: 0.2 puts
+# the per-transducer gain spread (banding), fitted by realism_fit.fit_banding on the same 30 frames: 0.2 puts
 # the banding statistic 1 % from the real (the default 0.12: 30 % under)
 GAIN_SPREAD = 0.2
 # beam crosstalk (dB one beam off) and the interference common to all beams at one range (dB spread),
-# fitted by realism.fit_crosstalk (tools/fit_tank_acoustics.py) on 27 real frames apart from the 60 the
+# fitted by realism_fit.fit_crosstalk (tools/fit_tank_acoustics.py) on 27 real frames apart from the 60 the
 # realism figures use, through the chain in use: crosstalk excess 4.6 against the real 4.8 levels, row
 # streakiness 2.95 against 3.04 (without them: 0.04 and 1.7); the log chain gives the same fit
 CROSSTALK_DB, ROW_GAIN_DB = -24.0, 1.0
