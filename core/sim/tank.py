@@ -24,9 +24,10 @@ TANK_RANGE = (2.9, 7.2)       # the dataset's range window, metres
 def tank_scene(rng: np.random.Generator, debris: str = "all") -> Scene:
     """The tank: a rough concrete floor 1 m below the sonar, the debris the dataset's masks name, and the
     tank's wall. debris "all": every kind the masks name (bottle, can, chain, drink carton, hook,
-    propeller, tyre, valve, wall): the tyre, bottle and chain ahead, the others 20-25 deg to the sides, so
-    a fan swung +-17 deg (simulated_tank_pings) sees 3-6 of them (the real frames: 1-3) and the far wall
-    crosses a corner of about half the fans (the real: 53 %); "three": the scene before stop 36."""
+    propeller, tyre, valve, wall): the tyre, bottle and chain ahead, the hook 10 deg and the others 22-25
+    deg to the sides, so a fan swung +-17 deg (simulated_tank_pings) sees 3-6 of them (the real frames:
+    1-3) and the far wall crosses a corner of about half the fans (the real: 53 %); "three": the scene
+    before stop 36."""
     if debris not in ("all", "three"):
         raise InputError(f"tank scene debris {debris!r}: give 'all' or 'three'")
     bed = Seabed.rough(4.0, rng, (-10, 20, -10, 10), 0.25, relief=0.02, reflectivity=0.9, patchiness=0.3)
