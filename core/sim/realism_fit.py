@@ -50,6 +50,18 @@ def fit_power_law_chain(real: list[np.ndarray], pings: list[np.ndarray], g, gamm
             "trials": len(trials)}
 
 
+def _tank_fans(real: list[np.ndarray], n: int, seed: int, sonar: str):
+    """fans(**acoustics): n simulated tank pictures drawn in the real pictures' size and layout, from a
+    tank simulator (seed + 2) with those AcousticParams overridden: what every fit below compares."""
+    from . import tank
+    size, layout = (real[0].shape[1], real[0].shape[0]), tank.tank_layout(real, sonar)
+
+    def fans(**acoustics) -> list[np.ndarray]:
+        sim = tank.tank_simulator(sonar, seed + 2, **acoustics)
+        return tank.simulated_tank_fans(n, seed, sonar, size, simulator=sim, layout=layout)
+    return fans
+
+
 def _grain_statistics(fans: list[np.ndarray], rng: np.random.Generator) -> dict:
     P, _ = sample_patches(fans, 24, rng)
     S = patch_statistics(P)
@@ -63,16 +75,13 @@ def fit_speckle_grain(real: list[np.ndarray], n_sim: int = 20, sonar: str = "ari
     """The speckle grain (AcousticParams.speckle_grain_bins/beams) fitted to real pictures: the pair whose
     simulated lag-1 correlations (range, bearing) and 1/e speckle lengths are closest to the real ones
     (smallest worst relative difference). Lag-1 along range was the patch discriminator's giveaway."""
-    from . import tank
     rng = np.random.default_rng(seed)
     want = _grain_statistics(real, rng)
-    size = (real[0].shape[1], real[0].shape[0])
-    layout = tank.tank_layout(real, sonar)
+    fans = _tank_fans(real, n_sim, seed, sonar)
     trials = []
     for gb in grains_bins:
         for gm in grains_beams:
-            sim = tank.tank_simulator(sonar, seed + 2, speckle_grain_bins=gb, speckle_grain_beams=gm)
-            got = _grain_statistics(tank.simulated_tank_fans(n_sim, seed, sonar, size, simulator=sim, layout=layout), rng)
+            got = _grain_statistics(fans(speckle_grain_bins=gb, speckle_grain_beams=gm), rng)
             worst = max(abs(got[k] - want[k]) / abs(want[k]) for k in want)
             trials.append((worst, gb, gm, got))
     worst, gb, gm, got = min(trials, key=lambda t: t[0])
@@ -86,15 +95,11 @@ def fit_banding(real: list[np.ndarray], n_sim: int = 20, sonar: str = "aris-3000
                 spreads=(0.08, 0.12, 0.16, 0.2, 0.24, 0.3), seed: int = 0) -> dict:
     """The per-transducer gain spread (AcousticParams.sensitivity_spread: the per-beam gain steps that
     show as banding) fitted to real pictures: the spread whose banding statistic is closest to the real."""
-    from . import tank
     want = frame_statistics([to_polar(f) for f in real])["banding"]
-    size = (real[0].shape[1], real[0].shape[0])
-    layout = tank.tank_layout(real, sonar)
+    fans = _tank_fans(real, n_sim, seed, sonar)
     trials = []
     for sp in spreads:
-        sim = tank.tank_simulator(sonar, seed + 2, sensitivity_spread=sp)
-        got = frame_statistics([to_polar(f) for f in tank.simulated_tank_fans(n_sim, seed, sonar, size, simulator=sim,
-                                                                               layout=layout)])["banding"]
+        got = frame_statistics([to_polar(f) for f in fans(sensitivity_spread=sp)])["banding"]
         trials.append((abs(got - want) / want, sp, got))
     rel, sp, got = min(trials)
     return {"sensitivity_spread": sp, "banding_real": round(float(want), 4), "banding_simulated": round(float(got), 4),
@@ -107,17 +112,13 @@ def fit_crosstalk(real: list[np.ndarray], n_sim: int = 20, sonar: str = "aris-30
     """Beam crosstalk and the interference common to all beams at one range (AcousticParams.crosstalk_db,
     row_gain_db) fitted to real pictures: the pair whose crosstalk excess and row streakiness are closest
     to the real ones (smallest worst relative difference)."""
-    from . import tank
     keys = ("crosstalk_excess", "row_streaks")
     sr = frame_statistics([to_polar(f) for f in real])
-    size = (real[0].shape[1], real[0].shape[0])
-    layout = tank.tank_layout(real, sonar)
+    fans = _tank_fans(real, n_sim, seed, sonar)
     trials = []
     for lv in levels_db:
         for rg in row_gains_db:
-            sim = tank.tank_simulator(sonar, seed + 2, crosstalk_db=lv, row_gain_db=rg)
-            ss = frame_statistics([to_polar(f) for f in tank.simulated_tank_fans(n_sim, seed, sonar, size, simulator=sim,
-                                                                                 layout=layout)])
+            ss = frame_statistics([to_polar(f) for f in fans(crosstalk_db=lv, row_gain_db=rg)])
             trials.append((max(abs(ss[k] - sr[k]) / abs(sr[k]) for k in keys), lv, rg, {k: round(ss[k], 3) for k in keys}))
     worst, lv, rg, got = min(trials, key=lambda t: t[0])
     return {"crosstalk_db": lv, "row_gain_db": rg, "worst_relative_difference": round(float(worst), 3),
@@ -130,13 +131,7 @@ def fit_coherence(real: list[np.ndarray], shares=(0.0, 0.1, 0.25, 0.5, 0.75, 1.0
     share whose simulated pictures the patch discriminator tells apart from these least (its held-out
     AUC, as `compare` measures it, against as many simulated pings drawn in their layout). No single
     statistic pins it: texture_by_level asks for more smoothing than the pictures as a whole bear."""
-    from . import tank
-    layout = tank.tank_layout(real, sonar)
-    size = (real[0].shape[1], real[0].shape[0])
-    trials = []
-    for k in shares:
-        sim = tank.tank_simulator(sonar, seed + 2, coherent_share=k)
-        fans = tank.simulated_tank_fans(len(real), seed, sonar, size, simulator=sim, layout=layout)
-        trials.append((compare(real, fans, seed=0)["auc_patch_statistics"], k))
+    fans = _tank_fans(real, len(real), seed, sonar)
+    trials = [(compare(real, fans(coherent_share=k), seed=0)["auc_patch_statistics"], k) for k in shares]
     auc, k = min(trials, key=lambda t: (t[0], t[1]))
     return {"coherent_share": k, "auc_patch_statistics": auc, "trials": [{"coherent_share": s, "auc": a} for a, s in trials]}
