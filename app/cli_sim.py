@@ -21,14 +21,14 @@ def register(sub) -> None:
     p.add_argument("--preset", default="aris-3000", help="realism: the sonar preset simulated")
     p.add_argument("--json", action="store_true", help="realism: everything, range profiles included")
     p.add_argument("--chain", choices=("power", "log"), default="power",
-                   help="realism: the simulated pictures' 8-bit chain (power: the fitted power law, in use; log: the "
-                        "fitted log chain)")
+                   help="realism: the simulated pictures' 8-bit chain (power: the power law fitted to the tank pictures, "
+                        "in use; log: the fitted log chain)")
     p.add_argument("--layout", choices=("real", "square"), default="real",
                    help="realism: simulated pictures drawn in the real pictures' own layout (as detected, with the "
                         "preset's field of view), or with square pixels (the measurement before stop 32)")
     p.add_argument("--draw-beams", choices=("bilinear", "wedges"), default=None,
-                   help="realism: simulated beams drawn bilinearly (in use) or each as a wedge of one value, as the "
-                        "real pictures draw them, with the grain and crosstalk fitted so")
+                   help="realism: simulated beams drawn each as a wedge of one value, as the real pictures draw them, "
+                        "with the grain fitted so (in use), or bilinearly (before stop 37)")
     p.add_argument("--coherent-share", type=float, default=None, metavar="K",
                    help="realism: Rician speckle, coherent-to-diffuse power K x (echo / the frame's median echo), so "
                         "bright returns are smoother (default: the preset's fitted share, 0.75 for the ARIS 3000 tank; 0: "

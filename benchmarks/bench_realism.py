@@ -1,12 +1,13 @@
 """How like the real ARIS watertank frames the simulated ARIS 3000 is (issue 16's measurement): held-out
-ROC AUC of two discriminators (patch statistics; a small CNN), and the statistics side by side: with the
-8-bit chain in use (tank.ARIS_8BIT, the fitted power-law chain, drawn in the real pictures' own layout:
-core/sim/picture.py), with the fitted log chain (tank.LOG_8BIT), without the fitted crosstalk and
-range-row interference (the simulator before them), drawn with square pixels (as before stop 32), with
-each beam drawn as a wedge of one value as the real pictures draw them (tank.WEDGE_ACOUSTICS), the tank
-scene before stop 36 (three objects, no wall), and the in-use simulator at seeds 1 and 2; and real against
-real, the floor every figure is read against: two interleaved halves of 120 frames, and the 27 fitting
-frames against the 60 evaluation frames.
+ROC AUC of two discriminators (patch statistics; a small CNN), and the statistics side by side: as in use
+(beams drawn as wedges as the real pictures draw them, with the grain fitted so, tank.WEDGE_ACOUSTICS;
+the tank pictures' chain, tank.TANK_CHAIN; in the real pictures' own layout, core/sim/picture.py), as
+in use before stop 37 (drawn bilinearly, the old grain, the chain stretched to full scale, ARIS_8BIT),
+drawn bilinearly with the tank chain (the chain's share of the change), with the fitted log chain
+(tank.LOG_8BIT), without the fitted crosstalk and range-row interference, drawn with square pixels (as
+before stop 32), the tank scene before stop 36 (three objects, no wall), and the in-use simulator at seeds
+1 and 2; and real against real, the floor every figure is read against: two interleaved halves of 120
+frames, and the 27 fitting frames against the 60 evaluation frames.
 
     .venv/bin/python benchmarks/bench_realism.py [--frames 60]
 """
@@ -20,7 +21,7 @@ sys.path.insert(0, os.path.dirname(__file__))
 from _util import emit  # noqa: E402
 
 from sonardesk.core.sim.realism import compare, read_fitting_fans, read_real_fans, realism  # noqa: E402
-from sonardesk.core.sim.tank import LOG_8BIT  # noqa: E402
+from sonardesk.core.sim.tank import ARIS_8BIT, LOG_8BIT  # noqa: E402
 
 ap = argparse.ArgumentParser()
 ap.add_argument("--frames", type=int, default=60)
@@ -35,8 +36,10 @@ before = realism(src, n_frames=a.frames, acoustics={"crosstalk_db": None, "row_g
 before.pop("range_profile")
 square = realism(src, n_frames=a.frames, layout="square")   # drawn with square pixels, as before stop 32
 square.pop("range_profile")
-wedges = realism(src, n_frames=a.frames, beams="wedges")    # each beam a wedge of one value, as the real pictures
-wedges.pop("range_profile")
+stop36 = realism(src, n_frames=a.frames, beams="bilinear", chain=ARIS_8BIT)   # in use before stop 37
+stop36.pop("range_profile")
+bilinear = realism(src, n_frames=a.frames, beams="bilinear")   # the tank chain alone
+bilinear.pop("range_profile")
 three = realism(src, n_frames=a.frames, debris="three")   # the tank scene before stop 36: tyre, bottle, chain
 three.pop("range_profile")
 seeds = [realism(src, n_frames=a.frames, seed=s) for s in (1, 2)]   # other simulated pings, patches, CNN starts
@@ -51,6 +54,7 @@ rf = compare(read_fitting_fans(src), read_real_fans(src, a.frames))
 rf.pop("range_profile")
 emit("realism", {"simulated_vs_real": sim, "simulated_log_chain_vs_real": log,
                  "simulated_without_crosstalk_vs_real": before,
-                 "simulated_square_pixels_vs_real": square, "simulated_beams_as_wedges_vs_real": wedges,
+                 "simulated_square_pixels_vs_real": square, "simulated_as_before_stop_37_vs_real": stop36,
+                 "simulated_bilinear_with_tank_chain_vs_real": bilinear,
                  "simulated_three_objects_vs_real": three, "simulated_vs_real_seeds_1_2": seeds,
                  "real_vs_real": rr, "real_fitting_frames_vs_real_evaluation_frames": rf, "seconds": round(time.perf_counter() - t0, 1)})

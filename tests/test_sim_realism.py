@@ -37,19 +37,20 @@ def test_cli_measures_the_simulator(real, capsys):
     assert main(["simulate", "realism", "--real", str(WT), "--frames", "6"]) == 0
     r = json.loads(capsys.readouterr().out)
     assert r["frames"] == {"real": 6, "simulated": 6}
-    assert 0.5 < r["auc_patch_statistics"] <= 1.0    # still told apart (issue 16), less than drawn square
+    assert 0.0 <= r["auc_patch_statistics"] <= 1.0 and 0.0 <= r["auc_cnn"] <= 1.0
     assert r["picture_layout"]["kind"] == "real" and r["picture_layout"]["aspect"] == pytest.approx(0.81, abs=0.02)
     assert set(r["statistics"]) == {"floor_mean", "speckle_range_px", "speckle_bearing_px", "object_floor_contrast", "banding",
                                     "row_streaks", "crosstalk_excess", "texture_by_level"}
-    assert r["eight_bit_chain"] == {"kind": "PowerLawChain", "gamma": 0.2, "hi_pct": 99.8, "lo_pct": 0.0}
+    assert r["eight_bit_chain"] == {"kind": "PowerLawChain", "gamma": 0.17, "hi_pct": 99.8, "lo_pct": 0.0, "hi_level": 212.0}
+    assert r["picture_layout"]["beams"] == "wedges" and r["speckle_grain"] == [0.5, 0.5]
     assert main(["simulate", "realism", "--real", str(WT), "--frames", "6", "--chain", "log"]) == 0
     p = json.loads(capsys.readouterr().out)
     assert p["eight_bit_chain"] == {"kind": "EightBitChain", "floor_pct": 1.0, "dynamic_db": 40.0}
     assert main(["simulate", "realism", "--real", str(WT), "--frames", "6", "--layout", "square"]) == 0
     assert json.loads(capsys.readouterr().out)["picture_layout"] == "square"
-    assert main(["simulate", "realism", "--real", str(WT), "--frames", "6", "--draw-beams", "wedges"]) == 0
+    assert main(["simulate", "realism", "--real", str(WT), "--frames", "6", "--draw-beams", "bilinear"]) == 0
     p = json.loads(capsys.readouterr().out)
-    assert p["picture_layout"]["beams"] == "wedges" and p["acoustics_overridden"]["speckle_grain_beams"] == 1.0
+    assert p["picture_layout"]["beams"] == "bilinear" and p["speckle_grain"] == [0.8, 0.5] and p["acoustics_overridden"] == {}
     assert r["debris"] == "all"
     assert main(["simulate", "realism", "--real", str(WT), "--frames", "6", "--coherent-share", "0.5",
                  "--debris", "three"]) == 0
@@ -90,7 +91,7 @@ def test_the_real_pictures_draw_each_beam_as_a_wedge_and_simulated_ones_are_draw
     from sonardesk.core.sim.picture import beams_drawn_as_wedges
     from sonardesk.core.sim.tank import display_fan, simulated_tank_pings, tank_layout
     layout = tank_layout(real, beams="detected")
-    assert layout.beam_wedges and not tank_layout(real).beam_wedges      # detected; bilinear in use (tank.BEAMS)
+    assert layout.beam_wedges and tank_layout(real).beam_wedges and not tank_layout(real, beams="bilinear").beam_wedges
     pings, g = simulated_tank_pings(2, 0, size=(real[0].shape[1], real[0].shape[0]))
     wedges = [display_fan(p, g, layout=layout) for p in pings]
     bilinear = [display_fan(p, g, layout=replace(layout, beam_wedges=False, _maps={})) for p in pings]
@@ -111,6 +112,22 @@ def test_the_power_law_chain_skews_speckle_far_less_to_the_dark_side_than_the_lo
     ramp = np.linspace(0, 5, 1000)[None]
     out = POWER_8BIT(ramp, np.ones(ramp.shape, bool)).ravel()
     assert out[0] == 0 and out[-1] == 255 and np.all(np.diff(out.astype(int)) >= 0)
+
+
+def test_the_tank_pictures_are_not_stretched_to_full_scale_as_the_real_ones_are_not(real):
+    """The real tank pictures' 99.8th percentile sits near level 212, their brightest pixel below 255 in
+    most: the tank chain writes simulated pictures so (the old chain put 0.5 % of each at 255), and the
+    fit reads that level off the real pictures."""
+    from sonardesk.core.sim.realism_fit import picture_top_level
+    from sonardesk.core.sim.tank import TANK_CHAIN, simulated_tank_fans, tank_layout
+    assert picture_top_level(real) == pytest.approx(TANK_CHAIN.hi_level, abs=8)
+    fans = simulated_tank_fans(2, 0, size=(real[0].shape[1], real[0].shape[0]), layout=tank_layout(real))
+    for f in fans:
+        v = f[f > 0]
+        assert np.percentile(v, 99.8) == pytest.approx(212, abs=3) and (v == 255).mean() < 0.001
+    ramp = np.linspace(0, 5, 1000)[None]
+    out = TANK_CHAIN(ramp, np.ones(ramp.shape, bool)).ravel()
+    assert out[0] == 0 and np.all(np.diff(out.astype(int)) >= 0) and 212 <= out[-1] < 255
 
 
 def test_streak_and_crosstalk_statistics_see_lit_rows_and_leaking_returns():

@@ -3,6 +3,8 @@ frames (issue 16):
 
     .venv/bin/python tools/fit_tank_acoustics.py [--real ../shared/data/watertank-fls] [--fit crosstalk|grain|banding|chain]
         [--fit coherence]           (the Rician speckle's coherent share, by the patch discriminator's AUC)
+        [--fit picture-chain]       (the tank pictures' 8-bit chain: top level measured, power by the AUC)
+        [--fit wedge-grain]         (the grain for pings drawn as wedges, by the AUC)
         [--beams bilinear|wedges]   (wedges: drawn as the real pictures draw beams, from tank.WEDGE_ACOUSTICS)
 
 The fitting frames (realism.read_fitting_fans) are files[5::20] of the folder less the three of them (345, 365, 385) that are also among
@@ -18,12 +20,14 @@ from pathlib import Path
 
 from sonardesk.core.sim import tank
 from sonardesk.core.sim.realism import read_fitting_fans
-from sonardesk.core.sim.realism_fit import fit_banding, fit_coherence, fit_crosstalk, fit_power_law_chain, fit_speckle_grain
+from sonardesk.core.sim.realism_fit import (fit_banding, fit_coherence, fit_crosstalk, fit_picture_chain, fit_power_law_chain,
+                                            fit_speckle_grain, fit_wedge_grain)
 
 ap = argparse.ArgumentParser()
 ap.add_argument("--real", default=str(Path(__file__).resolve().parents[2] / "shared" / "data" / "watertank-fls"))
-ap.add_argument("--fit", default="crosstalk", choices=("crosstalk", "grain", "banding", "chain", "coherence"))
-ap.add_argument("--beams", default="bilinear", choices=("bilinear", "wedges"), help="how simulated pings are drawn")
+ap.add_argument("--fit", default="crosstalk", choices=("crosstalk", "grain", "banding", "chain", "coherence",
+                                                             "picture-chain", "wedge-grain"))
+ap.add_argument("--beams", default=tank.BEAMS, choices=("bilinear", "wedges"), help="how simulated pings are drawn")
 ap.add_argument("--grains-bins", default="0.8,0.9,1.0,1.2", help="--fit grain: the range grains tried (bins)")
 ap.add_argument("--grains-beams", default="0.5,0.6,0.7,0.8,0.9,1.0", help="--fit grain: the bearing grains tried (beams)")
 args = ap.parse_args()
@@ -37,6 +41,10 @@ elif args.fit == "chain":          # the power-law 8-bit chain, on 20 simulated 
     fit = fit_power_law_chain(real, pings, g, gammas=(0.15, 0.2, 0.25, 0.3))
 elif args.fit == "coherence":
     fit = fit_coherence(real)
+elif args.fit == "picture-chain":
+    fit = fit_picture_chain(real)
+elif args.fit == "wedge-grain":
+    fit = fit_wedge_grain(real)
 else:
     fit = fit_banding(real) if args.fit == "banding" else fit_crosstalk(real)
 print(json.dumps({"fitting_frames": len(real), "fit": args.fit, "beams": args.beams, **fit}, indent=1))

@@ -4,7 +4,8 @@
 The simulated frames use the ARIS 3000 preset (30 deg, 128 beams, 14 deg vertical) looking at the debris the
 dataset's masks name (tyre, bottle, chain, can, drink carton, valve, propeller, hook) on a concrete tank floor,
 with the tank's wall across the far range (core/sim/tank.py tank_scene), shown with the
-same display chain as the real 8-bit fans (the fitted 8-bit chain, drawn in the real pictures' own layout).
+same display chain as the real 8-bit fans (the tank pictures' fitted 8-bit chain, each beam drawn as a wedge in the real
+pictures' own layout).
 """
 
 import argparse

@@ -285,27 +285,26 @@ def realism(real_dir, n_frames: int = 60, seed: int = 0, sonar: str = "aris-3000
             chain="fitted", acoustics: dict | None = None, layout: str = "real", beams: str | None = None,
             debris: str = "all") -> dict:
     """The whole measurement: n_frames real pictures from real_dir against as many simulated ones, written
-    by the sonar's 8-bit chain ("fitted": tank.ARIS_8BIT; a chain of tank's; None: the old linear stretch).
+    by the 8-bit chain ("fitted": tank.TANK_CHAIN, the tank pictures'; a chain of tank's; None: the old linear stretch).
     `acoustics` overrides the tank simulator's fitted AcousticParams (to measure without a phenomenon).
     layout "real": simulated pings drawn in the real pictures' own layout (picture.py); "square": with
     square pixels in a frame of the real pictures' size (the measurement before stop 32). beams: how the
-    real layout draws the beams (tank.BEAMS by default; "wedges" also takes tank.WEDGE_ACOUSTICS, the
-    fits made so, under any `acoustics` given). debris: the tank scene's (tank.tank_scene: "all" the
+    real layout draws the beams (tank.BEAMS by default: "wedges", which takes tank.WEDGE_ACOUSTICS, the
+    grain fitted so, under any `acoustics` given; "bilinear" the grain fitted before stop 37). debris: the tank scene's (tank.tank_scene: "all" the
     dataset's kinds and the wall; "three" the scene before stop 36)."""
-    from .tank import ARIS_8BIT, BEAMS, WEDGE_ACOUSTICS, display_fan, simulated_tank_pings, tank_layout, tank_simulator
+    from .tank import BEAMS, TANK_CHAIN, display_fan, simulated_tank_pings, tank_layout, tank_simulator
     if layout not in ("real", "square"):
         raise InputError(f"picture layout {layout!r}: give 'real' or 'square'")
     beams = beams or BEAMS
-    if beams == "wedges":
-        acoustics = {**WEDGE_ACOUSTICS, **(acoustics or {})}
     real = read_real_fans(real_dir, n_frames, seed)
-    sim = tank_simulator(sonar, seed + 2, debris, **(acoustics or {})) if acoustics or debris != "all" else None
-    pings, g = simulated_tank_pings(len(real), seed, sonar, size=(real[0].shape[1], real[0].shape[0]), simulator=sim,
+    simulator = tank_simulator(sonar, seed + 2, debris, beams=beams, **(acoustics or {}))
+    pings, g = simulated_tank_pings(len(real), seed, sonar, size=(real[0].shape[1], real[0].shape[0]), simulator=simulator,
                                     yaw_swing=0.3 if debris == "all" else 0.12)
-    ch = ARIS_8BIT if chain == "fitted" else chain
+    ch = TANK_CHAIN if chain == "fitted" else chain
     pl = tank_layout(real, sonar, beams) if layout == "real" else None
     sim = [display_fan(p, g, ch, pl) for p in pings]
     out = {"sonar": sonar, "real": str(real_dir), "acoustics_overridden": acoustics or {}, "debris": debris, "seed": seed,
+           "speckle_grain": [simulator.p.speckle_grain_bins, simulator.p.speckle_grain_beams],
            "eight_bit_chain": None if ch is None else {"kind": type(ch).__name__, **asdict(ch)},
            "picture_layout": layout if pl is None else
            {"kind": layout, "aspect": round(pl.fan.aspect, 4), "metres_per_row": round(pl.fan.metres_per_px, 5),

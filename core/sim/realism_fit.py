@@ -125,13 +125,52 @@ def fit_crosstalk(real: list[np.ndarray], n_sim: int = 20, sonar: str = "aris-30
             "real": {k: round(sr[k], 3) for k in keys}, "simulated": got, "trials": len(trials)}
 
 
+def fit_by_discriminator(real: list[np.ndarray], candidates: list[dict], sonar: str = "aris-3000", seed: int = 100) -> dict:
+    """The candidate AcousticParams overrides whose simulated pictures the patch discriminator tells apart
+    from these real ones least (its held-out AUC, as `compare` measures it, against as many simulated
+    pings drawn in their layout). For what no single statistic pins."""
+    fans = _tank_fans(real, len(real), seed, sonar)
+    trials = [(compare(real, fans(**c), seed=0)["auc_patch_statistics"], k) for k, c in enumerate(candidates)]
+    auc, k = min(trials)
+    return {**candidates[k], "auc_patch_statistics": auc,
+            "trials": [{**candidates[j], "auc": a} for a, j in trials]}
+
+
 def fit_coherence(real: list[np.ndarray], shares=(0.0, 0.1, 0.25, 0.5, 0.75, 1.0), sonar: str = "aris-3000",
                   seed: int = 100) -> dict:
-    """The Rician speckle's coherent share (AcousticParams.coherent_share) fitted to real pictures: the
-    share whose simulated pictures the patch discriminator tells apart from these least (its held-out
-    AUC, as `compare` measures it, against as many simulated pings drawn in their layout). No single
-    statistic pins it: texture_by_level asks for more smoothing than the pictures as a whole bear."""
-    fans = _tank_fans(real, len(real), seed, sonar)
-    trials = [(compare(real, fans(coherent_share=k), seed=0)["auc_patch_statistics"], k) for k in shares]
-    auc, k = min(trials, key=lambda t: (t[0], t[1]))
-    return {"coherent_share": k, "auc_patch_statistics": auc, "trials": [{"coherent_share": s, "auc": a} for a, s in trials]}
+    """The Rician speckle's coherent share (AcousticParams.coherent_share), by the patch discriminator
+    (fit_by_discriminator): texture_by_level asks for more smoothing than the pictures as a whole bear."""
+    return fit_by_discriminator(real, [{"coherent_share": k} for k in shares], sonar, seed)
+
+
+def fit_wedge_grain(real: list[np.ndarray], grains=((0.5, 0.3), (0.5, 0.5), (0.5, 0.7), (0.6, 0.5)),
+                    sonar: str = "aris-3000", seed: int = 100) -> dict:
+    """The speckle's grain (bins, beams) for pings drawn as wedges (tank.WEDGE_ACOUSTICS), by the patch
+    discriminator: lag-1 along bearing, its giveaway, falls steeply with the grain across beams."""
+    return fit_by_discriminator(real, [{"speckle_grain_bins": b, "speckle_grain_beams": m} for b, m in grains], sonar, seed)
+
+
+def picture_top_level(real: list[np.ndarray], pct: float = 99.8) -> float:
+    """The 8-bit level a real picture's `pct` percentile (inside its fan) sits at, median over pictures:
+    212 on the tank's fitting frames, where a picture stretched to full scale would give 255."""
+    return float(np.median([np.percentile(f[f > 0], pct) for f in real]))
+
+
+def fit_picture_chain(real: list[np.ndarray], gammas=(0.15, 0.17, 0.2), pct: float = 99.8, sonar: str = "aris-3000",
+                      seed: int = 100) -> dict:
+    """The tank pictures' 8-bit chain (tank.TANK_CHAIN): the `pct` percentile written at the real pictures'
+    level there (picture_top_level), and the power whose pictures the patch discriminator tells apart
+    least from these, over as many simulated pings (rendered once: the chain comes after the ping)."""
+    from .recording import PowerLawChain
+    from .tank import display_fan, simulated_tank_pings, tank_layout, tank_simulator
+    top = picture_top_level(real, pct)
+    layout = tank_layout(real, sonar)
+    pings, g = simulated_tank_pings(len(real), seed, sonar, (real[0].shape[1], real[0].shape[0]),
+                                    simulator=tank_simulator(sonar, seed + 2))
+    trials = []
+    for ga in gammas:
+        chain = PowerLawChain(ga, pct, 0.0, round(top))
+        trials.append((compare(real, [display_fan(p, g, chain, layout) for p in pings], seed=0)["auc_patch_statistics"], ga))
+    auc, ga = min(trials)
+    return {"gamma": ga, "hi_pct": pct, "hi_level": round(top), "auc_patch_statistics": auc,
+            "trials": [{"gamma": b, "auc": a} for a, b in trials]}

@@ -43,15 +43,18 @@ class PowerLawChain:
     log of fully developed speckle has skewness -0.85, its 0.2th power -0.25, and the scene's own
     variations then leave the simulated patches skewed bright as the real ones (median 0.24 against
     0.18 on the fitting frames). gamma -> 0 tends to the log chain. Fitted by
-    realism_fit.fit_power_law_chain on the fitting frames."""
+    realism_fit.fit_power_law_chain on the fitting frames. hi_level: the 8-bit level the `hi_pct`
+    percentile is written at (255: every picture stretched to full scale; the real tank pictures' 99.8th
+    percentile sits at a median 212, tank.TANK_CHAIN)."""
     gamma: float = 0.2
     hi_pct: float = 99.8
     lo_pct: float = 0.0
+    hi_level: float = 255.0
 
     def __call__(self, f: np.ndarray, valid: np.ndarray) -> np.ndarray:
         v = np.maximum(f, 0.0) ** self.gamma
         lo, hi = np.percentile(v[valid], [self.lo_pct, self.hi_pct])
-        out = np.clip((v - lo) / max(hi - lo, 1e-12) * 255, 0, 255).astype(np.uint8)
+        out = np.clip((v - lo) / max(hi - lo, 1e-12) * self.hi_level, 0, 255).astype(np.uint8)
         out[~valid] = 0
         return out
 

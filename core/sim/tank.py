@@ -99,37 +99,46 @@ CROSSTALK_DB, ROW_GAIN_DB = -24.0, 1.0
 # 0.649 / 0.789 / 0.826.
 COHERENT_SHARE = 0.75
 
-# How simulated pings are drawn into the real pictures' layout: "bilinear" between beams (in use), or
-# "wedges", each beam a wedge of one value, as the real pictures are drawn (picture.beams_drawn_as_wedges
-# detects it on them). Drawn as wedges, the grain and crosstalk fitted again so (tools/fit_tank_acoustics.py
-# --beams wedges --fit grain, then --fit crosstalk, on the 27 fitting frames) are WEDGE_ACOUSTICS: lag-1
-# along range/bearing 0.639/0.740 against the real 0.582/0.671, 1/e lengths 2.03/1.68 px against 2.23/1.81
-# (worst 10 %); crosstalk excess 4.61 against 4.79, row streaks 3.05 against 3.04 (worst 4 %; -30 dB is the
-# grid's edge). The patch discriminator then finds the pictures harder to tell (held-out AUC 0.772-0.785
-# over 3 seeds, against 0.811-0.828 bilinear) but the CNN easier (0.817-0.851 against 0.766-0.812): the
-# simulated wedges show a grain the real ones do not (issue 16's note), so bilinear stays in use.
-BEAMS = "bilinear"
-WEDGE_ACOUSTICS = {"speckle_grain_bins": 0.9, "speckle_grain_beams": 1.0, "crosstalk_db": -30.0, "row_gain_db": 1.5}
+# How simulated pings are drawn into the real pictures' layout: "wedges", each beam a wedge of one value, as
+# the real pictures are drawn (picture.beams_drawn_as_wedges detects it on them; in use since stop 37), or
+# "bilinear" between beams (in use before). Drawn as wedges, the speckle's grain is WEDGE_ACOUSTICS, over the
+# crosstalk and rows above: chosen by the patch discriminator's AUC on the 27 fitting frames (27 simulated
+# pings, seed 100, through TANK_CHAIN) from grains (bins, beams) (0.5, 0.3) / (0.5, 0.5) / (0.5, 0.7) /
+# (0.6, 0.5): AUC 0.698 / 0.597 / 0.750 / 0.645 (realism_fit.fit_wedge_grain; tools/fit_tank_acoustics.py
+# --fit wedge-grain); at (0.5, 0.5) lag-1 along range/bearing in the pictures' patches is 0.55/0.65 against
+# the real 0.58/0.67 (bilinear at the old grain: 0.72/0.79, the patch discriminator's first giveaway). Stop 33's wedges (grain 0.9/1.0, crosstalk -30 dB, rows 1.5 dB) went through the old
+# chain and were not used: the CNN found them easier.
+BEAMS = "wedges"
+WEDGE_ACOUSTICS = {"speckle_grain_bins": 0.5, "speckle_grain_beams": 0.5}
+# The tank pictures' 8-bit chain: the power law of ARIS_8BIT, but the frame's 99.8th percentile written at
+# level 212, not 255: the real pictures are not stretched to full scale (median over the fitting frames of
+# their 99.8th percentile: 212, of their maximum: 245), while the old chain put 0.5 % of every simulated
+# picture at 255 and the floor 12-23 % too bright. gamma 0.17 chosen by the patch discriminator's AUC from
+# 0.15 / 0.17 / 0.2 (0.610 / 0.597 / 0.597, the tie to the lower; at level 255: 0.821).
+# realism_fit.fit_picture_chain finds both (tools/fit_tank_acoustics.py --fit picture-chain). The simulated dives still record with ARIS_8BIT (see
+# recording.py): moving them means retraining the bundled weights and re-running Table II (issue 16's note).
+TANK_CHAIN = PowerLawChain(0.17, 99.8, 0.0, 212.0)
 
 
 def tank_simulator(sonar: str = "aris-3000", seed: int = 2, debris: str = "all", tilt_deg: float = 14.0,
-                   **acoustics) -> SonarSimulator:
+                   beams: str | None = None, **acoustics) -> SonarSimulator:
     """The preset over the dataset's range window (2.9-7.2 m, 430 bins); `acoustics` overrides the fitted
     AcousticParams (the fits in realism.py try their candidates this way); debris as tank_scene's; tilt_deg
-    the sonar's tilt below the horizontal (the dataset's 14 deg; 10 fits the range profile better). Its
+    the sonar's tilt below the horizontal (the dataset's 14 deg; 10 fits the range profile better); beams
+    how its pings will be drawn (default BEAMS: "wedges" takes WEDGE_ACOUSTICS, fitted so). Its
     pings stay float intensities (no recording chain): the dataset's pictures are fans, so display_fan applies the chain
     to the fan picture, as the software that wrote them did."""
     spec = replace(preset(sonar), min_range=TANK_RANGE[0], max_range=TANK_RANGE[1], n_bins=430)
     params = dict(r_ref=3.0, noise_floor=3e-4, psf_beams=0.8, tvg_exponent=3.8, speckle_grain_bins=SPECKLE_GRAIN[0],
                   speckle_grain_beams=SPECKLE_GRAIN[1], sensitivity_spread=GAIN_SPREAD, crosstalk_db=CROSSTALK_DB,
-                  row_gain_db=ROW_GAIN_DB, coherent_share=COHERENT_SHARE) | (WEDGE_ACOUSTICS if BEAMS == "wedges" else {}) | acoustics
+                  row_gain_db=ROW_GAIN_DB, coherent_share=COHERENT_SHARE) | (WEDGE_ACOUSTICS if (beams or BEAMS) == "wedges" else {}) | acoustics
     return SonarSimulator(tank_scene(np.random.default_rng(0), debris), spec, Mounting((0, 0, 0), (0, np.radians(-tilt_deg), 0)),
                           AcousticParams(**params), seed=seed)
 
 
 
 
-def display_fan(polar: np.ndarray, g: FanGeometry, chain: Chain | None = ARIS_8BIT,
+def display_fan(polar: np.ndarray, g: FanGeometry, chain: Chain | None = TANK_CHAIN,
                 layout: PictureLayout | None = None) -> np.ndarray:
     """Polar intensities -> the 8-bit fan picture: the sonar's log compression, or (chain None) the old
     linear 2nd-99.7th percentile stretch. Drawn with square pixels in g's frame, or (layout given) in a
@@ -163,7 +172,7 @@ def simulated_tank_pings(n: int, seed: int = 0, sonar: str = "aris-3000", size: 
 
 
 def simulated_tank_fans(n: int, seed: int = 0, sonar: str = "aris-3000", size: tuple[int, int] = (320, 480),
-                        chain: Chain | None = ARIS_8BIT, simulator: SonarSimulator | None = None,
+                        chain: Chain | None = TANK_CHAIN, simulator: SonarSimulator | None = None,
                         layout: PictureLayout | None = None) -> list[np.ndarray]:
     """n 8-bit fan pictures like the dataset's (in its own layout when given)."""
     pings, g = simulated_tank_pings(n, seed, sonar, size, simulator)
