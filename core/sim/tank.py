@@ -94,7 +94,7 @@ CROSSTALK_DB, ROW_GAIN_DB = -24.0, 1.0
 # -24 dB and 1.0 dB (crosstalk excess 4.63 against the real 4.79, row streaks 2.83 against 3.04). The grain
 # refitted under the Rician speckle (0.5 bins: 1/e lengths and lag-1s within 15 %) raised the fitting
 # frames' patch AUC from 0.754 to 0.888, so the grain stays as fitted before it. On the 60 evaluation
-# frames (benchmarks/bench_realism.py), simulated seeds 0 / 1 / 2: AUC 0.762 / 0.740 / 0.734 (patch) and
+# frames (benchmarks/bench_realism.py), drawn bilinearly through ARIS_8BIT (stop 36), simulated seeds 0 / 1 / 2: AUC 0.762 / 0.740 / 0.734 (patch) and
 # 0.732 / 0.667 / 0.811 (CNN); the three-object scene at 0.5 (stop 35): 0.750 / 0.757 / 0.720 and
 # 0.649 / 0.789 / 0.826.
 COHERENT_SHARE = 0.75
@@ -108,8 +108,11 @@ COHERENT_SHARE = 0.75
 # --fit wedge-grain); at (0.5, 0.5) lag-1 along range/bearing in the pictures' patches is 0.55/0.65 against
 # the real 0.58/0.67 (bilinear at the old grain: 0.72/0.79, the patch discriminator's first giveaway). Stop 33's wedges (grain 0.9/1.0, crosstalk -30 dB, rows 1.5 dB) went through the old
 # chain and were not used: the CNN found them easier.
+# The crosstalk refitted then (--fit crosstalk, drawn so, through TANK_CHAIN): -21 dB, rows 1.0 dB (crosstalk
+# excess 4.15 against the real 4.79, row streaks 2.85 against 3.04; at -24 dB the excess is 26 % under, the
+# chain's lower top having lowered every level); patch AUC 0.605 against 0.597 at -24 dB, within its noise.
 BEAMS = "wedges"
-WEDGE_ACOUSTICS = {"speckle_grain_bins": 0.5, "speckle_grain_beams": 0.5}
+WEDGE_ACOUSTICS = {"speckle_grain_bins": 0.5, "speckle_grain_beams": 0.5, "crosstalk_db": -21.0}
 # The tank pictures' 8-bit chain: the power law of ARIS_8BIT, but the frame's 99.8th percentile written at
 # level 212, not 255: the real pictures are not stretched to full scale (median over the fitting frames of
 # their 99.8th percentile: 212, of their maximum: 245), while the old chain put 0.5 % of every simulated
@@ -117,6 +120,9 @@ WEDGE_ACOUSTICS = {"speckle_grain_bins": 0.5, "speckle_grain_beams": 0.5}
 # 0.15 / 0.17 / 0.2 (0.610 / 0.597 / 0.597, the tie to the lower; at level 255: 0.821).
 # realism_fit.fit_picture_chain finds both (tools/fit_tank_acoustics.py --fit picture-chain). The simulated dives still record with ARIS_8BIT (see
 # recording.py): moving them means retraining the bundled weights and re-running Table II (issue 16's note).
+# On the 60 evaluation frames (benchmarks/bench_realism.py), drawn as wedges through TANK_CHAIN, simulated
+# seeds 0 / 1 / 2: AUC 0.720 / 0.694 / 0.705 (patch) and 0.699 / 0.674 / 0.672 (CNN), 6 of 8 statistics
+# within 20 % on each (stop 36's drawing, seed 0: 0.762 / 0.732, 4 of 8).
 TANK_CHAIN = PowerLawChain(0.17, 99.8, 0.0, 212.0)
 
 
