@@ -285,13 +285,14 @@ def realism(real_dir, n_frames: int = 60, seed: int = 0, sonar: str = "aris-3000
             chain="fitted", acoustics: dict | None = None, layout: str = "real", beams: str | None = None,
             debris: str = "all") -> dict:
     """The whole measurement: n_frames real pictures from real_dir against as many simulated ones, written
-    by the 8-bit chain ("fitted": tank.TANK_CHAIN, the tank pictures'; a chain of tank's; None: the old linear stretch).
+    by the 8-bit chain ("fitted": tank.TANK_CHAIN, the tank pictures'; a chain of tank's; None: the old
+    linear stretch).
     `acoustics` overrides the tank simulator's fitted AcousticParams (to measure without a phenomenon).
     layout "real": simulated pings drawn in the real pictures' own layout (picture.py); "square": with
     square pixels in a frame of the real pictures' size (the measurement before stop 32). beams: how the
     real layout draws the beams (tank.BEAMS by default: "wedges", which takes tank.WEDGE_ACOUSTICS, the
-    grain fitted so, under any `acoustics` given; "bilinear" the grain fitted before stop 37). debris: the tank scene's (tank.tank_scene: "all" the
-    dataset's kinds and the wall; "three" the scene before stop 36)."""
+    grain fitted so, under any `acoustics` given; "bilinear" the grain fitted before stop 37). debris: the
+    tank scene's (tank.tank_scene: "all" the dataset's kinds and the wall; "three" the scene before stop 36)."""
     from .tank import BEAMS, TANK_CHAIN, display_fan, simulated_tank_pings, tank_layout, tank_simulator
     if layout not in ("real", "square"):
         raise InputError(f"picture layout {layout!r}: give 'real' or 'square'")

@@ -94,9 +94,9 @@ CROSSTALK_DB, ROW_GAIN_DB = -24.0, 1.0
 # -24 dB and 1.0 dB (crosstalk excess 4.63 against the real 4.79, row streaks 2.83 against 3.04). The grain
 # refitted under the Rician speckle (0.5 bins: 1/e lengths and lag-1s within 15 %) raised the fitting
 # frames' patch AUC from 0.754 to 0.888, so the grain stays as fitted before it. On the 60 evaluation
-# frames (benchmarks/bench_realism.py), drawn bilinearly through ARIS_8BIT (stop 36), simulated seeds 0 / 1 / 2: AUC 0.762 / 0.740 / 0.734 (patch) and
-# 0.732 / 0.667 / 0.811 (CNN); the three-object scene at 0.5 (stop 35): 0.750 / 0.757 / 0.720 and
-# 0.649 / 0.789 / 0.826.
+# frames (benchmarks/bench_realism.py), drawn bilinearly through ARIS_8BIT (stop 36), simulated seeds
+# 0 / 1 / 2: AUC 0.762 / 0.740 / 0.734 (patch) and 0.732 / 0.667 / 0.811 (CNN); the three-object scene at
+# 0.5 (stop 35): 0.750 / 0.757 / 0.720 and 0.649 / 0.789 / 0.826.
 COHERENT_SHARE = 0.75
 
 # How simulated pings are drawn into the real pictures' layout: "wedges", each beam a wedge of one value, as
@@ -106,8 +106,9 @@ COHERENT_SHARE = 0.75
 # pings, seed 100, through TANK_CHAIN) from grains (bins, beams) (0.5, 0.3) / (0.5, 0.5) / (0.5, 0.7) /
 # (0.6, 0.5): AUC 0.698 / 0.597 / 0.750 / 0.645 (realism_fit.fit_wedge_grain; tools/fit_tank_acoustics.py
 # --fit wedge-grain); at (0.5, 0.5) lag-1 along range/bearing in the pictures' patches is 0.55/0.65 against
-# the real 0.58/0.67 (bilinear at the old grain: 0.72/0.79, the patch discriminator's first giveaway). Stop 33's wedges (grain 0.9/1.0, crosstalk -30 dB, rows 1.5 dB) went through the old
-# chain and were not used: the CNN found them easier.
+# the real 0.58/0.67 (bilinear at the old grain: 0.72/0.79, the patch discriminator's first giveaway).
+# Stop 33's wedges (grain 0.9/1.0, crosstalk -30 dB, rows 1.5 dB) went through the old chain and were not
+# used: the CNN found them easier.
 # The crosstalk refitted then (--fit crosstalk, drawn so, through TANK_CHAIN): -21 dB, rows 1.0 dB (crosstalk
 # excess 4.15 against the real 4.79, row streaks 2.85 against 3.04; at -24 dB the excess is 26 % under, the
 # chain's lower top having lowered every level); patch AUC 0.605 against 0.597 at -24 dB, within its noise.
@@ -118,8 +119,9 @@ WEDGE_ACOUSTICS = {"speckle_grain_bins": 0.5, "speckle_grain_beams": 0.5, "cross
 # their 99.8th percentile: 212, of their maximum: 245), while the old chain put 0.5 % of every simulated
 # picture at 255 and the floor 12-23 % too bright. gamma 0.17 chosen by the patch discriminator's AUC from
 # 0.15 / 0.17 / 0.2 (0.610 / 0.597 / 0.597, the tie to the lower; at level 255: 0.821).
-# realism_fit.fit_picture_chain finds both (tools/fit_tank_acoustics.py --fit picture-chain). The simulated dives still record with ARIS_8BIT (see
-# recording.py): moving them means retraining the bundled weights and re-running Table II (issue 16's note).
+# realism_fit.fit_picture_chain finds both (tools/fit_tank_acoustics.py --fit picture-chain). The simulated
+# dives still record with ARIS_8BIT (recording.py): moving them means retraining the bundled weights and
+# re-running Table II (issue 16's note).
 # On the 60 evaluation frames (benchmarks/bench_realism.py), drawn as wedges through TANK_CHAIN, simulated
 # seeds 0 / 1 / 2: AUC 0.720 / 0.694 / 0.705 (patch) and 0.699 / 0.674 / 0.672 (CNN), 6 of 8 statistics
 # within 20 % on each (stop 36's drawing, seed 0: 0.762 / 0.732, 4 of 8).
