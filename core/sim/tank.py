@@ -105,7 +105,7 @@ COHERENT_SHARE = 0.75
 # crosstalk and rows above: chosen by the patch discriminator's AUC on the 27 fitting frames (27 simulated
 # pings, seed 100, through TANK_CHAIN) from grains (bins, beams) (0.5, 0.3) / (0.5, 0.5) / (0.5, 0.7) /
 # (0.6, 0.5): AUC 0.698 / 0.597 / 0.750 / 0.645 (realism_fit.fit_wedge_grain; tools/fit_tank_acoustics.py
-# --fit wedge-grain); at (0.5, 0.5) lag-1 along range/bearing in the pictures' patches is 0.55/0.65 against
+# --fit wedge-grain); at (0.5, 0.5) lag-1 along range/bearing in the pictures' patches is 0.50/0.60 against
 # the real 0.58/0.67 (bilinear at the old grain: 0.72/0.79, the patch discriminator's first giveaway).
 # Stop 33's wedges (grain 0.9/1.0, crosstalk -30 dB, rows 1.5 dB) went through the old chain and were not
 # used: the CNN found them easier.
