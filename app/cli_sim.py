@@ -31,7 +31,7 @@ def register(sub) -> None:
                         "with the grain fitted so (in use), or bilinearly (before stop 37)")
     p.add_argument("--coherent-share", type=float, default=None, metavar="K",
                    help="realism: Rician speckle, coherent-to-diffuse power K x (echo / the frame's median echo), so "
-                        "bright returns are smoother (default: the preset's fitted share, 0.75 for the ARIS 3000 tank; 0: "
+                        "bright returns are smoother (default: the preset's fitted share, 1.0 for the ARIS 3000 tank drawn as wedges; 0: "
                         "fully developed speckle)")
     p.add_argument("--debris", choices=("all", "three"), default="all",
                    help="realism: the simulated tank's debris: every kind the watertank masks name and the tank's wall "

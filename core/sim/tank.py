@@ -112,8 +112,11 @@ COHERENT_SHARE = 0.75
 # The crosstalk refitted then (--fit crosstalk, drawn so, through TANK_CHAIN): -21 dB, rows 1.0 dB (crosstalk
 # excess 4.15 against the real 4.79, row streaks 2.85 against 3.04; at -24 dB the excess is 26 % under, the
 # chain's lower top having lowered every level); patch AUC 0.605 against 0.597 at -24 dB, within its noise.
+# Then the coherent share (--fit coherence, drawn so, through TANK_CHAIN, at -21 dB): shares 0 / 0.1 / 0.25 /
+# 0.5 / 0.75 / 1 / 1.5 / 2 / 3 give patch AUC 0.781 / 0.757 / 0.711 / 0.662 / 0.605 / 0.535 / 0.584 / 0.659 /
+# 0.794, so 1.0 (COHERENT_SHARE's 0.75 stays for the bilinear drawing).
 BEAMS = "wedges"
-WEDGE_ACOUSTICS = {"speckle_grain_bins": 0.5, "speckle_grain_beams": 0.5, "crosstalk_db": -21.0}
+WEDGE_ACOUSTICS = {"speckle_grain_bins": 0.5, "speckle_grain_beams": 0.5, "crosstalk_db": -21.0, "coherent_share": 1.0}
 # The tank pictures' 8-bit chain: the power law of ARIS_8BIT, but the frame's 99.8th percentile written at
 # level 212, not 255: the real pictures are not stretched to full scale (median over the fitting frames of
 # their 99.8th percentile: 212, of their maximum: 245), while the old chain put 0.5 % of every simulated
@@ -122,9 +125,9 @@ WEDGE_ACOUSTICS = {"speckle_grain_bins": 0.5, "speckle_grain_beams": 0.5, "cross
 # realism_fit.fit_picture_chain finds both (tools/fit_tank_acoustics.py --fit picture-chain). The simulated
 # dives still record with ARIS_8BIT (recording.py): moving them means retraining the bundled weights and
 # re-running Table II (issue 16's note).
-# On the 60 evaluation frames (benchmarks/bench_realism.py), drawn as wedges through TANK_CHAIN, simulated
-# seeds 0 / 1 / 2: AUC 0.720 / 0.694 / 0.705 (patch) and 0.699 / 0.674 / 0.672 (CNN), 6 of 8 statistics
-# within 20 % on each (stop 36's drawing, seed 0: 0.762 / 0.732, 4 of 8).
+# On the 60 evaluation frames (benchmarks/bench_realism.py), drawn as wedges through TANK_CHAIN with
+# WEDGE_ACOUSTICS, simulated seeds 0 / 1 / 2: AUC 0.673 / 0.641 / 0.665 (patch) and 0.690 / 0.673 / 0.653
+# (CNN), 7 / 6 / 7 of 8 statistics within 20 % (stop 36's drawing, seed 0: 0.762 / 0.732, 4 of 8).
 TANK_CHAIN = PowerLawChain(0.17, 99.8, 0.0, 212.0)
 
 
