@@ -22,11 +22,9 @@ from _util import emit  # noqa: E402
 from sklearn.metrics import average_precision_score  # noqa: E402
 
 from sonardesk.core.informative.experiment import PAPER, _session, fit_predict, load_dataset  # noqa: E402
-from sonardesk.core.informative.networks import AtrousNet, CombinedNet, MultiRateNet  # noqa: E402
-from sonardesk.core.informative.sweep import sweep  # noqa: E402
+from sonardesk.core.informative.sweep import BUILD, sweep  # noqa: E402
 from sonardesk.core.informative.training import predict, train  # noqa: E402
 
-BUILD = {"atrous": AtrousNet, "combined": CombinedNet, "multirate": MultiRateNet}
 HPARAMS = ("layers", "filters", "kernel", "dilation", "dense")
 
 
