@@ -8,6 +8,8 @@ import numpy as np
 
 from sonardesk.core.proposal.policy import POLICIES
 from sonardesk.core.session import Session
+from sonardesk.core.sim.fitted import ACOUSTICS_KINDS
+from sonardesk.core.sim.recording import RECORDING_KINDS
 
 from .cli import print_json
 from .progress import TextProgress
@@ -37,8 +39,12 @@ def register(sub) -> None:
     e.add_argument("--seed-frames", type=int, default=300)
     e.add_argument("--test-frames", type=int, default=400)
     e.add_argument("--epochs", type=int, default=10)
-    e.add_argument("--recording", choices=("native", "linear16"), default="native",
-                   help="simulated pings as the sonar stores them (8-bit compressed) or the old 16-bit linear counts")
+    e.add_argument("--recording", choices=RECORDING_KINDS, default="native",
+                   help="simulated pings as the sonar stores them (8-bit compressed as fitted to the real pictures), "
+                        "through stop 27's full-scale chain, or as the old 16-bit linear counts")
+    e.add_argument("--acoustics", choices=ACOUSTICS_KINDS, default="fitted",
+                   help="the sonar's acoustics fitted to real pictures (speckle grain, crosstalk, rows, gain spread) "
+                        "or the scenario's plain ones (with --recording full-scale: the dives of stops 27-37)")
     e.add_argument("--json", action="store_true")
     e.set_defaults(func=run_experiment)
     w = ss.add_parser("sweep", help="architecture sweep scored by AP over repeated runs")
@@ -137,7 +143,8 @@ def run_score(args) -> int:
 def run_experiment(args) -> int:
     from sonardesk.core.informative.experiment import run_experiment as run
     r = run(runs=args.runs, x_frames=args.x_frames, seed_frames=args.seed_frames, test_frames=args.test_frames,
-            epochs=args.epochs, progress=TextProgress("experiment"), recording=args.recording)
+            epochs=args.epochs, progress=TextProgress("experiment"), recording=args.recording,
+            acoustics=args.acoustics)
     if not args.json:
         r = {m: {k: f"{v['mean']:.2f} ± {v['std']:.2f}" for k, v in d.items()} for m, d in r["table"].items()}
     print_json(r)

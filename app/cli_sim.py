@@ -6,6 +6,8 @@ import os
 
 from sonardesk.core.errors import InputError
 from sonardesk.core.sim import SCENARIOS, simulate
+from sonardesk.core.sim.fitted import ACOUSTICS_KINDS
+from sonardesk.core.sim.recording import RECORDING_KINDS
 
 from .cli import print_json
 from .progress import TextProgress
@@ -43,9 +45,14 @@ def register(sub) -> None:
     p.add_argument("--frames", type=int)
     p.add_argument("--beams", type=int)
     p.add_argument("--bins", type=int)
-    p.add_argument("--recording", choices=("native", "linear16"), default="native",
+    p.add_argument("--recording", choices=RECORDING_KINDS, default="native",
                    help="how pings are stored: native (as the sonar's software writes them: 8-bit compressed for ARIS "
-                        "and Gemini) or linear16 (the 16-bit linear counts of the simulator before that chain)")
+                        "and Gemini, as fitted to the real pictures), full-scale (stop 27's chain, every ping stretched "
+                        "to 255) or linear16 (the 16-bit linear counts of the simulator before the 8-bit chain)")
+    p.add_argument("--acoustics", choices=ACOUSTICS_KINDS, default="fitted",
+                   help="fitted: the sonar's acoustics fitted to its real pictures (ARIS and Gemini: speckle grain, "
+                        "crosstalk, rows, gain spread); plain: the scenario's own (with --recording full-scale, the "
+                        "dives of stops 27-37)")
     p.add_argument("--force", action="store_true", help="overwrite an existing session")
     p.set_defaults(func=run_simulate)
 
@@ -60,7 +67,8 @@ def run_simulate(args) -> int:
             raise FileExistsError(17, "already exists (use --force to overwrite)", args.out)
         os.remove(args.out)
     s = simulate(args.scenario, args.out, seed=args.seed, frames=args.frames, beams=args.beams, bins=args.bins,
-                 progress=TextProgress(f"simulate {args.scenario}"), recording=args.recording)
+                 progress=TextProgress(f"simulate {args.scenario}"), recording=args.recording,
+                 acoustics=args.acoustics)
     with s:
         print_json(s.summary())
     return 0

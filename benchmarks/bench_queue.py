@@ -3,9 +3,10 @@ frames are informative by the simulator's truth (precision), and how many the sc
 annotate; beside the every-frame policy. Issue 13's first requirement.
 
     .venv/bin/python benchmarks/bench_queue.py [--frames 200] [--seeds 31 32 33] [--weights W]
-                                               [--recording native|linear16]
+                                               [--recording native|full-scale|linear16] [--acoustics fitted|plain]
 
-(--recording linear16 with the weights of an older simulator measures that simulator's figures again.)
+(--recording linear16, or full-scale with --acoustics plain, with the weights of an older simulator measures
+that simulator's figures again.)
 """
 
 import argparse
@@ -28,17 +29,20 @@ ap = argparse.ArgumentParser()
 ap.add_argument("--frames", type=int, default=200)
 ap.add_argument("--seeds", type=int, nargs="+", default=[31, 32, 33])
 ap.add_argument("--weights", help="weights to score with (default: the bundled ones)")
-ap.add_argument("--recording", choices=("native", "linear16"), default="native")
+ap.add_argument("--recording", choices=("native", "full-scale", "linear16"), default="native")
+ap.add_argument("--acoustics", choices=("fitted", "plain"), default="fitted")
 args = ap.parse_args()
 meta = load_weights(args.weights or default_weights_path())[2]
 t_info = float(meta.get("suggested_t_info", 0.99))
 sc = FrameScorer.load(args.weights)
 qd = queue_defaults(sc.weights.sha256, meta)
 out = {"weights": sc.weights.key, "suggested_t_info": t_info, "queue": {"t_info": qd.t_info, "persist": qd.persist,
-       "source": qd.source}, "recording": args.recording, "dives": []}
+       "source": qd.source}, "recording": args.recording,
+       "acoustics": args.acoustics, "dives": []}
 for seed in args.seeds:
     p = tempfile.mktemp(suffix=".sonardesk")
-    s = simulate("bay-cinder", p, seed=seed, frames=args.frames, beams=128, bins=200, recording=args.recording)
+    s = simulate("bay-cinder", p, seed=seed, frames=args.frames, beams=128, bins=200, recording=args.recording,
+                 acoustics=args.acoustics)
     y = GroundTruth(s).informative()
     scores = sc.score_session(s)
     from sklearn.metrics import average_precision_score

@@ -235,20 +235,44 @@ def test_simulated_session_has_ground_truth_apart_from_labels(sim_pool_x):
 
 
 def test_each_sonar_stores_its_pings_as_its_software_writes_them(tmp_path):
-    """Gemini (and ARIS) dives: 8-bit samples, the 0.2th power of the same dive's 16-bit linear counts
-    mapped onto 0-255 up to the frame's 99.8th percentile; a BlueView P900 keeps 16-bit linear counts."""
+    """Gemini (and ARIS) dives: 8-bit samples, the 0.17th power of the same dive's 16-bit linear counts with
+    the frame's 99.8th percentile written at level 212, as the real ARIS pictures are (recording.py); stop
+    27's chain stretched it to 255. A BlueView P900 keeps 16-bit linear counts."""
     from sonardesk.core.sim import simulate
     with simulate("pool-x", tmp_path / "n.sonardesk", seed=4, frames=2, beams=48, bins=96) as n, \
-            simulate("pool-x", tmp_path / "l.sonardesk", seed=4, frames=2, beams=48, bins=96, recording="linear16") as lin:
-        a, b = n.frames[1].intensity, lin.frames[1].intensity
-        assert a.dtype == np.uint8 and b.dtype == np.uint16
+            simulate("pool-x", tmp_path / "l.sonardesk", seed=4, frames=2, beams=48, bins=96, recording="linear16") as lin, \
+            simulate("pool-x", tmp_path / "f.sonardesk", seed=4, frames=2, beams=48, bins=96, recording="full-scale") as fs:
+        a, b, c = n.frames[1].intensity, lin.frames[1].intensity, fs.frames[1].intensity
+        assert a.dtype == np.uint8 and b.dtype == np.uint16 and c.dtype == np.uint8
         ok = (b > 0) & (a > 5) & (a < 250)
-        assert ok.sum() > 1000 and np.corrcoef(b[ok] ** 0.2, a[ok])[0, 1] > 0.97
-        assert (a == 255).mean() == pytest.approx(0.002, abs=0.002)        # the top 0.2 % saturates
+        assert ok.sum() > 1000 and np.corrcoef(b[ok] ** 0.17, a[ok])[0, 1] > 0.97
+        assert np.percentile(a, 99.8) == pytest.approx(212, abs=3) and (a == 255).mean() < 0.001
+        assert (c == 255).mean() == pytest.approx(0.002, abs=0.002)        # stop 27's: the top 0.2 % saturates
+        assert n.store.get_json("scenario")["recording"]["hi_level"] == 212
     with simulate("marina", tmp_path / "m.sonardesk", seed=1, frames=1, beams=48, bins=96) as m:
         assert m.frames[0].intensity.dtype == np.uint16
     with pytest.raises(ValueError, match="unknown recording"):
         simulate("pool-x", tmp_path / "x.sonardesk", frames=1, beams=16, bins=32, recording="mp3")
+
+
+def test_a_sonar_fitted_to_real_pictures_takes_its_fitted_acoustics_and_the_others_keep_theirs(tmp_path):
+    """The Gemini and ARIS dives take the acoustics fitted to the real ARIS pictures (fitted.py: grain,
+    Rician share, crosstalk, rows) over the scenario's own; "plain" keeps the scenario's; a P900 dive, with
+    no fit, renders the same either way."""
+    from sonardesk.core.sim import simulate
+    from sonardesk.core.sim.fitted import ARIS_FITTED
+    kw = dict(seed=5, frames=2, beams=48, bins=96, recording="linear16")
+    with simulate("bay-cinder", tmp_path / "f.sonardesk", **kw) as f, \
+            simulate("bay-cinder", tmp_path / "p.sonardesk", acoustics="plain", **kw) as p:
+        fp, pp = f.store.get_json("scenario")["params"], p.store.get_json("scenario")["params"]
+        assert all(fp[k] == v for k, v in ARIS_FITTED.items()) and pp["crosstalk_db"] is None
+        assert fp["noise_floor"] == pp["noise_floor"] == 2.5e-4          # the scenario's own stays
+        assert not np.array_equal(f.frames[1].intensity, p.frames[1].intensity)
+    with simulate("marina", tmp_path / "mf.sonardesk", **kw) as mf, \
+            simulate("marina", tmp_path / "mp.sonardesk", acoustics="plain", **kw) as mp:
+        assert np.array_equal(mf.frames[1].intensity, mp.frames[1].intensity)
+    with pytest.raises(ValueError, match="unknown acoustics"):
+        simulate("pool-x", tmp_path / "x.sonardesk", frames=1, beams=16, bins=32, acoustics="loud")
 
 
 @pytest.mark.parametrize("name", ["pool-multi", "marina", "oilfield"])

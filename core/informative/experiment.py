@@ -29,13 +29,13 @@ PAPER = {"dct": (0.57, 0.55, 0.48), "kim2": (0.69, 0.58, 0.42), "cnn3": (0.70, 0
 
 
 def _session(cache: Path, name: str, seed: int, frames: int, beams: int, bins: int, progress=None,
-             recording: str = "native") -> Session:
+             recording: str = "native", acoustics: str = "fitted") -> Session:
     from ..sim import simulate
-    p = cache / f"{name}-s{seed}-{frames}-{beams}x{bins}-{recording}.sonardesk"
+    p = cache / f"{name}-s{seed}-{frames}-{beams}x{bins}-{recording}-{acoustics}.sonardesk"
     if not p.exists():
         cache.mkdir(parents=True, exist_ok=True)
         simulate(name, p, seed=seed, frames=frames, beams=beams, bins=bins, progress=progress,
-                 recording=recording).close()
+                 recording=recording, acoustics=acoustics).close()
     return Session.open(p)
 
 
@@ -65,12 +65,15 @@ def fit_predict(method: str, xtr, ytr, xte, seed: int, epochs: int, restarts: li
 
 def run_experiment(runs: int = 3, x_frames: int = 600, seed_frames: int = 300, test_frames: int = 400, beams: int = 128,
                    bins: int = 200, epochs: int = 10, cache: str | os.PathLike | None = None, methods=METHODS,
-                   progress=None, recording: str = "native") -> dict:
+                   progress=None, recording: str = "native", acoustics: str = "fitted") -> dict:
     cache = Path(cache or os.environ.get("SONARDESK_DATA", "/tmp/sonardesk-experiment"))
     t0 = time.perf_counter()
-    with _session(cache, "pool-x", 11, x_frames, beams, bins, recording=recording) as sx, \
-            _session(cache, "pool-multi", 12, seed_frames, beams, bins, recording=recording) as sm, \
-            _session(cache, "pool-multi", 13, test_frames, beams, bins, recording=recording) as st:
+    with _session(cache, "pool-x", 11, x_frames, beams, bins, recording=recording,
+                     acoustics=acoustics) as sx, \
+            _session(cache, "pool-multi", 12, seed_frames, beams, bins, recording=recording,
+                     acoustics=acoustics) as sm, \
+            _session(cache, "pool-multi", 13, test_frames, beams, bins, recording=recording,
+                     acoustics=acoustics) as st:
         X_x, y_x, _ = load_dataset(sx)
         X_m, y_m, _ = load_dataset(sm)
         X_t, y_t, seen_t = load_dataset(st)
@@ -105,5 +108,5 @@ def run_experiment(runs: int = 3, x_frames: int = 600, seed_frames: int = 300, t
                      "test_frames_without_x": int((~seen_t).sum()), "informative_fraction": {
                          "x": float(y_x.mean()), "multi_seed": float(y_m.mean()), "multi_test": float(y_t.mean())},
                      "frame_size": [bins, beams], "input": "polar 96x96", "epochs": epochs, "runs": runs,
-                     "recording": recording},
+                     "recording": recording, "acoustics": acoustics},
             "seconds": {"simulation": round(sim_s, 1), "total": round(time.perf_counter() - t0, 1)}}

@@ -2,8 +2,8 @@
 samples. ARIS and Gemini software store 8-bit samples, compressed after the operator's gain (the ARIS
 file format's 8-bit frames; Gemini's GLF ping lines), so a simulated ping of those sonars is stored the
 same way: the simulator's float intensities go through the chain fitted to the real ARIS watertank
-frames (ARIS_8BIT: a low power of intensity, realism_fit.fit_power_law_chain; the log chain is kept beside
-it). Sonars whose software records wider samples (BlueView's 16-bit magnitudes, the profiler's ranges)
+frames (PICTURE_8BIT: a low power of intensity, realism_fit.fit_power_law_chain and fit_picture_chain; the
+log chain and stop 27's full-scale chain are kept beside it). Sonars whose software records wider samples (BlueView's 16-bit magnitudes, the profiler's ranges)
 keep the linear 16-bit counts. The chain is fitted on ARIS only: the
 Gemini shares it for want of real Gemini frames to fit (an assumption, documented here and in the
 issue-16 note). None of it is a pasted texture.
@@ -66,22 +66,29 @@ LOG_8BIT = EightBitChain(1.0, 40.0)       # fitted: see realism_fit.fit_eight_bi
 # and every statistic within 20 %, and both discriminators' AUC is lower than with the log chain, on
 # the fitting frames and on the 60 (benchmarks/bench_realism.py): so it is the chain in use.
 POWER_8BIT = PowerLawChain(0.2, 99.8)
-ARIS_8BIT = POWER_8BIT                    # the chain in use
+ARIS_8BIT = POWER_8BIT                    # stop 27's chain: every picture stretched to full scale
+# The chain in use since stop 38 (the tank pictures' chain, tank.TANK_CHAIN, fitted there): the power law
+# at gamma 0.17 with the frame's 99.8th percentile written at level 212, as the real pictures are, not 255.
+PICTURE_8BIT = PowerLawChain(0.17, 99.8, 0.0, 212.0)
 Chain = EightBitChain | PowerLawChain
 
 
 # the chain each sonar's software records with (None: linear 16-bit counts, as the simulator always wrote)
-RECORDINGS: dict[str, Chain | None] = {"ARIS Explorer 3000": ARIS_8BIT, "Gemini 720i": ARIS_8BIT}
+RECORDINGS: dict[str, Chain | None] = {"ARIS Explorer 3000": PICTURE_8BIT, "Gemini 720i": PICTURE_8BIT}
+RECORDING_KINDS = ("native", "full-scale", "linear16")
 
 
 def recording_for(spec: SonarSpec, recording: str = "native") -> Chain | None:
-    """The chain a simulated dive of this sonar is stored with: "native" (what its software writes) or
-    "linear16" (the 16-bit linear counts of simulators before the 8-bit chain, kept to compare against)."""
+    """The chain a simulated dive of this sonar is stored with: "native" (what its software writes, as
+    fitted to the real pictures), "full-scale" (stop 27's chain, which stretched every ping to 255: the dives
+    of stops 27-37, kept to compare against) or "linear16" (the 16-bit linear counts of simulators before
+    the 8-bit chain)."""
     if recording == "linear16":
         return None
-    if recording != "native":
-        raise ValueError(f"unknown recording {recording!r}; known: native, linear16")
-    return RECORDINGS.get(spec.model)
+    if recording not in RECORDING_KINDS:
+        raise ValueError(f"unknown recording {recording!r}; known: {', '.join(RECORDING_KINDS)}")
+    chain = RECORDINGS.get(spec.model)
+    return ARIS_8BIT if recording == "full-scale" and chain is not None else chain
 
 
 def record(counts: np.ndarray, chain: Chain | None) -> np.ndarray:

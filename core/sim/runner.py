@@ -14,6 +14,7 @@ from ..session.session import Session
 from ..sonar.frame import PolarFrame
 from ..sonar.nav import NavTrack, Pose
 from .acoustics import SonarSimulator
+from .fitted import acoustics_for
 from .recording import recording_for
 from .scenarios import scenario
 
@@ -29,16 +30,20 @@ from ..session.blobs import load_npz, npz_bytes as _npz_bytes  # noqa: E402,F401
 
 def simulate(name: str, out: str | os.PathLike, seed: int = 0, frames: int | None = None, beams: int | None = None,
              bins: int | None = None, progress: Progress | None = None, batch: int = 20,
-             recording: str = "native") -> Session:
+             recording: str = "native", acoustics: str = "fitted") -> Session:
     """Render `frames` pings of scenario `name` into a new session at `out` and return it (open).
     `recording`: "native" stores the samples as the sonar's software writes them (8-bit compressed for ARIS and
-    Gemini, recording.py), "linear16" the 16-bit linear counts of the simulator before that chain."""
+    Gemini, recording.py), "full-scale" through stop 27's chain, "linear16" the 16-bit linear counts of the
+    simulator before that chain. `acoustics`: "fitted" gives the sonar the acoustics fitted to its real
+    pictures (fitted.py; ARIS and Gemini), "plain" the scenario's own (the dives before stop 38: with
+    recording "full-scale", stops 27-37's)."""
     sc = scenario(name, beams, bins)
     rng = np.random.default_rng(seed)
     scene, traj = sc.build(rng)
     n = int(frames or sc.frames or np.ceil(traj.duration() * sc.spec.frame_rate))
     chain = recording_for(sc.spec, recording)
-    sim = SonarSimulator(scene, sc.spec, sc.mounting, sc.params, seed=seed + 1, recording=chain)
+    params = acoustics_for(sc.spec, sc.params, acoustics)
+    sim = SonarSimulator(scene, sc.spec, sc.mounting, params, seed=seed + 1, recording=chain)
     t_s = np.arange(n) / sc.spec.frame_rate
     t_ns = EPOCH_NS + np.rint(t_s * 1e9).astype(np.int64)
     xyz, rpy = traj.sample(t_s)
@@ -53,7 +58,8 @@ def simulate(name: str, out: str | os.PathLike, seed: int = 0, frames: int | Non
         st = session.store
         st.set_json("scenario", {"name": name, "seed": seed, "frames": n, "description": sc.description,
                                  "simulated": True, "recording": None if chain is None else
-                                 {"kind": type(chain).__name__, **asdict(chain)}})
+                                 {"kind": type(chain).__name__, **asdict(chain)}, "acoustics": acoustics,
+                                 "params": asdict(params)})
         session.set_nav(NavTrack(t_ns, nav_xyz, nav_rpy, nav_cov))
         session.set_nav(NavTrack(t_ns, xyz, rpy), table="nav_truth")
         _write_scene(session, scene)

@@ -14,7 +14,7 @@ from ..sonar import FanGeometry, Mounting, Pose
 from ..sonar.presets import preset
 from .acoustics import AcousticParams, SonarSimulator
 from .mesh import Mesh, box, cylinder, ellipsoid, segment_pipe
-from .recording import ARIS_8BIT, LOG_8BIT, POWER_8BIT, Chain, EightBitChain, PowerLawChain  # noqa: F401
+from .recording import ARIS_8BIT, LOG_8BIT, PICTURE_8BIT, POWER_8BIT, Chain, EightBitChain, PowerLawChain  # noqa: F401
 from .picture import PictureLayout
 from .scene import Scene, SceneObject, Seabed
 
@@ -77,6 +77,8 @@ def _more_debris() -> list[SceneObject]:
 # the realism figures use: worst of lag-1 range/bearing and 1/e lengths 18 % off (white speckle: lag-1
 # along range 0.25 against the real 0.57-0.61, the patch discriminator's giveaway)
 SPECKLE_GRAIN = (0.8, 0.5)
+# the beamformer's point spread across beams (sigma, beams) every fit here was made with
+TANK_PSF_BEAMS = 0.8
 # the per-transducer gain spread (banding), fitted by realism_fit.fit_banding on the same 30 frames: 0.2 puts
 # the banding statistic 1 % from the real (the default 0.12: 30 % under)
 GAIN_SPREAD = 0.2
@@ -123,12 +125,12 @@ WEDGE_ACOUSTICS = {"speckle_grain_bins": 0.5, "speckle_grain_beams": 0.5, "cross
 # picture at 255 and the floor 12-23 % too bright. gamma 0.17 chosen by the patch discriminator's AUC from
 # 0.15 / 0.17 / 0.2 (0.610 / 0.597 / 0.597, the tie to the lower; at level 255: 0.821).
 # realism_fit.fit_picture_chain finds both (tools/fit_tank_acoustics.py --fit picture-chain). The simulated
-# dives still record with ARIS_8BIT (recording.py): moving them means retraining the bundled weights and
-# re-running Table II (issue 16's note).
+# ARIS and Gemini dives record with it too since stop 38 (recording.PICTURE_8BIT), with the acoustics
+# fitted here (fitted.py).
 # On the 60 evaluation frames (benchmarks/bench_realism.py), drawn as wedges through TANK_CHAIN with
 # WEDGE_ACOUSTICS, simulated seeds 0 / 1 / 2: AUC 0.673 / 0.641 / 0.665 (patch) and 0.690 / 0.673 / 0.653
 # (CNN), 7 / 6 / 7 of 8 statistics within 20 % (stop 36's drawing, seed 0: 0.762 / 0.732, 4 of 8).
-TANK_CHAIN = PowerLawChain(0.17, 99.8, 0.0, 212.0)
+TANK_CHAIN = PICTURE_8BIT
 
 
 def tank_simulator(sonar: str = "aris-3000", seed: int = 2, debris: str = "all", tilt_deg: float = 14.0,
@@ -140,7 +142,7 @@ def tank_simulator(sonar: str = "aris-3000", seed: int = 2, debris: str = "all",
     pings stay float intensities (no recording chain): the dataset's pictures are fans, so display_fan applies the chain
     to the fan picture, as the software that wrote them did."""
     spec = replace(preset(sonar), min_range=TANK_RANGE[0], max_range=TANK_RANGE[1], n_bins=430)
-    params = dict(r_ref=3.0, noise_floor=3e-4, psf_beams=0.8, tvg_exponent=3.8, speckle_grain_bins=SPECKLE_GRAIN[0],
+    params = dict(r_ref=3.0, noise_floor=3e-4, psf_beams=TANK_PSF_BEAMS, tvg_exponent=3.8, speckle_grain_bins=SPECKLE_GRAIN[0],
                   speckle_grain_beams=SPECKLE_GRAIN[1], sensitivity_spread=GAIN_SPREAD, crosstalk_db=CROSSTALK_DB,
                   row_gain_db=ROW_GAIN_DB, coherent_share=COHERENT_SHARE) | (WEDGE_ACOUSTICS if (beams or BEAMS) == "wedges" else {}) | acoustics
     return SonarSimulator(tank_scene(np.random.default_rng(0), debris), spec, Mounting((0, 0, 0), (0, np.radians(-tilt_deg), 0)),
