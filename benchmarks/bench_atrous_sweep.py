@@ -6,6 +6,7 @@ chosen there, and the plain CNNs are then trained again from other seeds and sco
 atrous network win on unseen shapes?" (the paper: 0.54 against 0.42 for the three-layer CNN).
 
     .venv/bin/python benchmarks/bench_atrous_sweep.py [--families atrous] [--runs 1] [--top 3] [--final-runs 3]
+                                                      [--recording native] [--acoustics fitted]
 
 One core by default (--threads), so the machine stays usable; about 50 minutes with the defaults.
 """
@@ -48,13 +49,18 @@ def main() -> None:
     ap.add_argument("--limit", type=int, default=None)
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--cache", default=os.environ.get("SONARDESK_DATA", "/tmp/sonardesk-experiment"))
+    ap.add_argument("--recording", choices=("native", "full-scale", "linear16"), default="native",
+                    help="the dives' recording (full-scale with --acoustics plain: the dives of stops 27-37)")
+    ap.add_argument("--acoustics", choices=("fitted", "plain"), default="fitted")
     a = ap.parse_args()
     torch.set_num_threads(a.threads)
     t0 = time.perf_counter()
     from pathlib import Path
     cache = Path(a.cache)
-    with _session(cache, "pool-x", 11, 600, 128, 200) as sx, _session(cache, "pool-multi", 12, 300, 128, 200) as sv, \
-            _session(cache, "pool-multi", 13, 400, 128, 200) as st:
+    kw = dict(recording=a.recording, acoustics=a.acoustics)
+    with _session(cache, "pool-x", 11, 600, 128, 200, **kw) as sx, \
+            _session(cache, "pool-multi", 12, 300, 128, 200, **kw) as sv, \
+            _session(cache, "pool-multi", 13, 400, 128, 200, **kw) as st:
         X_x, y_x, _ = load_dataset(sx)
         X_v, y_v, seen_v = load_dataset(sv)
         X_t, y_t, seen_t = load_dataset(st)
@@ -78,7 +84,7 @@ def main() -> None:
     emit("atrous_sweep", {
         "scenario": "no seeding, no X (unseen shapes)", "train": "pool-x seed 11, 600 frames",
         "validation": f"pool-multi seed 12, {len(y_v)} frames without the X", "test": f"pool-multi seed 13, {len(y_t)} frames without the X",
-        "epochs": a.epochs, "sweep_runs": a.runs, "final_seeds": seeds, "threads": a.threads,
+        "recording": a.recording, "acoustics": a.acoustics, "epochs": a.epochs, "sweep_runs": a.runs, "final_seeds": seeds, "threads": a.threads,
         "paper_unseen_shapes": {m: PAPER[m][2] for m in PAPER},
         "sweep": [{k: (round(v, 4) if isinstance(v, float) else v) for k, v in r.items()} for r in ranked],
         "unseen_dive": final, "seconds": {"sweep": round(sweep_s, 1), "total": round(time.perf_counter() - t0, 1)}})

@@ -42,11 +42,13 @@ PRESETS: dict[str, SegmentationParams] = {
     "Gemini 720i": SegmentationParams(h_peak=6000.0, win_sz=60, d_seg=3, min_seg=12, max_seg=6000, grow_fraction=0.3),
     # simulated Gemini dives stored as the sonar stores them (8-bit compressed, core/sim/recording.py): the
     # linear rescale of the 16-bit row puts h_peak at 23 levels, inside the floor's speckle (no object found).
-    # Chosen by mean F1 over 45 settings on a bay-cinder and a pool-multi dive (seed 21, 15 frames each);
-    # on seed-22 dives, never searched on: recall 0.06 / 0.23, precision 0.05 / 0.75 (bay / pool), where the
-    # 16-bit row on the same dives' 16-bit counts gave 0.07 / 0.0 and 0.06 / - (no segment)
-    "Gemini 720i (simulated)": SegmentationParams(h_peak=120.0, win_sz=40, d_seg=3, min_seg=12, max_seg=6000,
-                                                  bit_depth=8, grow_fraction=0.3),
+    # Chosen by mean F1 on a bay-cinder and a pool-multi dive (seed 21, 15 frames each) over 15 settings of
+    # h_peak 25-65 x grow 0.3 / 0.75 / 1.0 x win 25 / 40 / 60, after a first grid of 45 (h_peak 60-140) put
+    # the best at its edge (benchmarks/bench_sim_gemini_segments.py). On seed-22 dives, never searched on:
+    # recall 0.09 / 0.39, precision 0.29 / 0.68 (bay / pool). The stop-27 row (h_peak 120, win 40, grow 0.3)
+    # was chosen so for the full-scale chain; on the dives recorded as now it finds 0.0 / 0.03 of the objects.
+    "Gemini 720i (simulated)": SegmentationParams(h_peak=55.0, win_sz=60, d_seg=3, min_seg=12, max_seg=6000,
+                                                  bit_depth=8, grow_fraction=0.75),
     # 8-bit ARIS fans (the watertank data): chosen by benchmarks/bench_watertank.py's search (48 settings)
     # on frames 0-299; on frames 300-599, never searched on: object recall 0.806, segment precision 0.533
     # (the earlier h_peak 110 / grow 0.75, from a sweep on frames 100-159: 0.773 and 0.506)
