@@ -1,10 +1,11 @@
 """The peak rule's preset for simulated Gemini dives ("Gemini 720i (simulated)", core/segments/params.py),
 chosen again whenever the simulator's recording or acoustics change: a grid of h_peak x grow_fraction x
-win_sz searched by mean F1 (object recall against segment precision, core/segments/recall.py) on a
+win_sz (x max_seg) searched by mean F1 (object recall against segment precision, core/segments/recall.py) on a
 bay-cinder and a pool-multi dive (seed 21), then the chosen setting and the preset in use scored on seed-22
 dives the search never saw. Prints JSON.
 
     .venv/bin/python benchmarks/bench_sim_gemini_segments.py [--frames 15] [--recording native] [--acoustics fitted]
+        [--h-peak H ...] [--grow G ...] [--win W ...] [--max-seg M ...]
 """
 
 import argparse
@@ -27,9 +28,11 @@ ap = argparse.ArgumentParser()
 ap.add_argument("--frames", type=int, default=15)
 ap.add_argument("--recording", default="native")
 ap.add_argument("--acoustics", default="fitted")
-ap.add_argument("--h-peak", type=float, nargs="+", default=[60, 80, 100, 120, 140])
-ap.add_argument("--grow", type=float, nargs="+", default=[0.0, 0.3, 0.75])
-ap.add_argument("--win", type=int, nargs="+", default=[25, 40, 60])
+# the defaults: the last of the three grids that chose the preset in use (params.py says the others)
+ap.add_argument("--h-peak", type=float, nargs="+", default=[35, 45, 55, 65])
+ap.add_argument("--grow", type=float, nargs="+", default=[0.75, 1.0])
+ap.add_argument("--win", type=int, nargs="+", default=[40, 60])
+ap.add_argument("--max-seg", type=int, nargs="+", default=[1000, 2000, 6000])
 args = ap.parse_args()
 IN_USE = PRESETS["Gemini 720i (simulated)"]
 
@@ -53,13 +56,14 @@ def scores(dive, params):
 with tempfile.TemporaryDirectory() as d:
     search, held = dives(21, d), dives(22, d)
     grid = []
-    for h, g, w in itertools.product(args.h_peak, args.grow, args.win):
-        p = replace(IN_USE, h_peak=h, grow_fraction=g, win_sz=w)
+    for h, g, w, m in itertools.product(args.h_peak, args.grow, args.win, args.max_seg):
+        p = replace(IN_USE, h_peak=h, grow_fraction=g, win_sz=w, max_seg=m)
         per = [scores(dv, p) for dv in search]
-        grid.append({"h_peak": h, "grow_fraction": g, "win_sz": w, "mean_f1": round(sum(x["f1"] for x in per) / 2, 4),
+        grid.append({"h_peak": h, "grow_fraction": g, "win_sz": w, "max_seg": m, "mean_f1": round(sum(x["f1"] for x in per) / 2, 4),
                      "dives": {dv[0]: x for dv, x in zip(search, per)}})
     best = max(grid, key=lambda r: r["mean_f1"])
-    chosen = replace(IN_USE, h_peak=best["h_peak"], grow_fraction=best["grow_fraction"], win_sz=best["win_sz"])
+    chosen = replace(IN_USE, h_peak=best["h_peak"], grow_fraction=best["grow_fraction"], win_sz=best["win_sz"],
+                     max_seg=best["max_seg"])
     out = {"recording": args.recording, "acoustics": args.acoustics, "frames_per_dive": args.frames,
            "settings_searched": len(grid), "chosen_on_seed_21": best,
            "held_out_seed_22": {"chosen": {dv[0]: scores(dv, chosen) for dv in held},

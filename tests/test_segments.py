@@ -160,7 +160,7 @@ def test_an_8bit_simulated_gemini_dive_is_segmented_in_its_own_scale(tmp_path):
     from sonardesk.core.sim import simulate
     with simulate("pool-multi", tmp_path / "n.sonardesk", seed=22, frames=9, beams=128, bins=200) as s:
         p = params_for_session(s)
-        assert p.bit_depth == 8 and p.h_peak == 55.0
+        assert p.bit_depth == 8 and p.h_peak == 45.0
         rescaled = params_for("Gemini 720i", 8)
         assert rescaled.h_peak < 25
 

@@ -42,12 +42,15 @@ PRESETS: dict[str, SegmentationParams] = {
     "Gemini 720i": SegmentationParams(h_peak=6000.0, win_sz=60, d_seg=3, min_seg=12, max_seg=6000, grow_fraction=0.3),
     # simulated Gemini dives stored as the sonar stores them (8-bit compressed, core/sim/recording.py): the
     # linear rescale of the 16-bit row puts h_peak at 23 levels, inside the floor's speckle (no object found).
-    # Chosen by mean F1 on a bay-cinder and a pool-multi dive (seed 21, 15 frames each) over 15 settings of
-    # h_peak 25-65 x grow 0.3 / 0.75 / 1.0 x win 25 / 40 / 60, after a first grid of 45 (h_peak 60-140) put
-    # the best at its edge (benchmarks/bench_sim_gemini_segments.py). On seed-22 dives, never searched on:
-    # recall 0.09 / 0.39, precision 0.29 / 0.68 (bay / pool). The stop-27 row (h_peak 120, win 40, grow 0.3)
-    # was chosen so for the full-scale chain; on the dives recorded as now it finds 0.0 / 0.03 of the objects.
-    "Gemini 720i (simulated)": SegmentationParams(h_peak=55.0, win_sz=60, d_seg=3, min_seg=12, max_seg=6000,
+    # Chosen by mean F1 on a bay-cinder and a pool-multi dive (seed 21, 15 frames each; benchmarks/
+    # bench_sim_gemini_segments.py) in three grids: 45 settings of h_peak 60-140 put the best at the edge
+    # (60); 45 of h_peak 25-65 x grow x win chose 55 / 0.75 / 60; 48 of h_peak 35-65 x grow 0.75 / 1.0 x win
+    # 40 / 60 x max_seg 1000 / 2000 / 6000 chose 45 / 0.75 / 60 / 2000 (search F1 0.517; at max_seg 6000, 0.435:
+    # one segment grown over the floor's leading edge and the near water swallowed what lay there). On
+    # seed-22 dives, never searched on: recall 0.32 / 0.61, precision 0.38 / 0.46 (bay / pool). The stop-27
+    # row (h_peak 120, win 40, grow 0.3, max_seg 6000) was chosen so for the full-scale chain; on the dives
+    # recorded as now it finds 0.0 / 0.03 of the objects.
+    "Gemini 720i (simulated)": SegmentationParams(h_peak=45.0, win_sz=60, d_seg=3, min_seg=12, max_seg=2000,
                                                   bit_depth=8, grow_fraction=0.75),
     # 8-bit ARIS fans (the watertank data): chosen by benchmarks/bench_watertank.py's search (48 settings)
     # on frames 0-299; on frames 300-599, never searched on: object recall 0.806, segment precision 0.533
