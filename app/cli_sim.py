@@ -46,13 +46,14 @@ def register(sub) -> None:
     p.add_argument("--beams", type=int)
     p.add_argument("--bins", type=int)
     p.add_argument("--recording", choices=RECORDING_KINDS, default="native",
-                   help="how pings are stored: native (as the sonar's software writes them: 8-bit compressed for ARIS "
-                        "and Gemini, as fitted to the real pictures), full-scale (stop 27's chain, every ping stretched "
-                        "to 255) or linear16 (the 16-bit linear counts of the simulator before the 8-bit chain)")
+                   help="how pings are stored: native (as the sonar's software writes them: 8-bit compressed for "
+                        "ARIS and Gemini, as fitted to the real pictures), full-scale (stop 27's chain, every ping "
+                        "stretched to 255) or linear16 (the 16-bit linear counts of the simulator before the 8-bit "
+                        "chain)")
     p.add_argument("--acoustics", choices=ACOUSTICS_KINDS, default="fitted",
-                   help="fitted: the sonar's acoustics fitted to its real pictures (ARIS and Gemini: speckle grain, "
-                        "crosstalk, rows, gain spread); plain: the scenario's own (with --recording full-scale, the "
-                        "dives of stops 27-37)")
+                   help="fitted: the sonar's acoustics fitted to its real pictures (ARIS and Gemini: speckle "
+                        "grain, crosstalk, rows, gain spread); plain: the scenario's own (with --recording "
+                        "full-scale, the dives of stops 27-37)")
     p.add_argument("--force", action="store_true", help="overwrite an existing session")
     p.set_defaults(func=run_simulate)
 

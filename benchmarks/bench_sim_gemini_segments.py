@@ -5,7 +5,7 @@ bay-cinder and a pool-multi dive (seed 21), then the chosen setting and the pres
 dives the search never saw. Prints JSON.
 
     .venv/bin/python benchmarks/bench_sim_gemini_segments.py [--frames 15] [--recording native] [--acoustics fitted]
-        [--h-peak H ...] [--grow G ...] [--win W ...] [--max-seg M ...]
+        [--beams 128] [--bins 200] [--h-peak H ...] [--grow G ...] [--win W ...] [--max-seg M ...]
 """
 
 import argparse
@@ -26,6 +26,8 @@ from sonardesk.core.sim import simulate  # noqa: E402
 
 ap = argparse.ArgumentParser()
 ap.add_argument("--frames", type=int, default=15)
+ap.add_argument("--beams", type=int, default=128)
+ap.add_argument("--bins", type=int, default=200)
 ap.add_argument("--recording", default="native")
 ap.add_argument("--acoustics", default="fitted")
 # the defaults: the last of the three grids that chose the preset in use (params.py says the others)
@@ -40,8 +42,8 @@ IN_USE = PRESETS["Gemini 720i (simulated)"]
 def dives(seed, d):
     out = []
     for name in ("bay-cinder", "pool-multi"):
-        s = simulate(name, os.path.join(d, f"{name}-{seed}.sonardesk"), seed=seed, frames=args.frames, beams=128,
-                     bins=200, recording=args.recording, acoustics=args.acoustics)
+        s = simulate(name, os.path.join(d, f"{name}-{seed}.sonardesk"), seed=seed, frames=args.frames, beams=args.beams,
+                     bins=args.bins, recording=args.recording, acoustics=args.acoustics)
         gt = GroundTruth(s)
         out.append((name, s, [gt.frame(i)["mask"] for i in range(len(s))]))
     return out
@@ -59,12 +61,14 @@ with tempfile.TemporaryDirectory() as d:
     for h, g, w, m in itertools.product(args.h_peak, args.grow, args.win, args.max_seg):
         p = replace(IN_USE, h_peak=h, grow_fraction=g, win_sz=w, max_seg=m)
         per = [scores(dv, p) for dv in search]
-        grid.append({"h_peak": h, "grow_fraction": g, "win_sz": w, "max_seg": m, "mean_f1": round(sum(x["f1"] for x in per) / 2, 4),
+        grid.append({"h_peak": h, "grow_fraction": g, "win_sz": w, "max_seg": m,
+                     "mean_f1": round(sum(x["f1"] for x in per) / 2, 4),
                      "dives": {dv[0]: x for dv, x in zip(search, per)}})
     best = max(grid, key=lambda r: r["mean_f1"])
     chosen = replace(IN_USE, h_peak=best["h_peak"], grow_fraction=best["grow_fraction"], win_sz=best["win_sz"],
                      max_seg=best["max_seg"])
     out = {"recording": args.recording, "acoustics": args.acoustics, "frames_per_dive": args.frames,
+           "frame_size": [args.bins, args.beams],
            "settings_searched": len(grid), "chosen_on_seed_21": best,
            "held_out_seed_22": {"chosen": {dv[0]: scores(dv, chosen) for dv in held},
                                 "in_use": {dv[0]: scores(dv, IN_USE) for dv in held}},

@@ -239,9 +239,10 @@ def test_each_sonar_stores_its_pings_as_its_software_writes_them(tmp_path):
     the frame's 99.8th percentile written at level 212, as the real ARIS pictures are (recording.py); stop
     27's chain stretched it to 255. A BlueView P900 keeps 16-bit linear counts."""
     from sonardesk.core.sim import simulate
-    with simulate("pool-x", tmp_path / "n.sonardesk", seed=4, frames=2, beams=48, bins=96) as n, \
-            simulate("pool-x", tmp_path / "l.sonardesk", seed=4, frames=2, beams=48, bins=96, recording="linear16") as lin, \
-            simulate("pool-x", tmp_path / "f.sonardesk", seed=4, frames=2, beams=48, bins=96, recording="full-scale") as fs:
+    kw = dict(seed=4, frames=2, beams=48, bins=96)
+    with simulate("pool-x", tmp_path / "n.sonardesk", **kw) as n, \
+            simulate("pool-x", tmp_path / "l.sonardesk", recording="linear16", **kw) as lin, \
+            simulate("pool-x", tmp_path / "f.sonardesk", recording="full-scale", **kw) as fs:
         a, b, c = n.frames[1].intensity, lin.frames[1].intensity, fs.frames[1].intensity
         assert a.dtype == np.uint8 and b.dtype == np.uint16 and c.dtype == np.uint8
         ok = (b > 0) & (a > 5) & (a < 250)

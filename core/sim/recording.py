@@ -3,10 +3,10 @@ samples. ARIS and Gemini software store 8-bit samples, compressed after the oper
 file format's 8-bit frames; Gemini's GLF ping lines), so a simulated ping of those sonars is stored the
 same way: the simulator's float intensities go through the chain fitted to the real ARIS watertank
 frames (PICTURE_8BIT: a low power of intensity, realism_fit.fit_power_law_chain and fit_picture_chain; the
-log chain and stop 27's full-scale chain are kept beside it). Sonars whose software records wider samples (BlueView's 16-bit magnitudes, the profiler's ranges)
-keep the linear 16-bit counts. The chain is fitted on ARIS only: the
-Gemini shares it for want of real Gemini frames to fit (an assumption, documented here and in the
-issue-16 note). None of it is a pasted texture.
+log chain and stop 27's full-scale chain are kept beside it). Sonars whose software records wider
+samples (BlueView's 16-bit magnitudes, the profiler's ranges) keep the linear 16-bit counts. The chain is
+fitted on ARIS only: the Gemini shares it for want of real Gemini frames to fit (an assumption,
+documented here and in the issue-16 note). None of it is a pasted texture.
 """
 
 from __future__ import annotations
