@@ -25,6 +25,8 @@ from sklearn.metrics import average_precision_score  # noqa: E402
 from sonardesk.core.informative.experiment import PAPER, _session, fit_predict, load_dataset  # noqa: E402
 from sonardesk.core.informative.sweep import BUILD, sweep  # noqa: E402
 from sonardesk.core.informative.training import predict, train  # noqa: E402
+from sonardesk.core.sim.fitted import ACOUSTICS_KINDS  # noqa: E402
+from sonardesk.core.sim.recording import RECORDING_KINDS  # noqa: E402
 
 HPARAMS = ("layers", "filters", "kernel", "dilation", "dense")
 
@@ -49,9 +51,9 @@ def main() -> None:
     ap.add_argument("--limit", type=int, default=None)
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--cache", default=os.environ.get("SONARDESK_DATA", "/tmp/sonardesk-experiment"))
-    ap.add_argument("--recording", choices=("native", "full-scale", "linear16"), default="native",
+    ap.add_argument("--recording", choices=RECORDING_KINDS, default="native",
                     help="the dives' recording (full-scale with --acoustics plain: the dives of stops 27-37)")
-    ap.add_argument("--acoustics", choices=("fitted", "plain"), default="fitted")
+    ap.add_argument("--acoustics", choices=ACOUSTICS_KINDS, default="fitted")
     a = ap.parse_args()
     torch.set_num_threads(a.threads)
     t0 = time.perf_counter()
@@ -84,7 +86,8 @@ def main() -> None:
     emit("atrous_sweep", {
         "scenario": "no seeding, no X (unseen shapes)", "train": "pool-x seed 11, 600 frames",
         "validation": f"pool-multi seed 12, {len(y_v)} frames without the X", "test": f"pool-multi seed 13, {len(y_t)} frames without the X",
-        "recording": a.recording, "acoustics": a.acoustics, "epochs": a.epochs, "sweep_runs": a.runs, "final_seeds": seeds, "threads": a.threads,
+        "recording": a.recording, "acoustics": a.acoustics, "epochs": a.epochs, "sweep_runs": a.runs,
+        "final_seeds": seeds, "threads": a.threads,
         "paper_unseen_shapes": {m: PAPER[m][2] for m in PAPER},
         "sweep": [{k: (round(v, 4) if isinstance(v, float) else v) for k, v in r.items()} for r in ranked],
         "unseen_dive": final, "seconds": {"sweep": round(sweep_s, 1), "total": round(time.perf_counter() - t0, 1)}})

@@ -24,13 +24,15 @@ from sonardesk.core.proposal.queue_defaults import queue_defaults  # noqa: E402
 from sonardesk.core.proposal.scripted_operator import ScriptedOperator, run_queue  # noqa: E402
 from sonardesk.core.session.ground_truth import GroundTruth  # noqa: E402
 from sonardesk.core.sim import simulate  # noqa: E402
+from sonardesk.core.sim.fitted import ACOUSTICS_KINDS  # noqa: E402
+from sonardesk.core.sim.recording import RECORDING_KINDS  # noqa: E402
 
 ap = argparse.ArgumentParser()
 ap.add_argument("--frames", type=int, default=200)
 ap.add_argument("--seeds", type=int, nargs="+", default=[31, 32, 33])
 ap.add_argument("--weights", help="weights to score with (default: the bundled ones)")
-ap.add_argument("--recording", choices=("native", "full-scale", "linear16"), default="native")
-ap.add_argument("--acoustics", choices=("fitted", "plain"), default="fitted")
+ap.add_argument("--recording", choices=RECORDING_KINDS, default="native")
+ap.add_argument("--acoustics", choices=ACOUSTICS_KINDS, default="fitted")
 args = ap.parse_args()
 meta = load_weights(args.weights or default_weights_path())[2]
 t_info = float(meta.get("suggested_t_info", 0.99))

@@ -23,13 +23,15 @@ from sonardesk.core.segments.pipeline import pattern_for, segment_frame  # noqa:
 from sonardesk.core.segments.recall import object_scores  # noqa: E402
 from sonardesk.core.session.ground_truth import GroundTruth  # noqa: E402
 from sonardesk.core.sim import simulate  # noqa: E402
+from sonardesk.core.sim.fitted import ACOUSTICS_KINDS  # noqa: E402
+from sonardesk.core.sim.recording import RECORDING_KINDS  # noqa: E402
 
 ap = argparse.ArgumentParser()
 ap.add_argument("--frames", type=int, default=15)
 ap.add_argument("--beams", type=int, default=128)
 ap.add_argument("--bins", type=int, default=200)
-ap.add_argument("--recording", default="native")
-ap.add_argument("--acoustics", default="fitted")
+ap.add_argument("--recording", choices=RECORDING_KINDS, default="native")
+ap.add_argument("--acoustics", choices=ACOUSTICS_KINDS, default="fitted")
 # the defaults: the last of the three grids that chose the preset in use (params.py says the others)
 ap.add_argument("--h-peak", type=float, nargs="+", default=[35, 45, 55, 65])
 ap.add_argument("--grow", type=float, nargs="+", default=[0.75, 1.0])

@@ -68,12 +68,10 @@ def run_experiment(runs: int = 3, x_frames: int = 600, seed_frames: int = 300, t
                    progress=None, recording: str = "native", acoustics: str = "fitted") -> dict:
     cache = Path(cache or os.environ.get("SONARDESK_DATA", "/tmp/sonardesk-experiment"))
     t0 = time.perf_counter()
-    with _session(cache, "pool-x", 11, x_frames, beams, bins, recording=recording,
-                     acoustics=acoustics) as sx, \
-            _session(cache, "pool-multi", 12, seed_frames, beams, bins, recording=recording,
-                     acoustics=acoustics) as sm, \
-            _session(cache, "pool-multi", 13, test_frames, beams, bins, recording=recording,
-                     acoustics=acoustics) as st:
+    kw = dict(recording=recording, acoustics=acoustics)
+    with _session(cache, "pool-x", 11, x_frames, beams, bins, **kw) as sx, \
+            _session(cache, "pool-multi", 12, seed_frames, beams, bins, **kw) as sm, \
+            _session(cache, "pool-multi", 13, test_frames, beams, bins, **kw) as st:
         X_x, y_x, _ = load_dataset(sx)
         X_m, y_m, _ = load_dataset(sm)
         X_t, y_t, seen_t = load_dataset(st)
