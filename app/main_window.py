@@ -172,10 +172,15 @@ class MainWindow(FileActions, InformativeActions, QtWidgets.QMainWindow):
 
     def run_job(self, title: str, fn, on_done=None, on_cancel=None):
         w = run_with_progress(self, title, fn, on_done, self.show_error,
-                              on_cancel or (lambda msg: self.statusBar().showMessage(msg)), self.show_bug)
-        self.workers.append(w)
-        w.finished.connect(lambda: self.workers.remove(w) if w in self.workers else None)
+                              on_cancel or (lambda msg: self.statusBar().showMessage(msg)), self.show_bug,
+                              on_finished=self._forget_finished_workers)
+        if not w.isFinished():
+            self.workers.append(w)
         return w
+
+    def _forget_finished_workers(self) -> None:
+        """A worker's end, delivered on the GUI thread: the list holds only jobs still running."""
+        self.workers = [w for w in self.workers if not w.isFinished()]
 
     def show_error(self, e, details: str | None = None) -> None:
         """An expected problem: one line (the file and what is wrong). A bug: its one line, with the

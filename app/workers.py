@@ -65,8 +65,11 @@ class Worker(QtCore.QThread):
 
 def run_with_progress(parent: QtWidgets.QWidget, title: str, fn: Callable, on_done: Callable | None = None,
                       on_error: Callable | None = None, on_cancel: Callable | None = None,
-                      on_crash: Callable | None = None) -> Worker:
-    """Start fn in a worker with a modal-less progress dialog that has a Cancel button."""
+                      on_crash: Callable | None = None, on_finished: Callable | None = None) -> Worker:
+    """Start fn in a worker with a modal-less progress dialog that has a Cancel button.
+
+    Every connection is made before the thread starts: a job that ends at once (a refused copy, a
+    missing file) would otherwise finish before its on_finished was connected, and never report."""
     dlg = QtWidgets.QProgressDialog(title, "Cancel", 0, 0, parent)
     dlg.setWindowTitle("SonarDesk")
     dlg.setMinimumDuration(300)
@@ -91,5 +94,7 @@ def run_with_progress(parent: QtWidgets.QWidget, title: str, fn: Callable, on_do
         w.crashed.connect(on_crash)
     elif on_error is not None:
         w.crashed.connect(lambda msg, _details: on_error(msg))
+    if on_finished is not None:
+        w.finished.connect(on_finished)
     w.start()
     return w

@@ -34,11 +34,27 @@ def test_an_expected_error_is_one_line_without_details(win, qtbot, tmp_path):
 
 
 def test_save_a_copy_while_open(win, qtbot, tmp_path):
-    dest = tmp_path / "copy.sonardesk"
+    dest = tmp_path / "saved-copy.sonardesk"
+    assert dest != win.session.path
     win.save_copy(str(dest))
     qtbot.waitUntil(lambda: dest.exists() and not win.workers, timeout=10000)
+    assert "copy saved to" in win.statusBar().currentMessage()
     with Session.open(dest) as c:
-        assert len(c) == len(win.session)
+        assert len(c) == len(win.session) > 0
+
+
+def test_a_copy_onto_the_open_session_is_refused_and_the_job_list_empties(win, qtbot):
+    """A job that ends at once still reports its end (it used to finish before the window listened,
+    and stayed in the window's job list for good)."""
+    n = len(win.session)
+    win.save_copy(str(win.session.path))
+    qtbot.waitUntil(lambda: getattr(win, "_last_error", None) is not None and not win.workers, timeout=10000)
+    assert "open session itself" in win._last_error.text()
+    win._last_error.close()
+    for _ in range(20):
+        win.run_job("instant", lambda progress: None)
+    qtbot.waitUntil(lambda: not win.workers, timeout=10000)
+    assert len(win.session) == n
 
 
 def test_cancelled_scoring_in_the_window(win, qtbot):
