@@ -70,7 +70,20 @@ ARIS_8BIT = POWER_8BIT                    # stop 27's chain: every picture stret
 # The chain in use since stop 38 (the tank pictures' chain, tank.TANK_CHAIN, fitted there): the power law
 # at gamma 0.17 with the frame's 99.8th percentile written at level 212, as the real pictures are, not 255.
 PICTURE_8BIT = PowerLawChain(0.17, 99.8, 0.0, 212.0)
-Chain = EightBitChain | PowerLawChain
+
+
+@dataclass(frozen=True)
+class LinearIntensity:
+    """The beamformer's intensities kept as float32, with no storage limit: for pings a picture chain is
+    applied to later, after they are drawn as a fan (tank.display_fan). The 16-bit counts clip at 65535,
+    which on the tank scene's brightest returns held up to 1.2 % of a ping's cells: the chain then wrote
+    all of them at its top level and nothing above, where the real pictures hold a tail up to 255."""
+
+    def __call__(self, f: np.ndarray, valid: np.ndarray) -> np.ndarray:
+        return np.maximum(f, 0.0).astype(np.float32)
+
+
+Chain = EightBitChain | PowerLawChain | LinearIntensity
 
 
 # the chain each sonar's software records with (None: linear 16-bit counts, as the simulator always wrote)

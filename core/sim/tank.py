@@ -14,7 +14,8 @@ from ..sonar import FanGeometry, Mounting, Pose
 from ..sonar.presets import preset
 from .acoustics import AcousticParams, SonarSimulator
 from .mesh import Mesh, box, cylinder, ellipsoid, segment_pipe
-from .recording import ARIS_8BIT, LOG_8BIT, PICTURE_8BIT, POWER_8BIT, Chain, EightBitChain, PowerLawChain  # noqa: F401
+from .recording import (ARIS_8BIT, LOG_8BIT, PICTURE_8BIT, POWER_8BIT, Chain, EightBitChain,  # noqa: F401
+                        LinearIntensity, PowerLawChain)
 from .picture import PictureLayout
 from .scene import Scene, SceneObject, Seabed
 
@@ -129,7 +130,12 @@ WEDGE_ACOUSTICS = {"speckle_grain_bins": 0.5, "speckle_grain_beams": 0.5, "cross
 # fitted here (fitted.py).
 # On the 60 evaluation frames (benchmarks/bench_realism.py), drawn as wedges through TANK_CHAIN with
 # WEDGE_ACOUSTICS, simulated seeds 0 / 1 / 2: AUC 0.673 / 0.641 / 0.665 (patch) and 0.690 / 0.673 / 0.653
-# (CNN), 7 / 6 / 7 of 8 statistics within 20 % (stop 36's drawing, seed 0: 0.762 / 0.732, 4 of 8).
+# (CNN), 7 / 6 / 7 of 8 statistics within 20 % (stop 36's drawing, seed 0: 0.762 / 0.732, 4 of 8). Those
+# pings were 16-bit counts, which clipped the brightest returns at 65535 (up to 1.2 % of a ping's cells), so
+# the chain wrote them all at 212 and nothing above. Kept as float intensities since stop 39
+# (recording.LinearIntensity; the fits above were made on the clipped pings and not redone): AUC 0.556 /
+# 0.664 / 0.626 (patch) and 0.514 / 0.546 / 0.574 (CNN), floor KS 0.029 / 0.043 / 0.025 (was 0.180 / 0.161
+# / 0.166), 8 / 5 / 7 of 8 statistics within 20 %.
 TANK_CHAIN = PICTURE_8BIT
 
 
@@ -139,14 +145,14 @@ def tank_simulator(sonar: str = "aris-3000", seed: int = 2, debris: str = "all",
     AcousticParams (the fits in realism.py try their candidates this way); debris as tank_scene's; tilt_deg
     the sonar's tilt below the horizontal (the dataset's 14 deg; 10 fits the range profile better); beams
     how its pings will be drawn (default BEAMS: "wedges" takes WEDGE_ACOUSTICS, fitted so). Its
-    pings stay float intensities (no recording chain): the dataset's pictures are fans, so display_fan applies the chain
-    to the fan picture, as the software that wrote them did."""
+    pings stay float intensities (recording.LinearIntensity, not the 16-bit counts, which clip): the dataset's
+    pictures are fans, so display_fan applies the chain to the fan picture, as the software that wrote them did."""
     spec = replace(preset(sonar), min_range=TANK_RANGE[0], max_range=TANK_RANGE[1], n_bins=430)
     params = dict(r_ref=3.0, noise_floor=3e-4, psf_beams=TANK_PSF_BEAMS, tvg_exponent=3.8, speckle_grain_bins=SPECKLE_GRAIN[0],
                   speckle_grain_beams=SPECKLE_GRAIN[1], sensitivity_spread=GAIN_SPREAD, crosstalk_db=CROSSTALK_DB,
                   row_gain_db=ROW_GAIN_DB, coherent_share=COHERENT_SHARE) | (WEDGE_ACOUSTICS if (beams or BEAMS) == "wedges" else {}) | acoustics
     return SonarSimulator(tank_scene(np.random.default_rng(0), debris), spec, Mounting((0, 0, 0), (0, np.radians(-tilt_deg), 0)),
-                          AcousticParams(**params), seed=seed)
+                          AcousticParams(**params), seed=seed, recording=LinearIntensity())
 
 
 
