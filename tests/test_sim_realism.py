@@ -130,6 +130,20 @@ def test_the_tank_pictures_are_not_stretched_to_full_scale_as_the_real_ones_are_
     assert out[0] == 0 and np.all(np.diff(out.astype(int)) >= 0) and 212 <= out[-1] < 255
 
 
+def test_the_tank_pings_keep_their_brightest_returns_unclipped_as_the_real_pictures_do(real):
+    """The tank's brightest returns exceed the 16-bit counts' 65535 (0.1-1.2 % of a ping's cells): its pings
+    stay float intensities, so its pictures hold a tail above the chain's top level, as every real one
+    does, and not a plateau of cells at that level (the clipped pings put 0.3 % of a picture there)."""
+    from sonardesk.core.sim.tank import display_fan, simulated_tank_pings, tank_layout
+    pings, g = simulated_tank_pings(3, 0, size=(real[0].shape[1], real[0].shape[0]))
+    assert all(p.dtype == np.float32 for p in pings) and max(float(p.max()) for p in pings) > 65535
+    layout = tank_layout(real)
+    for f in [display_fan(p, g, layout=layout) for p in pings] + list(real[:3]):
+        v = f[f > 0]
+        top = np.percentile(v, 99.8)
+        assert (v == round(top)).mean() < 0.001 and (v > top + 8).mean() > 0.0003
+
+
 def test_streak_and_crosstalk_statistics_see_lit_rows_and_leaking_returns():
     """Independent pixels: row streakiness about 1 and no crosstalk excess. Rows lit across every beam
     raise the streakiness; a bright return whose row stands 10 levels above its neighbours away from the
