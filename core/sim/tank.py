@@ -140,19 +140,20 @@ TANK_CHAIN = PICTURE_8BIT
 
 
 def tank_simulator(sonar: str = "aris-3000", seed: int = 2, debris: str = "all", tilt_deg: float = 14.0,
-                   beams: str | None = None, **acoustics) -> SonarSimulator:
+                   beams: str | None = None, counts16: bool = False, **acoustics) -> SonarSimulator:
     """The preset over the dataset's range window (2.9-7.2 m, 430 bins); `acoustics` overrides the fitted
     AcousticParams (the fits in realism.py try their candidates this way); debris as tank_scene's; tilt_deg
     the sonar's tilt below the horizontal (the dataset's 14 deg; 10 fits the range profile better); beams
     how its pings will be drawn (default BEAMS: "wedges" takes WEDGE_ACOUSTICS, fitted so). Its
     pings stay float intensities (recording.LinearIntensity, not the 16-bit counts, which clip): the dataset's
-    pictures are fans, so display_fan applies the chain to the fan picture, as the software that wrote them did."""
+    pictures are fans, so display_fan applies the chain to the fan picture, as the software that wrote them did.
+    counts16: the 16-bit counts instead, clipped at 65535, as the tank's pings were before stop 39 (to compare)."""
     spec = replace(preset(sonar), min_range=TANK_RANGE[0], max_range=TANK_RANGE[1], n_bins=430)
     params = dict(r_ref=3.0, noise_floor=3e-4, psf_beams=TANK_PSF_BEAMS, tvg_exponent=3.8, speckle_grain_bins=SPECKLE_GRAIN[0],
                   speckle_grain_beams=SPECKLE_GRAIN[1], sensitivity_spread=GAIN_SPREAD, crosstalk_db=CROSSTALK_DB,
                   row_gain_db=ROW_GAIN_DB, coherent_share=COHERENT_SHARE) | (WEDGE_ACOUSTICS if (beams or BEAMS) == "wedges" else {}) | acoustics
     return SonarSimulator(tank_scene(np.random.default_rng(0), debris), spec, Mounting((0, 0, 0), (0, np.radians(-tilt_deg), 0)),
-                          AcousticParams(**params), seed=seed, recording=LinearIntensity())
+                          AcousticParams(**params), seed=seed, recording=None if counts16 else LinearIntensity())
 
 
 
