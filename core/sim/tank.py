@@ -135,7 +135,15 @@ WEDGE_ACOUSTICS = {"speckle_grain_bins": 0.5, "speckle_grain_beams": 0.5, "cross
 # the chain wrote them all at 212 and nothing above. Kept as float intensities since stop 39
 # (recording.LinearIntensity; the fits above were made on the clipped pings and not redone): AUC 0.556 /
 # 0.664 / 0.626 (patch) and 0.514 / 0.546 / 0.574 (CNN), floor KS 0.029 / 0.043 / 0.025 (was 0.180 / 0.161
-# / 0.166), 8 / 5 / 7 of 8 statistics within 20 %.
+# / 0.166), 8 / 5 / 7 of 8 statistics within 20 %. Refitted on the unclipped pings (fitting frames only,
+# tools/fit_tank_acoustics.py): crosstalk and rows the same (-21 dB, 1.0 dB), grain the same (0.5 / 0.5,
+# AUC 0.705), gamma 0.15 / 0.17 / 0.2 at AUC 0.683 / 0.705 / 0.744 (kept at 0.17: within one seed's
+# spread, and every dive records with it), coherent share 0.5 at AUC 0.622 / 0.556 / 0.603 over seeds 100
+# / 101 / 102 against 1.0's 0.705 / 0.616 / 0.535, but with texture_by_level 30-36 % off against 1.0's
+# 10-18 % (kept at 1.0, which meets both goals). The TVG exponent (the tank's own, not the dives'), 3.8 /
+# 4.0 / 4.3 / 4.6 / 4.9 / 5.2 over the same seeds: mean patch AUC 0.619 / 0.596 / 0.566 / 0.550 / 0.538 /
+# 0.549, statistics within 20 % 7 / 7 / 7 / 7 / 5.3 / 5 of 8; 4.6 held out (seeds 0 / 1 / 2) gave AUC
+# 0.596 / 0.602 / 0.616 and 0.595 / 0.541 / 0.547 but 6 / 5 / 6 of 8 (banding and texture out): kept at 3.8.
 TANK_CHAIN = PICTURE_8BIT
 
 
