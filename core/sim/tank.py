@@ -144,6 +144,10 @@ WEDGE_ACOUSTICS = {"speckle_grain_bins": 0.5, "speckle_grain_beams": 0.5, "cross
 # 4.0 / 4.3 / 4.6 / 4.9 / 5.2 over the same seeds: mean patch AUC 0.619 / 0.596 / 0.566 / 0.550 / 0.538 /
 # 0.549, statistics within 20 % 7 / 7 / 7 / 7 / 5.3 / 5 of 8; 4.6 held out (seeds 0 / 1 / 2) gave AUC
 # 0.596 / 0.602 / 0.616 and 0.595 / 0.541 / 0.547 but 6 / 5 / 6 of 8 (banding and texture out): kept at 3.8.
+# The concrete floor's backscatter law (lambert_exponent, the scene's, default 1.3), 0.7 / 1.0 / 1.3 over
+# those seeds: mean patch AUC 0.631 / 0.551 / 0.619, within 20 % 6 / 7 / 7 of 8; 1.0 held out gave AUC
+# 0.625 / 0.606 / 0.622 and 0.601 / 0.582 / 0.542, 7 / 5 / 6 of 8 (banding out): kept at 1.3. The 27
+# fitting frames' AUC did not foretell the 60 evaluation frames' for either.
 TANK_CHAIN = PICTURE_8BIT
 
 
