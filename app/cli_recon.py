@@ -1,5 +1,6 @@
 """`sonardesk reconstruct SESSION [--frames A,B,...|annotated|proposed] [--init arc|zero-elevation] [--json]`
-and `sonardesk reconstruct experiment table3|fig9 [--runs N] [--frames N] [--png FILE]` (the paper's Sec. V-C)."""
+and `sonardesk reconstruct experiment table3|fig9 [--runs N] [--frames N] [--png FILE] [--weights W] [--pair T,P]`
+(the paper's Sec. V-C)."""
 
 from __future__ import annotations
 
@@ -18,6 +19,8 @@ def register(sub) -> None:
     p.add_argument("--runs", type=int, default=5, help="experiment table3: simulated dives")
     p.add_argument("--dive-frames", type=int, default=400, help="experiment: frames per simulated dive")
     p.add_argument("--png", help="experiment fig9: save the plot here")
+    p.add_argument("--weights", metavar="W", help="experiment table3: another frame network's weights (default: the bundled)")
+    p.add_argument("--pair", metavar="T,P", help="experiment table3: the queue's T_info,persist (default: the tuned pair)")
     p.add_argument("--frames", default="annotated",
                    help="annotated (default), proposed (accepted proposals), or frame numbers as shown (1-based): 12,40,77")
     p.add_argument("--init", choices=["arc", "zero-elevation"], default="arc",
@@ -39,11 +42,27 @@ def parse_frames(spec: str):
         raise InputError(f"--frames {spec!r}: give annotated, proposed or frame numbers like 12,40,77") from None
 
 
+def parse_pair(spec: str | None):
+    """--pair 0.3,4 -> the queue's (T_info, persist); None keeps the tuned pair."""
+    if spec is None:
+        return None
+    from sonardesk.core.proposal.queue_defaults import QueueDefaults
+    try:
+        t, n = spec.split(",")
+        t, n = float(t), int(n)
+    except ValueError:
+        raise InputError(f"--pair {spec!r}: give T_info,persist like 0.3,4") from None
+    if not 0.0 <= t <= 1.0 or n < 1:
+        raise InputError(f"--pair {spec!r}: T_info lies in 0..1 and persist is 1 or more")
+    return QueueDefaults(t, n, "--pair")
+
+
 def run_experiment(args) -> int:
     from sonardesk.core.recon import experiments
     from .progress import TextProgress
     if args.experiment == "table3":
-        r = experiments.table3(args.runs, args.dive_frames, progress=TextProgress("table3"))
+        r = experiments.table3(args.runs, args.dive_frames, progress=TextProgress("table3"), weights=args.weights,
+                               queue=parse_pair(args.pair))
         if not args.json:
             r = {"table": r["table"], "paper_sse_cm2": r["paper_sse_cm2"], "frames_per_dive": r["frames_per_dive"]}
     elif args.experiment == "fig9":

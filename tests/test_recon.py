@@ -302,11 +302,25 @@ def test_export_json_ply_vtm(tmp_path):
 
 def test_table3_run_smoke():
     """One short simulated dive through every Table III method (the full experiment is a CLI run)."""
+    from sonardesk.core.proposal.queue_defaults import QueueDefaults
     from sonardesk.core.recon.experiments import VIEWS, summarize_table3, table3_run
-    r = table3_run(5, frames=80, scenario="pool-x", hk_runs=1)
+    r = table3_run(5, frames=80, scenario="pool-x", hk_runs=1, queue=QueueDefaults(0.3, 4, "--pair"))
+    assert r["queue"] == {"t_info": 0.3, "persist": 4, "source": "--pair"}
     assert set(r) >= {"atrous (ours)", VIEWS, "subsample", "huang-kaess random", "every informative frame", "every frame"}
     every = r["every informative frame"]
     assert "failed" in every or (every["sse_cm2"] is not None and every["frames"] >= 2)
     # the navigation's error at the frames used (the offset the absolute SSE carries): the simulator drifts
     assert "failed" in every or (every["nav_error_cm"] > 0 and every["span_s"] > 0)
     assert summarize_table3([r])["table"][VIEWS]["failed"] + len(r[VIEWS]) >= 1
+
+
+def test_table3_refuses_a_bad_pair_or_missing_weights_before_any_dive(tmp_path, capsys):
+    from sonardesk.app.cli import main
+    assert main(["reconstruct", "experiment", "table3", "--pair", "0.3"]) == 2
+    assert "--pair '0.3': give T_info,persist like 0.3,4" in capsys.readouterr().err
+    assert main(["reconstruct", "experiment", "table3", "--pair", "1.5,2"]) == 2
+    assert "T_info lies in 0..1" in capsys.readouterr().err
+    missing = tmp_path / "none.safetensors"
+    assert main(["reconstruct", "experiment", "table3", "--weights", str(missing)]) == 2
+    err = capsys.readouterr().err
+    assert str(missing) in err and len(err.strip().splitlines()) == 1

@@ -26,7 +26,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..proposal.policy import make_policy
-from ..proposal.queue_defaults import queue_defaults
+from ..proposal.queue_defaults import QueueDefaults, queue_defaults
 from ..proposal.scripted_operator import ScriptedOperator, run_queue
 from ..proposal.view_policy import SessionViews
 from ..session.ground_truth import GroundTruth
@@ -113,14 +113,15 @@ def _queue_and_click(s: Session, policy, scores, sigma_px: float, op_seed: int) 
 
 
 def table3_run(seed: int, frames: int = 400, scenario: str = "bay-cinder", scores_fn=None, hk_runs: int = 5,
-               sigma_px: float = 0.5) -> dict:
-    """One dive: every method's SSE. scores_fn(session) -> n_info per frame (default: the bundled weights)."""
+               sigma_px: float = 0.5, queue: QueueDefaults | None = None) -> dict:
+    """One dive: every method's SSE. scores_fn(session) -> n_info per frame (default: the bundled weights);
+    queue: the atrous policies' (T_info, persist) (default: the pair tuned for the bundled weights)."""
     from ..informative.scoring import FrameScorer
     with simulated_dive(scenario, seed, frames) as s:
         gt = GroundTruth(s)
         y = gt.informative()
         scores = scores_fn(s) if scores_fn else FrameScorer.load().score_session(s)
-        q = queue_defaults()
+        q = queue or queue_defaults()
         out = {"seed": seed, "queue": {"t_info": q.t_info, "persist": q.persist, "source": q.source}}
         # ours and Huang-Kaess with the same operators (one per run, paired): the atrous queue live,
         # N_thresh = 5, the operator busy 2.6 s per frame; random proposal with association rejection
@@ -162,10 +163,15 @@ def _stat(xs):
     return {"mean": round(float(np.mean(xs)), 2), "std": round(float(np.std(xs)), 2), "n": len(xs)} if xs else None
 
 
-def table3(runs: int = 5, frames: int = 400, seed0: int = 51, progress=None) -> dict:
+def table3(runs: int = 5, frames: int = 400, seed0: int = 51, progress=None, weights=None,
+           queue: QueueDefaults | None = None) -> dict:
+    """Table III over `runs` dives (seeds seed0...). weights: another frame network's file (default: the
+    bundled one); queue: another (T_info, persist) for the atrous policies (default: the tuned pair)."""
+    from ..informative.scoring import FrameScorer
+    scorer = FrameScorer.load(weights) if weights else None
     per = []
     for k in range(runs):
-        per.append(table3_run(seed0 + k, frames))
+        per.append(table3_run(seed0 + k, frames, scores_fn=scorer.score_session if scorer else None, queue=queue))
         if progress is not None:
             progress(k + 1, runs)
     return summarize_table3(per, frames)
