@@ -133,7 +133,7 @@ WEDGE_ACOUSTICS = {"speckle_grain_bins": 0.5, "speckle_grain_beams": 0.5, "cross
 # (CNN), 7 / 6 / 7 of 8 statistics within 20 % (stop 36's drawing, seed 0: 0.762 / 0.732, 4 of 8). Those
 # pings were 16-bit counts, which clipped the brightest returns at 65535 (up to 1.2 % of a ping's cells), so
 # the chain wrote them all at 212 and nothing above. Kept as float intensities since stop 39
-# (recording.LinearIntensity; the fits above were made on the clipped pings and not redone): AUC 0.556 /
+# (recording.LinearIntensity; the fits above were made on the clipped pings, and redone below): AUC 0.556 /
 # 0.664 / 0.626 (patch) and 0.514 / 0.546 / 0.574 (CNN), floor KS 0.029 / 0.043 / 0.025 (was 0.180 / 0.161
 # / 0.166), 8 / 5 / 7 of 8 statistics within 20 %. Refitted on the unclipped pings (fitting frames only,
 # tools/fit_tank_acoustics.py): crosstalk and rows the same (-21 dB, 1.0 dB), grain the same (0.5 / 0.5,
