@@ -148,6 +148,14 @@ WEDGE_ACOUSTICS = {"speckle_grain_bins": 0.5, "speckle_grain_beams": 0.5, "cross
 # those seeds: mean patch AUC 0.631 / 0.551 / 0.619, within 20 % 6 / 7 / 7 of 8; 1.0 held out gave AUC
 # 0.625 / 0.606 / 0.622 and 0.601 / 0.582 / 0.542, 7 / 5 / 6 of 8 (banding out): kept at 1.3. The 27
 # fitting frames' AUC did not foretell the 60 evaluation frames' for either.
+# The sonar's tilt (tank_simulator's tilt_deg: the tank's mounting, not the sonar's, so no dive takes it), tried
+# again on the unclipped pings (stop 40, fitting frames, seeds 100-102, mean over seeds): 14 / 12 / 11 / 10 deg
+# give patch AUC 0.619 / 0.572 / 0.561 / 0.550 and CNN AUC 0.543 / 0.529 / 0.525 / 0.532, range profile
+# 0.174 / 0.141 / 0.124 / 0.108, but texture_by_level +14 / +22 / +27 / +32 % and 21 / 19 / 17 / 18
+# statistics within 20 % over the three seeds: the dimmer near floor leaves the bright blocks grainier. With
+# the coherent share at 1.5, 11 deg gives 0.581 / 0.513, 21 within, texture +15 %; but the share is the
+# sonar's (fitted.py: every ARIS and Gemini dive takes it), so that pair would move the dives and all that was
+# measured on them. Kept at 14 deg and 1.0.
 TANK_CHAIN = PICTURE_8BIT
 
 
@@ -155,7 +163,8 @@ def tank_simulator(sonar: str = "aris-3000", seed: int = 2, debris: str = "all",
                    beams: str | None = None, counts16: bool = False, **acoustics) -> SonarSimulator:
     """The preset over the dataset's range window (2.9-7.2 m, 430 bins); `acoustics` overrides the fitted
     AcousticParams (the fits in realism.py try their candidates this way); debris as tank_scene's; tilt_deg
-    the sonar's tilt below the horizontal (the dataset's 14 deg; 10 fits the range profile better); beams
+    the sonar's tilt below the horizontal (14 deg, an estimate: the dataset does not give it; 10 fits the
+    range profile better, see the trials above TANK_CHAIN); beams
     how its pings will be drawn (default BEAMS: "wedges" takes WEDGE_ACOUSTICS, fitted so). Its
     pings stay float intensities (recording.LinearIntensity, not the 16-bit counts, which clip): the dataset's
     pictures are fans, so display_fan applies the chain to the fan picture, as the software that wrote them did.
