@@ -108,6 +108,34 @@ def test_live_child_survives_large_messages_from_two_threads():
     lp.stop()
 
 
+def test_stopping_a_live_child_that_is_slow_to_die_never_raises():
+    """Closing the window stops the live classifier's child; on a loaded machine a killed child that was
+    still loading torch outlived the 3 s wait, and the close raised TimeoutExpired (seen in a test run)."""
+    import subprocess
+    from sonardesk.core.live.process import LiveProcess
+    lp = LiveProcess("sonardesk.core.live.process:echo_worker", (), lambda *a: None, name="slow")
+    assert lp.ready.wait(20)
+    real, calls = lp._p, []
+
+    class SlowToDie:                       # the real child behind a wait that times out until it has been killed twice over
+        stdin = real.stdin
+
+        def wait(self, timeout=None):
+            calls.append(timeout)
+            if timeout is not None:
+                raise subprocess.TimeoutExpired("child", timeout)
+            return real.wait()
+
+        def kill(self):
+            calls.append("kill")
+            real.kill()
+    lp._p = SlowToDie()
+    lp.stop()                              # the fake's waits time out at once: no real wait here
+    assert calls[:3] == [3.0, "kill", 10.0]
+    assert lp.errors and "had not ended 10 s after it was killed" in lp.errors[0]
+    assert real.wait(timeout=20) is not None, "the kill was sent and the child ended"
+
+
 def test_an_unusable_model_does_not_kill_the_live_child(sim_pool_x):
     from sonardesk.core.live.process import LiveProcess
     got = []

@@ -162,17 +162,25 @@ class LiveProcess:
                     self.errors.append(f"frame {idx}: {msg[2]}")
                 self._next()
 
-    def stop(self) -> None:
+    def stop(self, grace_s: float = 3.0, after_kill_s: float = 10.0) -> None:
+        """Ask the child to stop, and kill it if it has not within grace_s. Never raises: on a loaded
+        machine a killed child can take seconds to end (one still loading torch from disk was seen to
+        outlive a 3 s wait), and closing the window must not fail on it. A child that outlives
+        after_kill_s too is noted in `errors` and reaped in the background when it ends."""
         self._send(("stop",))
         try:
             self._p.stdin.close()
         except OSError:
             pass
         try:
-            self._p.wait(timeout=3)
+            self._p.wait(timeout=grace_s)
         except subprocess.TimeoutExpired:
             self._p.kill()
-            self._p.wait(timeout=3)
+            try:
+                self._p.wait(timeout=after_kill_s)
+            except subprocess.TimeoutExpired:
+                self.errors.append(f"{self.name}: the child process had not ended {after_kill_s:g} s after it was killed")
+                threading.Thread(target=self._p.wait, name=f"{self.name}-reaper", daemon=True).start()
         self._reader.join(timeout=2)
 
     @property
