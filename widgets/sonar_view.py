@@ -7,8 +7,6 @@ View coordinates are metres in the sonar frame (starboard right, forward up) in 
 
 from __future__ import annotations
 
-from concurrent.futures import Future, ThreadPoolExecutor
-
 import numpy as np
 import pyqtgraph as pg
 from PySide6 import QtCore, QtGui, QtWidgets
@@ -20,6 +18,7 @@ from sonardesk.core.sonar.geometry import FanGeometry, fan_geometry_for, polar_t
 
 from .overlay_layer import OverlayLayer  # noqa: F401  (overlays import it from here)
 from .display import CENTI_DB, DisplayMapper, auto_levels, display_values, to_display_unit
+from .frame_prefetch import FramePrefetch
 
 pg.setConfigOptions(imageAxisOrder="row-major", antialias=False)
 
@@ -78,10 +77,8 @@ class SonarView(QtWidgets.QWidget):
         self._lut_changed()
         self._proxy_age = 0
         # the next frame is fetched, mapped and remapped off the GUI thread while this one is shown
-        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="sonar-prefetch")
-        self._prefetch: tuple[tuple, Future] | None = None
-        self.prefetch_hits = 0
-        self.destroyed.connect(lambda *_: self._pool.shutdown(wait=False, cancel_futures=True))
+        self._prefetch = FramePrefetch()
+        self.destroyed.connect(lambda *_: self._prefetch.shutdown())
         self._grid_items: list = []
 
         self.readout = QtWidgets.QLabel("—")
@@ -234,7 +231,7 @@ class SonarView(QtWidgets.QWidget):
         self._proxy_age += 1
         if not self.polar_mode and (self.geometry is None or new_axes):
             self.geometry = fan_geometry_for(frame.bearings, frame.ranges, self._budget)
-        shown = self._take_prefetched(frame) if frame.index is not None else None
+        shown = self._prefetch.take(frame.index, self._render_key()) if frame.index is not None else None
         if shown is None:
             shown = self._prepare(frame, self._render_key())
         if self.polar_mode:
@@ -290,43 +287,24 @@ class SonarView(QtWidgets.QWidget):
         idx8 = self.mapper(a)
         return idx8 if key[0] else self.geometry.remap(idx8)
 
-    def _take_prefetched(self, frame: PolarFrame) -> np.ndarray | None:
-        pf, self._prefetch = self._prefetch, None
-        if pf is None:
-            return None
-        (idx, key), fut = pf
-        if idx != frame.index or key != self._render_key():
-            fut.cancel()
-            return None
-        try:
-            out = fut.result(timeout=0.5)
-        except Exception:
-            return None
-        if out is not None:
-            self.prefetch_hits += 1
-        return out
+    @property
+    def prefetch_hits(self) -> int:
+        return self._prefetch.hits
 
     def prefetch_frame(self, frame: PolarFrame) -> None:
         """Map a frame about to be shown (a live ping) on the view's pool; safe from any thread."""
         if frame.index is not None:
             key = self._render_key()
-            try:
-                self._prefetch = ((frame.index, key), self._pool.submit(self._prepare, frame, key))
-            except RuntimeError:                  # the view is closing: its pool is shut down
-                pass
+            self._prefetch.submit(frame.index, key, lambda: self._prepare(frame, key))
 
     def _schedule_prefetch(self, frame: PolarFrame) -> None:
         s = self.session
         if s is None or frame.index is None or frame.index + 1 >= len(s):
             return
         nxt, key = frame.index + 1, self._render_key()
-        cur = self._prefetch
-        if cur is not None and cur[0] == (nxt, key):
+        if self._prefetch.pending_for(nxt, key):
             return                           # a live ping already being mapped (the display's feeder): not twice
-
-        def job():
-            return self._prepare(s.frames[nxt], key)
-        self._prefetch = ((nxt, key), self._pool.submit(job))
+        self._prefetch.submit(nxt, key, lambda: self._prepare(s.frames[nxt], key))
 
     def set_polar_mode(self, on: bool) -> None:
         if bool(on) == self.polar_mode and self.frame is not None:
