@@ -136,6 +136,39 @@ def test_stopping_a_live_child_that_is_slow_to_die_never_raises():
     assert real.wait(timeout=20) is not None, "the kill was sent and the child ended"
 
 
+def test_a_live_child_builds_and_answers_while_other_programs_keep_every_core_busy():
+    """Built under SCHED_IDLE, a child got next to no CPU while other programs kept the cores busy and was
+    not ready after 30 s (the live scorer, seen while a benchmark ran). It now builds at niceness 10 and
+    only then yields the cores."""
+    import os
+    import subprocess
+    import sys
+    import time
+    from sonardesk.core.live.process import LiveProcess
+    spin = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(os.cpu_count() or 1)]
+    lp = None
+    try:
+        time.sleep(0.3)                      # the spinners hold the cores
+        got = []
+        lp = LiveProcess("sonardesk.core.live.process:echo_worker", (0.5,), lambda i, r, lat: got.append(r), name="busy")
+        assert lp.ready.wait(40) and lp.failed is None, "the child built its worker though every core was busy"
+        if hasattr(os, "SCHED_IDLE"):
+            assert os.sched_getscheduler(lp._p.pid) == os.SCHED_IDLE, "once built it yields the cores"
+        for p in spin:
+            p.kill()
+            p.wait(timeout=10)
+        lp.offer(7, np.array([7]))
+        deadline = time.time() + 20
+        while not got and time.time() < deadline:
+            time.sleep(0.02)
+        assert got == [(7, 0)]
+    finally:
+        for p in spin:
+            p.kill()
+        if lp is not None:
+            lp.stop()
+
+
 def test_an_unusable_model_does_not_kill_the_live_child(sim_pool_x):
     from sonardesk.core.live.process import LiveProcess
     got = []

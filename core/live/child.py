@@ -23,12 +23,23 @@ def yield_the_cores() -> None:
         pass
 
 
+def build_gently() -> None:
+    """Build the worker (torch's import, the weights, the session) at niceness 10, not SCHED_IDLE: an idle
+    task gets next to no CPU while any other program keeps the cores busy, and a child still building
+    then never became ready (seen with two busy cores: not ready after 30 s; at niceness 10 it builds, a
+    few times slower). The display pays for it once, for the seconds the build takes."""
+    try:
+        os.nice(10)
+    except (AttributeError, OSError):
+        pass
+
+
 def main() -> int:
     from sonardesk.core.live.process import read_message, write_message
     out = os.fdopen(os.dup(1), "wb", buffering=0)   # the channel; stray prints go to stderr instead
     sys.stdout = sys.stderr
     inp = sys.stdin.buffer
-    yield_the_cores()
+    build_gently()
     from sonardesk.core.process_memory import keep_memory_returnable
     keep_memory_returnable()                         # a ping a message for hours: memory stays flat
     msg = read_message(inp)
@@ -41,6 +52,7 @@ def main() -> int:
         write_message(out, ("fatal", f"{type(e).__name__}: {e}"))
         traceback.print_exc()
         return 1
+    yield_the_cores()                                # built: from here on, only what the window leaves
     write_message(out, ("ready", list(getattr(worker, "warnings", []))))
     while True:
         msg = read_message(inp)

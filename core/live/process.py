@@ -69,7 +69,11 @@ class EchoWorker:
         return (int(np.asarray(item).flat[0]), self.controls)
 
 
-def echo_worker() -> EchoWorker:
+def echo_worker(build_cpu_s: float = 0.0) -> EchoWorker:
+    """build_cpu_s: first spend this much CPU time, as loading a model does (to test a slow build)."""
+    t = time.process_time()
+    while time.process_time() - t < build_cpu_s:
+        pass
     return EchoWorker()
 
 
