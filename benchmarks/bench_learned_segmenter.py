@@ -31,7 +31,8 @@ ap = argparse.ArgumentParser()
 ap.add_argument("--frames", type=int, default=600)
 ap.add_argument("--epochs", type=int, default=80)
 ap.add_argument("--width", type=int, default=8)
-ap.add_argument("--seeds", type=int, default=1, help="train this many segmenters (seeds 0..N-1); figures per seed")
+ap.add_argument("--seeds", type=int, default=1, help="train this many segmenters (seeds F..F+N-1); figures per seed")
+ap.add_argument("--first-seed", type=int, default=0, help="F: the first segmenter seed (named, timed and saved)")
 ap.add_argument("--naming-epochs", type=int, default=60)
 ap.add_argument("--naming-test-fraction", type=float, default=0.33, help="later fraction of the frames the namers are tested on")
 ap.add_argument("--members", type=int, default=3, help="also a CNN ensemble of this many (0: none)")
@@ -39,10 +40,10 @@ ap.add_argument("--skip-naming", action="store_true", help="segmentation and tim
 ap.add_argument("--no-peak-rule", action="store_true", help="name the learned segments only (not the peak rule's too)")
 ap.add_argument("--threads", type=int, default=2, help="torch threads for training (timing is always one)")
 ap.add_argument("--range-step", type=int, default=None, help="the network's range averaging (default: SegmenterConfig's)")
-ap.add_argument("--save-segmenter", help="write the seed-0 segmenter here")
+ap.add_argument("--save-segmenter", help="write the first seed's segmenter here")
 ap.add_argument("--size-rule", default="margin", choices=("margin", "largest-size"), help="the threshold search's rule")
 ap.add_argument("--compare-size-rules", action="store_true",
-                help="the seed-0 network also with the threshold and size the margin rule picks on the same validation frames")
+                help="the first seed's network also with the threshold and size the margin rule picks on the same validation frames")
 ap.add_argument("--segmenter", help="time this stored segmenter instead of training one (no segmentation figures)")
 ap.add_argument("--time-frames", type=int, default=100, help="frames timed (from the middle of the set)")
 ap.add_argument("--temporal-vote", action="store_true",
@@ -196,7 +197,7 @@ with tempfile.TemporaryDirectory() as d:
                 s.commands.push(LabelSegments(ids, s.class_by_name(name).id, LabelSource.IMPORTED))
             out["labels_taught"] = {k: len(v) for k, v in by_class.items()}
         from sonardesk.core.segments.learned import LearnedSegmenter
-        for seed in range(0 if args.segmenter else args.seeds):
+        for seed in range(args.first_seed, args.first_seed + (0 if args.segmenter else args.seeds)):
             t0 = time.perf_counter()
             cfg = SegmenterConfig(width=args.width, epochs=args.epochs, seed=seed, size_rule=args.size_rule)
             if args.range_step is not None:
@@ -205,7 +206,7 @@ with tempfile.TemporaryDirectory() as d:
             model = r.pop("model")
             runs.append({"seed": seed, "train_seconds": round(time.perf_counter() - t0, 1), "threshold": model.threshold,
                          "min_px": model.min_px, "validation": r["learned"]["validation"], "learned": brief(r["learned"])})
-            if seed == 0:
+            if seed == args.first_seed:
                 out["split"] = {k: r[k] for k in ("train_frames", "test_frames", "n_train", "n_test")}
                 out["peak_rule"] = brief(r["peak_rule"])
                 best = model
