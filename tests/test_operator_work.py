@@ -152,8 +152,9 @@ def test_a_live_child_builds_and_answers_while_other_programs_keep_every_core_bu
         got = []
         lp = LiveProcess("sonardesk.core.live.process:echo_worker", (0.5,), lambda i, r, lat: got.append(r), name="busy")
         assert lp.ready.wait(40) and lp.failed is None, "the child built its worker though every core was busy"
-        if hasattr(os, "SCHED_IDLE"):
-            assert os.sched_getscheduler(lp._p.pid) == os.SCHED_IDLE, "once built it yields the cores"
+        if hasattr(os, "SCHED_IDLE") and os.path.isdir(f"/proc/{lp._p.pid}/task"):
+            policies = {int(t): os.sched_getscheduler(int(t)) for t in os.listdir(f"/proc/{lp._p.pid}/task")}
+            assert set(policies.values()) == {os.SCHED_IDLE}, f"once built, every thread yields the cores: {policies}"
         for p in spin:
             p.kill()
             p.wait(timeout=10)

@@ -83,6 +83,9 @@ def test_live_process_classifies_in_a_child_and_reports_bad_frames(marina_live):
         assert live.ready.wait(30) and live.failed is None
         if hasattr(os, "SCHED_IDLE"):          # the child only takes what the display and recorder leave
             assert os.sched_getscheduler(live._p.pid) == os.SCHED_IDLE
+            if os.path.isdir(f"/proc/{live._p.pid}/task"):   # and so do the pools its libraries started
+                policies = {int(t): os.sched_getscheduler(int(t)) for t in os.listdir(f"/proc/{live._p.pid}/task")}
+                assert set(policies.values()) == {os.SCHED_IDLE}, policies
         live.offer(3, 3)
         live.offer(4, 4)                      # waits for 3; a newer one would replace it
         live.offer(5, 5)

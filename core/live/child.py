@@ -11,9 +11,20 @@ import traceback
 def yield_the_cores() -> None:
     """Run only on what the display and the recorder leave: SCHED_IDLE on Linux (a thread of the window
     that wakes takes the core at once; niceness 10 still left the children a tenth of a busy core, and
-    the display's tail latency with it), the lowest niceness elsewhere. Threads made later inherit it."""
+    the display's tail latency with it), the lowest niceness elsewhere. Every thread of the process
+    takes it: the policy is per thread, and the pools that numpy, torch and OpenCV start while the worker
+    is built would otherwise keep theirs, and spin ahead of the idle thread that feeds them (a stop-40
+    CI run named 9 of 39 pings so). Threads made later inherit it."""
     try:
-        os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
+        tids = [int(t) for t in os.listdir("/proc/self/task")]
+    except (OSError, ValueError):
+        tids = [0]
+    try:
+        for tid in tids:
+            try:
+                os.sched_setscheduler(tid, os.SCHED_IDLE, os.sched_param(0))
+            except ProcessLookupError:           # a thread that ended meanwhile
+                pass
         return
     except (AttributeError, OSError):
         pass
