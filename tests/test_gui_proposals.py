@@ -110,8 +110,12 @@ def test_live_scoring_while_frames_arrive(qtbot, tmp_path, pool_x_copy):
     qtbot.waitUntil(lambda: np.isfinite(w.session.scores(p.network.id)).sum() >= 1, timeout=5000)
     assert p.policy.candidates
     assert p.live.done + p.live.dropped == 9     # frame 0 was shown before the panel had a session offer
+    qtbot.waitUntil(lambda: p.live_status.text().startswith(f"Live scoring: {p.live.done} frame") and
+                    f"scored, {p.live.dropped} dropped (offered while it was busy or starting)" in p.live_status.text(),
+                    timeout=3000)                                        # what the operator reads
     n_done, model = p.live.done, p.network.id
     p.close_live()                               # what is pending is stored before the scorer goes
+    assert p.live_status.text() == ""
     assert writers and all(n.startswith("live-scores") for n in writers), writers    # never the GUI thread
     assert np.isfinite(w.session.scores(model)).sum() == n_done
     w.close()

@@ -170,6 +170,19 @@ def test_a_live_child_builds_and_answers_while_other_programs_keep_every_core_bu
             lp.stop()
 
 
+def test_a_live_child_says_whether_it_is_starting_running_failed_or_stopped():
+    from sonardesk.core.live.process import LiveProcess
+    lp = LiveProcess("sonardesk.core.live.process:echo_worker", (0.3,), lambda *a: None, name="states")
+    assert lp.state in ("starting", "running") and lp.waiting == 0
+    lp.offer(1, np.array([1]))                    # while it builds: the frame waits in the slot
+    assert lp.ready.wait(20) and lp.state == "running" and lp.stats()["state"] == "running"
+    lp.stop()
+    assert lp.state == "stopped"
+    bad = LiveProcess("sonardesk.core.live.process:no_such_builder", (), lambda *a: None, name="bad")
+    assert bad.ready.wait(20) and bad.state == "failed" and "no_such_builder" in bad.failed
+    bad.stop()
+
+
 def test_an_unusable_model_does_not_kill_the_live_child(sim_pool_x):
     from sonardesk.core.live.process import LiveProcess
     got = []

@@ -112,6 +112,11 @@ class ProposalPanel(QtWidgets.QWidget):
         self.live_box = QtWidgets.QCheckBox("Score unscored frames live (drops frames if behind)")
         self.live_box.setChecked(True)
         lay.insertWidget(2, self.live_box)
+        self.live_status = QtWidgets.QLabel("")        # what the live scorer is doing, twice a second
+        self.live_status.setObjectName("liveScorerStatus")
+        self.live_status.setWordWrap(True)
+        lay.insertWidget(3, self.live_status)
+        self._status_timer = QtCore.QTimer(self, interval=500, timeout=self._show_live_status)
         self._scored.connect(self._on_live_score)
         self.network = None
         self.live_weights = None          # the WeightsId the live scores are stored under
@@ -241,7 +246,27 @@ class ProposalPanel(QtWidgets.QWidget):
             if self.session.live_pipeline is not None:
                 from sonardesk.core.live.pipeline import IndexFeed
                 self.session.live_pipeline.attach("informative", IndexFeed(self.live))
+            self._status_timer.start()
+            self._show_live_status()
         return self.live
+
+    def _show_live_status(self) -> None:
+        """Starting, failed, or how many frames it scored and dropped: on a busy machine the scorer can take
+        a while to load its network, and drops frames while it is behind; the operator sees which."""
+        L = self.live
+        if L is None:
+            self.live_status.setText("")
+            return
+        st = L.state
+        if st == "starting":
+            txt = f"Live scoring: starting (loading the network); {L.dropped + L.waiting} frames waited"
+        elif st == "failed":
+            txt = f"Live scoring failed: {L.failed}"
+        else:
+            txt = (f"Live scoring: {L.done} frame{'s' * (L.done != 1)} scored, {L.dropped} dropped "
+                   "(offered while it was busy or starting)")
+            txt += "" if st == "running" else " (stopped)"
+        self.live_status.setText(txt)
 
     def _on_live_score(self, idx: int, value: float) -> None:
         s = self.session
@@ -284,6 +309,8 @@ class ProposalPanel(QtWidgets.QWidget):
                 self.session.live_pipeline.release("informative")
             self.live.stop()
             self.live = None
+        self._status_timer.stop()
+        self.live_status.setText("")
 
     def _offer(self, idx: int, score: float) -> None:
         s = self.session

@@ -191,8 +191,23 @@ class LiveProcess:
     def alive(self) -> bool:
         return self._p.poll() is None
 
+    @property
+    def waiting(self) -> int:
+        """Frames waiting in the one slot (0 or 1): offered while the child was busy or still starting."""
+        return int(self._pending is not None)
+
+    @property
+    def state(self) -> str:
+        """"starting" (building its worker: loading torch and a model can take seconds, longer on a busy
+        machine), "running", "failed" (self.failed says why) or "stopped"."""
+        if self.failed is not None:
+            return "failed"
+        if not self.alive:
+            return "stopped"
+        return "running" if self.ready.is_set() else "starting"
+
     def stats(self) -> dict:
         lat = np.array(self.latencies) * 1e3
-        return {"done": self.done, "dropped": self.dropped, "errors": len(self.errors),
+        return {"state": self.state, "done": self.done, "dropped": self.dropped, "errors": len(self.errors),
                 "latency_ms_p50": float(np.percentile(lat, 50)) if lat.size else None,
                 "latency_ms_p99": float(np.percentile(lat, 99)) if lat.size else None}
