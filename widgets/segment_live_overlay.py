@@ -54,8 +54,9 @@ class LiveOverlayMixin:
             named = "no model yet"
         elif unsure:
             named = f"{named}, {unsure} unsure" if named else f"{unsure} unsure"
+        dropped = self.live.dropped if self.live is not None else 0
         self.live_label.setText(f"live: {frame_label(res.frame_idx)}, {len(res.segments)} segments ({named}), "
-                                f"{res.compute_ms:.0f} ms")
+                                f"{res.compute_ms:.0f} ms" + (f"; {dropped} frames dropped while busy" if dropped else ""))
         if self.live_map.add(s, res.frame_idx, res.segments, res.classes, res.confidence) and \
                 time.perf_counter() - self._live_map_published > 0.25:    # the map follows at 4 Hz
             self.live_map.publish(s)

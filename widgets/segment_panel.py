@@ -248,6 +248,9 @@ class SegmentPanel(LiveOverlayMixin, QtWidgets.QWidget):
         elif self.live_box.isChecked() and len(self.session) and now - self._live_offered_at >= LIVE_MIN_INTERVAL_S:
             self._live_offered_at = now
             self._live_classifier().offer(idx, idx)
+        if self.live is not None and self.live.state == "starting":      # loading torch and the model: seconds
+            self.live_label.setText(f"live: starting the classifier (loading the model); "
+                                    f"{self.live.dropped + self.live.waiting} frames waited")
         self._frame_timer.start()
 
     def _load_frame(self) -> None:
