@@ -259,7 +259,8 @@ class ProposalPanel(QtWidgets.QWidget):
             return
         st = L.state
         if st == "starting":
-            txt = f"Live scoring: starting (loading the network); {L.dropped + L.waiting} frames waited"
+            n = L.dropped + L.waiting
+            txt = f"Live scoring: starting (loading the network); {n} frame{'s' * (n != 1)} waited"
         elif st == "failed":
             txt = f"Live scoring failed: {L.failed}"
         else:

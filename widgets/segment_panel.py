@@ -249,8 +249,8 @@ class SegmentPanel(LiveOverlayMixin, QtWidgets.QWidget):
             self._live_offered_at = now
             self._live_classifier().offer(idx, idx)
         if self.live is not None and self.live.state == "starting":      # loading torch and the model: seconds
-            self.live_label.setText(f"live: starting the classifier (loading the model); "
-                                    f"{self.live.dropped + self.live.waiting} frames waited")
+            n = self.live.dropped + self.live.waiting
+            self.live_label.setText(f"live: starting the classifier (loading the model); {n} frame{'s' * (n != 1)} waited")
         self._frame_timer.start()
 
     def _load_frame(self) -> None:

@@ -168,8 +168,8 @@ class LiveProcess:
 
     def stop(self, grace_s: float = 3.0, after_kill_s: float = 10.0) -> None:
         """Ask the child to stop, and kill it if it has not within grace_s. Never raises: on a loaded
-        machine a killed child can take seconds to end (one still loading torch from disk was seen to
-        outlive a 3 s wait), and closing the window must not fail on it. A child that outlives
+        machine a killed child can take seconds to end (one starved under SCHED_IDLE beside a benchmark
+        outlived a 3 s wait), and closing the window must not fail on it. A child that outlives
         after_kill_s too is noted in `errors` and reaped in the background when it ends."""
         self._send(("stop",))
         try:
