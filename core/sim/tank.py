@@ -20,6 +20,13 @@ from .picture import PictureLayout
 from .scene import Scene, SceneObject, Seabed
 
 TANK_RANGE = (2.9, 7.2)       # the dataset's range window, metres
+# range samples a ping over that window. The dataset does not give it, so stop 41 tried it on the 27
+# fitting frames (seeds 100-102, means): 430 / 460 / 500 / 560 / 640 bins gave patch AUC 0.619 / 0.591 /
+# 0.648 / 0.740 / 0.826 and 21 / 23 / 23 / 22 / 21 of 24 statistics within 20 % (finer bins shorten the
+# speckle along range and calm the crosstalk). 460 on the 60 evaluation frames (seeds 0-2): 6 / 7 / 6 of
+# 8 against 430's 8 / 5 / 7, speckle along range +14 / +21 / +20 % (430: +17 / +23 / +23 %), crosstalk
+# -23 / -15 / -31 %. So the fit did not carry over, and 430 stays.
+TANK_BINS = 430
 
 
 def tank_scene(rng: np.random.Generator, debris: str = "all") -> Scene:
@@ -169,7 +176,7 @@ def tank_simulator(sonar: str = "aris-3000", seed: int = 2, debris: str = "all",
     pings stay float intensities (recording.LinearIntensity, not the 16-bit counts, which clip): the dataset's
     pictures are fans, so display_fan applies the chain to the fan picture, as the software that wrote them did.
     counts16: the 16-bit counts instead, clipped at 65535, as the tank's pings were before stop 39 (to compare)."""
-    spec = replace(preset(sonar), min_range=TANK_RANGE[0], max_range=TANK_RANGE[1], n_bins=430)
+    spec = replace(preset(sonar), min_range=TANK_RANGE[0], max_range=TANK_RANGE[1], n_bins=TANK_BINS)
     params = dict(r_ref=3.0, noise_floor=3e-4, psf_beams=TANK_PSF_BEAMS, tvg_exponent=3.8, speckle_grain_bins=SPECKLE_GRAIN[0],
                   speckle_grain_beams=SPECKLE_GRAIN[1], sensitivity_spread=GAIN_SPREAD, crosstalk_db=CROSSTALK_DB,
                   row_gain_db=ROW_GAIN_DB, coherent_share=COHERENT_SHARE) | (WEDGE_ACOUSTICS if (beams or BEAMS) == "wedges" else {}) | acoustics
