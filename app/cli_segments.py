@@ -58,8 +58,9 @@ def register(sub) -> None:
     v.add_argument("--min-confidence", type=float, default=0.5, help="name a segment only if at least this sure")
     v.add_argument("--json", action="store_true", help="every frame (default: a summary)")
     v.set_defaults(func=run_live)
-    from . import cli_segmenter
+    from . import cli_drawn, cli_segmenter
     cli_segmenter.register(ss)
+    cli_drawn.register(ss)
 
 
 def _dataset(args, names):

@@ -39,6 +39,13 @@ TRAINING_SOURCES = frozenset({LabelSource.OPERATOR, LabelSource.PROPAGATION_CONF
                               LabelSource.SUGGESTION_ACCEPTED, LabelSource.IMPORTED})
 
 
+class SegmentOrigin(str, Enum):
+    """Where a stored segment's pixels came from. The segmenter's are results (re-segmenting a frame
+    replaces them); an outline the operator drew is operator work, kept through every re-segmentation."""
+    SEGMENTER = "segmenter"                            # the peak rule or the learned segmenter
+    DRAWN = "drawn"                                    # the operator outlined it on the view
+
+
 def sql_list(sources) -> str:
     """'a','b',... for an SQL IN clause (values are the Enum's own, never user text)."""
     return ",".join(f"'{LabelSource(s).value}'" for s in sources)

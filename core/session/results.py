@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import lz4.frame
 import numpy as np
 
-from .provenance import TRAINING_SOURCES, LabelSource, WeightsId, sql_list
+from .provenance import TRAINING_SOURCES, LabelSource, SegmentOrigin, WeightsId, sql_list
 from .store import now_ns
 
 
@@ -137,19 +137,27 @@ class ResultsMixin:
         return self.store.reader().execute(
             "SELECT id, bbox, mask, features FROM segments WHERE frame_idx=? ORDER BY id", (frame_idx,)).fetchall()
 
+    def drawn_segment_ids(self, frame_idx: int | None = None) -> list[int]:
+        """The segments the operator outlined (SegmentOrigin.DRAWN), of one frame or of all."""
+        q, args = "SELECT id FROM segments WHERE origin=?", [SegmentOrigin.DRAWN.value]
+        if frame_idx is not None:
+            q, args = q + " AND frame_idx=?", args + [frame_idx]
+        return [r[0] for r in self.store.reader().execute(q + " ORDER BY id", args)]
+
     def all_segment_features(self) -> list[tuple[int, int, str]]:
         """(id, frame, features JSON) of every stored segment."""
         return self.store.reader().execute("SELECT id, frame_idx, features FROM segments ORDER BY id").fetchall()
 
     def replace_segments(self, frame_idx: int, records: list[tuple[str, int, bytes, str]], run_id: int = 1) -> list[int]:
         """Store (bbox JSON, n_px, packed mask, features JSON) as the frame's segments, unless some of its
-        segments carry labels: then nothing changes (no label loses its segment) and the old ids return."""
+        segments carry labels: then nothing changes (no label loses its segment) and the old ids return.
+        Outlines the operator drew (SegmentOrigin.DRAWN) stay either way; the segmenter's are replaced."""
         with self.store.transaction() as c:
             labelled = c.execute("SELECT COUNT(*) FROM segment_labels l JOIN segments s ON s.id=l.segment_id "
                                  "WHERE s.frame_idx=?", (frame_idx,)).fetchone()[0]
             if labelled:
                 return [r[0] for r in c.execute("SELECT id FROM segments WHERE frame_idx=? ORDER BY id", (frame_idx,))]
-            c.execute("DELETE FROM segments WHERE frame_idx=?", (frame_idx,))
+            c.execute("DELETE FROM segments WHERE frame_idx=? AND origin=?", (frame_idx, SegmentOrigin.SEGMENTER.value))
             ids = [c.execute("INSERT INTO segments(frame_idx, run_id, bbox, n_px, mask, features) VALUES (?,?,?,?,?,?)",
                              (frame_idx, run_id, bbox, n_px, blob, feats)).lastrowid
                    for bbox, n_px, blob, feats in records]

@@ -20,7 +20,7 @@ from ..errors import UserError
 from .sqlite_file import Checkpointer, file_key, held_open_here, hold
 
 APP_ID = "sonardesk-session"
-SCHEMA_VERSION = 6
+SCHEMA_VERSION = 7
 SQLITE_MAGIC = b"SQLite format 3\x00"
 
 
@@ -125,7 +125,22 @@ CREATE TABLE marks (id INTEGER PRIMARY KEY, frame_idx INTEGER NOT NULL, r REAL N
     x REAL, y REAL, z REAL, name TEXT NOT NULL, note TEXT NOT NULL DEFAULT '', t_made INTEGER NOT NULL);
 """
 
-MIGRATIONS: dict[int, object] = {1: _V1, 2: _V2, 3: _V3, 4: _v4, 5: _V5, 6: _V6}
+
+# v7: a segment's origin (provenance.SegmentOrigin): the segmenter's, or an outline the operator drew on the
+# view (an object the segmenter missed), which re-segmenting the frame keeps. The file refuses other values.
+def _v7() -> str:
+    from .provenance import SegmentOrigin
+    known = ",".join(f"'{o.value}'" for o in SegmentOrigin)
+    checks = "".join(f"""
+CREATE TRIGGER segments_origin_{op.lower()} BEFORE {op} ON segments WHEN NEW.origin NOT IN ({known})
+BEGIN SELECT RAISE(ABORT, 'unknown segment origin'); END;""" for op in ("INSERT", "UPDATE"))
+    return f"""
+ALTER TABLE segments ADD COLUMN origin TEXT NOT NULL DEFAULT '{SegmentOrigin.SEGMENTER.value}';
+{checks}
+"""
+
+
+MIGRATIONS: dict[int, object] = {1: _V1, 2: _V2, 3: _V3, 4: _v4, 5: _V5, 6: _V6, 7: _v7}
 
 
 def _apply(conn: sqlite3.Connection, script) -> None:

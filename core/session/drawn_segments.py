@@ -1,0 +1,51 @@
+"""The operator's own segment: an outline drawn on the view around an object the segmenter missed.
+
+It is operator work (SegmentOrigin.DRAWN): one undoable command stores it, re-segmenting the frame keeps
+it, and once labelled it is training data like any other segment, for the namers and for the learned
+segmenter taught from labelled segments (the pixels it holds are object, the frame's others background)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+from .commands import Command
+from .provenance import SegmentOrigin
+
+if TYPE_CHECKING:
+    from .session import Session
+
+
+@dataclass
+class DrawSegment(Command):
+    """Store one drawn segment: (bbox JSON, n_px, packed mask, features JSON) as pipeline packs them."""
+
+    frame_idx: int
+    bbox: str
+    n_px: int
+    mask: bytes
+    features: str
+    segment_id: int | None = None      # kept from the first do, so redo brings back the same segment
+
+    @property
+    def text(self) -> str:
+        return f"draw a segment on frame {self.frame_idx}"
+
+    def do(self, s: "Session") -> None:
+        with s.store.transaction() as c:
+            self.segment_id = c.execute(
+                "INSERT INTO segments(id, frame_idx, run_id, bbox, n_px, mask, features, origin) VALUES (?,?,?,?,?,?,?,?)",
+                (self.segment_id, self.frame_idx, 0, self.bbox, self.n_px, self.mask, self.features,
+                 SegmentOrigin.DRAWN.value)).lastrowid
+            s.store.log_event("draw_segment", {"id": self.segment_id, "frame": self.frame_idx, "n_px": self.n_px})
+        s.events.segments_changed.emit(self.frame_idx)
+
+    def undo(self, s: "Session") -> None:
+        with s.store.transaction() as c:
+            labelled = c.execute("SELECT COUNT(*) FROM segment_labels WHERE segment_id=?", (self.segment_id,)).fetchone()[0]
+            c.execute("DELETE FROM segment_labels WHERE segment_id=?", (self.segment_id,))
+            c.execute("DELETE FROM segments WHERE id=?", (self.segment_id,))
+            s.store.log_event("undraw_segment", {"id": self.segment_id, "frame": self.frame_idx})
+        s.events.segments_changed.emit(self.frame_idx)
+        if labelled:
+            s.events.segment_labels_changed.emit(self.frame_idx)
