@@ -77,5 +77,5 @@ def _open_window(argv: list[str]) -> int:
     gp.add_argument("--record", metavar="S.sonardesk", help="with --connect: the new session to record into")
     args = gp.parse_args(argv)
     import torch  # noqa: F401  (torch before Qt: one OpenMP runtime, one libstdc++)
-    from .main_window import run_app
+    from .run_app import run_app
     return run_app(args.session, args.connect, args.record)

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import gc
 import os
-import sys
 
 import numpy as np
 from PySide6 import QtCore, QtGui, QtWidgets
@@ -77,6 +76,8 @@ class MainWindow(FileActions, InformativeActions, QtWidgets.QMainWindow):
         self.mapping = install_mapping(self)
         from .live import install as install_live
         install_live(self)
+        from .segment_drawing import install as install_drawing
+        install_drawing(self)
         self.docks["Frame"].raise_()          # the light panel in front; the heavy ones work when shown
         self.scene3d = None
         if with_3d:
@@ -236,6 +237,9 @@ class MainWindow(FileActions, InformativeActions, QtWidgets.QMainWindow):
         em = mb.addMenu("&Edit")
         self.act_undo = em.addAction("&Undo", self.undo, QtGui.QKeySequence("Ctrl+Z"))
         self.act_redo = em.addAction("&Redo", self.redo, QtGui.QKeySequence("Ctrl+Shift+Z"))
+        em.addSeparator()
+        from .segment_drawing import menu_action
+        self.act_draw_segment = menu_action(self, em)
         rm = mb.addMenu("&Reconstruction")
         rm.addAction("Reconstruct the &annotated frames", lambda: self.recon.run("annotated"), QtGui.QKeySequence("Ctrl+R"))
         rm.addAction("Reconstruct the accepted &proposals", lambda: self.recon.run("proposed"))
@@ -270,7 +274,9 @@ class MainWindow(FileActions, InformativeActions, QtWidgets.QMainWindow):
     def _route_click(self, r: float, theta: float, modifiers=None) -> None:
         """A click on the view is a feature while a frame is being annotated, else it selects a segment
         (never both: a feature click must not also select the segment under it)."""
-        if self.annotator.active_frame is None and self.measure.active:
+        if self.annotator.active_frame is None and self.drawing.active:
+            self.drawing.click(r, theta)
+        elif self.annotator.active_frame is None and self.measure.active:
             self.measure.add_point(r, theta)
         elif self.annotator.active_frame is None:
             self.segment_panel.click_at(r, theta, modifiers)
@@ -293,12 +299,16 @@ class MainWindow(FileActions, InformativeActions, QtWidgets.QMainWindow):
         """Enter accepts the features being clicked (the annotator says why not), otherwise the pending labels."""
         if self.annotator.active_frame is not None:
             self.annotator.accept()
+        elif self.drawing.active:
+            self.drawing.finish()
         else:
             self.segment_panel.accept_pending()
 
     def escape_pressed(self) -> None:
         if self.help.isVisible():
             self.help.hide()
+        elif self.drawing.active:
+            self.drawing.toggle()
         elif self.annotator.active_frame is not None:
             self.annotator.skip()
 
@@ -411,28 +421,6 @@ class MainWindow(FileActions, InformativeActions, QtWidgets.QMainWindow):
         if self.scene3d is not None:
             self.scene3d.plotter.close()
         super().closeEvent(ev)
-
-
-def run_app(path: str | None, connect: str | None = None, record: str | None = None) -> int:
-    app = QtWidgets.QApplication.instance() or QtWidgets.QApplication(sys.argv)
-    app.setOrganizationName(st.ORG)
-    app.setApplicationName(st.APP)
-    win = MainWindow()
-    win.show()
-    app.aboutToQuit.connect(win.live.stop)      # the recording ends cleanly however the app quits
-    if connect:            # a live dive from the start (`make live-demo`)
-        import time
-        win.live.start(record or f"dive-{time.strftime('%Y%m%d-%H%M%S')}.sonardesk", connect)
-    elif path:
-        win.open_path(path)
-    else:
-        from .demo import demo_path, ensure_demo
-        if demo_path().exists():
-            win.open_path(str(demo_path()))
-        else:
-            win.run_job("Generating the demo dive (first run only)…", lambda progress: Session.open(ensure_demo(progress)),
-                        win.set_session)
-    return app.exec()
 
 
 def settle_heap() -> None:

@@ -31,6 +31,7 @@ def install(w) -> dict:
     sc("G", w.annotator.back_to_frame)
     sc("M", lambda: lv.drop_mark(w))
     sc("D", lambda: lv.toggle_measure(w))
+    sc("Backspace", w.drawing.undo_point)      # the outline being drawn (Edit > Draw a segment)
     for k in range(1, 10):
         sc(str(k), lambda k=k: w.number_key.emit(k))
     return keys

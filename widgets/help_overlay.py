@@ -11,7 +11,8 @@ SHORTCUTS = [
     ("L", "log / linear intensity"), ("G", "back to the frame being annotated"), ("Ctrl+O", "open session"),
     ("Ctrl+I", "import a log"), ("Ctrl+Shift+S", "save a copy"), ("Ctrl+1 / 2 / 3", "Pilot / Labelling / Review layout"),
     ("Ctrl+L", "connect to a vehicle (live dive)"), ("M", "drop a target mark at the cursor"),
-    ("D", "measure on / off (Esc ends)"), ("Ctrl+Shift+P", "snapshot to PNG"), ("F1 or ?", "this help"),
+    ("D", "measure on / off (Esc ends)"), ("O", "draw a segment round a missed object (Enter stores it)"),
+    ("Backspace", "take back the outline's last point"), ("Ctrl+Shift+P", "snapshot to PNG"), ("F1 or ?", "this help"),
 ]
 
 

@@ -6,13 +6,12 @@ from __future__ import annotations
 import time
 from dataclasses import replace
 
-import numpy as np
 from PySide6 import QtCore, QtWidgets
 
 from sonardesk.core.segments.naming import dump, enhanced, name_segments
 from sonardesk.core.segments.params import SegmentationParams
-from sonardesk.core.segments.pipeline import (StoredSegment, ensure_frame_segments, latest_model, params_for_session,
-                                              pattern_for, segment_frame, set_params, store_segments)
+from sonardesk.core.segments.pipeline import (StoredSegment, ensure_frame_segments, frame_segments, latest_model,
+                                              params_for_session, pattern_for, segment_frame, set_params, store_segments)
 from sonardesk.core.segments.propagation import nearest_labelled_frame, propagate
 from sonardesk.core.segments.semantic_map import LiveSemanticMap
 from sonardesk.core.session import Compound, LabelSegments, LabelSource, Session
@@ -24,6 +23,7 @@ from .labels import frame_label
 from .class_editor import ClassEditor
 from .insonification_job import PatternJob
 from .segment_live_overlay import LiveOverlayMixin
+from .segment_hit import segment_at
 from .segment_overlay import SegmentOverlay
 from .segmenter_box import SegmenterBox
 
@@ -153,6 +153,7 @@ class SegmentPanel(LiveOverlayMixin, QtWidgets.QWidget):
             ev = self.session.events
             ev.current_frame.disconnect(self._on_frame)
             ev.segment_labels_changed.disconnect(self._labels_changed)
+            ev.segments_changed.disconnect(self._segments_changed)
             ev.classes_changed.disconnect(self._refresh_classes)
             ev.models_changed.disconnect(self._model_changed)
         self.session = session
@@ -167,6 +168,7 @@ class SegmentPanel(LiveOverlayMixin, QtWidgets.QWidget):
         ev = session.events
         ev.current_frame.connect(self._on_frame)
         ev.segment_labels_changed.connect(self._labels_changed)
+        ev.segments_changed.connect(self._segments_changed)
         ev.classes_changed.connect(self._refresh_classes)
         ev.models_changed.connect(self._model_changed)
         self._show_params(params_for_session(session))
@@ -295,6 +297,14 @@ class SegmentPanel(LiveOverlayMixin, QtWidgets.QWidget):
             self._refresh()
         self._refresh_classes()
 
+    def _segments_changed(self, frame: int) -> None:
+        """A segment drawn, or the frame re-segmented: show the stored ones (events from a worker's
+        thread are left to the next frame change)."""
+        s = self.session
+        if s is not None and frame in (s.current_index, -1) and QtCore.QThread.currentThread() is self.thread():
+            self.segments = frame_segments(s, s.current_index)
+            self._refresh()
+
     def _refresh(self) -> None:
         s = self.session
         labels = s.segment_labels(s.current_index)
@@ -357,28 +367,10 @@ class SegmentPanel(LiveOverlayMixin, QtWidgets.QWidget):
         self.select(ids[(i + step) % len(ids)])
 
     def click_at(self, r: float, theta: float, modifiers=None) -> None:
-        f = self.view.frame if self.view is not None else None
-        if f is None or self.session is None:
-            return
-        b = int(np.clip(np.rint(np.interp(r, f.ranges, np.arange(f.n_bins))), 0, f.n_bins - 1))
-        m = int(np.clip(np.rint(np.interp(theta, f.bearings, np.arange(f.n_beams))), 0, f.n_beams - 1))
-        for g in self.segments:
-            if g.contains(b, m):
-                return self.select(g.id)
-        # thin segments (an arc a few pixels wide) are hard to hit: take the nearest within 8 screen pixels
-        if self.view is None or not self.segments:
-            return
-        x0, y0 = self.view.to_view(r, theta)
-        px, py = self.view.plot.vb.viewPixelSize()
-        best, best_d = None, 8.0
-        for g in self.segments:
-            gb, gm = g.pixels()
-            x, y = self.view.to_view(f.ranges[gb], f.bearings[gm])
-            d = float(np.min(np.hypot((np.asarray(x) - x0) / px, (np.asarray(y) - y0) / py)))
-            if d < best_d:
-                best, best_d = g.id, d
-        if best is not None:
-            self.select(best)
+        if self.session is not None:
+            sid = segment_at(self.view, self.segments, r, theta)
+            if sid is not None:
+                self.select(sid)
 
     def assign_number(self, k: int) -> None:
         """Number key k (1-based) gives the selected segment the k-th class."""

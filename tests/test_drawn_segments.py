@@ -1,0 +1,176 @@
+"""Segments the operator draws round objects the segmenter missed: the cells an outline holds, the
+undoable command, what re-segmenting and reopening keep, training from them, the CLI, and the window."""
+
+from __future__ import annotations
+
+import json
+import math
+import sqlite3
+
+import cv2
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from sonardesk.core.errors import InputError
+from sonardesk.core.segments.drawn import draw_segment, drawn_segment, outline_cells
+from sonardesk.core.session import SCHEMA_VERSION, LabelSegments, Session, SessionStore
+from sonardesk.core.sonar import PolarFrame
+
+from conftest import watertank_slice
+
+
+def _frame(n_bins=120, n_beams=64, fov=math.radians(30), r=(1.0, 9.0)) -> PolarFrame:
+    rng = np.random.default_rng(0)
+    return PolarFrame(rng.random((n_bins, n_beams)).astype(np.float32), np.linspace(-fov / 2, fov / 2, n_beams),
+                      np.linspace(*r, n_bins), 0)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.tuples(st.floats(1.5, 8.5), st.floats(-14.0, 14.0)), min_size=3, max_size=6))
+def test_an_outline_holds_exactly_the_cells_whose_centres_lie_inside_it(pts):
+    """Against OpenCV's point-in-polygon test of every cell of the frame, in the imaging plane: the range
+    and bearing window the code searches never drops a cell (a side dips nearer the sonar than its ends)."""
+    f = _frame()
+    outline = [(r, math.radians(d)) for r, d in pts]
+    bins, beams = outline_cells(f, outline)
+    poly = np.array([[r * math.sin(t), r * math.cos(t)] for r, t in outline], np.float64)
+    B, M = np.meshgrid(np.arange(f.n_bins), np.arange(f.n_beams), indexing="ij")
+    x, y = f.ranges[B] * np.sin(f.bearings[M]), f.ranges[B] * np.cos(f.bearings[M])
+    want = np.array([[cv2.pointPolygonTest(poly.astype(np.float32), (float(a), float(b)), True)
+                      for a, b in zip(xr, yr)] for xr, yr in zip(x, y)])
+    got = np.zeros(f.intensity.shape, bool)
+    got[bins, beams] = True
+    clear = np.abs(want) > 1e-4            # cells on a side (to float precision) may go either way
+    assert np.array_equal(got[clear], (want > 0)[clear])
+
+
+def test_a_wide_outline_at_one_range_takes_the_cells_its_chord_passes_under():
+    """Two corners at 6 m, 28 deg apart: the straight side between them passes at 6 cos 14 deg = 5.82 m,
+    and the cells between 5.82 and 6 m on the middle beams are inside."""
+    f = _frame()
+    outline = [(6.0, math.radians(-14)), (6.0, math.radians(14)), (8.0, math.radians(14)), (8.0, math.radians(-14))]
+    bins, beams = outline_cells(f, outline)
+    assert f.ranges[bins].min() < 5.9
+
+
+def test_a_bad_outline_says_what_is_wrong_in_one_line():
+    f = _frame()
+    with pytest.raises(InputError, match="at least 3"):
+        outline_cells(f, [(2.0, 0.0), (3.0, 0.1)])
+    with pytest.raises(InputError, match="holds no cell"):
+        drawn_segment(f, [(20.0, 0.0), (21.0, 0.0), (21.0, 0.1)])
+    seg = drawn_segment(f, [(3.0, -0.1), (4.0, -0.1), (4.0, 0.1), (3.0, 0.1)])
+    assert f.intensity[seg.peak] == f.intensity[seg.bins, seg.beams].max()
+
+
+@pytest.fixture
+def tank(tmp_path):
+    from sonardesk.core.io import import_folder
+    src = watertank_slice(tmp_path, 12, start=40, step=3)
+    path = tmp_path / "wt.sonardesk"
+    import_folder(src, path)
+    return path
+
+
+def test_a_drawn_segment_is_operator_work_kept_through_resegmenting_reopening_and_undo(tank):
+    from sonardesk.core.segments.pipeline import frame_segments, segment_frame, store_segments
+    from sonardesk.core.segments.segmenters import label_mask
+    outline = [(4.0, math.radians(-4)), (4.6, math.radians(-4)), (4.6, math.radians(3)), (4.0, math.radians(3))]
+    with Session.open(tank) as s:
+        assert not s.is_segmented(2)
+        sid = draw_segment(s, 2, outline)
+        assert s.is_segmented(2)                        # the segmenter ran first: drawing adds, never stands in
+        assert s.drawn_segment_ids(2) == [sid] and s.drawn_segment_ids() == [sid]
+        drawn = next(g for g in frame_segments(s, 2) if g.id == sid)
+        n_px = int(drawn.mask.sum())
+        assert n_px > 100 and drawn.features["area"] > 0
+        segs, feats = segment_frame(s, 2)
+        store_segments(s, 2, segs, feats)               # re-segmenting replaces the segmenter's, keeps the drawn one
+        assert sid in [g.id for g in frame_segments(s, 2)]
+        tire = next(c for c in s.classes() if c.name == "tire")
+        s.commands.push(LabelSegments([sid], tire.id))
+        b, m = drawn.pixels()
+        assert label_mask(s, 2)[b, m].all()              # what the learned segmenter is taught from labels
+        assert any(r[0] == sid and r[2] == "tire" for r in s.training_segments())
+    with Session.open(tank) as s:                       # committed the moment it was made
+        assert s.drawn_segment_ids(2) == [sid] and s.segment_labels(2)[sid][0] == tire.id
+        s.commands.push(LabelSegments([sid], None))
+        s.commands.undo()
+        sid2 = draw_segment(s, 3, outline)
+        s.commands.undo()                               # the drawing of frame 3 goes
+        assert s.drawn_segment_ids(3) == [] and sid2 not in [g.id for g in frame_segments(s, 3)]
+        s.commands.redo()                               # and comes back as the same segment
+        assert s.drawn_segment_ids(3) == [sid2]
+        events = [r[0] for r in s.store.reader().execute("SELECT kind FROM events")]
+        assert events.count("draw_segment") == 3 and "undraw_segment" in events
+
+
+def test_the_file_refuses_an_unknown_segment_origin_and_v6_files_migrate(tmp_path):
+    p = tmp_path / "old.sonardesk"
+    st6 = SessionStore.create(p, version=6)
+    with st6.transaction() as c:
+        c.execute("INSERT INTO segments(frame_idx, run_id, bbox, n_px, mask, features) VALUES (0, 1, '[0,1,0,1]', 1, x'00', '{}')")
+    st6.close()
+    with Session.open(p) as s:
+        assert s.store.schema_version == SCHEMA_VERSION == 7
+        assert s.drawn_segment_ids() == []
+        assert s.store.reader().execute("SELECT origin FROM segments").fetchone()[0] == "segmenter"
+        with pytest.raises(sqlite3.IntegrityError, match="unknown segment origin"):
+            with s.store.transaction() as c:
+                c.execute("UPDATE segments SET origin='guessed'")
+
+
+def test_sonardesk_segments_draw(tank, capsys):
+    from sonardesk.app.cli import main
+    assert main(["segments", "draw", str(tank), "--frame", "1", "--outline", "4,-4; 4.6,-4; 4.6,3; 4,3",
+                 "--label", "tire"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["pixels"] > 100 and out["label"] == "tire" and out["drawn_on_frame"] == 1
+    with Session.open(tank) as s:
+        assert s.segment_labels(1)[out["segment"]][1] == "operator"
+    for args, msg in ((["--outline", "4,-4;4.6"], "point 2"), (["--outline", "40,0;41,0;41,1"], "holds no cell"),
+                      (["--outline", "4,-4;4.6,-4;4.6,3", "--label", "whale"], "no class 'whale'")):
+        assert main(["segments", "draw", str(tank), "--frame", "1", *args]) == 2
+        err = capsys.readouterr().err.strip()
+        assert msg in err and "\n" not in err
+
+
+def test_drawing_a_segment_on_the_view(make_window, tank, qtbot, artifacts):
+    """Edit > Draw a segment: clicks on the fan make the outline, Backspace takes one back, Enter stores
+    it and the Segments panel selects it; a number key labels it; Ctrl+Z takes the label, then the segment."""
+    from PySide6 import QtCore, QtWidgets
+    w = make_window(tank)
+    w.docks["Segments"].show()
+    w.docks["Segments"].raise_()
+    s = w.session
+    s.current_index = 4
+    qtbot.waitUntil(lambda: bool(w.segment_panel.segments) or s.is_segmented(4), timeout=10000)
+    w.activateWindow()
+    w.sonar_view.glw.setFocus()
+    qtbot.waitUntil(lambda: QtWidgets.QApplication.activeWindow() is w, timeout=3000)
+    qtbot.keyClick(w.sonar_view.glw, QtCore.Qt.Key_O)
+    assert w.drawing.active
+    for r, d in ((4.0, -4), (4.6, -4), (4.6, 3), (5.5, 10), (4.0, 3)):
+        w._route_click(r, math.radians(d))
+    qtbot.keyClick(w.sonar_view.glw, QtCore.Qt.Key_Backspace)
+    assert len(w.drawing.overlay.points) == 4 and w.drawing.overlay.line.isVisible()
+    assert w.statusBar().currentMessage() == "draw a segment: 4 points; Enter stores it"
+    w.sonar_view.plot.autoRange(padding=0.02)
+    w.grab().save(str(artifacts / "segment_drawing.png"))
+    qtbot.keyClick(w.sonar_view.glw, QtCore.Qt.Key_Return)
+    assert not w.drawing.active
+    (sid,) = s.drawn_segment_ids(4)
+    assert w.segment_panel.selected == sid and sid in [g.id for g in w.segment_panel.segments]
+    assert "segment drawn" in w.statusBar().currentMessage()
+    w.segment_panel.assign_number(9)
+    assert s.segment_labels(4)[sid][0] == s.classes()[8].id
+    w.grab().save(str(artifacts / "segment_drawn_labelled.png"))
+    w.undo()
+    w.undo()
+    assert s.drawn_segment_ids(4) == [] and sid not in [g.id for g in w.segment_panel.segments]
+    w.act_draw_segment.trigger()
+    assert w.drawing.active
+    w._route_click(4.0, 0.0)
+    qtbot.keyClick(w.sonar_view.glw, QtCore.Qt.Key_Escape)
+    assert not w.drawing.active and s.drawn_segment_ids(4) == []
