@@ -56,6 +56,9 @@ ap.add_argument("--native", type=int, default=None, help="the CNN's native-scale
 ap.add_argument("--from-labels", action="store_true",
                 help="teach the segmenter from labelled segments, not masks: the peak rule's segments of the training "
                      "frames labelled from the masks (majority class, at least half on objects), as an operator would")
+ap.add_argument("--draw-missed", action="store_true",
+                help="with --from-labels: also draw an outline round each training-frame object no labelled segment "
+                     "found (core/segments/drawn.py), labelled with its class, as an operator would with Edit > Draw")
 ap.add_argument("--compare-engines", action="store_true",
                 help="time the networks in OpenCV's DNN engine and in TorchScript, frame by frame in turn")
 ap.add_argument("--no-refit", action="store_true", help="the CNN keeps its best held-back epoch instead of training again on every segment")
@@ -196,6 +199,34 @@ with tempfile.TemporaryDirectory() as d:
                     s.commands.push(AddClass(name, "#ffffff"))
                 s.commands.push(LabelSegments(ids, s.class_by_name(name).id, LabelSource.IMPORTED))
             out["labels_taught"] = {k: len(v) for k, v in by_class.items()}
+            if args.draw_missed:
+                from sonardesk.core.segments.drawn import draw_segment, outline_round
+                from sonardesk.core.segments.pipeline import frame_segments
+                from sonardesk.core.segments.recall import _hits, mask_objects
+                drawn, failed, t_draw = {}, 0, []
+                for i, m in zip(mf[: len(mf) // 2], mks):
+                    labelled = s.segment_labels(i)
+                    segs = [g for g in frame_segments(s, i) if g.id in labelled]
+                    lab = np.zeros(m.shape, np.int32)
+                    for k, g in enumerate(segs, 1):
+                        lab[g.pixels()] = k
+                    for c, obj in mask_objects(m):
+                        if _hits(lab, obj, 0.3)[0]:
+                            continue
+                        name = names.get(c, "object")
+                        if s.class_by_name(name) is None:
+                            s.commands.push(AddClass(name, "#ffffff"))
+                        t1 = time.perf_counter()
+                        try:
+                            sid = draw_segment(s, i, outline_round(s.frames[i], obj))
+                        except Exception:
+                            failed += 1
+                            continue
+                        t_draw.append((time.perf_counter() - t1) * 1e3)
+                        s.commands.push(LabelSegments([sid], s.class_by_name(name).id))
+                        drawn[name] = drawn.get(name, 0) + 1
+                out["outlines_drawn"] = {"per_class": drawn, "total": sum(drawn.values()), "failed": failed,
+                                         "store_ms_median": round(float(np.median(t_draw)), 2) if t_draw else None}
         from sonardesk.core.segments.learned import LearnedSegmenter
         for seed in range(args.first_seed, args.first_seed + (0 if args.segmenter else args.seeds)):
             t0 = time.perf_counter()

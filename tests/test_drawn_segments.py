@@ -174,3 +174,20 @@ def test_drawing_a_segment_on_the_view(make_window, tank, qtbot, artifacts):
     w._route_click(4.0, 0.0)
     qtbot.keyClick(w.sonar_view.glw, QtCore.Qt.Key_Escape)
     assert not w.drawing.active and s.drawn_segment_ids(4) == []
+
+
+def test_an_outline_drawn_round_a_region_gives_the_region_back():
+    """outline_round stands in for the operator in the benchmark: drawn a quarter cell outside a blob, its
+    segment is the blob, cell for cell (a thin chain-like arc, 2 cells wide and 40 beams long, too: a
+    side over many beams would cut the arc's cells off)."""
+    from sonardesk.core.segments.drawn import outline_round
+    f = _frame()
+    blob = np.zeros(f.intensity.shape, bool)
+    cv2.ellipse(blob.view(np.uint8), (30, 60), (8, 14), 20, 0, 360, 1, -1)
+    arc = np.zeros(f.intensity.shape, bool)
+    arc[40:42, 10:50] = True
+    for region in (blob, arc):
+        seg = drawn_segment(f, outline_round(f, region))
+        got = np.zeros(region.shape, bool)
+        got[seg.bins, seg.beams] = True
+        assert np.array_equal(got, region)

@@ -85,3 +85,18 @@ def draw_segment(session: Session, frame_idx: int, outline: Sequence[tuple[float
     bbox, blob = _pack(seg)
     cmd = session.commands.push(DrawSegment(int(frame_idx), bbox, seg.n_px, blob, json.dumps(describe_all(f, [seg])[0])))
     return int(cmd.segment_id)
+
+
+def outline_round(frame: PolarFrame, region: np.ndarray) -> list[tuple[float, float]]:
+    """The outline a person would draw round a region of cells (bins x beams booleans), a quarter cell
+    outside it, as (r m, theta rad) points: the outer contour of the region at twice the resolution, so
+    the region's cell centres lie inside it and its neighbours' outside. Stands in for an operator."""
+    import cv2
+    fine = cv2.resize(np.asarray(region, np.uint8), None, fx=2, fy=2, interpolation=cv2.INTER_NEAREST)
+    contours, _ = cv2.findContours(fine, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    if not contours:
+        raise InputError("no region to outline")
+    c = max(contours, key=cv2.contourArea)[:, 0, :].astype(np.float64) / 2 - 0.25     # (beam, bin), in cells
+    r = np.interp(c[:, 1], np.arange(frame.n_bins), frame.ranges)
+    t = np.interp(c[:, 0], np.arange(frame.n_beams), frame.bearings)
+    return list(zip(r.tolist(), t.tolist()))
