@@ -326,6 +326,8 @@ def toggle_measure(window, mode: str | None = None) -> None:
     else:
         m.active = not m.active
         m.clear()
+    if m.active and window.drawing.active:          # one tool on the view at a time
+        window.drawing.overlay.end()
     window.statusBar().showMessage(f"measure ({m.mode}): click points on the fan; D ends" if m.active
                                    else "measure off", 8000)
 

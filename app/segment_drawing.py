@@ -25,6 +25,8 @@ class SegmentDrawing:
         if self.overlay.active:
             self.overlay.end()
             self._say("drawing a segment: given up")
+        elif self.w.annotator.active_frame is not None:
+            self._say("a frame is being annotated: accept (Enter) or skip (Esc) it before drawing a segment")
         elif s is None or not len(s) or s.recording:
             self._say("open a recorded session to draw a segment" if s is None or not len(s)
                       else "segments are drawn on recorded pings: stop the dive first")

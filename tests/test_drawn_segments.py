@@ -171,6 +171,10 @@ def test_drawing_a_segment_on_the_view(make_window, tank, qtbot, artifacts):
     assert s.drawn_segment_ids(4) == [] and sid not in [g.id for g in w.segment_panel.segments]
     w.act_draw_segment.trigger()
     assert w.drawing.active
+    qtbot.keyClick(w.sonar_view.glw, QtCore.Qt.Key_D)          # measuring ends the outline: one tool at a time
+    assert w.measure.active and not w.drawing.active
+    w.act_draw_segment.trigger()                                # and drawing ends the measure
+    assert w.drawing.active and not w.measure.active
     w._route_click(4.0, 0.0)
     qtbot.keyClick(w.sonar_view.glw, QtCore.Qt.Key_Escape)
     assert not w.drawing.active and s.drawn_segment_ids(4) == []
