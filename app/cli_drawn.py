@@ -1,4 +1,4 @@
-"""`sonardesk segments draw`: the operator's outline round an object the segmenter missed, as a segment."""
+"""`sonardesk segments draw|undraw`: the operator's outline round an object the segmenter missed, as a segment."""
 
 from __future__ import annotations
 
@@ -18,6 +18,10 @@ def register(ss) -> None:
                    help="at least 3 points: range (m) and bearing (degrees, + to starboard), as the view shows them")
     d.add_argument("--label", metavar="CLASS", help="give it this class (the operator's label)")
     d.set_defaults(func=run_draw)
+    u = ss.add_parser("undraw", help="delete a segment you drew (with its label); the segmenter's are refused")
+    u.add_argument("session")
+    u.add_argument("--segment", type=int, required=True, help="the drawn segment's id")
+    u.set_defaults(func=run_undraw)
 
 
 def parse_outline(text: str) -> list[tuple[float, float]]:
@@ -50,6 +54,17 @@ def run_draw(args) -> int:
         n_px = next(g.mask.sum() for g in _segments(s, args.frame) if g.id == sid)
         print_json({"segment": sid, "frame": args.frame, "pixels": int(n_px), "label": args.label,
                     "drawn_on_frame": len(s.drawn_segment_ids(args.frame))})
+    return 0
+
+
+def run_undraw(args) -> int:
+    from sonardesk.core.session import DeleteDrawnSegment
+    with Session.open(args.session) as s:
+        try:
+            cmd = s.commands.push(DeleteDrawnSegment(args.segment))
+        except InputError as e:
+            raise InputError(f"{args.session}: {e}") from None
+        print_json({"deleted": args.segment, "frame": cmd.frame_idx, "had_label": cmd.had_label})
     return 0
 
 

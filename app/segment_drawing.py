@@ -1,7 +1,7 @@
 """Edit > Draw a segment (O): the operator outlines an object the segmenter missed, point by point on the
 view; Enter stores the outline as a segment of that ping (one undoable step, kept through re-segmenting),
 selected in the Segments panel so a number key labels it; Backspace takes the last point back, Escape or
-O again gives up."""
+O again gives up; Delete takes away the selected drawn segment."""
 
 from __future__ import annotations
 
@@ -70,6 +70,18 @@ class SegmentDrawing:
         self._say(f"segment drawn on ping {idx + 1}: label it with a number key (Ctrl+Z takes it back)")
         return sid
 
+    def delete_selected(self) -> None:
+        """Delete: take away the selected segment if the operator drew it (undoable, wherever it is in the history)."""
+        from sonardesk.core.session import DeleteDrawnSegment
+        s, sid = self.w.session, self.w.segment_panel.selected
+        if s is None or sid is None:
+            return
+        if sid not in s.drawn_segment_ids(s.current_index):
+            self._say("Delete takes away a segment you drew; the segmenter's come back whenever the frame is segmented")
+            return
+        s.commands.push(DeleteDrawnSegment(sid))
+        self._say(f"drawn segment {sid} deleted (Ctrl+Z brings it back with its label)")
+
     def _say(self, text: str, ms: int = 8000) -> None:
         self.w.statusBar().showMessage(text, ms)
 
@@ -83,4 +95,5 @@ def install(window) -> SegmentDrawing:
 def menu_action(window, menu) -> QtGui.QAction:
     a = menu.addAction("&Draw a segment (outline an object)", window.drawing.toggle, QtGui.QKeySequence("O"))
     a.setStatusTip("Outline an object the segmenter missed; Enter stores it as a segment you can label")
+    menu.addAction("D&elete the drawn segment", window.drawing.delete_selected, QtGui.QKeySequence("Delete"))
     return a

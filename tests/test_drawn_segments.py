@@ -102,6 +102,18 @@ def test_a_drawn_segment_is_operator_work_kept_through_resegmenting_reopening_an
         assert s.drawn_segment_ids(3) == [] and sid2 not in [g.id for g in frame_segments(s, 3)]
         s.commands.redo()                               # and comes back as the same segment
         assert s.drawn_segment_ids(3) == [sid2]
+        from sonardesk.core.session import DeleteDrawnSegment
+        s.commands.push(LabelSegments([sid2], tire.id))
+        s.commands.push(LabelSegments([sid], None))     # later work, which deleting sid2 must not undo
+        s.commands.push(DeleteDrawnSegment(sid2))
+        assert s.drawn_segment_ids(3) == [] and sid2 not in s.segment_labels(3)
+        assert sid not in s.segment_labels(2)          # the later edit stands
+        s.commands.undo()                               # back with its label
+        assert s.drawn_segment_ids(3) == [sid2] and s.segment_labels(3)[sid2][0] == tire.id
+        from sonardesk.core.segments.pipeline import ensure_frame_segments
+        auto = ensure_frame_segments(s, 4)[0].id                     # one of the segmenter's
+        with pytest.raises(InputError, match="only a drawn segment"):
+            s.commands.push(DeleteDrawnSegment(auto))
         events = [r[0] for r in s.store.reader().execute("SELECT kind FROM events")]
         assert events.count("draw_segment") == 3 and "undraw_segment" in events
 
@@ -134,6 +146,10 @@ def test_sonardesk_segments_draw(tank, capsys):
         assert main(["segments", "draw", str(tank), "--frame", "1", *args]) == 2
         err = capsys.readouterr().err.strip()
         assert msg in err and "\n" not in err
+    assert main(["segments", "undraw", str(tank), "--segment", str(out["segment"])]) == 0
+    assert json.loads(capsys.readouterr().out) == {"deleted": out["segment"], "frame": 1, "had_label": True}
+    assert main(["segments", "undraw", str(tank), "--segment", str(out["segment"])]) == 2
+    assert "no such segment" in capsys.readouterr().err
 
 
 def test_drawing_a_segment_on_the_view(make_window, tank, qtbot, artifacts):
@@ -166,9 +182,17 @@ def test_drawing_a_segment_on_the_view(make_window, tank, qtbot, artifacts):
     w.segment_panel.assign_number(9)
     assert s.segment_labels(4)[sid][0] == s.classes()[8].id
     w.grab().save(str(artifacts / "segment_drawn_labelled.png"))
+    w.segment_panel.select(sid)
+    qtbot.keyClick(w.sonar_view.glw, QtCore.Qt.Key_Delete)       # Delete takes the drawn segment and its label
+    assert s.drawn_segment_ids(4) == [] and sid not in [g.id for g in w.segment_panel.segments]
+    w.undo()
+    assert s.drawn_segment_ids(4) == [sid] and sid in s.segment_labels(4)
     w.undo()
     w.undo()
     assert s.drawn_segment_ids(4) == [] and sid not in [g.id for g in w.segment_panel.segments]
+    w.segment_panel.select(w.segment_panel.segments[0].id)
+    qtbot.keyClick(w.sonar_view.glw, QtCore.Qt.Key_Delete)       # the segmenter's are refused, with why
+    assert "segment you drew" in w.statusBar().currentMessage() and len(w.segment_panel.segments) == 3
     w.act_draw_segment.trigger()
     assert w.drawing.active
     qtbot.keyClick(w.sonar_view.glw, QtCore.Qt.Key_D)          # measuring ends the outline: one tool at a time

@@ -49,3 +49,54 @@ class DrawSegment(Command):
         s.events.segments_changed.emit(self.frame_idx)
         if labelled:
             s.events.segment_labels_changed.emit(self.frame_idx)
+
+
+@dataclass
+class DeleteDrawnSegment(Command):
+    """Take one drawn segment (and its label) away, wherever it sits in the history; undo puts both back.
+    The segmenter's segments are refused: they come back whenever the frame is segmented again."""
+
+    segment_id: int
+    _row: tuple | None = None
+    _label: tuple | None = None
+
+    @property
+    def text(self) -> str:
+        return f"delete drawn segment {self.segment_id}"
+
+    @property
+    def frame_idx(self) -> int | None:
+        return None if self._row is None else int(self._row[1])
+
+    @property
+    def had_label(self) -> bool:
+        return self._label is not None
+
+    def do(self, s: "Session") -> None:
+        from ..errors import InputError
+        with s.store.transaction() as c:
+            row = c.execute("SELECT id, frame_idx, run_id, bbox, n_px, mask, features, origin FROM segments WHERE id=?",
+                            (self.segment_id,)).fetchone()
+            if row is None or row[7] != SegmentOrigin.DRAWN.value:
+                raise InputError(f"segment {self.segment_id}: " + ("no such segment" if row is None else
+                                 "only a drawn segment can be deleted (the segmenter's come back when the frame is segmented)"))
+            self._row = row
+            self._label = c.execute("SELECT * FROM segment_labels WHERE segment_id=?", (self.segment_id,)).fetchone()
+            c.execute("DELETE FROM segment_labels WHERE segment_id=?", (self.segment_id,))
+            c.execute("DELETE FROM segments WHERE id=?", (self.segment_id,))
+            s.store.log_event("delete_drawn_segment", {"id": self.segment_id, "frame": row[1]})
+        self._emit(s)
+
+    def undo(self, s: "Session") -> None:
+        with s.store.transaction() as c:
+            c.execute("INSERT INTO segments(id, frame_idx, run_id, bbox, n_px, mask, features, origin) VALUES (?,?,?,?,?,?,?,?)",
+                      self._row)
+            if self._label is not None:
+                c.execute("INSERT INTO segment_labels VALUES (?,?,?,?,?)", self._label)
+            s.store.log_event("undelete_drawn_segment", {"id": self.segment_id, "frame": self._row[1]})
+        self._emit(s)
+
+    def _emit(self, s: "Session") -> None:
+        s.events.segments_changed.emit(self._row[1])
+        if self._label is not None:
+            s.events.segment_labels_changed.emit(self._row[1])
