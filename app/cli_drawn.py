@@ -51,7 +51,8 @@ def run_draw(args) -> int:
             raise InputError(f"{args.session}: frame {args.frame}: {e}") from None
         if cls is not None:
             s.commands.push(LabelSegments([sid], cls.id))
-        n_px = next(g.mask.sum() for g in _segments(s, args.frame) if g.id == sid)
+        from sonardesk.core.segments.pipeline import frame_segments
+        n_px = next(g.mask.sum() for g in frame_segments(s, args.frame) if g.id == sid)
         print_json({"segment": sid, "frame": args.frame, "pixels": int(n_px), "label": args.label,
                     "drawn_on_frame": len(s.drawn_segment_ids(args.frame))})
     return 0
@@ -66,8 +67,3 @@ def run_undraw(args) -> int:
             raise InputError(f"{args.session}: {e}") from None
         print_json({"deleted": args.segment, "frame": cmd.frame_idx, "had_label": cmd.had_label})
     return 0
-
-
-def _segments(s, idx):
-    from sonardesk.core.segments.pipeline import frame_segments
-    return frame_segments(s, idx)

@@ -43,6 +43,7 @@ class SegmentPanel(LiveOverlayMixin, QtWidgets.QWidget):
         self.view = sonar_view
         self.segments: list[StoredSegment] = []
         self.selected: int | None = None
+        self._storing = False          # the panel's own store calls: _load_frame shows their result itself
         self.model = None
         self.suggestions: dict[int, tuple[str, float]] = {}
         self.overlay = SegmentOverlay()
@@ -232,7 +233,6 @@ class SegmentPanel(LiveOverlayMixin, QtWidgets.QWidget):
         if ok and name.strip() and self.session is not None:
             self.session.commands.push(AddClass(name.strip(), next_class_color(c.color for c in self.session.classes())))
 
-
     # --- frames and segments -------------------------------------------------------------------------
     def _on_frame(self, idx: int) -> None:
         # every shown frame goes to the live classifier (its own thread); the frame is loaded for labelling
@@ -268,7 +268,7 @@ class SegmentPanel(LiveOverlayMixin, QtWidgets.QWidget):
             self.pattern_job.start(s, idx)
             self.progress_label.setText("estimating the insonification pattern of this sonar geometry…")
             return
-        self.segments = ensure_frame_segments(s, idx)
+        self.segments = self._own(ensure_frame_segments, s, idx)
         self._last_frame = idx
         if self.auto_propagate.isChecked() and prev is not None and prev != idx and not s.segment_labels(idx):
             src = nearest_labelled_frame(s, idx, 1 if idx > prev else -1)
@@ -298,12 +298,20 @@ class SegmentPanel(LiveOverlayMixin, QtWidgets.QWidget):
         self._refresh_classes()
 
     def _segments_changed(self, frame: int) -> None:
-        """A segment drawn, or the frame re-segmented: show the stored ones (events from a worker's
-        thread are left to the next frame change)."""
+        """A segment drawn or deleted: show the stored ones (a worker's events wait for the next frame)."""
         s = self.session
-        if s is not None and frame in (s.current_index, -1) and QtCore.QThread.currentThread() is self.thread():
+        if (s is not None and not self._storing and frame in (s.current_index, -1)
+                and QtCore.QThread.currentThread() is self.thread()):
             self.segments = frame_segments(s, s.current_index)
             self._refresh()
+
+    def _own(self, store, *args):
+        """A store call of the panel's own, whose result _load_frame shows: its event is not followed too."""
+        self._storing = True
+        try:
+            return store(*args)
+        finally:
+            self._storing = False
 
     def _refresh(self) -> None:
         s = self.session
@@ -433,7 +441,7 @@ class SegmentPanel(LiveOverlayMixin, QtWidgets.QWidget):
         self.close_live()                       # the next shown frame starts one with these parameters
         idx = s.current_index
         segs, feats = segment_frame(s, idx, None, pattern_for(s, idx))
-        store_segments(s, idx, segs, feats)
+        self._own(store_segments, s, idx, segs, feats)
         self._load_frame()
 
 
