@@ -15,6 +15,8 @@ class SegmentDrawing:
     def __init__(self, window):
         self.w = window
         self.overlay = window.sonar_view.add_overlay(OutlineOverlay())
+        self._waiting = False          # Enter pressed before the frame could be segmented: store when it can
+        window.segment_panel.pattern_job.ready.connect(self._pattern_ready)
 
     @property
     def active(self) -> bool:
@@ -24,6 +26,7 @@ class SegmentDrawing:
         s = self.w.session
         if self.overlay.active:
             self.overlay.end()
+            self._waiting = False
             self._say("drawing a segment: given up")
         elif self.w.annotator.active_frame is not None:
             self._say("a frame is being annotated: accept (Enter) or skip (Esc) it before drawing a segment")
@@ -42,6 +45,7 @@ class SegmentDrawing:
         s = self.w.session
         if s is not None and s.current_index != self.overlay.frame_idx:
             self.overlay.begin(s.current_index)        # the ping changed: an outline belongs to one ping
+            self._waiting = False
         self.overlay.add_point(r, theta)
         n = len(self.overlay.points)
         self._say(f"draw a segment: {n} point{'s' * (n != 1)}" + ("; Enter stores it" if n >= 3 else ""), 0)
@@ -55,11 +59,21 @@ class SegmentDrawing:
     def finish(self) -> int | None:
         """Store the outline; the new segment's id (None when it could not be stored, and why is shown)."""
         from sonardesk.core.segments.drawn import draw_segment
+        from sonardesk.widgets.segment_panel import frame_segments_ready
         s, idx = self.w.session, self.overlay.frame_idx
         pts = list(self.overlay.points)
         if len(pts) < 3:
             self._say(f"draw a segment: {len(pts)} point{'s' * (len(pts) != 1)}; an outline needs at least 3", 0)
             return None
+        if not frame_segments_ready(s, idx):
+            # the frame's own segments come first, and the first stop on a sonar geometry estimates its
+            # insonification pattern from many frames (about a second): off the GUI thread, the outline waiting
+            self._waiting = True
+            self.w.segment_panel.pattern_job.start(s, idx)
+            self._say("the outline is stored as soon as this sonar's insonification pattern is estimated "
+                      "(a moment; Escape gives up)", 0)
+            return None
+        self._waiting = False
         self.overlay.end()
         try:
             sid = draw_segment(s, idx, pts)
@@ -69,6 +83,11 @@ class SegmentDrawing:
         self.w.segment_panel.select(sid)
         self._say(f"segment drawn on ping {idx + 1}: label it with a number key (Ctrl+Z takes it back)")
         return sid
+
+    def _pattern_ready(self, gid: int) -> None:
+        s = self.w.session
+        if self._waiting and self.overlay.active and s is not None and s.frames.geometry_id(self.overlay.frame_idx) == gid:
+            self.finish()
 
     def delete_selected(self) -> None:
         """Delete: take away the selected segment if the operator drew it (undoable, wherever it is in the history)."""

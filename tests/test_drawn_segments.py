@@ -204,6 +204,36 @@ def test_drawing_a_segment_on_the_view(make_window, tank, qtbot, artifacts):
     assert not w.drawing.active and s.drawn_segment_ids(4) == []
 
 
+def test_an_outline_finished_before_the_sonar_pattern_is_known_waits_for_it_off_the_gui_thread(make_window, tank, qtbot):
+    """With the Segments panel hidden, nothing has estimated this sonar's insonification pattern yet, and
+    the frame's own segments need it: Enter does not estimate it on the GUI thread (about a second); the
+    outline waits, the pattern is estimated in the background, and then the segment is stored."""
+    from PySide6 import QtCore, QtWidgets
+    import shutil
+    fresh = tank.with_name("fresh.sonardesk")
+    shutil.copy(tank, fresh)                        # before any panel estimated the pattern into it
+    w = make_window(tank)
+    w.docks["Segments"].hide()
+    w.set_session(Session.open(fresh))
+    s = w.session
+    s.current_index = 5
+    w.activateWindow()
+    w.sonar_view.glw.setFocus()
+    qtbot.waitUntil(lambda: QtWidgets.QApplication.activeWindow() is w, timeout=3000)
+    from sonardesk.core.segments.pipeline import pattern_for
+    assert pattern_for(s, 5, estimate=False) is None
+    assert not s.is_segmented(5)
+    w.act_draw_segment.trigger()
+    for r, d in ((4.0, -4), (4.6, -4), (4.6, 3), (4.0, 3)):
+        w._route_click(r, math.radians(d))
+    qtbot.keyClick(w.sonar_view.glw, QtCore.Qt.Key_Return)
+    assert not s.is_segmented(5) and s.drawn_segment_ids(5) == [] and w.drawing.active
+    assert "stored as soon as" in w.statusBar().currentMessage()
+    qtbot.waitUntil(lambda: s.drawn_segment_ids(5) != [], timeout=30000)
+    assert s.is_segmented(5) and not w.drawing.active and len(s.drawn_segment_ids(5)) == 1
+    assert "segment drawn on ping 6" in w.statusBar().currentMessage()
+
+
 def test_an_outline_drawn_round_a_region_gives_the_region_back():
     """outline_round stands in for the operator in the benchmark: drawn a quarter cell outside a blob, its
     segment is the blob, cell for cell (a thin chain-like arc, 2 cells wide and 40 beams long, too: a
