@@ -1,4 +1,5 @@
-"""`sonardesk segments draw|undraw`: the operator's outline round an object the segmenter missed, as a segment."""
+"""`sonardesk segments draw|redraw|undraw`: the operator's outline round an object the segmenter missed, as a
+segment; or round the object of a segment that leaks or falls short, in its place."""
 
 from __future__ import annotations
 
@@ -18,6 +19,12 @@ def register(ss) -> None:
                    help="at least 3 points: range (m) and bearing (degrees, + to starboard), as the view shows them")
     d.add_argument("--label", metavar="CLASS", help="give it this class (the operator's label)")
     d.set_defaults(func=run_draw)
+    r = ss.add_parser("redraw", help="replace a segment by an outline drawn round its object; the outline keeps "
+                                     "the class the operator gave it")
+    r.add_argument("session")
+    r.add_argument("--segment", type=int, required=True, help="the segment's id")
+    r.add_argument("--outline", required=True, metavar="R,DEG;R,DEG;...", help="as for draw")
+    r.set_defaults(func=run_redraw)
     u = ss.add_parser("undraw", help="delete a segment you drew (with its label); the segmenter's are refused")
     u.add_argument("session")
     u.add_argument("--segment", type=int, required=True, help="the drawn segment's id")
@@ -55,6 +62,24 @@ def run_draw(args) -> int:
         n_px = next(g.mask.sum() for g in frame_segments(s, args.frame) if g.id == sid)
         print_json({"segment": sid, "frame": args.frame, "pixels": int(n_px), "label": args.label,
                     "drawn_on_frame": len(s.drawn_segment_ids(args.frame))})
+    return 0
+
+
+def run_redraw(args) -> int:
+    from sonardesk.core.segments.drawn import redraw_segment
+    outline = parse_outline(args.outline)
+    with Session.open(args.session) as s:
+        frame = s.segment_frame(args.segment)
+        if frame is None:
+            raise InputError(f"{args.session}: no segment {args.segment}")
+        try:
+            sid = redraw_segment(s, args.segment, frame, outline)
+        except InputError as e:
+            raise InputError(f"{args.session}: frame {frame}: {e}") from None
+        label = s.segment_labels(frame).get(sid)
+        name = None if label is None else next(c.name for c in s.classes() if c.id == label[0])
+        print_json({"segment": sid, "replaces": args.segment, "frame": frame, "label": name,
+                    "old_kept": s.segment_frame(args.segment) is not None})
     return 0
 
 

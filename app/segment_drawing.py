@@ -1,7 +1,9 @@
 """Edit > Draw a segment (O): the operator outlines an object the segmenter missed, point by point on the
 view; Enter stores the outline as a segment of that ping (one undoable step, kept through re-segmenting),
 selected in the Segments panel so a number key labels it; Backspace takes the last point back, Escape or
-O again gives up; Delete takes away the selected drawn segment."""
+O again gives up; Delete takes away the selected drawn segment. Shift+O redraws the selected segment: the
+outline replaces it and takes the class the operator gave it (a leak onto the floor trimmed, a part grown
+to the whole object)."""
 
 from __future__ import annotations
 
@@ -16,13 +18,14 @@ class SegmentDrawing:
         self.w = window
         self.overlay = window.sonar_view.add_overlay(OutlineOverlay())
         self._waiting = False          # Enter pressed before the frame could be segmented: store when it can
+        self._replacing: int | None = None     # Shift+O: the segment the outline will replace
         window.segment_panel.pattern_job.ready.connect(self._pattern_ready)
 
     @property
     def active(self) -> bool:
         return self.overlay.active
 
-    def toggle(self) -> None:
+    def toggle(self, replacing: int | None = None) -> None:
         s = self.w.session
         if self.overlay.active:
             self.overlay.end()
@@ -37,15 +40,32 @@ class SegmentDrawing:
             if self.w.measure.active:
                 from .live import toggle_measure
                 toggle_measure(self.w)
+            self._replacing = replacing
             self.overlay.begin(s.current_index)
-            self._say("draw a segment: click round the object on the fan; Enter stores it, Backspace "
+            what = "draw a segment" if replacing is None else f"redraw segment {replacing}"
+            self._say(f"{what}: click round the object on the fan; Enter stores it, Backspace "
                       "takes a point back, Escape gives up", 0)
+
+    def toggle_redraw(self) -> None:
+        """Shift+O: outline the selected segment's object again; the outline replaces the segment."""
+        s, sid = self.w.session, self.w.segment_panel.selected
+        if self.overlay.active:
+            self.toggle()
+        elif s is None or sid is None or sid not in {g.id for g in self.w.segment_panel.segments}:
+            self._say("select a segment of this ping to redraw it (click it, or Tab)")
+        else:
+            self.toggle(replacing=sid)
 
     def click(self, r: float, theta: float) -> None:
         s = self.w.session
         if s is not None and s.current_index != self.overlay.frame_idx:
             self.overlay.begin(s.current_index)        # the ping changed: an outline belongs to one ping
             self._waiting = False
+            if self._replacing is not None:
+                self.overlay.end()                      # the segment being redrawn lies on the other ping
+                self._replacing = None
+                self._say("redrawing ended: the segment lies on the ping before")
+                return
         self.overlay.add_point(r, theta)
         n = len(self.overlay.points)
         self._say(f"draw a segment: {n} point{'s' * (n != 1)}" + ("; Enter stores it" if n >= 3 else ""), 0)
@@ -58,7 +78,7 @@ class SegmentDrawing:
 
     def finish(self) -> int | None:
         """Store the outline; the new segment's id (None when it could not be stored, and why is shown)."""
-        from sonardesk.core.segments.drawn import draw_segment
+        from sonardesk.core.segments.drawn import draw_segment, redraw_segment
         from sonardesk.widgets.segment_panel import frame_segments_ready
         s, idx = self.w.session, self.overlay.frame_idx
         pts = list(self.overlay.points)
@@ -75,13 +95,20 @@ class SegmentDrawing:
             return None
         self._waiting = False
         self.overlay.end()
+        old, self._replacing = self._replacing, None
         try:
-            sid = draw_segment(s, idx, pts)
+            sid = draw_segment(s, idx, pts) if old is None else redraw_segment(s, old, idx, pts)
         except InputError as e:
             self._say(f"segment not stored: {e}")
             return None
         self.w.segment_panel.select(sid)
-        self._say(f"segment drawn on ping {idx + 1}: label it with a number key (Ctrl+Z takes it back)")
+        label = s.segment_labels(idx).get(sid)
+        if old is None or label is None:
+            self._say(f"segment {'drawn' if old is None else f'{old} redrawn'} on ping {idx + 1}: label it with a "
+                      "number key (Ctrl+Z takes it back)")
+        else:
+            name = next((c.name for c in s.classes() if c.id == label[0]), "?")
+            self._say(f"segment {old} redrawn on ping {idx + 1}, as {name} (Ctrl+Z takes it back)")
         return sid
 
     def _pattern_ready(self, gid: int) -> None:
@@ -114,5 +141,7 @@ def install(window) -> SegmentDrawing:
 def menu_action(window, menu) -> QtGui.QAction:
     a = menu.addAction("&Draw a segment (outline an object)", window.drawing.toggle, QtGui.QKeySequence("O"))
     a.setStatusTip("Outline an object the segmenter missed; Enter stores it as a segment you can label")
+    r = menu.addAction("&Redraw the selected segment", window.drawing.toggle_redraw, QtGui.QKeySequence("Shift+O"))
+    r.setStatusTip("Outline the selected segment's object again: the outline replaces it and keeps its class")
     menu.addAction("D&elete the drawn segment", window.drawing.delete_selected, QtGui.QKeySequence("Delete"))
     return a

@@ -152,6 +152,48 @@ def test_sonardesk_segments_draw(tank, capsys):
     assert "no such segment" in capsys.readouterr().err
 
 
+def test_redrawing_a_segment_moves_the_operators_class_to_the_outline_in_one_undo_step(tank, capsys):
+    """A segment that leaks onto the floor (or covers part of its object) is replaced by an outline: the
+    outline takes the class a person gave it; the segmenter's segment stays, unlabelled; a drawn one goes."""
+    from sonardesk.core.segments.drawn import redraw_segment
+    from sonardesk.core.segments.pipeline import ensure_frame_segments, frame_segments
+    from sonardesk.core.session import LabelSource
+    outline = [(4.0, math.radians(-4)), (4.6, math.radians(-4)), (4.6, math.radians(3)), (4.0, math.radians(3))]
+    with Session.open(tank) as s:
+        tire, wall = (next(c for c in s.classes() if c.name == n) for n in ("tire", "wall"))
+        auto = ensure_frame_segments(s, 4)[0].id
+        s.commands.push(LabelSegments([auto], tire.id))
+        new = redraw_segment(s, auto, 4, outline)
+        assert s.drawn_segment_ids(4) == [new]
+        labels = s.segment_labels(4)
+        assert labels[new][:2] == (tire.id, LabelSource.OPERATOR) and auto not in labels
+        assert auto in [g.id for g in frame_segments(s, 4)]          # the segmenter's keeps its pixels
+        s.commands.undo()                                             # one step: all of it
+        assert s.drawn_segment_ids(4) == [] and s.segment_labels(4)[auto][0] == tire.id
+        s.commands.redo()
+        assert s.drawn_segment_ids(4) == [new] and s.segment_labels(4)[new][0] == tire.id
+        s.commands.push(LabelSegments([new], wall.id))
+        again = redraw_segment(s, new, 4, outline[:3])                # a drawn one is replaced outright
+        assert s.drawn_segment_ids(4) == [again] and s.segment_labels(4)[again][0] == wall.id
+        s.commands.undo()
+        assert s.drawn_segment_ids(4) == [new] and s.segment_labels(4)[new][0] == wall.id
+        other = ensure_frame_segments(s, 4)[1].id                     # a machine's suggestion stays put
+        s.commands.push(LabelSegments([other], tire.id, LabelSource.SUGGESTED, 0.8))
+        third = redraw_segment(s, other, 4, outline)
+        assert third not in s.segment_labels(4) and s.segment_labels(4)[other][1] == LabelSource.SUGGESTED
+        before = (s.drawn_segment_ids(), s.segment_labels())
+        with pytest.raises(InputError, match="lies on frame 4, the outline on frame 5"):
+            redraw_segment(s, auto, 5, outline)
+        assert (s.drawn_segment_ids(), s.segment_labels()) == before          # nothing half-done
+    from sonardesk.app.cli import main
+    assert main(["segments", "redraw", str(tank), "--segment", str(auto), "--outline", "4,-4; 4.6,-4; 4.6,3"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["replaces"] == auto and out["frame"] == 4 and out["label"] is None and out["old_kept"]
+    assert main(["segments", "redraw", str(tank), "--segment", "99999", "--outline", "4,-4;4.6,-4;4.6,3"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "no segment 99999" in err and "\n" not in err
+
+
 def test_drawing_a_segment_on_the_view(make_window, tank, qtbot, artifacts):
     """Edit > Draw a segment: clicks on the fan make the outline, Backspace takes one back, Enter stores
     it and the Segments panel selects it; a number key labels it; Ctrl+Z takes the label, then the segment."""
@@ -202,6 +244,22 @@ def test_drawing_a_segment_on_the_view(make_window, tank, qtbot, artifacts):
     w._route_click(4.0, 0.0)
     qtbot.keyClick(w.sonar_view.glw, QtCore.Qt.Key_Escape)
     assert not w.drawing.active and s.drawn_segment_ids(4) == []
+    leaky = w.segment_panel.segments[0].id                      # Shift+O: redraw a labelled segment round its object
+    w.segment_panel.select(leaky)
+    w.segment_panel.assign_number(9)
+    w.segment_panel.select(leaky)
+    qtbot.keyClick(w.sonar_view.glw, QtCore.Qt.Key_O, QtCore.Qt.ShiftModifier)
+    assert w.drawing.active and "redraw segment" in w.statusBar().currentMessage()
+    for r, d in ((4.0, -4), (4.6, -4), (4.6, 3), (4.0, 3)):
+        w._route_click(r, math.radians(d))
+    qtbot.keyClick(w.sonar_view.glw, QtCore.Qt.Key_Return)
+    (new,) = s.drawn_segment_ids(4)
+    assert w.statusBar().currentMessage() == f"segment {leaky} redrawn on ping 5, as tire (Ctrl+Z takes it back)"
+    assert s.segment_labels(4)[new][0] == s.classes()[8].id and leaky not in s.segment_labels(4)
+    assert w.segment_panel.selected == new
+    w.grab().save(str(artifacts / "segment_redrawn.png"))
+    w.undo()
+    assert s.drawn_segment_ids(4) == [] and leaky in s.segment_labels(4)
 
 
 def test_an_outline_finished_before_the_sonar_pattern_is_known_waits_for_it_off_the_gui_thread(make_window, tank, qtbot):

@@ -12,6 +12,7 @@ SHORTCUTS = [
     ("Ctrl+I", "import a log"), ("Ctrl+Shift+S", "save a copy"), ("Ctrl+1 / 2 / 3", "Pilot / Labelling / Review layout"),
     ("Ctrl+L", "connect to a vehicle (live dive)"), ("M", "drop a target mark at the cursor"),
     ("D", "measure on / off (Esc ends)"), ("O", "draw a segment round a missed object (Enter stores it)"),
+    ("Shift+O", "redraw the selected segment round its object"),
     ("Backspace", "take back the outline's last point"), ("Delete", "delete the selected drawn segment"), ("Ctrl+Shift+P", "snapshot to PNG"), ("F1 or ?", "this help"),
 ]
 

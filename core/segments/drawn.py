@@ -13,7 +13,7 @@ from typing import Sequence
 import numpy as np
 
 from ..errors import InputError
-from ..session import DrawSegment, Session
+from ..session import DrawSegment, RedrawSegment, Session
 from ..sonar import PolarFrame
 from .segmenter import Segment
 
@@ -75,6 +75,20 @@ def drawn_segment(frame: PolarFrame, outline: Sequence[tuple[float, float]]) -> 
 def draw_segment(session: Session, frame_idx: int, outline: Sequence[tuple[float, float]]) -> int:
     """Store the outline as a segment of the frame (one undoable command) and return its id. The frame's
     own segments are made first if they were not yet, so drawing never stands in for the segmenter."""
+    cmd = session.commands.push(_draw_command(session, frame_idx, outline))
+    return int(cmd.segment_id)
+
+
+def redraw_segment(session: Session, segment_id: int, frame_idx: int, outline: Sequence[tuple[float, float]]) -> int:
+    """Replace a segment of the frame by the outline (one undoable command, RedrawSegment): the new drawn
+    segment takes the old one's class; a drawn old one is deleted, the segmenter's left unlabelled.
+    Returns the new segment's id."""
+    cmd = session.commands.push(RedrawSegment(int(segment_id), _draw_command(session, frame_idx, outline)))
+    return int(cmd.segment_id)
+
+
+def _draw_command(session: Session, frame_idx: int, outline: Sequence[tuple[float, float]]) -> DrawSegment:
+    """The command that stores the outline as a segment of the frame (its own segments made first)."""
     from .pipeline import _pack, ensure_frame_segments
     from .features import describe_all
     if not 0 <= int(frame_idx) < len(session):
@@ -83,8 +97,7 @@ def draw_segment(session: Session, frame_idx: int, outline: Sequence[tuple[float
     f = session.frames[int(frame_idx)]
     seg = drawn_segment(f, outline)
     bbox, blob = _pack(seg)
-    cmd = session.commands.push(DrawSegment(int(frame_idx), bbox, seg.n_px, blob, json.dumps(describe_all(f, [seg])[0])))
-    return int(cmd.segment_id)
+    return DrawSegment(int(frame_idx), bbox, seg.n_px, blob, json.dumps(describe_all(f, [seg])[0]))
 
 
 def outline_round(frame: PolarFrame, region: np.ndarray) -> list[tuple[float, float]]:

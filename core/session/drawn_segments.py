@@ -6,7 +6,7 @@ segmenter taught from labelled segments (the pixels it holds are object, the fra
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 from .commands import Command
@@ -100,3 +100,54 @@ class DeleteDrawnSegment(Command):
         s.events.segments_changed.emit(self._row[1])
         if self._label is not None:
             s.events.segment_labels_changed.emit(self._row[1])
+
+
+@dataclass
+class RedrawSegment(Command):
+    """Replace a segment that leaks onto the floor or covers only part of its object by an outline the
+    operator drew: the outline becomes a drawn segment carrying the class a person gave the old one (a
+    machine's suggestion stays where it was). A drawn old segment is deleted; the segmenter's keeps its
+    pixels and loses the person's label (it comes back whenever the frame is segmented). One undo step."""
+
+    old_id: int
+    draw: DrawSegment
+    _steps: list = field(default_factory=list, repr=False)
+
+    @property
+    def text(self) -> str:
+        return f"redraw segment {self.old_id}"
+
+    @property
+    def segment_id(self) -> int | None:
+        return self.draw.segment_id
+
+    def do(self, s: "Session") -> None:
+        from ..errors import InputError
+        from .operator_commands import LabelSegments
+        from .provenance import LabelSource
+        with s.store.transaction() as c:
+            old = c.execute("SELECT frame_idx, origin FROM segments WHERE id=?", (self.old_id,)).fetchone()
+            if old is None or int(old[0]) != self.draw.frame_idx:
+                raise InputError(f"segment {self.old_id}: " + ("no such segment" if old is None else
+                                 f"it lies on frame {old[0]}, the outline on frame {self.draw.frame_idx}"))
+            label = c.execute("SELECT class_id, source FROM segment_labels WHERE segment_id=?", (self.old_id,)).fetchone()
+            if label is not None and not LabelSource(label[1]).is_training:
+                label = None                  # a machine's suggestion is not the operator's class: it stays put
+            self.draw.do(s)
+            steps: list[Command] = []
+            if label is not None:
+                steps.append(LabelSegments([int(self.draw.segment_id)], int(label[0]), LabelSource.OPERATOR))
+            if old[1] == SegmentOrigin.DRAWN.value:
+                steps.append(DeleteDrawnSegment(self.old_id))
+            elif label is not None:
+                steps.append(LabelSegments([self.old_id], None))
+            for step in steps:
+                step.do(s)
+            self._steps = steps
+            s.store.log_event("redraw_segment", {"old": self.old_id, "new": self.draw.segment_id})
+
+    def undo(self, s: "Session") -> None:
+        with s.store.transaction():
+            for step in reversed(self._steps):
+                step.undo(s)
+            self.draw.undo(s)

@@ -144,6 +144,11 @@ class ResultsMixin:
             q, args = q + " AND frame_idx=?", args + [frame_idx]
         return [r[0] for r in self.store.reader().execute(q + " ORDER BY id", args)]
 
+    def segment_frame(self, segment_id: int) -> int | None:
+        """The frame a stored segment lies on (None: no such segment)."""
+        row = self.store.reader().execute("SELECT frame_idx FROM segments WHERE id=?", (int(segment_id),)).fetchone()
+        return None if row is None else int(row[0])
+
     def all_segment_features(self) -> list[tuple[int, int, str]]:
         """(id, frame, features JSON) of every stored segment."""
         return self.store.reader().execute("SELECT id, frame_idx, features FROM segments ORDER BY id").fetchall()
