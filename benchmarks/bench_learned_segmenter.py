@@ -14,6 +14,8 @@
         (time only, of a stored segmenter, on a quiet machine)
     .venv/bin/python benchmarks/bench_learned_segmenter.py --segmenter SEG.safetensors --ablation-seeds 5 --ablation-only
         (one naming network per seed, box view alone or with the native view, best epoch or refit)
+    .venv/bin/python benchmarks/bench_learned_segmenter.py --from-labels --draw-missed [--label-share 0.8] --seeds 1
+        --skip-naming --no-peak-rule   (taught by a stand-in operator: labelled segments and drawn outlines)
 """
 
 import argparse
@@ -59,6 +61,13 @@ ap.add_argument("--from-labels", action="store_true",
 ap.add_argument("--draw-missed", action="store_true",
                 help="with --from-labels: also draw an outline round each training-frame object no labelled segment "
                      "found (core/segments/drawn.py), labelled with its class, as an operator would with Edit > Draw")
+ap.add_argument("--label-share", type=float, default=0.5,
+                help="with --from-labels: label a peak-rule segment only when at least this share of its pixels lies "
+                     "on its object (0.5: the majority rule; higher: a careful operator who leaves loose segments "
+                     "unlabelled and, with --draw-missed, outlines their objects instead)")
+ap.add_argument("--label-cover", type=float, default=0.0,
+                help="with --draw-missed: also outline an object whose pixels the labelled segments cover less "
+                     "than this share of (0: only the objects no labelled segment found)")
 ap.add_argument("--compare-engines", action="store_true",
                 help="time the networks in OpenCV's DNN engine and in TorchScript, frame by frame in turn")
 ap.add_argument("--no-refit", action="store_true", help="the CNN keeps its best held-back epoch instead of training again on every segment")
@@ -192,7 +201,7 @@ with tempfile.TemporaryDirectory() as d:
             for i, m in zip(mf[: len(mf) // 2], mks):
                 for g in ensure_frame_segments(s, i):
                     k = mask_class(m, *g.pixels())
-                    if k is not None:
+                    if k is not None and (args.label_share <= 0.5 or np.mean(m[g.pixels()] == k) >= args.label_share):
                         by_class.setdefault(names.get(k, "object"), []).append(g.id)
             for name, ids in by_class.items():
                 if s.class_by_name(name) is None:
@@ -211,7 +220,7 @@ with tempfile.TemporaryDirectory() as d:
                     for k, g in enumerate(segs, 1):
                         lab[g.pixels()] = k
                     for c, obj in mask_objects(m):
-                        if _hits(lab, obj, 0.3)[0]:
+                        if _hits(lab, obj, 0.3)[0] and np.mean(lab[obj] > 0) >= args.label_cover:
                             continue
                         name = names.get(c, "object")
                         if s.class_by_name(name) is None:
