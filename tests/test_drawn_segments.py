@@ -220,6 +220,8 @@ def test_drawing_a_segment_on_the_view(make_window, tank, qtbot, artifacts):
     assert not w.drawing.active
     (sid,) = s.drawn_segment_ids(4)
     assert w.segment_panel.selected == sid and sid in [g.id for g in w.segment_panel.segments]
+    t = w.segment_panel.table
+    assert [t.item(r, 0).text() for r in range(t.rowCount())][-1] == f"{sid} drawn"     # the panel says which
     assert "segment drawn" in w.statusBar().currentMessage()
     w.segment_panel.assign_number(9)
     assert s.segment_labels(4)[sid][0] == s.classes()[8].id

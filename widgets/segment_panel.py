@@ -333,6 +333,7 @@ class SegmentPanel(LiveOverlayMixin, QtWidgets.QWidget):
             return
         labels = s.segment_labels(s.current_index)
         names = {c.id: c.name for c in s.classes()}
+        drawn = set(s.drawn_segment_ids(s.current_index))
         flt = self.filter_box.currentText()
         rows = []
         for g in self.segments:
@@ -349,7 +350,8 @@ class SegmentPanel(LiveOverlayMixin, QtWidgets.QWidget):
         self.table.blockSignals(True)
         self.table.setRowCount(len(rows))
         for r, (g, name, src, conf) in enumerate(rows):
-            for c, v in enumerate((g.id, name, src, "" if conf is None else f"{conf:.2f}", int(g.mask.sum()))):
+            sid = f"{g.id} drawn" if g.id in drawn else g.id      # operator work: Delete and Shift+O act on it
+            for c, v in enumerate((sid, name, src, "" if conf is None else f"{conf:.2f}", int(g.mask.sum()))):
                 it = QtWidgets.QTableWidgetItem(str(v))
                 it.setData(QtCore.Qt.UserRole, g.id)
                 self.table.setItem(r, c, it)
