@@ -32,7 +32,8 @@ class SegmenterBox(QtWidgets.QWidget):
         self.masks_action = menu.addAction("From object masks…", lambda: self.train_requested.emit("masks"))
         self.labels_action = menu.addAction("From labelled segments…", lambda: self.train_requested.emit("labels"))
         self.labels_action.setToolTip("A labelled segment's pixels are objects, the rest of its frame background: "
-                                      "label every object of a frame you label")
+                                      "label every object of a frame you label. Outlines teach best: draw round "
+                                      "objects (O) and redraw segments that leak or fall short (Shift+O)")
         menu.setToolTipsVisible(True)
         menu.aboutToShow.connect(self._count_training_frames)
         self.train_btn.setMenu(menu)
