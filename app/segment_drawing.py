@@ -67,14 +67,17 @@ class SegmentDrawing:
                 self._say("redrawing ended: the segment lies on the ping before")
                 return
         self.overlay.add_point(r, theta)
-        n = len(self.overlay.points)
-        self._say(f"draw a segment: {n} point{'s' * (n != 1)}" + ("; Enter stores it" if n >= 3 else ""), 0)
+        self._count()
 
     def undo_point(self) -> None:
         if self.overlay.active:
             self.overlay.undo_point()
-            n = len(self.overlay.points)
-            self._say(f"draw a segment: {n} point{'s' * (n != 1)}" + ("; Enter stores it" if n >= 3 else ""), 0)
+            self._count()
+
+    def _count(self) -> None:
+        n = len(self.overlay.points)
+        what = "draw a segment" if self._replacing is None else f"redraw segment {self._replacing}"
+        self._say(f"{what}: {n} point{'s' * (n != 1)}" + ("; Enter stores it" if n >= 3 else ""), 0)
 
     def finish(self) -> int | None:
         """Store the outline; the new segment's id (None when it could not be stored, and why is shown)."""

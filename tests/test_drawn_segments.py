@@ -254,6 +254,7 @@ def test_drawing_a_segment_on_the_view(make_window, tank, qtbot, artifacts):
     assert w.drawing.active and "redraw segment" in w.statusBar().currentMessage()
     for r, d in ((4.0, -4), (4.6, -4), (4.6, 3), (4.0, 3)):
         w._route_click(r, math.radians(d))
+    assert w.statusBar().currentMessage() == f"redraw segment {leaky}: 4 points; Enter stores it"
     qtbot.keyClick(w.sonar_view.glw, QtCore.Qt.Key_Return)
     (new,) = s.drawn_segment_ids(4)
     assert w.statusBar().currentMessage() == f"segment {leaky} redrawn on ping 5, as tire (Ctrl+Z takes it back)"
