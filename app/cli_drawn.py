@@ -19,8 +19,8 @@ def register(ss) -> None:
                    help="at least 3 points: range (m) and bearing (degrees, + to starboard), as the view shows them")
     d.add_argument("--label", metavar="CLASS", help="give it this class (the operator's label)")
     d.set_defaults(func=run_draw)
-    r = ss.add_parser("redraw", help="replace a segment by an outline drawn round its object; the outline keeps "
-                                     "the class the operator gave it")
+    r = ss.add_parser("redraw", help="replace a segment by an outline drawn round its object (the old one goes); "
+                                     "the outline keeps the class the operator gave it")
     r.add_argument("session")
     r.add_argument("--segment", type=int, required=True, help="the segment's id")
     r.add_argument("--outline", required=True, metavar="R,DEG;R,DEG;...", help="as for draw")
@@ -78,8 +78,7 @@ def run_redraw(args) -> int:
             raise InputError(f"{args.session}: frame {frame}: {e}") from None
         label = s.segment_labels(frame).get(sid)
         name = None if label is None else next(c.name for c in s.classes() if c.id == label[0])
-        print_json({"segment": sid, "replaces": args.segment, "frame": frame, "label": name,
-                    "old_kept": s.segment_frame(args.segment) is not None})
+        print_json({"segment": sid, "replaces": args.segment, "frame": frame, "label": name})
     return 0
 
 

@@ -154,44 +154,51 @@ def test_sonardesk_segments_draw(tank, capsys):
 
 def test_redrawing_a_segment_moves_the_operators_class_to_the_outline_in_one_undo_step(tank, capsys):
     """A segment that leaks onto the floor (or covers part of its object) is replaced by an outline: the
-    outline takes the class a person gave it; the segmenter's segment stays, unlabelled; a drawn one goes."""
+    outline takes the class a person gave it and the old segment goes, the segmenter's too, so accepting
+    a suggestion later cannot make its wrong pixels training data again; undo puts it all back."""
     from sonardesk.core.segments.drawn import redraw_segment
-    from sonardesk.core.segments.pipeline import ensure_frame_segments, frame_segments
+    from sonardesk.core.segments.pipeline import ensure_frame_segments, frame_segments, segment_frame, store_segments
     from sonardesk.core.session import LabelSource
     outline = [(4.0, math.radians(-4)), (4.6, math.radians(-4)), (4.6, math.radians(3)), (4.0, math.radians(3))]
     with Session.open(tank) as s:
         tire, wall = (next(c for c in s.classes() if c.name == n) for n in ("tire", "wall"))
-        auto = ensure_frame_segments(s, 4)[0].id
+        before = [g.id for g in ensure_frame_segments(s, 4)]
+        auto = before[0]
         s.commands.push(LabelSegments([auto], tire.id))
         new = redraw_segment(s, auto, 4, outline)
         assert s.drawn_segment_ids(4) == [new]
         labels = s.segment_labels(4)
         assert labels[new][:2] == (tire.id, LabelSource.OPERATOR) and auto not in labels
-        assert auto in [g.id for g in frame_segments(s, 4)]          # the segmenter's keeps its pixels
+        assert [g.id for g in frame_segments(s, 4)] == before[1:] + [new]       # the segmenter's is replaced
+        segs, feats = segment_frame(s, 4)
+        store_segments(s, 4, segs, feats)                             # a labelled frame keeps its segments
+        assert [g.id for g in frame_segments(s, 4)] == before[1:] + [new]
         s.commands.undo()                                             # one step: all of it
         assert s.drawn_segment_ids(4) == [] and s.segment_labels(4)[auto][0] == tire.id
+        assert [g.id for g in frame_segments(s, 4)] == before
         s.commands.redo()
         assert s.drawn_segment_ids(4) == [new] and s.segment_labels(4)[new][0] == tire.id
         s.commands.push(LabelSegments([new], wall.id))
-        again = redraw_segment(s, new, 4, outline[:3])                # a drawn one is replaced outright
+        again = redraw_segment(s, new, 4, outline[:3])                # a drawn one is replaced too
         assert s.drawn_segment_ids(4) == [again] and s.segment_labels(4)[again][0] == wall.id
         s.commands.undo()
         assert s.drawn_segment_ids(4) == [new] and s.segment_labels(4)[new][0] == wall.id
-        other = ensure_frame_segments(s, 4)[1].id                     # a machine's suggestion stays put
+        other = before[1]                                             # a machine's suggestion is not the operator's class
         s.commands.push(LabelSegments([other], tire.id, LabelSource.SUGGESTED, 0.8))
         third = redraw_segment(s, other, 4, outline)
-        assert third not in s.segment_labels(4) and s.segment_labels(4)[other][1] == LabelSource.SUGGESTED
-        before = (s.drawn_segment_ids(), s.segment_labels())
+        assert third not in s.segment_labels(4) and other not in [g.id for g in frame_segments(s, 4)]
+        snapshot = (s.drawn_segment_ids(), s.segment_labels(), [g.id for g in frame_segments(s, 4)])
         with pytest.raises(InputError, match="lies on frame 4, the outline on frame 5"):
-            redraw_segment(s, auto, 5, outline)
-        assert (s.drawn_segment_ids(), s.segment_labels()) == before          # nothing half-done
+            redraw_segment(s, new, 5, outline)
+        assert (s.drawn_segment_ids(), s.segment_labels(), [g.id for g in frame_segments(s, 4)]) == snapshot
+        assert "redraw_segment" in [r[0] for r in s.store.reader().execute("SELECT kind FROM events")]
     from sonardesk.app.cli import main
-    assert main(["segments", "redraw", str(tank), "--segment", str(auto), "--outline", "4,-4; 4.6,-4; 4.6,3"]) == 0
+    assert main(["segments", "redraw", str(tank), "--segment", str(before[2]), "--outline", "4,-4; 4.6,-4; 4.6,3"]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert out["replaces"] == auto and out["frame"] == 4 and out["label"] is None and out["old_kept"]
-    assert main(["segments", "redraw", str(tank), "--segment", "99999", "--outline", "4,-4;4.6,-4;4.6,3"]) == 2
+    assert out["replaces"] == before[2] and out["frame"] == 4 and out["label"] is None
+    assert main(["segments", "redraw", str(tank), "--segment", str(before[2]), "--outline", "4,-4;4.6,-4;4.6,3"]) == 2
     err = capsys.readouterr().err.strip()
-    assert "no segment 99999" in err and "\n" not in err
+    assert f"no segment {before[2]}" in err and "\n" not in err
 
 
 def test_drawing_a_segment_on_the_view(make_window, tank, qtbot, artifacts):

@@ -57,6 +57,7 @@ class DeleteDrawnSegment(Command):
     The segmenter's segments are refused: they come back whenever the frame is segmented again."""
 
     segment_id: int
+    replaced: bool = False       # RedrawSegment's: an outline replaces it, whatever made it
     _row: tuple | None = None
     _label: tuple | None = None
 
@@ -77,7 +78,7 @@ class DeleteDrawnSegment(Command):
         with s.store.transaction() as c:
             row = c.execute("SELECT id, frame_idx, run_id, bbox, n_px, mask, features, origin FROM segments WHERE id=?",
                             (self.segment_id,)).fetchone()
-            if row is None or row[7] != SegmentOrigin.DRAWN.value:
+            if row is None or (row[7] != SegmentOrigin.DRAWN.value and not self.replaced):
                 raise InputError(f"segment {self.segment_id}: " + ("no such segment" if row is None else
                                  "only a drawn segment can be deleted (the segmenter's come back when the frame is segmented)"))
             self._row = row
@@ -105,9 +106,10 @@ class DeleteDrawnSegment(Command):
 @dataclass
 class RedrawSegment(Command):
     """Replace a segment that leaks onto the floor or covers only part of its object by an outline the
-    operator drew: the outline becomes a drawn segment carrying the class a person gave the old one (a
-    machine's suggestion stays where it was). A drawn old segment is deleted; the segmenter's keeps its
-    pixels and loses the person's label (it comes back whenever the frame is segmented). One undo step."""
+    operator drew: the outline becomes a drawn segment carrying the class a person gave the old one, and
+    the old one goes, the segmenter's too, so no suggestion accepted later can make its wrong pixels
+    training data again (a frame that carries labels keeps its segments when segmented again). A
+    machine's suggestion is not the operator's class: the outline starts unlabelled. One undo step."""
 
     old_id: int
     draw: DrawSegment
@@ -126,21 +128,15 @@ class RedrawSegment(Command):
         from .operator_commands import LabelSegments
         from .provenance import LabelSource
         with s.store.transaction() as c:
-            old = c.execute("SELECT frame_idx, origin FROM segments WHERE id=?", (self.old_id,)).fetchone()
+            old = c.execute("SELECT frame_idx FROM segments WHERE id=?", (self.old_id,)).fetchone()
             if old is None or int(old[0]) != self.draw.frame_idx:
                 raise InputError(f"segment {self.old_id}: " + ("no such segment" if old is None else
                                  f"it lies on frame {old[0]}, the outline on frame {self.draw.frame_idx}"))
             label = c.execute("SELECT class_id, source FROM segment_labels WHERE segment_id=?", (self.old_id,)).fetchone()
-            if label is not None and not LabelSource(label[1]).is_training:
-                label = None                  # a machine's suggestion is not the operator's class: it stays put
             self.draw.do(s)
-            steps: list[Command] = []
-            if label is not None:
+            steps: list[Command] = [DeleteDrawnSegment(self.old_id, replaced=True)]
+            if label is not None and LabelSource(label[1]).is_training:
                 steps.append(LabelSegments([int(self.draw.segment_id)], int(label[0]), LabelSource.OPERATOR))
-            if old[1] == SegmentOrigin.DRAWN.value:
-                steps.append(DeleteDrawnSegment(self.old_id))
-            elif label is not None:
-                steps.append(LabelSegments([self.old_id], None))
             for step in steps:
                 step.do(s)
             self._steps = steps
