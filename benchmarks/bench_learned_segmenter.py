@@ -15,7 +15,8 @@
     .venv/bin/python benchmarks/bench_learned_segmenter.py --segmenter SEG.safetensors --ablation-seeds 5 --ablation-only
         (one naming network per seed, box view alone or with the native view, best epoch or refit)
     .venv/bin/python benchmarks/bench_learned_segmenter.py --from-labels --draw-missed [--label-share 0.8] --seeds 1
-        --skip-naming --no-peak-rule   (taught by a stand-in operator: labelled segments and drawn outlines)
+        --skip-naming --no-peak-rule   (taught by a stand-in operator: labelled segments and drawn outlines;
+        --name-from-labels in place of --skip-naming: the namers taught by that work too)
 """
 
 import argparse
@@ -68,6 +69,11 @@ ap.add_argument("--label-share", type=float, default=0.5,
 ap.add_argument("--label-cover", type=float, default=0.0,
                 help="with --draw-missed: also outline an object whose pixels the labelled segments cover less "
                      "than this share of (0: only the objects no labelled segment found)")
+ap.add_argument("--name-from-labels", action="store_true",
+                help="with --from-labels: train the namers on what the stand-in operator labelled and outlined (the "
+                     "session's labelled segments, first half) instead of the protocol's mask-labelled segments, and "
+                     "test them on the learned segmenter's segments of the last third; beside namers trained on the "
+                     "learned segmenter's segments of the same frames")
 ap.add_argument("--compare-engines", action="store_true",
                 help="time the networks in OpenCV's DNN engine and in TorchScript, frame by frame in turn")
 ap.add_argument("--no-refit", action="store_true", help="the CNN keeps its best held-back epoch instead of training again on every segment")
@@ -130,6 +136,57 @@ def naming_data(s, frames, images, masks, seg, names_map):
     ok = np.isin(y, cls[cnt >= 8])
     return (SegmentData(feature_matrix(F, names)[ok], y[ok], np.array(fr)[ok], names, np.concatenate(P)[ok], np.concatenate(S)[ok]),
             np.array(C)[ok])
+
+
+def operator_naming(s, frames, images, masks, seg, names_map, cnn_cfg, test_fraction):
+    """Namers taught by the operator's work alone (labelled segments and outlines of the first half),
+    tested on the learned segmenter's segments of the last frames, named from the masks."""
+    from sonardesk.core.segments.held_out import predict
+    from sonardesk.core.segments.pipeline import frame_segments
+    cname = {c.id: c.name for c in s.classes()}
+    P, S, F, y, fr = [], [], [], [], []
+    for i, im in zip(frames, images):
+        labels = s.segment_labels(i)
+        segs = [g for g in frame_segments(s, i) if g.id in labels]
+        if segs:
+            p_, s_ = cut_patches(im, ((g.bbox, g.mask) for g in segs), native=NATIVE)
+            P.append(p_)
+            S.append(s_)
+            F += [g.features for g in segs]
+            y += [cname[labels[g.id][0]] for g in segs]
+            fr += [i] * len(segs)
+    names = list(FEATURE_SETS["10d"])
+    taught = SegmentData(feature_matrix(F, names), np.array(y), np.array(fr), names, np.concatenate(P), np.concatenate(S))
+    # the operator's classes carried to the learned segmenter's own segments of the same frames: each takes
+    # the class of the labelled pixels it lies on at least half (the masks are not looked at)
+    by_name = {v: k for k, v in names_map.items()}
+    lab_masks = []
+    for i, m in zip(frames, masks):
+        lm = np.zeros(m.shape, np.int64)
+        labels = s.segment_labels(i)
+        for g in frame_segments(s, i):
+            if g.id in labels and i <= max(fr):
+                lm[g.pixels()] = by_name.get(cname[labels[g.id][0]], 0)
+        lab_masks.append(lm)
+    k_op = [k for k, i in enumerate(frames) if i <= max(fr)]
+    carried, _ = naming_data(s, [frames[k] for k in k_op], [images[k] for k in k_op], [lab_masks[k] for k in k_op],
+                             seg, names_map)
+    D, _ = naming_data(s, frames, images, masks, seg, names_map)
+    tr, te = split_by_frame(D.frames, test_fraction)
+    test = D.take(te)
+    same = D.take(tr[D.frames[tr] <= max(fr)])
+    res = {"test_segments": int(len(te)), "test_frames": [int(test.frames.min()), int(test.frames.max())]}
+    for label, d in (("operator_labels_and_outlines", taught), ("operator_classes_carried_to_learned_segments", carried),
+                     ("learned_segments_same_frames", same)):
+        res[label] = {"train_segments": int(len(d.y)), "train_frames": [int(d.frames.min()), int(d.frames.max())]}
+        for kind, cfg in (("svm", None), ("cnn", cnn_cfg), ("cnn_ensemble", replace(cnn_cfg, members=args.members))):
+            m = train_model("svm" if cfg is None else "cnn", d, cnn_config=cfg)
+            pred, _ = predict(m, test)
+            classes = sorted(set(test.y.tolist()))
+            hr = hit_rates(test.y, pred, classes)
+            res[label][kind] = {"mean_per_class": round(float(np.nanmean([hr[c] for c in classes])), 3),
+                                "all": round(float(np.mean(pred == test.y)), 3), "per_class": hr}
+    return res
 
 
 def ablation(D, cfg, test_fraction, seeds):
@@ -293,7 +350,9 @@ with tempfile.TemporaryDirectory() as d:
                          "note": "the segmenter trained on the first half; the namers on the frames before the test fraction"}
         timing_data = None
         peak = () if args.no_peak_rule else (("peak_rule", PeakSegmenter(params_for_session(s))),)
-        for label, seg in () if args.skip_naming else (*peak, *variants):
+        if args.name_from_labels and not args.skip_naming:
+            out["naming_from_operator"] = operator_naming(s, frames, images, masks, best, names_map, cnn_cfg, test_fraction)
+        for label, seg in () if args.skip_naming or args.name_from_labels else (*peak, *variants):
             D, C = naming_data(s, frames, images, masks, seg, names_map)
             if args.ablation_seeds:
                 out.setdefault("ablation", {})[label] = ablation(D, cnn_cfg, test_fraction, args.ablation_seeds)
