@@ -115,11 +115,18 @@ def name_session_segments(session: Session, model, rows) -> tuple[np.ndarray, np
     return pred.astype(str), conf
 
 
-def cnn_training_set(session: Session, names: list[str], native: int = 0
+def cnn_training_set(session: Session, names: list[str], native: int = 0, carry: bool = True
                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(patches, box scales, features, classes, frames) of the operator's training labels, in
-    labelled_training_set's order: what the CNN learns from (native: CNNConfig.native's window)."""
+    """(patches, box scales, features, classes, frames) of the operator's training labels: what the CNN
+    learns from (native: CNNConfig.native's window). With a learned segmenter chosen (and carry), the
+    classes carried to that segmenter's own segments of the labelled frames (carried_labels.py), so the
+    namer learns from segments shaped as those it will name; else the labelled segments themselves."""
     from .pipeline import frame_segments
+    from .segmenters import chosen, segmenter_for_session
+    if carry and chosen(session).get("kind") == "learned":
+        got = _carried_set(session, names, native, segmenter_for_session(session))
+        if got is not None:
+            return got
     rows = session.training_segments()
     by_frame: dict[int, list[int]] = {}
     for k, r in enumerate(rows):
@@ -134,3 +141,25 @@ def cnn_training_set(session: Session, names: list[str], native: int = 0
         P[ks], S[ks] = cut_patches(img, ((segs[rows[k][0]].bbox, segs[rows[k][0]].mask) for k in ks), native=native)
     X = feature_matrix([json.loads(r[1]) for r in rows], names)
     return P, S, X, np.array([r[2] for r in rows]), np.array([r[3] for r in rows], np.int64)
+
+
+def _carried_set(session: Session, names: list[str], native: int, segmenter):
+    """cnn_training_set's arrays from the segmenter's segments with the operator's classes carried (None
+    where no segment carries a class)."""
+    from .carried_labels import carried_segments
+    from .features import describe_all
+    P, S, F, y, fr = [], [], [], [], []
+    patterns: dict = {}
+    for fidx in sorted({int(r[3]) for r in session.training_segments()}):
+        img = enhanced(session, fidx, patterns)
+        pairs = carried_segments(session, fidx, img, segmenter)
+        if pairs:
+            p_, s_ = cut_patches(img, ((g.bbox, g.mask_patch()) for g, _ in pairs), native=native)
+            P.append(p_)
+            S.append(s_)
+            F += describe_all(session.frames[fidx], [g for g, _ in pairs])
+            y += [c for _, c in pairs]
+            fr += [fidx] * len(pairs)
+    if not y:
+        return None
+    return np.concatenate(P), np.concatenate(S), feature_matrix(F, names), np.array(y), np.array(fr, np.int64)
