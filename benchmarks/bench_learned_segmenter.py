@@ -171,13 +171,21 @@ def operator_naming(s, frames, images, masks, seg, names_map, cnn_cfg, test_frac
     k_op = [k for k, i in enumerate(frames) if i <= max(fr)]
     carried, _ = naming_data(s, [frames[k] for k in k_op], [images[k] for k in k_op], [lab_masks[k] for k in k_op],
                              seg, names_map)
+    # what the app's Train classifier learns from, with this segmenter chosen (core/segments/carried_labels.py)
+    from sonardesk.core.segments.learned import KIND
+    from sonardesk.core.segments.naming import cnn_training_set
+    from sonardesk.core.segments.segmenters import choose
+    choose(s, "learned", s.add_model(KIND, "learned segmenter", {"threshold": seg.threshold, "min_px": seg.min_px},
+                                     seg.to_bytes()))
+    P_, S_, X_, y_, f_ = cnn_training_set(s, names, native=NATIVE)
+    app = SegmentData(X_, y_.astype(str), f_, names, P_, S_)
     D, _ = naming_data(s, frames, images, masks, seg, names_map)
     tr, te = split_by_frame(D.frames, test_fraction)
     test = D.take(te)
     same = D.take(tr[D.frames[tr] <= max(fr)])
     res = {"test_segments": int(len(te)), "test_frames": [int(test.frames.min()), int(test.frames.max())]}
     for label, d in (("operator_labels_and_outlines", taught), ("operator_classes_carried_to_learned_segments", carried),
-                     ("learned_segments_same_frames", same)):
+                     ("the_apps_cnn_training_set", app), ("learned_segments_same_frames", same)):
         res[label] = {"train_segments": int(len(d.y)), "train_frames": [int(d.frames.min()), int(d.frames.max())]}
         for kind, cfg in (("svm", None), ("cnn", cnn_cfg), ("cnn_ensemble", replace(cnn_cfg, members=args.members))):
             m = train_model("svm" if cfg is None else "cnn", d, cnn_config=cfg)
