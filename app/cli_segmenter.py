@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import sys
+
 from sonardesk.core.session import Session
 
 from .cli import print_json
@@ -62,6 +64,7 @@ def run_train_segmenter(args) -> int:
             seg.save(args.out)
         if args.use:
             choose(s, "learned", mid)
+            _say_if_namer_stale(s, args.session)
         print_json({"model_id": mid, "file": args.out, "in_use": bool(args.use), "threshold": seg.threshold,
                     "min_px": seg.min_px, "trained_on": seg.trained_on, "validation": seg.history[-1] if seg.history else None})
     return 0
@@ -69,6 +72,7 @@ def run_train_segmenter(args) -> int:
 
 def run_segmenter(args) -> int:
     from sonardesk.core.segments.learned import KIND, LearnedSegmenter
+    from sonardesk.core.segments.namer_origin import namer_mismatch
     from sonardesk.core.segments.segmenters import choose, describe_choice
     with Session.open(args.session) as s:
         mid = args.model_id
@@ -78,9 +82,21 @@ def run_segmenter(args) -> int:
                                                                           "trained_on": seg.trained_on}, seg.to_bytes())
         if args.kind or args.file:
             choose(s, args.kind or "learned", mid)
+        stale = namer_mismatch(s)
         print_json({"segmenter": describe_choice(s),
-                    "stored": [{"id": m.id, "name": m.name, "threshold": m.params.get("threshold")} for m in s.models(KIND)]})
+                    "stored": [{"id": m.id, "name": m.name, "threshold": m.params.get("threshold")} for m in s.models(KIND)],
+                    **({"namer": stale} if stale else {})})
+        if args.kind or args.file:
+            _say_if_namer_stale(s, args.session)
     return 0
+
+
+def _say_if_namer_stale(s: Session, where: str) -> None:
+    """After the segmenter changed: one line on stderr where the CNN namer learned from other segments."""
+    from sonardesk.core.segments.namer_origin import namer_mismatch
+    stale = namer_mismatch(s)
+    if stale:
+        print(f"{where}: {stale} (sonardesk segments train {where} --model cnn --store --out FILE)", file=sys.stderr)
 
 
 def run_evaluate_segmenter(args) -> int:

@@ -118,7 +118,7 @@ def _segment_data(args):
     parts = []
     for k, path in enumerate(args.session):
         with Session.open(path, check=False) as s:
-            P, S, X, y, fr = cnn_training_set(s, names, native=_cnn_config(args).native)
+            P, S, X, y, fr, args.learned_from = cnn_training_set(s, names, native=_cnn_config(args).native)
         parts.append((P, S, X, y, fr + k * SESSION_STRIDE))
     n = sum(len(p[3]) for p in parts)
     if n < 4:
@@ -136,8 +136,9 @@ def run_train(args) -> int:
         m = train_model("cnn", d, cnn_config=_cnn_config(args), progress=TextProgress("train"))
         save_file(m, args.out)
         _store(args, m)
+        o = getattr(args, "learned_from", None)
         print_json({"model": args.out, "kind": "cnn", "inputs": m.config.inputs, "classes": m.classes,
-                    "segments": int(len(d.y)), "temperature": round(m.temperature, 3), **{k: v for k, v in m.history.items() if k != "epochs"}})
+                    "segments": int(len(d.y)), **({"learned_from": o.describe()} if o is not None and len(args.session) == 1 else {}), "temperature": round(m.temperature, 3), **{k: v for k, v in m.history.items() if k != "epochs"}})
         return 0
     cfg = ClassifierConfig.named(args.features, args.k)
     _, X, y, _ = _dataset(args, list(cfg.features))
@@ -156,7 +157,7 @@ def _store(args, model) -> None:
         raise InputError("--store needs exactly one session")
     from sonardesk.core.segments.pipeline import save_model
     with Session.open(args.session[0]) as s:
-        save_model(s, model, f"{args.model}-cli")
+        save_model(s, model, f"{args.model}-cli", learned_from=getattr(args, "learned_from", None))
 
 
 def run_evaluate(args) -> int:

@@ -49,6 +49,7 @@ class MainWindow(FileActions, InformativeActions, QtWidgets.QMainWindow):
         from .segment_training import run_segmenter_training, run_training
         self.segment_panel.train_requested.connect(lambda: run_training(self, self.segment_panel.model_kind.currentData()))
         self.segment_panel.segmenter_box.train_requested.connect(lambda source: run_segmenter_training(self, source=source))
+        self.segment_panel.segmenter_box.retrain_namer.connect(lambda: run_training(self, "cnn"))
         from sonardesk.widgets.feature_annotator import FeatureAnnotator
         from sonardesk.widgets.proposal_panel import ProposalPanel
         self.annotator = FeatureAnnotator()

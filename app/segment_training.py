@@ -27,7 +27,7 @@ def cnn_train_job(session_path: str, epochs: int = 60, members: int | None = Non
         names = list(FEATURE_SETS["10d"])
         with Session.open(session_path) as s:
             cfg = CNNConfig(epochs=epochs, members=members or PRODUCT_MEMBERS)
-            P, S, X, y, frames = cnn_training_set(s, names, native=cfg.native)
+            P, S, X, y, frames, origin = cnn_training_set(s, names, native=cfg.native)
             if len(set(y)) < 2 or len(y) < 20:
                 raise InputError(f"{session_path}: label at least 20 segments of 2 classes before training the CNN")
             d = SegmentData(X, y.astype(str), frames, names, P, S)
@@ -35,7 +35,8 @@ def cnn_train_job(session_path: str, epochs: int = 60, members: int | None = Non
             model = train_model("cnn", d, cnn_config=cfg, progress=lambda a, b: progress(b + a, 2 * b + 1))
             ev = {"hit_rate": {k: {"mean": v, "std": 0.0} for k, v in r["hit_rate"].items()}, "splits": 1,
                   "confusion": r["confusion"], "held_out": r}
-            save_model(s, model, "cnn", {"hit_rate": ev["hit_rate"]})
+            ev["learned_from"] = origin.describe()
+            save_model(s, model, "cnn", {"hit_rate": ev["hit_rate"]}, origin)
             build_semantic_map(s, model)
             cfg2 = ClassifierConfig.named("2d", 5)
             X2, y2, _ = labelled_training_set(s, list(cfg2.features))
@@ -82,7 +83,8 @@ class TrainingResults(QtWidgets.QDialog):
             h = ev["held_out"]
             txt = "  ".join(f"{k}: {v['mean'] * 100:.1f}%" for k, v in hr.items())
             head = QtWidgets.QLabel(
-                f"CNN on segment patches: trained on frames {h['train_frames'][0] + 1}-{h['train_frames'][1] + 1}, "
+                f"CNN on segment patches{', learned from ' + ev['learned_from'] if ev.get('learned_from') else ''}: "
+                f"trained on frames {h['train_frames'][0] + 1}-{h['train_frames'][1] + 1}, "
                 f"tested on the later frames {h['test_frames'][0] + 1}-{h['test_frames'][1] + 1} it never saw "
                 f"({h['test_segments']} segments); the stored model is then trained on all:<br><b>{txt}</b>")
         else:
@@ -135,7 +137,8 @@ def segmenter_train_job(session_path: str, config=None, source: str = "masks"):
         with Session.open(session_path) as s:
             seg, mid = train_segmenter(s, None, config or SegmenterConfig(), progress=progress, source=source)
             choose(s, "learned", mid)
-            return {"model_id": mid, "source": source, "threshold": seg.threshold, "min_px": seg.min_px, "trained_on": seg.trained_on,
+            from sonardesk.core.segments.namer_origin import namer_mismatch
+            return {"model_id": mid, "source": source, "namer": namer_mismatch(s), "threshold": seg.threshold, "min_px": seg.min_px, "trained_on": seg.trained_on,
                     "validation": seg.history[-1] if seg.history else None}
     return job
 
@@ -150,7 +153,8 @@ def segmenter_summary(r: dict) -> str:
         against = "your labelled segments there" if labels else "their masks"
         text += (f"\nOn the later frames {t['val_frames'][0] + 1}-{t['val_frames'][1] + 1} it never trained on, against "
                  f"{against}: object recall {v['val_recall'] * 100:.1f} %, segment precision {v['val_precision'] * 100:.1f} %.")
-    return text + "\nFrames already segmented keep their segments until re-segmented (Apply to unlabelled frames)."
+    text += "\nFrames already segmented keep their segments until re-segmented (Apply to unlabelled frames)."
+    return text + (f"\n{r['namer']}." if r.get("namer") else "")
 
 
 def run_segmenter_training(window, config=None, source: str = "masks") -> None:

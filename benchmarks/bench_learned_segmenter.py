@@ -177,7 +177,7 @@ def operator_naming(s, frames, images, masks, seg, names_map, cnn_cfg, test_frac
     from sonardesk.core.segments.segmenters import choose
     choose(s, "learned", s.add_model(KIND, "learned segmenter", {"threshold": seg.threshold, "min_px": seg.min_px},
                                      seg.to_bytes()))
-    P_, S_, X_, y_, f_ = cnn_training_set(s, names, native=NATIVE)
+    P_, S_, X_, y_, f_, _ = cnn_training_set(s, names, native=NATIVE)
     app = SegmentData(X_, y_.astype(str), f_, names, P_, S_)
     D, _ = naming_data(s, frames, images, masks, seg, names_map)
     tr, te = split_by_frame(D.frames, test_fraction)

@@ -6,6 +6,7 @@ import os
 import shutil
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 os.environ.setdefault("QT_API", "pyside6")
@@ -105,3 +106,14 @@ def make_window(qtbot, tmp_path, monkeypatch):
     yield make
     for w in made:
         w.close()
+
+
+def tiny_cnn(classes=("tire", "bottle")):
+    """A real segment CNN, the head alone on features (a second to train), for tests of what is stored
+    and shown about a namer rather than of the network (tests/test_segment_cnn.py)."""
+    from sonardesk.core.segments.cnn import CNNConfig, SegmentCNN
+    rng = np.random.default_rng(0)
+    cfg = CNNConfig(inputs="features", epochs=1, width=4, native=0, refit=False, members=1)
+    X = np.abs(rng.normal(1.0, 0.3, (24, len(cfg.features)))) + 0.1
+    y = np.array([classes[k % len(classes)] for k in range(24)])
+    return SegmentCNN.train(np.zeros((24, 2, 1, 1), np.float32), np.zeros((24, 2)), X, y, cfg)

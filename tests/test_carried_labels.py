@@ -8,6 +8,7 @@ import math
 
 import numpy as np
 
+from sonardesk.core.segments.namer_origin import CARRIED, LABELLED, SegmentOrigin
 from sonardesk.core.segments.segmenter import Segment
 from sonardesk.core.session import LabelSegments, LabelSource, Session
 
@@ -42,14 +43,16 @@ def test_the_operators_classes_are_carried_to_the_learned_segmenters_segments(tm
         pairs = carried_segments(s, 4, enhanced(s, 4), fake)
         assert [(g is near, c) for g, c in pairs] == [(True, "tire")]
         names = list(FEATURE_SETS["10d"])
-        P0, S0, X0, y0, f0 = cnn_training_set(s, names)           # the peak rule chosen: the labelled segments
-        assert list(y0) == ["tire"] and list(f0) == [4]
+        P0, S0, X0, y0, f0, o0 = cnn_training_set(s, names)       # the peak rule chosen: the labelled segments
+        assert list(y0) == ["tire"] and list(f0) == [4] and o0 == SegmentOrigin(LABELLED, None, 1)
         monkeypatch.setattr(segmenters, "chosen", lambda session: {"kind": "learned", "model_id": 1})
         monkeypatch.setattr(segmenters, "segmenter_for_session", lambda session, params=None: fake)
-        P, S, X, y, f = cnn_training_set(s, names)
+        P, S, X, y, f, o = cnn_training_set(s, names)
         assert list(y) == ["tire"] and list(f) == [4] and X.shape == (1, len(names))
+        assert o == SegmentOrigin(CARRIED, 1, 1)                  # stored with the model (tests/test_namer_origin.py)
         assert np.isclose(np.exp(S[0, 0]) - 1, near.bbox[1] - near.bbox[0])    # the carried segment's box, not the outline's
         assert not np.isclose(S[0, 0], S0[0, 0])
         assert list(cnn_training_set(s, names, carry=False)[3]) == ["tire"]
         monkeypatch.setattr(segmenters, "segmenter_for_session", lambda session, params=None: lambda image: [off])
-        assert list(cnn_training_set(s, names)[3]) == ["tire"]    # nothing carried: the labelled segments stay
+        got = cnn_training_set(s, names)                          # nothing carried: the labelled segments stay
+        assert list(got.classes) == ["tire"] and got.origin.segments == LABELLED

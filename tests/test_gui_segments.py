@@ -5,6 +5,8 @@ from PySide6 import QtCore, QtWidgets
 
 from sonardesk.core.session import Session
 
+from conftest import tiny_cnn
+
 
 @pytest.fixture(scope="module")
 def marina(tmp_path_factory):
@@ -191,15 +193,30 @@ def test_training_and_choosing_the_learned_segmenter_in_the_panel(win, qtbot, ar
     from sonardesk.core.segments.learned import LearnedSegmenter
     from sonardesk.core.segments.pipeline import frame_segments
     from sonardesk.core.segments.segmenters import chosen, segmenter_for_session
+    from sonardesk.core.segments.namer_origin import CARRIED, LABELLED, SegmentOrigin
+    from sonardesk.core.segments.pipeline import save_model
     _train_tiny_segmenters(monkeypatch, epochs=10, steps=6)
     p, s = win.segment_panel, win.session
     box = p.segmenter_box
     assert box.combo.count() == 1 and box.combo.currentData() is None        # the peak rule, nothing trained
+    # a CNN namer taught on the labelled segments (the peak rule's) before the segmenter changes
+    save_model(s, tiny_cnn([k.name for k in s.classes()]), "cnn", learned_from=SegmentOrigin(LABELLED, None, 24))
+    assert box.namer_warning.isHidden() and box.retrain_btn.isHidden()
     s.current_index = 6
     qtbot.waitUntil(lambda: p._last_frame == 6, timeout=5000)
     box.train_btn.click()
     text = _segmenter_result(win, qtbot)
     assert "never trained on" in text and "session's segmenter" in text
+    assert "CNN namer" in text and "train the classifier again" in text     # the new segmenter's segments are other
+    assert not box.namer_warning.isHidden() and "your labelled segments" in box.namer_warning.text()
+    p.grab().save(str(artifacts / "namer_learned_from_other_segments.png"))
+    started = []
+    monkeypatch.setattr(win, "run_job", lambda title, job, done: started.append(title))
+    box.retrain_btn.click()
+    assert started == ["Training the segment CNN…"]
+    now = chosen(s)["model_id"]         # what the retrain stores: the classes carried to this segmenter's segments
+    save_model(s, tiny_cnn([k.name for k in s.classes()]), "cnn", learned_from=SegmentOrigin(CARRIED, now, 30))
+    assert box.namer_warning.isHidden()
     c = chosen(s)
     assert c["kind"] == "learned" and box.combo.currentData() == c["model_id"] and box.combo.count() == 2
     seg = segmenter_for_session(s)
@@ -213,6 +230,7 @@ def test_training_and_choosing_the_learned_segmenter_in_the_panel(win, qtbot, ar
     win.grab().save(str(artifacts / "learned_segmenter_window.png"))
     box.combo.setCurrentIndex(0)
     assert chosen(s) == {"kind": "peak"}
+    assert "the peak rule" in box.namer_warning.text() and not box.namer_warning.isHidden()
     assert np.all([g.mask.sum() > 0 for g in frame_segments(s, 6)])
 
 

@@ -9,6 +9,7 @@ from PySide6 import QtCore, QtWidgets
 
 from sonardesk.core.errors import InputError
 from sonardesk.core.segments.learned import KIND
+from sonardesk.core.segments.namer_origin import namer_mismatch
 from sonardesk.core.segments.segmenters import choose, chosen, labelled_frames, masked_frames
 from sonardesk.core.session import Session
 
@@ -16,6 +17,7 @@ from sonardesk.core.session import Session
 class SegmenterBox(QtWidgets.QWidget):
     changed = QtCore.Signal()               # the session's segmenter was changed here
     train_requested = QtCore.Signal(str)    # the app trains one in a worker, from "masks" or "labels"
+    retrain_namer = QtCore.Signal()         # the app trains the CNN namer again, on the segments made now
 
     def __init__(self, parent=None):
         super().__init__(parent)
@@ -38,11 +40,22 @@ class SegmenterBox(QtWidgets.QWidget):
         menu.aboutToShow.connect(self._count_training_frames)
         self.train_btn.setMenu(menu)
         self.train_btn.clicked.connect(lambda: self.train_requested.emit(self.default_source()))
-        lay = QtWidgets.QHBoxLayout(self)
-        lay.setContentsMargins(0, 0, 0, 0)
+        # the CNN namer learned from other segments than those made now (namer_origin.py): say so, offer the fix
+        self.namer_warning = QtWidgets.QLabel(objectName="namerWarning", wordWrap=True)
+        self.namer_warning.setStyleSheet("color: #d08a00")
+        self.retrain_btn = QtWidgets.QPushButton("Train the CNN namer again", objectName="retrainNamer")
+        self.retrain_btn.clicked.connect(self.retrain_namer.emit)
+        outer = QtWidgets.QVBoxLayout(self)
+        outer.setContentsMargins(0, 0, 0, 0)
+        lay = QtWidgets.QHBoxLayout()
         lay.addWidget(QtWidgets.QLabel("Segmenter"))
         lay.addWidget(self.combo, 1)
         lay.addWidget(self.train_btn)
+        outer.addLayout(lay)
+        warn = QtWidgets.QHBoxLayout()
+        warn.addWidget(self.namer_warning, 1)
+        warn.addWidget(self.retrain_btn)
+        outer.addLayout(warn)
         self._filling = False
         self.combo.currentIndexChanged.connect(self._picked)
 
@@ -70,6 +83,13 @@ class SegmenterBox(QtWidgets.QWidget):
             k = self.combo.findData(c.get("model_id")) if c.get("kind") == "learned" else 0
             self.combo.setCurrentIndex(max(k, 0))
         self._filling = False
+        self.check_namer()
+
+    def check_namer(self) -> None:
+        stale = namer_mismatch(self.session) if self.session is not None else None
+        self.namer_warning.setText(stale or "")
+        self.namer_warning.setVisible(bool(stale))
+        self.retrain_btn.setVisible(bool(stale))
 
     def default_source(self) -> str:
         """Masks where the session has them (they mark every object); otherwise the operator's labels."""
@@ -94,4 +114,5 @@ class SegmenterBox(QtWidgets.QWidget):
         except InputError as e:
             QtWidgets.QMessageBox.warning(self, "Segmenter", str(e))
             return self.refresh()
+        self.check_namer()
         self.changed.emit()

@@ -21,11 +21,13 @@ from .segmenter import Segment
 
 
 def carried_segments(session: Session, frame_idx: int, image: np.ndarray,
-                     segmenter: Callable[[np.ndarray], list[Segment]]) -> list[tuple[Segment, str]]:
+                     segmenter: Callable[[np.ndarray], list[Segment]], rows: list | None = None
+                     ) -> list[tuple[Segment, str]]:
     """(segment, class name) for the segmenter's segments of the frame that lie at least half on pixels
-    the operator labelled; image is the frame as the segmenter sees it."""
+    the operator labelled; image is the frame as the segmenter sees it; rows: session.training_segments()
+    where the caller has them already (one query for many frames)."""
     from .pipeline import frame_segments
-    rows = [r for r in session.training_segments() if int(r[3]) == int(frame_idx)]
+    rows = [r for r in (session.training_segments() if rows is None else rows) if int(r[3]) == int(frame_idx)]
     if not rows:
         return []
     names = sorted({r[2] for r in rows})

@@ -6,13 +6,14 @@ models as stored bytes (kind, blob) for the session and for the live classifier'
 from __future__ import annotations
 
 import json
-from typing import Iterable
+from typing import Iterable, NamedTuple
 
 import numpy as np
 
 from ..errors import InputError
 from ..session.session import Session
 from .features import feature_matrix
+from .namer_origin import CARRIED, LABELLED, SegmentOrigin
 from .patches import cut_patches
 
 SVM_KIND = "segment-svm"
@@ -115,19 +116,29 @@ def name_session_segments(session: Session, model, rows) -> tuple[np.ndarray, np
     return pred.astype(str), conf
 
 
-def cnn_training_set(session: Session, names: list[str], native: int = 0, carry: bool = True
-                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(patches, box scales, features, classes, frames) of the operator's training labels: what the CNN
-    learns from (native: CNNConfig.native's window). With a learned segmenter chosen (and carry), the
-    classes carried to that segmenter's own segments of the labelled frames (carried_labels.py), so the
-    namer learns from segments shaped as those it will name; else the labelled segments themselves."""
+class CNNTrainingSet(NamedTuple):
+    """What the CNN namer learns from, and which segments those were (stored with the model)."""
+    patches: np.ndarray
+    scales: np.ndarray
+    features: np.ndarray
+    classes: np.ndarray
+    frames: np.ndarray
+    origin: SegmentOrigin
+
+
+def cnn_training_set(session: Session, names: list[str], native: int = 0, carry: bool = True) -> CNNTrainingSet:
+    """The operator's training labels as the CNN learns from them (native: CNNConfig.native's window).
+    With a learned segmenter chosen (and carry), the classes carried to that segmenter's own segments of
+    the labelled frames (carried_labels.py), so the namer learns from segments shaped as those it will
+    name; else the labelled segments themselves."""
     from .pipeline import frame_segments
     from .segmenters import chosen, segmenter_for_session
-    if carry and chosen(session).get("kind") == "learned":
-        got = _carried_set(session, names, native, segmenter_for_session(session))
-        if got is not None:
-            return got
     rows = session.training_segments()
+    c = chosen(session)
+    if carry and c.get("kind") == "learned":
+        got = _carried_set(session, rows, names, native, segmenter_for_session(session))
+        if got is not None:
+            return CNNTrainingSet(*got, SegmentOrigin(CARRIED, int(c["model_id"]), len(got[3])))
     by_frame: dict[int, list[int]] = {}
     for k, r in enumerate(rows):
         by_frame.setdefault(int(r[3]), []).append(k)
@@ -140,19 +151,20 @@ def cnn_training_set(session: Session, names: list[str], native: int = 0, carry:
         img = enhanced(session, fidx, patterns)
         P[ks], S[ks] = cut_patches(img, ((segs[rows[k][0]].bbox, segs[rows[k][0]].mask) for k in ks), native=native)
     X = feature_matrix([json.loads(r[1]) for r in rows], names)
-    return P, S, X, np.array([r[2] for r in rows]), np.array([r[3] for r in rows], np.int64)
+    return CNNTrainingSet(P, S, X, np.array([r[2] for r in rows]), np.array([r[3] for r in rows], np.int64),
+                          SegmentOrigin(LABELLED, None, len(rows)))
 
 
-def _carried_set(session: Session, names: list[str], native: int, segmenter):
+def _carried_set(session: Session, rows: list, names: list[str], native: int, segmenter):
     """cnn_training_set's arrays from the segmenter's segments with the operator's classes carried (None
     where no segment carries a class)."""
     from .carried_labels import carried_segments
     from .features import describe_all
     P, S, F, y, fr = [], [], [], [], []
     patterns: dict = {}
-    for fidx in sorted({int(r[3]) for r in session.training_segments()}):
+    for fidx in sorted({int(r[3]) for r in rows}):
         img = enhanced(session, fidx, patterns)
-        pairs = carried_segments(session, fidx, img, segmenter)
+        pairs = carried_segments(session, fidx, img, segmenter, rows)
         if pairs:
             p_, s_ = cut_patches(img, ((g.bbox, g.mask_patch()) for g, _ in pairs), native=native)
             P.append(p_)

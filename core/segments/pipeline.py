@@ -152,8 +152,9 @@ def training_frames(session: Session) -> np.ndarray:
 _FITTED: dict[tuple, object] = {}      # (session file, model id, data hash) -> classifier (an SVM's fit is slow)
 
 
-def save_model(session: Session, model, name: str, metrics: dict | None = None) -> int:
-    """Store a segment model (the SVM as its training data, the CNN as safetensors); it becomes the latest."""
+def save_model(session: Session, model, name: str, metrics: dict | None = None, learned_from=None) -> int:
+    """Store a segment model (the SVM as its training data, the CNN as safetensors); it becomes the latest.
+    learned_from: the CNN's SegmentOrigin (which segments it learned from; namer_origin.py)."""
     from .naming import dump
     kind, blob = dump(model)
     if kind == SVM_KIND:
@@ -163,6 +164,8 @@ def save_model(session: Session, model, name: str, metrics: dict | None = None) 
         h = model.data_hash
         params = {"inputs": model.config.inputs, "features": list(model.config.features), "temperature": model.temperature,
                   "classes": model.classes, "metrics": metrics or {}}
+        if learned_from is not None:
+            params["learned_from"] = learned_from.to_dict()
     mid = session.add_model(kind, name, params, blob, h)
     _FITTED[(str(session.path), mid, h)] = model
     return mid

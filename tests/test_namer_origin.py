@@ -1,0 +1,69 @@
+"""A CNN namer remembers which segments it learned from (the labelled ones, or a learned segmenter's
+with the classes carried), and the session says when the segmenter chosen now makes other segments:
+a namer taught on one segmenter's segments names another's worse (74 % against 88 % per class on the
+real watertank frames), so the operator is asked to train it again."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+from sonardesk.core.segments.learned import KIND as SEGMENTER
+from sonardesk.core.segments.namer_origin import CARRIED, LABELLED, SegmentOrigin, namer_mismatch, origin_of
+
+from conftest import tiny_cnn
+
+
+def test_the_origin_is_a_typed_value_stored_with_the_model():
+    o = SegmentOrigin(CARRIED, 7, 412)
+    assert SegmentOrigin.from_dict(json.loads(json.dumps(o.to_dict()))) == o
+    assert SegmentOrigin.from_dict(SegmentOrigin(LABELLED, None, 9).to_dict()) == SegmentOrigin(LABELLED, None, 9)
+    assert "learned segmenter #7" in o.describe() and "412" in o.describe()
+    for old in (None, {}, {"segments": "guessed"}, "labelled"):       # stored before origins, or by another program
+        assert SegmentOrigin.from_dict(old) is None
+    assert origin_of({"metrics": {}}) is None
+
+
+def test_the_session_says_when_the_cnn_namer_learned_from_other_segments(empty_session, capsys):
+    from sonardesk.app.cli import main
+    from sonardesk.core.segments.classifier import ClassifierConfig, SegmentClassifier
+    from sonardesk.core.segments.pipeline import save_model
+    from sonardesk.core.segments.segmenters import choose
+    s = empty_session
+    assert namer_mismatch(s) is None                                  # no namer at all
+    cnn = tiny_cnn()
+    first = save_model(s, cnn, "cnn", learned_from=SegmentOrigin(LABELLED, None, 24))
+    assert origin_of(s.latest_model("segment-cnn").params) == SegmentOrigin(LABELLED, None, 24)
+    assert namer_mismatch(s) is None                                  # labelled segments, the peak rule's: it fits
+    a = s.add_model(SEGMENTER, "learned segmenter a", {"threshold": 0.5}, b"")
+    b = s.add_model(SEGMENTER, "learned segmenter b", {"threshold": 0.5}, b"")
+    choose(s, "learned", a)
+    why = namer_mismatch(s)
+    assert why and f"CNN namer #{first}" in why and "your labelled segments" in why and f"learned segmenter #{a}" in why
+    carried = save_model(s, cnn, "cnn", learned_from=SegmentOrigin(CARRIED, a, 30))    # trained again: it fits
+    assert namer_mismatch(s) is None
+    choose(s, "learned", b)
+    why = namer_mismatch(s)
+    assert f"#{carried}" in why and f"learned segmenter #{a}'s segments" in why and f"learned segmenter #{b}" in why
+    choose(s, "peak")
+    assert "the peak rule" in namer_mismatch(s)
+    # the command line says it where the segmenter is chosen, and `segmenter` shows it
+    s.close()
+    path = str(s.path)
+    assert main(["segments", "segmenter", path, "learned", "--model-id", str(a)]) == 0
+    out, err = capsys.readouterr()
+    assert "namer" not in json.loads(out) and err == ""             # the newest namer was carried from #a: it fits
+    assert main(["segments", "segmenter", path, "learned", "--model-id", str(b)]) == 0
+    out, err = capsys.readouterr()
+    assert f"learned segmenter #{b}" in json.loads(out)["namer"]
+    assert err.count("\n") == 1 and path in err and "--model cnn" in err
+    assert main(["segments", "segmenter", path]) == 0                 # only showing: no line on stderr
+    out, err = capsys.readouterr()
+    assert "namer" in json.loads(out) and err == ""
+    # a newer SVM is the namer now: the paper's method learns from labelled features, nothing to flag
+    from sonardesk.core.session import Session
+    with Session.open(path) as s2:
+        X = np.abs(np.random.default_rng(1).normal(1, 0.3, (12, 2))) + 0.1
+        save_model(s2, SegmentClassifier.train(X, np.array(["tire", "bottle"] * 6), ClassifierConfig.named("2d", 2)), "svm")
+        assert namer_mismatch(s2) is None
