@@ -156,8 +156,10 @@ def test_training_the_cnn_from_the_panel(win, qtbot, artifacts, monkeypatch):
     p.train_btn.click()
     qtbot.waitUntil(lambda: getattr(win, "_training_results", None) is not None, timeout=180000)
     dlg = win._training_results
-    assert dlg.isVisible() and "never saw" in dlg.findChildren(QtWidgets.QLabel)[0].text()
+    head = dlg.findChildren(QtWidgets.QLabel)[0].text()
+    assert dlg.isVisible() and "never saw" in head and "labelled segments" in head    # what it learned from
     assert s.store.count("models", "WHERE kind='segment-cnn'") == 1
+    assert s.latest_model("segment-cnn").params["learned_from"]["segments"] == "labelled"     # the peak rule's
     assert isinstance(latest_model(s), SegmentCNN)
     dlg.grab().save(str(artifacts / "segment_cnn_training.png"))
     dlg.close()
