@@ -1,5 +1,6 @@
-"""`sonardesk segments draw|redraw|undraw`: the operator's outline round an object the segmenter missed, as a
-segment; or round the object of a segment that leaks or falls short, in its place."""
+"""`sonardesk segments draw|redraw|split|undraw`: the operator's outline round an object the segmenter missed,
+as a segment; or round the object of a segment that leaks or falls short, in its place; or a line that
+cuts a segment holding two things into its parts."""
 
 from __future__ import annotations
 
@@ -25,20 +26,26 @@ def register(ss) -> None:
     r.add_argument("--segment", type=int, required=True, help="the segment's id")
     r.add_argument("--outline", required=True, metavar="R,DEG;R,DEG;...", help="as for draw")
     r.set_defaults(func=run_redraw)
+    c = ss.add_parser("split", help="cut a segment in two along a line across it (an object and the floor it leaked "
+                                    "onto, two objects that touch); each part keeps the class the operator gave it")
+    c.add_argument("session")
+    c.add_argument("--segment", type=int, required=True, help="the segment's id")
+    c.add_argument("--cut", required=True, metavar="R,DEG;R,DEG", help="the line's two points, as for --outline")
+    c.set_defaults(func=run_split)
     u = ss.add_parser("undraw", help="delete a segment you drew (with its label); the segmenter's are refused")
     u.add_argument("session")
     u.add_argument("--segment", type=int, required=True, help="the drawn segment's id")
     u.set_defaults(func=run_undraw)
 
 
-def parse_outline(text: str) -> list[tuple[float, float]]:
+def parse_outline(text: str, option: str = "--outline") -> list[tuple[float, float]]:
     """'r,deg;r,deg;...' -> [(r m, theta rad)], with a one-line error naming the bad point."""
     pts = []
     for k, part in enumerate(p for p in text.replace(" ", "").split(";") if p):
         try:
             r, deg = (float(v) for v in part.split(","))
         except ValueError:
-            raise InputError(f"--outline point {k + 1} {part!r}: give range,bearing as two numbers (m, degrees)") from None
+            raise InputError(f"{option} point {k + 1} {part!r}: give range,bearing as two numbers (m, degrees)") from None
         pts.append((r, math.radians(deg)))
     return pts
 
@@ -79,6 +86,26 @@ def run_redraw(args) -> int:
         label = s.segment_labels(frame).get(sid)
         name = None if label is None else next(c.name for c in s.classes() if c.id == label[0])
         print_json({"segment": sid, "replaces": args.segment, "frame": frame, "label": name})
+    return 0
+
+
+def run_split(args) -> int:
+    from sonardesk.core.segments.pipeline import frame_segments
+    from sonardesk.core.segments.split import split_segment
+    cut = parse_outline(args.cut, "--cut")
+    with Session.open(args.session) as s:
+        frame = s.segment_frame(args.segment)
+        if frame is None:
+            raise InputError(f"{args.session}: no segment {args.segment}")
+        try:
+            ids = split_segment(s, args.segment, cut)
+        except InputError as e:
+            raise InputError(f"{args.session}: segment {args.segment}: {e}") from None
+        px = {g.id: int(g.mask.sum()) for g in frame_segments(s, frame)}
+        labels = s.segment_labels(frame)
+        names = {c.id: c.name for c in s.classes()}
+        print_json({"parts": [{"segment": i, "pixels": px[i], "label": names.get(labels[i][0]) if i in labels else None}
+                              for i in ids], "replaces": args.segment, "frame": frame})
     return 0
 
 

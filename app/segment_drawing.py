@@ -3,7 +3,7 @@ view; Enter stores the outline as a segment of that ping (one undoable step, kep
 selected in the Segments panel so a number key labels it; Backspace takes the last point back, Escape or
 O again gives up; Delete takes away the selected drawn segment. Shift+O redraws the selected segment: the
 outline replaces it and takes the class the operator gave it (a leak onto the floor trimmed, a part grown
-to the whole object)."""
+to the whole object). K splits the selected segment along a line of two clicks across it."""
 
 from __future__ import annotations
 
@@ -19,17 +19,19 @@ class SegmentDrawing:
         self.overlay = window.sonar_view.add_overlay(OutlineOverlay())
         self._waiting = False          # Enter pressed before the frame could be segmented: store when it can
         self._replacing: int | None = None     # Shift+O: the segment the outline will replace
+        self._splitting: int | None = None     # K: the segment the line will cut
         window.segment_panel.pattern_job.ready.connect(self._pattern_ready)
 
     @property
     def active(self) -> bool:
         return self.overlay.active
 
-    def toggle(self, replacing: int | None = None) -> None:
+    def toggle(self, replacing: int | None = None, splitting: int | None = None) -> None:
         s = self.w.session
         if self.overlay.active:
             self.overlay.end()
             self._waiting = False
+            self._replacing = self._splitting = None
             self._say("drawing a segment: given up")
         elif self.w.annotator.active_frame is not None:
             self._say("a frame is being annotated: accept (Enter) or skip (Esc) it before drawing a segment")
@@ -40,33 +42,40 @@ class SegmentDrawing:
             if self.w.measure.active:
                 from .live import toggle_measure
                 toggle_measure(self.w)
-            self._replacing = replacing
+            self._replacing, self._splitting = replacing, splitting
             self.overlay.begin(s.current_index)
+            if splitting is not None:
+                return self._say(f"split segment {splitting}: click two points on a line across it, where the two "
+                                 "things it holds meet; Escape gives up", 0)
             what = "draw a segment" if replacing is None else f"redraw segment {replacing}"
             self._say(f"{what}: click round the object on the fan; Enter stores it, Backspace "
                       "takes a point back, Escape gives up", 0)
 
-    def toggle_redraw(self) -> None:
-        """Shift+O: outline the selected segment's object again; the outline replaces the segment."""
+    def toggle_redraw(self, split: bool = False) -> None:
+        """Shift+O: outline the selected segment's object again; the outline replaces the segment.
+        K (split): a line across the selected segment cuts it in two."""
         s, sid = self.w.session, self.w.segment_panel.selected
         if self.overlay.active:
             self.toggle()
         elif s is None or sid is None or sid not in {g.id for g in self.w.segment_panel.segments}:
-            self._say("select a segment of this ping to redraw it (click it, or Tab)")
+            self._say(f"select a segment of this ping to {'split' if split else 'redraw'} it (click it, or Tab)")
         else:
-            self.toggle(replacing=sid)
+            self.toggle(replacing=None if split else sid, splitting=sid if split else None)
 
     def click(self, r: float, theta: float) -> None:
         s = self.w.session
         if s is not None and s.current_index != self.overlay.frame_idx:
             self.overlay.begin(s.current_index)        # the ping changed: an outline belongs to one ping
             self._waiting = False
-            if self._replacing is not None:
+            if self._replacing is not None or self._splitting is not None:
                 self.overlay.end()                      # the segment being redrawn lies on the other ping
-                self._replacing = None
+                self._replacing = self._splitting = None
                 self._say("redrawing ended: the segment lies on the ping before")
                 return
         self.overlay.add_point(r, theta)
+        if self._splitting is not None and len(self.overlay.points) >= 2:
+            self.finish()
+            return
         self._count()
 
     def undo_point(self) -> None:
@@ -76,6 +85,8 @@ class SegmentDrawing:
 
     def _count(self) -> None:
         n = len(self.overlay.points)
+        if self._splitting is not None:
+            return self._say(f"split segment {self._splitting}: {n} of the line's 2 points", 0)
         what = "draw a segment" if self._replacing is None else f"redraw segment {self._replacing}"
         self._say(f"{what}: {n} point{'s' * (n != 1)}" + ("; Enter stores it" if n >= 3 else ""), 0)
 
@@ -85,6 +96,8 @@ class SegmentDrawing:
         from sonardesk.widgets.segment_panel import frame_segments_ready
         s, idx = self.w.session, self.overlay.frame_idx
         pts = list(self.overlay.points)
+        if self._splitting is not None:
+            return self._finish_split(pts)
         if len(pts) < 3:
             self._say(f"draw a segment: {len(pts)} point{'s' * (len(pts) != 1)}; an outline needs at least 3", 0)
             return None
@@ -113,6 +126,26 @@ class SegmentDrawing:
             name = next((c.name for c in s.classes() if c.id == label[0]), "?")
             self._say(f"segment {old} redrawn on ping {idx + 1}, as {name} (Ctrl+Z takes it back)")
         return sid
+
+    def _finish_split(self, pts: list) -> int | None:
+        from sonardesk.core.segments.split import split_segment
+        s, old = self.w.session, self._splitting
+        if len(pts) < 2:
+            self._say(f"split segment {old}: {len(pts)} of the line's 2 points", 0)
+            return None
+        self.overlay.end()
+        self._splitting = None
+        try:
+            ids = split_segment(s, old, pts[:2])
+        except InputError as e:
+            self._say(f"segment {old} not split: {e}")
+            return None
+        self.w.segment_panel.select(ids[-1])            # the smaller part: the leak, or the other object
+        label = s.segment_labels(s.current_index).get(ids[-1])
+        name = next((c.name for c in s.classes() if label is not None and c.id == label[0]), None)
+        self._say(f"segment {old} split into {ids[0]} and {ids[-1]}" + (f", both {name}" if name else "") +
+                  f"; {ids[-1]} is selected: a number key labels it, Delete takes it away (Ctrl+Z undoes the split)")
+        return ids[-1]
 
     def _pattern_ready(self, gid: int) -> None:
         s = self.w.session
@@ -146,5 +179,9 @@ def menu_action(window, menu) -> QtGui.QAction:
     a.setStatusTip("Outline an object the segmenter missed; Enter stores it as a segment you can label")
     r = menu.addAction("&Redraw the selected segment", window.drawing.toggle_redraw, QtGui.QKeySequence("Shift+O"))
     r.setStatusTip("Outline the selected segment's object again: the outline replaces it and keeps its class")
+    k = menu.addAction("&Split the selected segment", lambda: window.drawing.toggle_redraw(split=True),
+                       QtGui.QKeySequence("K"))
+    k.setStatusTip("Click two points on a line across the selected segment: it is cut in two, each part "
+                   "keeping its class")
     menu.addAction("D&elete the drawn segment", window.drawing.delete_selected, QtGui.QKeySequence("Delete"))
     return a

@@ -117,3 +117,13 @@ def tiny_cnn(classes=("tire", "bottle")):
     X = np.abs(rng.normal(1.0, 0.3, (24, len(cfg.features)))) + 0.1
     y = np.array([classes[k % len(classes)] for k in range(24)])
     return SegmentCNN.train(np.zeros((24, 2, 1, 1), np.float32), np.zeros((24, 2)), X, y, cfg)
+
+
+@pytest.fixture
+def tank(tmp_path):
+    """A session of 12 real watertank frames (40, 43, ..., 73) with their masks, imported as a user would."""
+    from sonardesk.core.io import import_folder
+    src = watertank_slice(tmp_path, 12, start=40, step=3)
+    path = tmp_path / "wt.sonardesk"
+    import_folder(src, path)
+    return path

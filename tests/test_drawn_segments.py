@@ -17,7 +17,6 @@ from sonardesk.core.segments.drawn import draw_segment, drawn_segment, outline_c
 from sonardesk.core.session import SCHEMA_VERSION, LabelSegments, Session, SessionStore
 from sonardesk.core.sonar import PolarFrame
 
-from conftest import watertank_slice
 
 
 def _frame(n_bins=120, n_beams=64, fov=math.radians(30), r=(1.0, 9.0)) -> PolarFrame:
@@ -62,15 +61,6 @@ def test_a_bad_outline_says_what_is_wrong_in_one_line():
         drawn_segment(f, [(20.0, 0.0), (21.0, 0.0), (21.0, 0.1)])
     seg = drawn_segment(f, [(3.0, -0.1), (4.0, -0.1), (4.0, 0.1), (3.0, 0.1)])
     assert f.intensity[seg.peak] == f.intensity[seg.bins, seg.beams].max()
-
-
-@pytest.fixture
-def tank(tmp_path):
-    from sonardesk.core.io import import_folder
-    src = watertank_slice(tmp_path, 12, start=40, step=3)
-    path = tmp_path / "wt.sonardesk"
-    import_folder(src, path)
-    return path
 
 
 def test_a_drawn_segment_is_operator_work_kept_through_resegmenting_reopening_and_undo(tank):

@@ -89,15 +89,20 @@ def redraw_segment(session: Session, segment_id: int, frame_idx: int, outline: S
 
 def _draw_command(session: Session, frame_idx: int, outline: Sequence[tuple[float, float]]) -> DrawSegment:
     """The command that stores the outline as a segment of the frame (its own segments made first)."""
-    from .pipeline import _pack, ensure_frame_segments
-    from .features import describe_all
+    from .pipeline import ensure_frame_segments
     if not 0 <= int(frame_idx) < len(session):
         raise InputError(f"frame {frame_idx}: the session has frames 0-{len(session) - 1}")
     ensure_frame_segments(session, int(frame_idx))
     f = session.frames[int(frame_idx)]
-    seg = drawn_segment(f, outline)
+    return segment_command(int(frame_idx), f, drawn_segment(f, outline))
+
+
+def segment_command(frame_idx: int, frame: PolarFrame, seg: Segment) -> DrawSegment:
+    """The command that stores a segment of the frame as the operator's (packed and described)."""
+    from .pipeline import _pack
+    from .features import describe_all
     bbox, blob = _pack(seg)
-    return DrawSegment(int(frame_idx), bbox, seg.n_px, blob, json.dumps(describe_all(f, [seg])[0]))
+    return DrawSegment(int(frame_idx), bbox, seg.n_px, blob, json.dumps(describe_all(frame, [seg])[0]))
 
 
 def outline_round(frame: PolarFrame, region: np.ndarray) -> list[tuple[float, float]]:

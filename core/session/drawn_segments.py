@@ -113,6 +113,7 @@ class RedrawSegment(Command):
 
     old_id: int
     draw: DrawSegment
+    more: list[DrawSegment] = field(default_factory=list)     # SplitSegment's other parts
     _steps: list = field(default_factory=list, repr=False)
 
     @property
@@ -123,6 +124,10 @@ class RedrawSegment(Command):
     def segment_id(self) -> int | None:
         return self.draw.segment_id
 
+    @property
+    def parts(self) -> list[DrawSegment]:
+        return [self.draw, *self.more]
+
     def do(self, s: "Session") -> None:
         from ..errors import InputError
         from .operator_commands import LabelSegments
@@ -132,18 +137,35 @@ class RedrawSegment(Command):
             if old is None or int(old[0]) != self.draw.frame_idx:
                 raise InputError(f"segment {self.old_id}: " + ("no such segment" if old is None else
                                  f"it lies on frame {old[0]}, the outline on frame {self.draw.frame_idx}"))
+            if any(d.frame_idx != self.draw.frame_idx for d in self.more):
+                raise InputError(f"segment {self.old_id}: its parts must lie on one frame")
             label = c.execute("SELECT class_id, source FROM segment_labels WHERE segment_id=?", (self.old_id,)).fetchone()
-            self.draw.do(s)
+            for d in self.parts:
+                d.do(s)
             steps: list[Command] = [DeleteDrawnSegment(self.old_id, replaced=True)]
             if label is not None and LabelSource(label[1]).is_training:
-                steps.append(LabelSegments([int(self.draw.segment_id)], int(label[0]), LabelSource.OPERATOR))
+                steps.append(LabelSegments([int(d.segment_id) for d in self.parts], int(label[0]), LabelSource.OPERATOR))
             for step in steps:
                 step.do(s)
             self._steps = steps
-            s.store.log_event("redraw_segment", {"old": self.old_id, "new": self.draw.segment_id})
+            s.store.log_event("split_segment" if self.more else "redraw_segment",
+                              {"old": self.old_id, "new": [d.segment_id for d in self.parts]})
 
     def undo(self, s: "Session") -> None:
         with s.store.transaction():
             for step in reversed(self._steps):
                 step.undo(s)
-            self.draw.undo(s)
+            for d in reversed(self.parts):
+                d.undo(s)
+
+
+@dataclass
+class SplitSegment(RedrawSegment):
+    """Cut a segment that holds two things (an object and the floor it leaked onto, or two objects that
+    touch) into its parts on either side of a line the operator drew: each part becomes a drawn segment
+    carrying the class a person gave the whole, so the operator relabels the part that is something
+    else (a number key) or deletes a floor leak (Delete). The whole goes, the segmenter's too. One undo step."""
+
+    @property
+    def text(self) -> str:
+        return f"split segment {self.old_id}"

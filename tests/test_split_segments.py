@@ -1,0 +1,177 @@
+"""Splitting a segment in two along a line across it: the cells on either side, the undoable command
+that keeps the operator's class on both parts, the CLI, and K with two clicks on the view."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from sonardesk.core.errors import InputError
+from sonardesk.core.segments.split import side_of_cut, split_parts, split_segment
+from sonardesk.core.session import LabelSegments, LabelSource, Session
+from sonardesk.core.sonar import PolarFrame
+
+
+def _frame(n_bins=120, n_beams=64, fov=math.radians(30), r=(1.0, 9.0)) -> PolarFrame:
+    rng = np.random.default_rng(0)
+    return PolarFrame(rng.random((n_bins, n_beams)).astype(np.float32), np.linspace(-fov / 2, fov / 2, n_beams),
+                      np.linspace(*r, n_bins), 0)
+
+
+def cut_across(frame: PolarFrame, bins, beams, shift: float = 0.0) -> list[tuple[float, float]]:
+    """Two (r, theta) points on the line through the cells' centre (moved `shift` m along their long
+    axis), across that axis: where an operator would cut a segment holding two things in a row."""
+    r, t = frame.ranges[bins], frame.bearings[beams]
+    xy = np.c_[r * np.sin(t), r * np.cos(t)]
+    c = xy.mean(0)
+    w, v = np.linalg.eigh(np.cov(xy.T))
+    along, across = v[:, 1], v[:, 0]
+    c = c + shift * along
+    a, b = c - 0.6 * across, c + 0.6 * across
+    return [(float(np.hypot(*q)), float(np.arctan2(q[0], q[1]))) for q in (a, b)]
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 10**6), st.floats(1.5, 8.5), st.floats(-14.0, 14.0), st.floats(1.5, 8.5), st.floats(-14.0, 14.0))
+def test_the_parts_are_the_cells_on_either_side_of_the_line(seed, r1, d1, r2, d2):
+    f = _frame()
+    rng = np.random.default_rng(seed)
+    b0, m0 = rng.integers(10, 100), rng.integers(5, 55)
+    cells = {(int(b0 + db), int(m0 + dm)) for db, dm in rng.integers(-8, 9, (80, 2))}
+    bins, beams = (np.array(v, np.int64) for v in zip(*sorted(cells)))
+    cut = [(r1, math.radians(d1)), (r2, math.radians(d2))]
+    if math.hypot(r1 * math.sin(math.radians(d1)) - r2 * math.sin(math.radians(d2)),
+                  r1 * math.cos(math.radians(d1)) - r2 * math.cos(math.radians(d2))) < 1e-6:
+        return
+    left = side_of_cut(f, bins, beams, cut)
+    if left.all() or not left.any():
+        with pytest.raises(InputError, match="does not cross the segment"):
+            split_parts(f, bins, beams, cut)
+        return
+    a, b = split_parts(f, bins, beams, cut)
+    assert a.n_px >= b.n_px and a.n_px + b.n_px == len(cells)
+    got = [set(zip(g.bins.tolist(), g.beams.tolist())) for g in (a, b)]
+    assert got[0] | got[1] == cells and not got[0] & got[1]             # a partition of the segment
+    for g in (a, b):                                                     # each wholly on one side
+        assert len(set(side_of_cut(f, g.bins, g.beams, cut).tolist())) == 1
+        assert f.intensity[g.peak] == f.intensity[g.bins, g.beams].max()
+    # the side of a cell is where its centre lies in the imaging plane, left of a -> b
+    (ra, ta), (rb, tb) = cut
+    r, t = f.ranges[bins], f.bearings[beams]
+    ax, ay, bx, by = ra * math.sin(ta), ra * math.cos(ta), rb * math.sin(tb), rb * math.cos(tb)
+    want = (bx - ax) * (r * np.cos(t) - ay) - (by - ay) * (r * np.sin(t) - ax) > 0
+    assert np.array_equal(left, want)
+
+
+def test_a_bad_cut_says_what_is_wrong_in_one_line():
+    f = _frame()
+    bins, beams = np.arange(40, 50), np.full(10, 30)
+    for cut, why in (([(4.0, 0.0)], "2 finite"), ([(4.0, 0.0), (4.0, 0.0)], "two different points"),
+                     ([(4.0, 0.0), (float("nan"), 0.1)], "2 finite"),
+                     ([(1.2, -0.2), (1.2, 0.2)], "does not cross")):
+        with pytest.raises(InputError, match=why) as e:
+            split_parts(f, bins, beams, cut)
+        assert "\n" not in str(e.value)
+
+
+def test_splitting_a_segment_keeps_the_operators_class_on_both_parts_in_one_undo_step(tank, capsys):
+    from sonardesk.core.segments.pipeline import ensure_frame_segments, frame_segments, segment_frame, store_segments
+    with Session.open(tank) as s:
+        tire = next(c for c in s.classes() if c.name == "tire")
+        segs = ensure_frame_segments(s, 4)
+        before = [g.id for g in segs]
+        big = max(segs, key=lambda g: g.mask.sum())
+        s.commands.push(LabelSegments([big.id], tire.id))
+        f = s.frames[4]
+        cut = cut_across(f, *big.pixels())
+        a, b = split_segment(s, big.id, cut)
+        assert s.drawn_segment_ids(4) == [a, b]
+        now = {g.id: g for g in frame_segments(s, 4)}
+        assert big.id not in now and now[a].mask.sum() >= now[b].mask.sum()
+        assert now[a].mask.sum() + now[b].mask.sum() == big.mask.sum()
+        cells = lambda g: set(zip(*(v.tolist() for v in g.pixels())))    # noqa: E731
+        assert cells(now[a]) | cells(now[b]) == cells(big)
+        labels = s.segment_labels(4)
+        assert labels[a][:2] == labels[b][:2] == (tire.id, LabelSource.OPERATOR) and big.id not in labels
+        got, feats = segment_frame(s, 4)
+        store_segments(s, 4, got, feats)                             # a labelled frame keeps its segments
+        assert set(g.id for g in frame_segments(s, 4)) == set(now)
+        s.commands.undo()                                             # one step: all of it
+        assert s.drawn_segment_ids(4) == [] and s.segment_labels(4)[big.id][0] == tire.id
+        assert [g.id for g in frame_segments(s, 4)] == before
+        s.commands.redo()
+        assert s.drawn_segment_ids(4) == [a, b] and s.segment_labels(4)[b][0] == tire.id
+        snapshot = (s.drawn_segment_ids(), s.segment_labels())
+        with pytest.raises(InputError, match="does not cross"):
+            split_segment(s, a, [(f.ranges[2], f.bearings[0]), (f.ranges[2], f.bearings[-1])])    # far from it
+        with pytest.raises(InputError, match="no such segment"):
+            split_segment(s, big.id, cut)
+        assert (s.drawn_segment_ids(), s.segment_labels()) == snapshot
+        assert "split_segment" in [r[0] for r in s.store.reader().execute("SELECT kind FROM events")]
+        other = before[1] if before[0] == big.id else before[0]
+        o = next(g for g in segs if g.id == other)
+        cut_o = cut_across(f, *o.pixels())
+    from sonardesk.app.cli import main
+    arg = ";".join(f"{r},{math.degrees(t)}" for r, t in cut_o)
+    assert main(["segments", "split", str(tank), "--segment", str(other), "--cut", arg]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["replaces"] == other and out["frame"] == 4 and len(out["parts"]) == 2
+    assert sum(p["pixels"] for p in out["parts"]) == int(o.mask.sum()) and all(p["label"] is None for p in out["parts"])
+    for args, why in ((["--segment", str(other), "--cut", arg], f"no segment {other}"),
+                      (["--segment", str(out["parts"][0]["segment"]), "--cut", "1.2,-20;1.2,-19"], "does not cross"),
+                      (["--segment", str(out["parts"][0]["segment"]), "--cut", "4,x;5,2"], "--cut point 1")):
+        assert main(["segments", "split", str(tank), *args]) == 2
+        err = capsys.readouterr().err.strip()
+        assert why in err and "\n" not in err
+
+
+def test_splitting_a_segment_on_the_view(make_window, tank, qtbot, artifacts):
+    """K, then two clicks across the selected segment: it is cut in two, the smaller part selected with
+    the class of the whole; Delete takes that part away (a floor leak), Ctrl+Z brings it all back."""
+    from PySide6 import QtCore, QtWidgets
+    w = make_window(tank)
+    w.docks["Segments"].show()
+    w.docks["Segments"].raise_()
+    s = w.session
+    s.current_index = 4
+    qtbot.waitUntil(lambda: bool(w.segment_panel.segments), timeout=10000)
+    w.activateWindow()
+    w.sonar_view.glw.setFocus()
+    qtbot.waitUntil(lambda: QtWidgets.QApplication.activeWindow() is w, timeout=3000)
+    w.segment_panel.select(None)
+    qtbot.keyClick(w.sonar_view.glw, QtCore.Qt.Key_K)                 # nothing selected: says what to do
+    assert not w.drawing.active and "select a segment of this ping to split it" in w.statusBar().currentMessage()
+    big = max(w.segment_panel.segments, key=lambda g: g.mask.sum())
+    w.segment_panel.select(big.id)
+    w.segment_panel.assign_number(9)
+    w.segment_panel.select(big.id)
+    qtbot.keyClick(w.sonar_view.glw, QtCore.Qt.Key_K)
+    assert w.drawing.active and f"split segment {big.id}" in w.statusBar().currentMessage()
+    (p, q) = cut_across(s.frames[4], *big.pixels(), shift=0.15)
+    w._route_click(*p)
+    assert w.statusBar().currentMessage() == f"split segment {big.id}: 1 of the line's 2 points"
+    w.sonar_view.plot.autoRange(padding=0.02)
+    w._route_click(*q)                                               # the second click cuts
+    assert not w.drawing.active
+    a, b = s.drawn_segment_ids(4)
+    assert w.segment_panel.selected == b and {a, b} <= {g.id for g in w.segment_panel.segments}
+    name = s.classes()[8].name
+    assert w.statusBar().currentMessage().startswith(f"segment {big.id} split into {a} and {b}, both {name}; {b} is selected")
+    t = w.segment_panel.table
+    assert {f"{a} drawn", f"{b} drawn"} <= {t.item(r, 0).text() for r in range(t.rowCount())}
+    w.grab().save(str(artifacts / "segment_split.png"))
+    qtbot.keyClick(w.sonar_view.glw, QtCore.Qt.Key_Delete)           # the smaller part was a leak: it goes
+    assert s.drawn_segment_ids(4) == [a]
+    w.undo()
+    w.undo()
+    assert s.drawn_segment_ids(4) == [] and big.id in s.segment_labels(4)
+    assert big.id in {g.id for g in w.segment_panel.segments}
+    w.segment_panel.select(big.id)                                   # Escape gives a split up
+    qtbot.keyClick(w.sonar_view.glw, QtCore.Qt.Key_K)
+    w._route_click(*p)
+    qtbot.keyClick(w.sonar_view.glw, QtCore.Qt.Key_Escape)
+    assert not w.drawing.active and s.drawn_segment_ids(4) == []
