@@ -97,7 +97,7 @@ def test_parameter_preview_does_not_store(win, qtbot):
     s.current_index = 1
     qtbot.waitUntil(lambda: p._last_frame == s.current_index and bool(p.segments), timeout=5000)
     n_stored = s.store.count("segments")
-    p.h_peak.setValue(p.h_peak.value() * 3)
+    p.params_box.h_peak.setValue(p.params_box.h_peak.value() * 3)
     assert "preview" in p.progress_label.text()
     assert s.store.count("segments") == n_stored
 

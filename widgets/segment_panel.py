@@ -4,8 +4,6 @@ suggestions, parameters with instant preview, and training in a worker with its 
 from __future__ import annotations
 
 import time
-from dataclasses import replace
-
 from PySide6 import QtCore, QtWidgets
 
 from sonardesk.core.segments.naming import dump, enhanced, name_segments
@@ -22,6 +20,7 @@ from .background import BackgroundCall
 from .labels import frame_label
 from .class_editor import ClassEditor
 from .insonification_job import PatternJob
+from .peak_params import PeakParamsBox
 from .segment_live_overlay import LiveOverlayMixin
 from .segment_hit import segment_at
 from .segment_overlay import SegmentOverlay
@@ -99,22 +98,9 @@ class SegmentPanel(LiveOverlayMixin, QtWidgets.QWidget):
         self.model_kind = QtWidgets.QComboBox(objectName="segmentModelKind", toolTip="what the trained classifier is")
         self.model_kind.addItem("SVM on features (paper)", "svm")
         self.model_kind.addItem("CNN on segment patches", "cnn")
-        # parameters with instant preview
-        self.params_box = QtWidgets.QGroupBox("Peak rule parameters (preview on this frame)")
-        pf = QtWidgets.QFormLayout(self.params_box)
-        self.h_peak = QtWidgets.QDoubleSpinBox(maximum=1e6, decimals=1)
-        self.win_sz = QtWidgets.QSpinBox(minimum=2, maximum=5000)
-        self.d_seg = QtWidgets.QSpinBox(minimum=0, maximum=50)
-        self.min_seg = QtWidgets.QSpinBox(minimum=1, maximum=10**6)
-        self.max_seg = QtWidgets.QSpinBox(minimum=1, maximum=10**7)
-        self.grow = QtWidgets.QDoubleSpinBox(maximum=2.0, singleStep=0.05)
-        for label, w in (("H_peak", self.h_peak), ("win_sz", self.win_sz), ("D_seg", self.d_seg), ("MinSegSize", self.min_seg),
-                         ("MaxSegSize", self.max_seg), ("grow fraction", self.grow)):
-            pf.addRow(label, w)
-            w.valueChanged.connect(self._preview)
-        apply = QtWidgets.QPushButton("Apply to unlabelled frames")
-        apply.clicked.connect(self.apply_params)
-        pf.addRow(apply)
+        self.params_box = PeakParamsBox()           # the peak rule's, with instant preview
+        self.params_box.changed.connect(self._preview)
+        self.params_box.apply_requested.connect(self.apply_params)
 
         lay = QtWidgets.QVBoxLayout(self)
         lay.addWidget(QtWidgets.QLabel("Classes (number keys assign, double-click renames)"))
@@ -141,7 +127,6 @@ class SegmentPanel(LiveOverlayMixin, QtWidgets.QWidget):
         self.segmenter_box.changed.connect(self.apply_params)
         lay.addWidget(self.segmenter_box)
         lay.addWidget(self.params_box)
-        self._previewing = False
         self._last_frame: int | None = None
         self._frame_timer = QtCore.QTimer(self, singleShot=True, interval=120, timeout=self._load_frame)
         self.set_session(session)
@@ -413,23 +398,14 @@ class SegmentPanel(LiveOverlayMixin, QtWidgets.QWidget):
 
     # --- parameters -------------------------------------------------------------------------------
     def _show_params(self, p: SegmentationParams) -> None:
-        self._previewing = True
-        self.h_peak.setValue(p.h_peak)
-        self.win_sz.setValue(p.win_sz)
-        self.d_seg.setValue(p.d_seg)
-        self.min_seg.setValue(p.min_seg)
-        self.max_seg.setValue(p.max_seg)
-        self.grow.setValue(p.grow_fraction)
-        self._previewing = False
+        self.params_box.show_params(p)
 
     def current_params(self) -> SegmentationParams:
-        base = params_for_session(self.session)
-        return replace(base, h_peak=self.h_peak.value(), win_sz=self.win_sz.value(), d_seg=self.d_seg.value(),
-                       min_seg=self.min_seg.value(), max_seg=self.max_seg.value(), grow_fraction=self.grow.value())
+        return self.params_box.params(params_for_session(self.session))
 
     def _preview(self, *_) -> None:
         s = self.session
-        if self._previewing or s is None or not len(s):
+        if s is None or not len(s):
             return
         idx = s.current_index
         segs, feats = segment_frame(s, idx, self.current_params(), pattern_for(s, idx, estimate=False))
