@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 
-from sonardesk.core.segments.namer_origin import CARRIED, LABELLED, SegmentOrigin
+from sonardesk.core.segments.namer_origin import CARRIED, LABELLED, NamerOrigin
 from sonardesk.core.segments.segmenter import Segment
 from sonardesk.core.session import LabelSegments, LabelSource, Session
 
@@ -44,12 +44,12 @@ def test_the_operators_classes_are_carried_to_the_learned_segmenters_segments(tm
         assert [(g is near, c) for g, c in pairs] == [(True, "tire")]
         names = list(FEATURE_SETS["10d"])
         P0, S0, X0, y0, f0, o0 = cnn_training_set(s, names)       # the peak rule chosen: the labelled segments
-        assert list(y0) == ["tire"] and list(f0) == [4] and o0 == SegmentOrigin(LABELLED, None, 1)
+        assert list(y0) == ["tire"] and list(f0) == [4] and o0 == NamerOrigin(LABELLED, None, 1)
         monkeypatch.setattr(segmenters, "chosen", lambda session: {"kind": "learned", "model_id": 1})
         monkeypatch.setattr(segmenters, "segmenter_for_session", lambda session, params=None: fake)
         P, S, X, y, f, o = cnn_training_set(s, names)
         assert list(y) == ["tire"] and list(f) == [4] and X.shape == (1, len(names))
-        assert o == SegmentOrigin(CARRIED, 1, 1)                  # stored with the model (tests/test_namer_origin.py)
+        assert o == NamerOrigin(CARRIED, 1, 1)                  # stored with the model (tests/test_namer_origin.py)
         assert np.isclose(np.exp(S[0, 0]) - 1, near.bbox[1] - near.bbox[0])    # the carried segment's box, not the outline's
         assert not np.isclose(S[0, 0], S0[0, 0])
         assert list(cnn_training_set(s, names, carry=False)[3]) == ["tire"]

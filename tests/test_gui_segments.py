@@ -195,14 +195,14 @@ def test_training_and_choosing_the_learned_segmenter_in_the_panel(win, qtbot, ar
     from sonardesk.core.segments.learned import LearnedSegmenter
     from sonardesk.core.segments.pipeline import frame_segments
     from sonardesk.core.segments.segmenters import chosen, segmenter_for_session
-    from sonardesk.core.segments.namer_origin import CARRIED, LABELLED, SegmentOrigin
+    from sonardesk.core.segments.namer_origin import CARRIED, LABELLED, NamerOrigin
     from sonardesk.core.segments.pipeline import save_model
     _train_tiny_segmenters(monkeypatch, epochs=10, steps=6)
     p, s = win.segment_panel, win.session
     box = p.segmenter_box
     assert box.combo.count() == 1 and box.combo.currentData() is None        # the peak rule, nothing trained
     # a CNN namer taught on the labelled segments (the peak rule's) before the segmenter changes
-    save_model(s, tiny_cnn([k.name for k in s.classes()]), "cnn", learned_from=SegmentOrigin(LABELLED, None, 24))
+    save_model(s, tiny_cnn([k.name for k in s.classes()]), "cnn", learned_from=NamerOrigin(LABELLED, None, 24))
     assert box.namer_warning.isHidden() and box.retrain_btn.isHidden()
     s.current_index = 6
     qtbot.waitUntil(lambda: p._last_frame == 6, timeout=5000)
@@ -217,7 +217,7 @@ def test_training_and_choosing_the_learned_segmenter_in_the_panel(win, qtbot, ar
     box.retrain_btn.click()
     assert started == ["Training the segment CNN…"]
     now = chosen(s)["model_id"]         # what the retrain stores: the classes carried to this segmenter's segments
-    save_model(s, tiny_cnn([k.name for k in s.classes()]), "cnn", learned_from=SegmentOrigin(CARRIED, now, 30))
+    save_model(s, tiny_cnn([k.name for k in s.classes()]), "cnn", learned_from=NamerOrigin(CARRIED, now, 30))
     assert box.namer_warning.isHidden()
     c = chosen(s)
     assert c["kind"] == "learned" and box.combo.currentData() == c["model_id"] and box.combo.count() == 2

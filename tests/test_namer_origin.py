@@ -10,18 +10,18 @@ import json
 import numpy as np
 
 from sonardesk.core.segments.learned import KIND as SEGMENTER
-from sonardesk.core.segments.namer_origin import CARRIED, LABELLED, SegmentOrigin, namer_mismatch, origin_of
+from sonardesk.core.segments.namer_origin import CARRIED, LABELLED, NamerOrigin, namer_mismatch, origin_of
 
 from conftest import tiny_cnn
 
 
 def test_the_origin_is_a_typed_value_stored_with_the_model():
-    o = SegmentOrigin(CARRIED, 7, 412)
-    assert SegmentOrigin.from_dict(json.loads(json.dumps(o.to_dict()))) == o
-    assert SegmentOrigin.from_dict(SegmentOrigin(LABELLED, None, 9).to_dict()) == SegmentOrigin(LABELLED, None, 9)
+    o = NamerOrigin(CARRIED, 7, 412)
+    assert NamerOrigin.from_dict(json.loads(json.dumps(o.to_dict()))) == o
+    assert NamerOrigin.from_dict(NamerOrigin(LABELLED, None, 9).to_dict()) == NamerOrigin(LABELLED, None, 9)
     assert "learned segmenter #7" in o.describe() and "412" in o.describe()
     for old in (None, {}, {"segments": "guessed"}, "labelled"):       # stored before origins, or by another program
-        assert SegmentOrigin.from_dict(old) is None
+        assert NamerOrigin.from_dict(old) is None
     assert origin_of({"metrics": {}}) is None
 
 
@@ -33,15 +33,15 @@ def test_the_session_says_when_the_cnn_namer_learned_from_other_segments(empty_s
     s = empty_session
     assert namer_mismatch(s) is None                                  # no namer at all
     cnn = tiny_cnn()
-    first = save_model(s, cnn, "cnn", learned_from=SegmentOrigin(LABELLED, None, 24))
-    assert origin_of(s.latest_model("segment-cnn").params) == SegmentOrigin(LABELLED, None, 24)
+    first = save_model(s, cnn, "cnn", learned_from=NamerOrigin(LABELLED, None, 24))
+    assert origin_of(s.latest_model("segment-cnn").params) == NamerOrigin(LABELLED, None, 24)
     assert namer_mismatch(s) is None                                  # labelled segments, the peak rule's: it fits
     a = s.add_model(SEGMENTER, "learned segmenter a", {"threshold": 0.5}, b"")
     b = s.add_model(SEGMENTER, "learned segmenter b", {"threshold": 0.5}, b"")
     choose(s, "learned", a)
     why = namer_mismatch(s)
     assert why and f"CNN namer #{first}" in why and "your labelled segments" in why and f"learned segmenter #{a}" in why
-    carried = save_model(s, cnn, "cnn", learned_from=SegmentOrigin(CARRIED, a, 30))    # trained again: it fits
+    carried = save_model(s, cnn, "cnn", learned_from=NamerOrigin(CARRIED, a, 30))    # trained again: it fits
     assert namer_mismatch(s) is None
     choose(s, "learned", b)
     why = namer_mismatch(s)

@@ -10,34 +10,44 @@ The SVM, the paper's method, always learns from the labelled segments' features;
 from __future__ import annotations
 
 from dataclasses import dataclass
+from enum import Enum
 
 from ..session.session import Session
 
-LABELLED = "labelled"      # the operator's labelled segments themselves (the peak rule's or drawn)
-CARRIED = "carried"        # a learned segmenter's segments of the labelled frames, the classes carried
+
+class NamerSegments(str, Enum):
+    LABELLED = "labelled"      # the operator's labelled segments themselves (the peak rule's or drawn)
+    CARRIED = "carried"        # a learned segmenter's segments of the labelled frames, the classes carried
+
+
+LABELLED, CARRIED = NamerSegments.LABELLED, NamerSegments.CARRIED
 
 
 @dataclass(frozen=True)
-class SegmentOrigin:
+class NamerOrigin:
     """The segments a namer learned from: the labelled ones, or those of learned segmenter model_id with
     the operator's classes carried to them (core/segments/carried_labels.py)."""
-    segments: str = LABELLED
+    segments: NamerSegments = LABELLED
     model_id: int | None = None
     count: int = 0
 
     def to_dict(self) -> dict:
-        d: dict = {"segments": self.segments, "count": int(self.count)}
+        d: dict = {"segments": self.segments.value, "count": int(self.count)}
         if self.model_id is not None:
             d["segmenter_id"] = int(self.model_id)
         return d
 
     @classmethod
-    def from_dict(cls, d: dict | None) -> "SegmentOrigin | None":
+    def from_dict(cls, d: dict | None) -> "NamerOrigin | None":
         """None for a model stored before origins were recorded (or by another program)."""
-        if not isinstance(d, dict) or d.get("segments") not in (LABELLED, CARRIED):
+        try:
+            kind = NamerSegments(d.get("segments")) if isinstance(d, dict) else None
+        except ValueError:
+            kind = None
+        if kind is None:
             return None
         mid = d.get("segmenter_id")
-        return cls(d["segments"], int(mid) if mid is not None else None, int(d.get("count", 0)))
+        return cls(kind, int(mid) if mid is not None else None, int(d.get("count", 0)))
 
     def describe(self) -> str:
         if self.segments == CARRIED:
@@ -45,9 +55,9 @@ class SegmentOrigin:
         return f"{self.count} labelled segments"
 
 
-def origin_of(params: dict) -> SegmentOrigin | None:
+def origin_of(params: dict) -> NamerOrigin | None:
     """The origin stored in a model's params (pipeline.save_model writes it)."""
-    return SegmentOrigin.from_dict(params.get("learned_from"))
+    return NamerOrigin.from_dict(params.get("learned_from"))
 
 
 def namer_mismatch(session: Session) -> str | None:

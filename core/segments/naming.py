@@ -13,7 +13,7 @@ import numpy as np
 from ..errors import InputError
 from ..session.session import Session
 from .features import feature_matrix
-from .namer_origin import CARRIED, LABELLED, SegmentOrigin
+from .namer_origin import CARRIED, LABELLED, NamerOrigin
 from .patches import cut_patches
 
 SVM_KIND = "segment-svm"
@@ -123,7 +123,7 @@ class CNNTrainingSet(NamedTuple):
     features: np.ndarray
     classes: np.ndarray
     frames: np.ndarray
-    origin: SegmentOrigin
+    origin: NamerOrigin
 
 
 def cnn_training_set(session: Session, names: list[str], native: int = 0, carry: bool = True) -> CNNTrainingSet:
@@ -138,7 +138,7 @@ def cnn_training_set(session: Session, names: list[str], native: int = 0, carry:
     if carry and c.get("kind") == "learned":
         got = _carried_set(session, rows, names, native, segmenter_for_session(session))
         if got is not None:
-            return CNNTrainingSet(*got, SegmentOrigin(CARRIED, int(c["model_id"]), len(got[3])))
+            return CNNTrainingSet(*got, NamerOrigin(CARRIED, int(c["model_id"]), len(got[3])))
     by_frame: dict[int, list[int]] = {}
     for k, r in enumerate(rows):
         by_frame.setdefault(int(r[3]), []).append(k)
@@ -152,7 +152,7 @@ def cnn_training_set(session: Session, names: list[str], native: int = 0, carry:
         P[ks], S[ks] = cut_patches(img, ((segs[rows[k][0]].bbox, segs[rows[k][0]].mask) for k in ks), native=native)
     X = feature_matrix([json.loads(r[1]) for r in rows], names)
     return CNNTrainingSet(P, S, X, np.array([r[2] for r in rows]), np.array([r[3] for r in rows], np.int64),
-                          SegmentOrigin(LABELLED, None, len(rows)))
+                          NamerOrigin(LABELLED, None, len(rows)))
 
 
 def _carried_set(session: Session, rows: list, names: list[str], native: int, segmenter):

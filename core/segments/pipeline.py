@@ -154,7 +154,7 @@ _FITTED: dict[tuple, object] = {}      # (session file, model id, data hash) -> 
 
 def save_model(session: Session, model, name: str, metrics: dict | None = None, learned_from=None) -> int:
     """Store a segment model (the SVM as its training data, the CNN as safetensors); it becomes the latest.
-    learned_from: the CNN's SegmentOrigin (which segments it learned from; namer_origin.py)."""
+    learned_from: the CNN's NamerOrigin (which segments it learned from; namer_origin.py)."""
     from .naming import dump
     kind, blob = dump(model)
     if kind == SVM_KIND:
