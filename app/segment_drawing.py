@@ -182,6 +182,6 @@ def menu_action(window, menu) -> QtGui.QAction:
     k = menu.addAction("&Split the selected segment", lambda: window.drawing.toggle_redraw(split=True),
                        QtGui.QKeySequence("K"))
     k.setStatusTip("Click two points on a line across the selected segment: it is cut in two, each part "
-                   "keeping its class")
+                   "keeping its class. For two objects that touch; an object along the floor band: redraw it")
     menu.addAction("D&elete the drawn segment", window.drawing.delete_selected, QtGui.QKeySequence("Delete"))
     return a

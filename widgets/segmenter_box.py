@@ -35,7 +35,9 @@ class SegmenterBox(QtWidgets.QWidget):
         self.labels_action = menu.addAction("From labelled segments…", lambda: self.train_requested.emit("labels"))
         self.labels_action.setToolTip("A labelled segment's pixels are objects, the rest of its frame background: "
                                       "label every object of a frame you label. Outlines teach best: draw round "
-                                      "objects (O) and redraw segments that leak or fall short (Shift+O)")
+                                      "objects (O) and redraw segments that leak or fall short (Shift+O). A split "
+                                      "(K) suits two objects that touch: a part covering only some of its object "
+                                      "teaches the rest as background")
         menu.setToolTipsVisible(True)
         menu.aboutToShow.connect(self._count_training_frames)
         self.train_btn.setMenu(menu)
