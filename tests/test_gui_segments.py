@@ -210,7 +210,7 @@ def test_training_and_choosing_the_learned_segmenter_in_the_panel(win, qtbot, ar
     text = _segmenter_result(win, qtbot)
     assert "never trained on" in text and "session's segmenter" in text
     assert "CNN namer" in text and "train the classifier again" in text     # the new segmenter's segments are other
-    assert not box.namer_warning.isHidden() and "your labelled segments" in box.namer_warning.text()
+    assert not box.namer_warning.isHidden() and "your labelled segments" in box.namer_warning.toolTip()
     p.grab().save(str(artifacts / "namer_learned_from_other_segments.png"))
     started = []
     monkeypatch.setattr(win, "run_job", lambda title, job, done: started.append(title))
@@ -230,9 +230,10 @@ def test_training_and_choosing_the_learned_segmenter_in_the_panel(win, qtbot, ar
     assert want and sorted(g.mask.sum() for g in stored) == sorted(g.n_px for g in want)
     p.grab().save(str(artifacts / "learned_segmenter_panel.png"))
     win.grab().save(str(artifacts / "learned_segmenter_window.png"))
+    assert p.progress_label.geometry().top() >= p.table.geometry().bottom()     # laid out, not drawn over the table
     box.combo.setCurrentIndex(0)
     assert chosen(s) == {"kind": "peak"}
-    assert "the peak rule" in box.namer_warning.text() and not box.namer_warning.isHidden()
+    assert "the peak rule" in box.namer_warning.toolTip() and not box.namer_warning.isHidden()
     assert np.all([g.mask.sum() > 0 for g in frame_segments(s, 6)])
 
 

@@ -5,6 +5,8 @@ holds this box re-segments the current frame when it changes."""
 
 from __future__ import annotations
 
+import textwrap
+
 from PySide6 import QtCore, QtWidgets
 
 from sonardesk.core.errors import InputError
@@ -42,8 +44,9 @@ class SegmenterBox(QtWidgets.QWidget):
         menu.aboutToShow.connect(self._count_training_frames)
         self.train_btn.setMenu(menu)
         self.train_btn.clicked.connect(lambda: self.train_requested.emit(self.default_source()))
-        # the CNN namer learned from other segments than those made now (namer_origin.py): say so, offer the fix
-        self.namer_warning = QtWidgets.QLabel(objectName="namerWarning", wordWrap=True)
+        # the CNN namer learned from other segments than those made now (namer_origin.py): say so, offer the fix.
+        # Wrapped by hand: a word-wrapping label (height for width) makes the panel's scroll area lay it out short
+        self.namer_warning = QtWidgets.QLabel(objectName="namerWarning")
         self.namer_warning.setStyleSheet("color: #d08a00")
         self.retrain_btn = QtWidgets.QPushButton("Train the CNN namer again", objectName="retrainNamer")
         self.retrain_btn.clicked.connect(self.retrain_namer.emit)
@@ -54,8 +57,9 @@ class SegmenterBox(QtWidgets.QWidget):
         lay.addWidget(self.combo, 1)
         lay.addWidget(self.train_btn)
         outer.addLayout(lay)
+        outer.addWidget(self.namer_warning)
         warn = QtWidgets.QHBoxLayout()
-        warn.addWidget(self.namer_warning, 1)
+        warn.addStretch(1)
         warn.addWidget(self.retrain_btn)
         outer.addLayout(warn)
         self._filling = False
@@ -89,7 +93,8 @@ class SegmenterBox(QtWidgets.QWidget):
 
     def check_namer(self) -> None:
         stale = namer_mismatch(self.session) if self.session is not None else None
-        self.namer_warning.setText(stale or "")
+        self.namer_warning.setText(textwrap.fill(stale or "", 64))
+        self.namer_warning.setToolTip(stale or "")
         self.namer_warning.setVisible(bool(stale))
         self.retrain_btn.setVisible(bool(stale))
 
