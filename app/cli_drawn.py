@@ -1,6 +1,6 @@
-"""`sonardesk segments draw|redraw|split|undraw`: the operator's outline round an object the segmenter missed,
+"""`sonardesk segments draw|redraw|split|join|undraw`: the operator's outline round an object the segmenter missed,
 as a segment; or round the object of a segment that leaks or falls short, in its place; or a line that
-cuts a segment holding two things into its parts."""
+cuts a segment holding two things into its parts; or the pieces of one object joined."""
 
 from __future__ import annotations
 
@@ -32,6 +32,11 @@ def register(ss) -> None:
     c.add_argument("--segment", type=int, required=True, help="the segment's id")
     c.add_argument("--cut", required=True, metavar="R,DEG;R,DEG", help="the line's two points, as for --outline")
     c.set_defaults(func=run_split)
+    j = ss.add_parser("join", help="join segments of one frame into one (pieces the segmenter cut an object into); "
+                                   "it takes the first class a person gave any of them")
+    j.add_argument("session")
+    j.add_argument("--segments", required=True, metavar="ID,ID[,...]", help="the segments' ids")
+    j.set_defaults(func=run_join)
     u = ss.add_parser("undraw", help="delete a segment you drew (with its label); the segmenter's are refused")
     u.add_argument("session")
     u.add_argument("--segment", type=int, required=True, help="the drawn segment's id")
@@ -106,6 +111,26 @@ def run_split(args) -> int:
         names = {c.id: c.name for c in s.classes()}
         print_json({"parts": [{"segment": i, "pixels": px[i], "label": names.get(labels[i][0]) if i in labels else None}
                               for i in ids], "replaces": args.segment, "frame": frame})
+    return 0
+
+
+def run_join(args) -> int:
+    from sonardesk.core.segments.pipeline import frame_segments
+    from sonardesk.core.segments.split import join_segments
+    try:
+        ids = [int(v) for v in args.segments.replace(" ", "").split(",") if v]
+    except ValueError:
+        raise InputError(f"--segments {args.segments!r}: give the segments' ids, comma-separated") from None
+    with Session.open(args.session) as s:
+        try:
+            sid = join_segments(s, ids)
+        except InputError as e:
+            raise InputError(f"{args.session}: {e}") from None
+        frame = s.segment_frame(sid)
+        label = s.segment_labels(frame).get(sid)
+        name = None if label is None else next(c.name for c in s.classes() if c.id == label[0])
+        px = next(int(g.mask.sum()) for g in frame_segments(s, frame) if g.id == sid)
+        print_json({"segment": sid, "replaces": ids, "frame": frame, "pixels": px, "label": name})
     return 0
 
 

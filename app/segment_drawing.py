@@ -3,7 +3,8 @@ view; Enter stores the outline as a segment of that ping (one undoable step, kep
 selected in the Segments panel so a number key labels it; Backspace takes the last point back, Escape or
 O again gives up; Delete takes away the selected drawn segment. Shift+O redraws the selected segment: the
 outline replaces it and takes the class the operator gave it (a leak onto the floor trimmed, a part grown
-to the whole object). K splits the selected segment along a line of two clicks across it."""
+to the whole object). K splits the selected segment along a line of two clicks across it; J joins the
+selected segment and the next one clicked (pieces of one object)."""
 
 from __future__ import annotations
 
@@ -20,18 +21,19 @@ class SegmentDrawing:
         self._waiting = False          # Enter pressed before the frame could be segmented: store when it can
         self._replacing: int | None = None     # Shift+O: the segment the outline will replace
         self._splitting: int | None = None     # K: the segment the line will cut
+        self._joining: int | None = None       # J: the segment the next one clicked joins
         window.segment_panel.pattern_job.ready.connect(self._pattern_ready)
 
     @property
     def active(self) -> bool:
         return self.overlay.active
 
-    def toggle(self, replacing: int | None = None, splitting: int | None = None) -> None:
+    def toggle(self, replacing: int | None = None, splitting: int | None = None, joining: int | None = None) -> None:
         s = self.w.session
         if self.overlay.active:
             self.overlay.end()
             self._waiting = False
-            self._replacing = self._splitting = None
+            self._replacing = self._splitting = self._joining = None
             self._say("drawing a segment: given up")
         elif self.w.annotator.active_frame is not None:
             self._say("a frame is being annotated: accept (Enter) or skip (Esc) it before drawing a segment")
@@ -42,8 +44,10 @@ class SegmentDrawing:
             if self.w.measure.active:
                 from .live import toggle_measure
                 toggle_measure(self.w)
-            self._replacing, self._splitting = replacing, splitting
+            self._replacing, self._splitting, self._joining = replacing, splitting, joining
             self.overlay.begin(s.current_index)
+            if joining is not None:
+                return self._say(f"join segment {joining}: click the other piece of its object; Escape gives up", 0)
             if splitting is not None:
                 return self._say(f"split segment {splitting}: click two points on a line across it, where the two "
                                  "things it holds meet; Escape gives up", 0)
@@ -51,27 +55,32 @@ class SegmentDrawing:
             self._say(f"{what}: click round the object on the fan; Enter stores it, Backspace "
                       "takes a point back, Escape gives up", 0)
 
-    def toggle_redraw(self, split: bool = False) -> None:
+    def toggle_redraw(self, split: bool = False, join: bool = False) -> None:
         """Shift+O: outline the selected segment's object again; the outline replaces the segment.
-        K (split): a line across the selected segment cuts it in two."""
+        K (split): a line across the selected segment cuts it in two. J (join): the next segment clicked
+        and the selected one become one."""
         s, sid = self.w.session, self.w.segment_panel.selected
+        what = "split" if split else "join" if join else "redraw"
         if self.overlay.active:
             self.toggle()
         elif s is None or sid is None or sid not in {g.id for g in self.w.segment_panel.segments}:
-            self._say(f"select a segment of this ping to {'split' if split else 'redraw'} it (click it, or Tab)")
+            self._say(f"select a segment of this ping to {what} it (click it, or Tab)")
         else:
-            self.toggle(replacing=None if split else sid, splitting=sid if split else None)
+            self.toggle(replacing=sid if what == "redraw" else None, splitting=sid if split else None,
+                        joining=sid if join else None)
 
     def click(self, r: float, theta: float) -> None:
         s = self.w.session
         if s is not None and s.current_index != self.overlay.frame_idx:
             self.overlay.begin(s.current_index)        # the ping changed: an outline belongs to one ping
             self._waiting = False
-            if self._replacing is not None or self._splitting is not None:
+            if self._replacing is not None or self._splitting is not None or self._joining is not None:
                 self.overlay.end()                      # the segment being redrawn lies on the other ping
-                self._replacing = self._splitting = None
+                self._replacing = self._splitting = self._joining = None
                 self._say("redrawing ended: the segment lies on the ping before")
                 return
+        if self._joining is not None:
+            return self._join_at(r, theta)
         self.overlay.add_point(r, theta)
         if self._splitting is not None and len(self.overlay.points) >= 2:
             self.finish()
@@ -98,6 +107,9 @@ class SegmentDrawing:
         pts = list(self.overlay.points)
         if self._splitting is not None:
             return self._finish_split(pts)
+        if self._joining is not None:
+            self._say(f"join segment {self._joining}: click the other piece of its object (Escape gives up)", 0)
+            return None
         if len(pts) < 3:
             self._say(f"draw a segment: {len(pts)} point{'s' * (len(pts) != 1)}; an outline needs at least 3", 0)
             return None
@@ -147,6 +159,28 @@ class SegmentDrawing:
                   f"; {ids[-1]} is selected: a number key labels it, Delete takes it away (Ctrl+Z undoes the split)")
         return ids[-1]
 
+    def _join_at(self, r: float, theta: float) -> int | None:
+        from sonardesk.core.segments.split import join_segments
+        from sonardesk.widgets.segment_hit import segment_at
+        s, first = self.w.session, self._joining
+        other = segment_at(self.w.sonar_view, self.w.segment_panel.segments, r, theta)
+        if other is None or other == first:
+            self._say(f"join segment {first}: click another segment of this ping (Escape gives up)", 0)
+            return None
+        self.overlay.end()
+        self._joining = None
+        try:
+            sid = join_segments(s, [first, other])
+        except InputError as e:
+            self._say(f"segments not joined: {e}")
+            return None
+        self.w.segment_panel.select(sid)
+        label = s.segment_labels(s.current_index).get(sid)
+        name = next((c.name for c in s.classes() if label is not None and c.id == label[0]), None)
+        self._say(f"segments {first} and {other} joined into {sid}" + (f", as {name}" if name else "") +
+                  " (Ctrl+Z takes it back)")
+        return sid
+
     def _pattern_ready(self, gid: int) -> None:
         s = self.w.session
         if self._waiting and self.overlay.active and s is not None and s.frames.geometry_id(self.overlay.frame_idx) == gid:
@@ -183,5 +217,8 @@ def menu_action(window, menu) -> QtGui.QAction:
                        QtGui.QKeySequence("K"))
     k.setStatusTip("Click two points on a line across the selected segment: it is cut in two, each part "
                    "keeping its class. For two objects that touch; an object along the floor band: redraw it")
+    j = menu.addAction("&Join the selected segment to another", lambda: window.drawing.toggle_redraw(join=True),
+                       QtGui.QKeySequence("J"))
+    j.setStatusTip("Then click another segment of the ping: the pieces the segmenter cut one object into become one")
     menu.addAction("D&elete the drawn segment", window.drawing.delete_selected, QtGui.QKeySequence("Delete"))
     return a

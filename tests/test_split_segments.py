@@ -175,3 +175,79 @@ def test_splitting_a_segment_on_the_view(make_window, tank, qtbot, artifacts):
     w._route_click(*p)
     qtbot.keyClick(w.sonar_view.glw, QtCore.Qt.Key_Escape)
     assert not w.drawing.active and s.drawn_segment_ids(4) == []
+
+
+def test_joining_pieces_makes_one_segment_with_a_persons_class_in_one_undo_step(tank, capsys):
+    """The pieces the segmenter cut one object into become one drawn segment of all their cells, with the
+    first class a person gave any of them (a machine's suggestion is not carried); undo brings them back."""
+    from sonardesk.core.segments.pipeline import ensure_frame_segments, frame_segments
+    from sonardesk.core.segments.split import join_segments
+    with Session.open(tank) as s:
+        chain = next(c for c in s.classes() if c.name == "chain")
+        segs = ensure_frame_segments(s, 4)
+        assert len(segs) >= 3
+        a, b, c = segs[:3]
+        s.commands.push(LabelSegments([a.id], chain.id, LabelSource.SUGGESTED, 0.9))    # a machine's
+        s.commands.push(LabelSegments([b.id], chain.id))                                 # a person's
+        new = join_segments(s, [a.id, b.id])
+        (g,) = [x for x in frame_segments(s, 4) if x.id == new]
+        cells = lambda x: set(zip(*(v.tolist() for v in x.pixels())))    # noqa: E731
+        assert cells(g) == cells(a) | cells(b) and s.drawn_segment_ids(4) == [new]
+        assert s.segment_labels(4)[new][:2] == (chain.id, LabelSource.OPERATOR)
+        assert not {a.id, b.id} & {x.id for x in frame_segments(s, 4)}
+        assert s.commands.undo_text == f"join segments {a.id}, {b.id}"
+        s.commands.undo()
+        assert s.drawn_segment_ids(4) == [] and {a.id, b.id} <= {x.id for x in frame_segments(s, 4)}
+        assert s.segment_labels(4)[a.id][1] is LabelSource.SUGGESTED and s.segment_labels(4)[b.id][0] == chain.id
+        s.commands.redo()
+        assert s.drawn_segment_ids(4) == [new]
+        other = ensure_frame_segments(s, 5)[0].id
+        snapshot = (s.drawn_segment_ids(), s.segment_labels())
+        for ids, why in (([new], "at least two"), ([new, new], "at least two"), ([new, 10**6], "no such segment"),
+                         ([new, other], "only segments of one ping")):
+            with pytest.raises(InputError, match=why):
+                join_segments(s, ids)
+        assert (s.drawn_segment_ids(), s.segment_labels()) == snapshot
+        assert "join_segments" in [r[0] for r in s.store.reader().execute("SELECT kind FROM events")]
+        c_px = int(c.mask.sum())
+    from sonardesk.app.cli import main
+    assert main(["segments", "join", str(tank), "--segments", f"{new},{c.id}"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["replaces"] == [new, c.id] and out["frame"] == 4 and out["label"] == "chain"
+    assert out["pixels"] == int(g.mask.sum()) + c_px
+    for arg, why in ((f"{new},{c.id}", f"segment {new}: no such segment"), ("4,x", "--segments '4,x'")):
+        assert main(["segments", "join", str(tank), "--segments", arg]) == 2
+        err = capsys.readouterr().err.strip()
+        assert why in err and "\n" not in err
+
+
+def test_joining_on_the_view(make_window, tank, qtbot, artifacts):
+    """J with a segment selected, then a click on another: one segment, selected; a click on none says
+    what to do; Ctrl+Z brings the pieces back."""
+    from PySide6 import QtCore, QtWidgets
+    w = make_window(tank)
+    w.docks["Segments"].show()
+    w.docks["Segments"].raise_()
+    s = w.session
+    s.current_index = 4
+    qtbot.waitUntil(lambda: len(w.segment_panel.segments) >= 2, timeout=10000)
+    w.activateWindow()
+    w.sonar_view.glw.setFocus()
+    qtbot.waitUntil(lambda: QtWidgets.QApplication.activeWindow() is w, timeout=3000)
+    a, b = w.segment_panel.segments[:2]
+    w.segment_panel.select(a.id)
+    qtbot.keyClick(w.sonar_view.glw, QtCore.Qt.Key_J)
+    assert w.drawing.active and f"join segment {a.id}" in w.statusBar().currentMessage()
+    f = s.frames[4]
+    w._route_click(float(f.ranges[1]), float(f.bearings[0]))          # the fan's corner: no segment there
+    assert w.drawing.active and "click another segment" in w.statusBar().currentMessage()
+    bins, beams = b.pixels()
+    k = len(bins) // 2
+    w._route_click(float(f.ranges[bins[k]]), float(f.bearings[beams[k]]))
+    assert not w.drawing.active
+    (new,) = s.drawn_segment_ids(4)
+    assert w.segment_panel.selected == new
+    assert w.statusBar().currentMessage() == f"segments {a.id} and {b.id} joined into {new} (Ctrl+Z takes it back)"
+    w.grab().save(str(artifacts / "segments_joined.png"))
+    w.undo()
+    assert s.drawn_segment_ids(4) == [] and {a.id, b.id} <= {g.id for g in w.segment_panel.segments}

@@ -14,6 +14,7 @@ SHORTCUTS = [
     ("D", "measure on / off (Esc ends)"), ("O", "draw a segment round a missed object (Enter stores it)"),
     ("Shift+O", "redraw the selected segment round its object"),
     ("K", "split the selected segment along a line of two clicks across it"),
+    ("J", "join the selected segment and the next one clicked (pieces of one object)"),
     ("Backspace", "take back the outline's last point"), ("Delete", "delete the selected drawn segment"), ("Ctrl+Shift+P", "snapshot to PNG"), ("F1 or ?", "this help"),
 ]
 

@@ -114,6 +114,7 @@ class RedrawSegment(Command):
     old_id: int
     draw: DrawSegment
     more: list[DrawSegment] = field(default_factory=list)     # SplitSegment's other parts
+    also: list[int] = field(default_factory=list)             # JoinSegments' other segments, replaced too
     _steps: list = field(default_factory=list, repr=False)
 
     @property
@@ -132,24 +133,29 @@ class RedrawSegment(Command):
         from ..errors import InputError
         from .operator_commands import LabelSegments
         from .provenance import LabelSource
+        olds = [self.old_id, *self.also]
         with s.store.transaction() as c:
-            old = c.execute("SELECT frame_idx FROM segments WHERE id=?", (self.old_id,)).fetchone()
-            if old is None or int(old[0]) != self.draw.frame_idx:
-                raise InputError(f"segment {self.old_id}: " + ("no such segment" if old is None else
-                                 f"it lies on frame {old[0]}, the outline on frame {self.draw.frame_idx}"))
+            person = None                   # the first of the old segments' classes a person gave
+            for oid in olds:
+                old = c.execute("SELECT frame_idx FROM segments WHERE id=?", (oid,)).fetchone()
+                if old is None or int(old[0]) != self.draw.frame_idx:
+                    raise InputError(f"segment {oid}: " + ("no such segment" if old is None else
+                                     f"it lies on frame {old[0]}, the outline on frame {self.draw.frame_idx}"))
+                label = c.execute("SELECT class_id, source FROM segment_labels WHERE segment_id=?", (oid,)).fetchone()
+                if person is None and label is not None and LabelSource(label[1]).is_training:
+                    person = int(label[0])
             if any(d.frame_idx != self.draw.frame_idx for d in self.more):
                 raise InputError(f"segment {self.old_id}: its parts must lie on one frame")
-            label = c.execute("SELECT class_id, source FROM segment_labels WHERE segment_id=?", (self.old_id,)).fetchone()
             for d in self.parts:
                 d.do(s)
-            steps: list[Command] = [DeleteDrawnSegment(self.old_id, replaced=True)]
-            if label is not None and LabelSource(label[1]).is_training:
-                steps.append(LabelSegments([int(d.segment_id) for d in self.parts], int(label[0]), LabelSource.OPERATOR))
+            steps: list[Command] = [DeleteDrawnSegment(oid, replaced=True) for oid in olds]
+            if person is not None:
+                steps.append(LabelSegments([int(d.segment_id) for d in self.parts], person, LabelSource.OPERATOR))
             for step in steps:
                 step.do(s)
             self._steps = steps
-            s.store.log_event("split_segment" if self.more else "redraw_segment",
-                              {"old": self.old_id, "new": [d.segment_id for d in self.parts]})
+            kind = "split_segment" if self.more else "join_segments" if self.also else "redraw_segment"
+            s.store.log_event(kind, {"old": olds, "new": [d.segment_id for d in self.parts]})
 
     def undo(self, s: "Session") -> None:
         with s.store.transaction():
@@ -169,3 +175,13 @@ class SplitSegment(RedrawSegment):
     @property
     def text(self) -> str:
         return f"split segment {self.old_id}"
+
+
+@dataclass
+class JoinSegments(RedrawSegment):
+    """Join pieces the segmenter cut one object into (old_id and also) into one drawn segment of all their
+    cells, with the first class a person gave any of them. The pieces go, the segmenter's too. One undo step."""
+
+    @property
+    def text(self) -> str:
+        return f"join segments {', '.join(str(i) for i in [self.old_id, *self.also])}"
