@@ -5,6 +5,8 @@ deleted (Delete). Used by bench_learned_segmenter.py --split-loose."""
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 
 
@@ -45,6 +47,7 @@ def split_loose_segments(s, frames, masks, names, share: float, min_object_px: i
     from sonardesk.core.segments.split import split_segment
     from sonardesk.core.session import AddClass, DeleteDrawnSegment, LabelSegments
     tried = split = labelled = 0
+    t0 = time.perf_counter()
     for i, m in zip(frames, masks):
         labelled_ids = s.segment_labels(i)
         f = s.frames[i]
@@ -73,4 +76,5 @@ def split_loose_segments(s, frames, masks, names, share: float, min_object_px: i
                     labelled += 1
                 else:
                     s.commands.push(DeleteDrawnSegment(pid))
-    return {"loose_segments": tried, "split": split, "parts_labelled": labelled}
+    return {"loose_segments": tried, "split": split, "parts_labelled": labelled,
+            "seconds": round(time.perf_counter() - t0, 1)}

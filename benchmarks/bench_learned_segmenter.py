@@ -14,9 +14,8 @@
         (time only, of a stored segmenter, on a quiet machine)
     .venv/bin/python benchmarks/bench_learned_segmenter.py --segmenter SEG.safetensors --ablation-seeds 5 --ablation-only
         (one naming network per seed, box view alone or with the native view, best epoch or refit)
-    .venv/bin/python benchmarks/bench_learned_segmenter.py --from-labels --draw-missed [--label-share 0.8] --seeds 1
-        --skip-naming --no-peak-rule   (taught by a stand-in operator: labelled segments and drawn outlines;
-        --name-from-labels in place of --skip-naming: the namers taught by that work too)
+    .venv/bin/python benchmarks/bench_learned_segmenter.py --from-labels --draw-missed [--label-share 0.8] [--split-loose]
+        --seeds 1 --skip-naming --no-peak-rule (taught by a stand-in operator; --name-from-labels: the namers too)
 """
 
 import argparse
@@ -69,10 +68,8 @@ ap.add_argument("--label-share", type=float, default=0.5,
 ap.add_argument("--label-cover", type=float, default=0.0,
                 help="with --draw-missed: also outline an object whose pixels the labelled segments cover less "
                      "than this share of (0: only the objects no labelled segment found)")
-ap.add_argument("--split-loose", action="store_true",
-                help="with --from-labels: the operator also splits each unlabelled segment that holds an object but is "
-                     "less than --label-share object, along the straight line that keeps most of the object in a tight "
-                     "part (Edit > Split, K), labels that part and deletes the rest (benchmarks/_operator_cuts.py)")
+ap.add_argument("--split-loose", action="store_true", help="with --from-labels: the operator also splits (K) loose "
+                "unlabelled segments, labels the tight part and deletes the rest (benchmarks/_operator_cuts.py)")
 ap.add_argument("--name-from-labels", action="store_true",
                 help="with --from-labels: train the namers on what the stand-in operator labelled and outlined (the "
                      "session's labelled segments, first half) instead of the protocol's mask-labelled segments, and "
@@ -279,9 +276,7 @@ with tempfile.TemporaryDirectory() as d:
             out["labels_taught"] = {k: len(v) for k, v in by_class.items()}
             if args.split_loose:
                 from _operator_cuts import split_loose_segments
-                t1 = time.perf_counter()
                 out["split_loose"] = split_loose_segments(s, mf[: len(mf) // 2], mks, names, max(args.label_share, 0.5))
-                out["split_loose"]["seconds"] = round(time.perf_counter() - t1, 1)
             if args.draw_missed:
                 from sonardesk.core.segments.drawn import draw_segment, outline_round
                 from sonardesk.core.segments.pipeline import frame_segments
