@@ -20,27 +20,27 @@ def register(ss) -> None:
                    help="at least 3 points: range (m) and bearing (degrees, + to starboard), as the view shows them")
     d.add_argument("--label", metavar="CLASS", help="give it this class (the operator's label)")
     d.set_defaults(func=run_draw)
-    r = ss.add_parser("redraw", help="replace a segment by an outline drawn round its object (the old one goes); "
-                                     "the outline keeps the class the operator gave it")
-    r.add_argument("session")
-    r.add_argument("--segment", type=int, required=True, help="the segment's id")
+    r = _on_segment(ss, "redraw", run_redraw, "replace a segment by an outline drawn round its object (the old one "
+                    "goes); the outline keeps the class the operator gave it")
     r.add_argument("--outline", required=True, metavar="R,DEG;R,DEG;...", help="as for draw")
-    r.set_defaults(func=run_redraw)
-    c = ss.add_parser("split", help="cut a segment in two along a line across it (an object and the floor it leaked "
-                                    "onto, two objects that touch); each part keeps the class the operator gave it")
-    c.add_argument("session")
-    c.add_argument("--segment", type=int, required=True, help="the segment's id")
+    c = _on_segment(ss, "split", run_split, "cut a segment in two along a line across it (an object and the floor it "
+                    "leaked onto, two objects that touch); each part keeps the class the operator gave it")
     c.add_argument("--cut", required=True, metavar="R,DEG;R,DEG", help="the line's two points, as for --outline")
-    c.set_defaults(func=run_split)
     j = ss.add_parser("join", help="join segments of one frame into one (pieces the segmenter cut an object into); "
                                    "it takes the first class a person gave any of them")
     j.add_argument("session")
     j.add_argument("--segments", required=True, metavar="ID,ID[,...]", help="the segments' ids")
     j.set_defaults(func=run_join)
-    u = ss.add_parser("undraw", help="delete a segment you drew (with its label); the segmenter's are refused")
-    u.add_argument("session")
-    u.add_argument("--segment", type=int, required=True, help="the drawn segment's id")
-    u.set_defaults(func=run_undraw)
+    _on_segment(ss, "undraw", run_undraw, "delete a segment you drew (with its label); the segmenter's are refused")
+
+
+def _on_segment(ss, name: str, func, help: str):
+    """A subcommand that acts on one segment of a session: SESSION --segment ID."""
+    p = ss.add_parser(name, help=help)
+    p.add_argument("session")
+    p.add_argument("--segment", type=int, required=True, help="the segment's id")
+    p.set_defaults(func=func)
+    return p
 
 
 def parse_outline(text: str, option: str = "--outline") -> list[tuple[float, float]]:
@@ -88,9 +88,7 @@ def run_redraw(args) -> int:
             sid = redraw_segment(s, args.segment, frame, outline)
         except InputError as e:
             raise InputError(f"{args.session}: frame {frame}: {e}") from None
-        label = s.segment_labels(frame).get(sid)
-        name = None if label is None else next(c.name for c in s.classes() if c.id == label[0])
-        print_json({"segment": sid, "replaces": args.segment, "frame": frame, "label": name})
+        print_json({"segment": sid, "replaces": args.segment, "frame": frame, "label": _class_of(s, frame, sid)})
     return 0
 
 
@@ -107,10 +105,8 @@ def run_split(args) -> int:
         except InputError as e:
             raise InputError(f"{args.session}: segment {args.segment}: {e}") from None
         px = {g.id: int(g.mask.sum()) for g in frame_segments(s, frame)}
-        labels = s.segment_labels(frame)
-        names = {c.id: c.name for c in s.classes()}
-        print_json({"parts": [{"segment": i, "pixels": px[i], "label": names.get(labels[i][0]) if i in labels else None}
-                              for i in ids], "replaces": args.segment, "frame": frame})
+        print_json({"parts": [{"segment": i, "pixels": px[i], "label": _class_of(s, frame, i)} for i in ids],
+                    "replaces": args.segment, "frame": frame})
     return 0
 
 
@@ -127,11 +123,15 @@ def run_join(args) -> int:
         except InputError as e:
             raise InputError(f"{args.session}: {e}") from None
         frame = s.segment_frame(sid)
-        label = s.segment_labels(frame).get(sid)
-        name = None if label is None else next(c.name for c in s.classes() if c.id == label[0])
         px = next(int(g.mask.sum()) for g in frame_segments(s, frame) if g.id == sid)
-        print_json({"segment": sid, "replaces": ids, "frame": frame, "pixels": px, "label": name})
+        print_json({"segment": sid, "replaces": ids, "frame": frame, "pixels": px, "label": _class_of(s, frame, sid)})
     return 0
+
+
+def _class_of(s: Session, frame: int, sid: int) -> str | None:
+    """The name of the class the segment carries now (None: unlabelled)."""
+    label = s.segment_labels(frame).get(sid)
+    return None if label is None else next(c.name for c in s.classes() if c.id == label[0])
 
 
 def run_undraw(args) -> int:
