@@ -352,5 +352,7 @@ def build_menu(window, fm: QtWidgets.QMenu, before: QtGui.QAction) -> None:
     d = QtGui.QAction("Export &video (MP4)…", window, triggered=lambda: export_dialog(window))
     for act in (a, b, c, d):
         fm.insertAction(before, act)
+    from .live_priority import build_priority_menu
+    fm.insertMenu(before, build_priority_menu(window, fm))
     fm.insertSeparator(before)
     window.act_connect, window.act_disconnect = a, b

@@ -4,6 +4,10 @@ shown frames got their classes drawn, the latency from shown to drawn, the work 
 playback itself still keeps its rate (skipped frames) with and without the live overlay.
 
     xvfb-run -a -s "-screen 0 1920x1200x24" .venv/bin/python benchmarks/bench_live_segments.py [--sim 24 --play 200]
+        [--priority background|shared] [--hog N]
+
+--hog N runs N processes that spin on a core each while the dive plays (another program keeping the
+machine busy); --priority is File > Live work priority (core/live/priority.py).
 """
 
 import argparse
@@ -23,10 +27,13 @@ from PySide6 import QtCore, QtWidgets  # noqa: E402
 ap = argparse.ArgumentParser()
 ap.add_argument("--sim", type=int, default=24, help="pings simulated at native size")
 ap.add_argument("--play", type=int, default=200, help="frames played (the simulated ones repeated)")
+ap.add_argument("--priority", default="background", help="the live children's: background or shared")
+ap.add_argument("--hog", type=int, default=0, help="processes spinning on a core each while the dive plays")
 args = ap.parse_args()
 app = QtWidgets.QApplication(sys.argv)
 
 from sonardesk.app.main_window import MainWindow  # noqa: E402
+from sonardesk.core.live.priority import set_live_priority  # noqa: E402
 from sonardesk.core.segments.classifier import ClassifierConfig, SegmentClassifier  # noqa: E402
 from sonardesk.core.segments.pipeline import (labelled_training_set, latest_model, params_for_session,  # noqa: E402
                                               save_model, set_params)
@@ -78,6 +85,12 @@ def play(w, label):
     return out
 
 
+def spin() -> None:
+    while True:
+        pass
+
+
+priority = set_live_priority(args.priority)
 with tempfile.TemporaryDirectory() as d:
     path = os.path.join(d, "marina.sonardesk")
     t0 = time.perf_counter()
@@ -116,11 +129,20 @@ with tempfile.TemporaryDirectory() as d:
         if time.perf_counter() - t_ready > 60:
             raise SystemExit("the live classifier process did not start")
     child_start_s = time.perf_counter() - t_ready
-    with_live = play(w, "with live overlay")
-    p.live_box.setChecked(False)
-    without = play(w, "without live overlay")
+    import multiprocessing as mp
+    hogs = [mp.get_context("spawn").Process(target=spin, daemon=True) for _ in range(args.hog)]
+    for h in hogs:
+        h.start()
+    time.sleep(1.0 if hogs else 0.0)
+    try:
+        with_live = play(w, "with live overlay")
+        p.live_box.setChecked(False)
+        without = play(w, "without live overlay")
+    finally:
+        for h in hogs:
+            h.kill()
     w.close()
-emit("live_segments", {"frame": [1500, 768], "ping_rate_hz": round(1e9 / period, 1), "simulated_pings": args.sim,
+emit("live_segments", {"priority": priority.value, "hog_processes": args.hog, "frame": [1500, 768], "ping_rate_hz": round(1e9 / period, 1), "simulated_pings": args.sim,
                        "simulate_s": round(sim_s, 1), "training_labels": n_labels,
                        "live_process_start_s": round(child_start_s, 2), "playback_without_live": without,
                        "playback_with_live": with_live})

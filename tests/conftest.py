@@ -18,6 +18,15 @@ DATA = SHARED / "data"
 ARTIFACTS = REPO / "tests" / "_artifacts"
 
 
+@pytest.fixture(autouse=True)
+def _live_priority_default():
+    """File > Live work priority sets a preference of the program: each test starts from the default."""
+    from sonardesk.core.live.priority import set_live_priority
+    set_live_priority(None)
+    yield
+    set_live_priority(None)
+
+
 @pytest.fixture(scope="session")
 def artifacts() -> Path:
     ARTIFACTS.mkdir(parents=True, exist_ok=True)

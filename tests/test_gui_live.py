@@ -10,6 +10,7 @@ import threading
 import numpy as np
 from PySide6 import QtCore, QtWidgets
 
+from sonardesk.core.live.priority import LivePriority
 from sonardesk.core.live.vehicle import Vehicle
 from sonardesk.core.session import Session, mounting_from_user
 
@@ -24,6 +25,9 @@ def test_live_window_records_follows_marks_and_measures(qtbot, sim_pool_x, pool_
     w = make_window(pool_x_copy)                  # a window may write (segments): never the shared dive
     w.resize(1500, 950)
     out = tmp_path / "dive.sonardesk"
+    # File > Live work priority > Shared: on a loaded 2-core CI machine under software rendering no core is
+    # ever idle, and background children get nothing (test_live_priority.py tests that, and the default)
+    w.live_priority_actions[LivePriority.SHARED].trigger()
     try:
         w.live.start(str(out), ep, mounting=mounting_from_user((0.3, 0, 0.1), 20.0))
         s = w.session
@@ -41,6 +45,7 @@ def test_live_window_records_follows_marks_and_measures(qtbot, sim_pool_x, pool_
         qtbot.waitUntil(lambda: pipe.stats()["informative"]["done"] >= 10, timeout=40000)   # the child starts first
         qtbot.waitUntil(lambda: pipe.stats()["segments"]["done"] >= 3, timeout=30000)
         st = pipe.stats()
+        assert st["informative"]["priority"] == st["segments"]["priority"] == "shared"
         offered = st["informative"]["done"] + st["informative"]["dropped"] + 2           # + in flight, waiting
         assert offered >= len(s) - n_attached, (st, len(s), n_attached)                  # offered every ping since
         w.docks["Frame"].raise_()

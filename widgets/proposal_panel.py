@@ -263,6 +263,9 @@ class ProposalPanel(QtWidgets.QWidget):
             txt = f"Live scoring: starting (loading the network); {n} frame{'s' * (n != 1)} waited"
         elif st == "failed":
             txt = f"Live scoring failed: {L.failed}"
+        elif L.starved:
+            from sonardesk.core.live.priority import starved_message
+            txt = starved_message("scoring", L.waited_s, L.dropped)
         else:
             txt = (f"Live scoring: {L.done} frame{'s' * (L.done != 1)} scored, {L.dropped} dropped "
                    "(offered while it was busy or starting)")

@@ -49,7 +49,7 @@ def open_live_scorer(path: str, weights: bytes, origin: str) -> LiveScorerChild:
     return LiveScorerChild(path, weights, origin)
 
 
-def start_live_scorer(session, choice, on_score: Callable[[int, float, float], None]):
+def start_live_scorer(session, choice, on_score: Callable[[int, float, float], None], priority=None):
     """Live informative scoring in a child process (offer(idx, idx)); on_score(idx, score, latency s).
     Returns (the process, the WeightsId its scores are stored under)."""
     from ..live.process import LiveProcess
@@ -58,5 +58,5 @@ def start_live_scorer(session, choice, on_score: Callable[[int, float, float], N
     c = choice or chosen(session)
     data = default_weights_path().read_bytes() if c.model_id is None else session.model_blob(c.model_id)
     proc = LiveProcess("sonardesk.core.informative.live:open_live_scorer", (str(session.path), data, c.id.origin),
-                       on_score, name="live-scorer")
+                       on_score, name="live-scorer", priority=priority)
     return proc, c.id

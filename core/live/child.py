@@ -1,4 +1,5 @@
-"""The child side of core/live/process.py: `python -m sonardesk.core.live.child MODULE:BUILDER`."""
+"""The child side of core/live/process.py: `python -m sonardesk.core.live.child MODULE:BUILDER [PRIORITY]`
+(PRIORITY: core/live/priority.py, background when absent)."""
 
 from __future__ import annotations
 
@@ -50,7 +51,10 @@ def main() -> int:
     out = os.fdopen(os.dup(1), "wb", buffering=0)   # the channel; stray prints go to stderr instead
     sys.stdout = sys.stderr
     inp = sys.stdin.buffer
-    build_gently()
+    from sonardesk.core.live.priority import LivePriority
+    background = LivePriority.parse(sys.argv[2] if len(sys.argv) > 2 else "background") is LivePriority.BACKGROUND
+    if background:
+        build_gently()
     from sonardesk.core.process_memory import keep_memory_returnable
     keep_memory_returnable()                         # a ping a message for hours: memory stays flat
     msg = read_message(inp)
@@ -63,7 +67,8 @@ def main() -> int:
         write_message(out, ("fatal", f"{type(e).__name__}: {e}"))
         traceback.print_exc()
         return 1
-    yield_the_cores()                                # built: from here on, only what the window leaves
+    if background:
+        yield_the_cores()                            # built: from here on, only what the window leaves
     write_message(out, ("ready", list(getattr(worker, "warnings", []))))
     while True:
         msg = read_message(inp)

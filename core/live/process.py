@@ -13,6 +13,7 @@ stdin/stdout pipes: both ends are this program, nothing is read from files.
 
 from __future__ import annotations
 
+import os
 import pickle
 import struct
 import subprocess
@@ -23,6 +24,8 @@ from collections import deque
 from typing import Any, Callable, BinaryIO
 
 import numpy as np
+
+from .priority import STARVED_AFTER_S, LivePriority, live_priority
 
 _LEN = struct.Struct("<Q")
 
@@ -66,20 +69,29 @@ class EchoWorker:
         self.controls += 1
 
     def __call__(self, item):
+        if isinstance(item, dict):            # {"value": v, "cpu_s": s}: first spend s of CPU, as a frame's work does
+            _spend_cpu(float(item.get("cpu_s", 0.0)))
+            item = item["value"]
         return (int(np.asarray(item).flat[0]), self.controls)
+
+
+def _spend_cpu(seconds: float) -> None:
+    t = time.thread_time()
+    while time.thread_time() - t < seconds:
+        pass
 
 
 def echo_worker(build_cpu_s: float = 0.0) -> EchoWorker:
     """build_cpu_s: first spend this much CPU time, as loading a model does (to test a slow build)."""
-    t = time.process_time()
-    while time.process_time() - t < build_cpu_s:
-        pass
+    _spend_cpu(build_cpu_s)
     return EchoWorker()
 
 
 class LiveProcess:
-    def __init__(self, builder: str, args: tuple, on_result: Callable[[int, Any, float], None], name: str = "live"):
+    def __init__(self, builder: str, args: tuple, on_result: Callable[[int, Any, float], None], name: str = "live",
+                 priority: LivePriority | None = None):
         self.name = name
+        self.priority = priority or live_priority()
         self.on_result = on_result              # (frame index, result, latency s), on this side's reader thread
         self.ready = threading.Event()
         self.failed: str | None = None
@@ -93,8 +105,10 @@ class LiveProcess:
         self._busy = False
         self._pending: tuple[int, Any] | None = None
         self._sent_at: dict[int, float] = {}
-        self._p = subprocess.Popen([sys.executable, "-m", "sonardesk.core.live.child", builder],
-                                   stdin=subprocess.PIPE, stdout=subprocess.PIPE, bufsize=0)
+        # one thread each: the builders set torch's and OpenCV's pools; BLAS's must be set before numpy loads
+        env = {**os.environ, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+        self._p = subprocess.Popen([sys.executable, "-m", "sonardesk.core.live.child", builder, self.priority.value],
+                                   stdin=subprocess.PIPE, stdout=subprocess.PIPE, bufsize=0, env=env)
         self._send(("build", args))
         self._reader = threading.Thread(target=self._read, name=f"{name}-reader", daemon=True)
         self._reader.start()
@@ -197,6 +211,19 @@ class LiveProcess:
         return int(self._pending is not None)
 
     @property
+    def waited_s(self) -> float:
+        """How long the frame in flight has been with the child (0 when none is)."""
+        with self._lock:
+            sent = list(self._sent_at.values()) if self._busy else []
+        return time.perf_counter() - min(sent) if sent else 0.0
+
+    @property
+    def starved(self) -> bool:
+        """Running, but one frame has waited over STARVED_AFTER_S: in the background, the machine has no
+        free core for it (a frame takes 10-40 ms)."""
+        return self.ready.is_set() and self.failed is None and self.waited_s > STARVED_AFTER_S
+
+    @property
     def state(self) -> str:
         """"starting" (building its worker: loading torch and a model can take seconds, longer on a busy
         machine), "running", "failed" (self.failed says why) or "stopped"."""
@@ -208,6 +235,6 @@ class LiveProcess:
 
     def stats(self) -> dict:
         lat = np.array(self.latencies) * 1e3
-        return {"state": self.state, "done": self.done, "dropped": self.dropped, "errors": len(self.errors),
+        return {"state": self.state, "priority": self.priority.value, "starved": self.starved, "done": self.done, "dropped": self.dropped, "errors": len(self.errors),
                 "latency_ms_p50": float(np.percentile(lat, 50)) if lat.size else None,
                 "latency_ms_p99": float(np.percentile(lat, 99)) if lat.size else None}

@@ -114,11 +114,11 @@ def open_live_classifier(path: str, model: tuple[str, bytes] | None, min_confide
 
 
 def start_live_classifier(session: Session, model, min_confidence: float,
-                          on_result: Callable[[LiveSegments], None]) -> LiveProcess:
+                          on_result: Callable[[LiveSegments], None], priority=None) -> LiveProcess:
     """A child process classifying the frames offered to it (offer(idx, idx)); results to on_result."""
     def done(idx: int, res: LiveSegments, lat: float) -> None:
         res.latency_ms = lat * 1e3
         on_result(res)
     return LiveProcess("sonardesk.core.segments.live:open_live_classifier",
                        (str(session.path), dump(model) if model is not None else None, float(min_confidence),
-                        int(session.current_index)), done, name="live-segments")
+                        int(session.current_index)), done, name="live-segments", priority=priority)
