@@ -106,7 +106,7 @@ def test_live_scoring_while_frames_arrive(qtbot, tmp_path, pool_x_copy):
     for i in range(10):
         w.session.current_index = i
         qtbot.wait(60)           # about 20 Hz
-    qtbot.waitUntil(lambda: p.live is not None and p.live.done + p.live.dropped >= 9, timeout=10000)
+    qtbot.waitUntil(lambda: p.live is not None and p.live.done + p.live.dropped >= 9, timeout=30000)   # loading torch
     qtbot.waitUntil(lambda: np.isfinite(w.session.scores(p.network.id)).sum() >= 1, timeout=5000)
     assert p.policy.candidates
     assert p.live.done + p.live.dropped == 9     # frame 0 was shown before the panel had a session offer

@@ -61,8 +61,20 @@ def test_the_session_says_when_the_cnn_namer_learned_from_other_segments(empty_s
     assert main(["segments", "segmenter", path]) == 0                 # only showing: no line on stderr
     out, err = capsys.readouterr()
     assert "namer" in json.loads(out) and err == ""
-    # a newer SVM is the namer now: the paper's method learns from labelled features, nothing to flag
+    # a CNN stored before origins were recorded: flagged only when the chosen segmenter is newer than it
     from sonardesk.core.session import Session
+    with Session.open(path) as s3:
+        old = save_model(s3, cnn, "cnn")
+        assert origin_of(s3.latest_model("segment-cnn").params) is None
+        choose(s3, "learned", b)
+        assert namer_mismatch(s3) is None                             # trained after #b: it may well fit
+        c = s3.add_model(SEGMENTER, "learned segmenter c", {"threshold": 0.5}, b"")
+        choose(s3, "learned", c)
+        why = namer_mismatch(s3)
+        assert why and f"CNN namer #{old} was trained before learned segmenter #{c}" in why
+        choose(s3, "peak")
+        assert namer_mismatch(s3) is None
+    # a newer SVM is the namer now: the paper's method learns from labelled features, nothing to flag
     with Session.open(path) as s2:
         X = np.abs(np.random.default_rng(1).normal(1, 0.3, (12, 2))) + 0.1
         save_model(s2, SegmentClassifier.train(X, np.array(["tire", "bottle"] * 6), ClassifierConfig.named("2d", 2)), "svm")

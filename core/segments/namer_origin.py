@@ -63,18 +63,25 @@ def origin_of(params: dict) -> NamerOrigin | None:
 def namer_mismatch(session: Session) -> str | None:
     """One line when the session's namer (its newest segment model) is a CNN that learned from segments
     other than those the chosen segmenter makes, saying what to do; None when it fits, when the namer
-    is the SVM, or when the CNN's origin was not recorded."""
+    is the SVM, or when a CNN stored without its origin may fit (it was trained after the segmenter)."""
     from .naming import CNN_KIND, KINDS
     from .segmenters import chosen
     found = [m for m in (session.latest_model(k) for k in KINDS) if m is not None]
     if not found:
         return None
     m = max(found, key=lambda m: m.id)
-    o = origin_of(m.params) if m.kind == CNN_KIND else None
-    if o is None:
+    if m.kind != CNN_KIND:
         return None
+    o = origin_of(m.params)
     c = chosen(session)
     now = f"learned segmenter #{c['model_id']}" if c.get("kind") == "learned" else "the peak rule"
+    if o is None:
+        # stored before origins were recorded: only the order of the two tells. Ids grow with every stored
+        # model, so a segmenter stored after the namer was certainly not what it learned from
+        if c.get("kind") == "learned" and int(c["model_id"]) > m.id:
+            return (f"The CNN namer #{m.id} was trained before {now}, so it learned from other segments: "
+                    f"train the classifier again so it learns from the segments it names")
+        return None
     if o.segments == CARRIED:
         if c.get("kind") == "learned" and int(c["model_id"]) == o.model_id:
             return None
