@@ -1,12 +1,14 @@
-"""`sonardesk segments draw|redraw|split|join|undraw`: the operator's outline round an object the segmenter missed,
-as a segment; or round the object of a segment that leaks or falls short, in its place; or a line that
-cuts a segment holding two things into its parts; or the pieces of one object joined."""
+"""`sonardesk segments draw|redraw|split|join|brush|undraw`: the operator's outline round an object the segmenter
+missed, as a segment; or round the object of a segment that leaks or falls short, in its place; or a line that
+cuts a segment holding two things into its parts; or the pieces of one object joined; or a few cells painted
+onto a segment's edge or erased from it."""
 
 from __future__ import annotations
 
 import math
 
 from sonardesk.core.errors import InputError
+from sonardesk.core.segments.brush import DEFAULT_RADIUS_M
 from sonardesk.core.session import LabelSegments, Session
 
 from .cli import print_json
@@ -31,6 +33,11 @@ def register(ss) -> None:
     j.add_argument("session")
     j.add_argument("--segments", required=True, metavar="ID,ID[,...]", help="the segments' ids")
     j.set_defaults(func=run_join)
+    b = _on_segment(ss, "brush", run_brush, "paint dabs of a round brush onto a segment's edge (or erase them with "
+                    "--erase); each dab is one step, and the segment keeps the class the operator gave it")
+    b.add_argument("--at", required=True, metavar="R,DEG[;R,DEG...]", help="the dabs' centres, as for --outline")
+    b.add_argument("--radius", type=float, default=DEFAULT_RADIUS_M, help="the brush's radius in m (default %(default)g)")
+    b.add_argument("--erase", action="store_true", help="take the dabs' cells away instead of adding them")
     _on_segment(ss, "undraw", run_undraw, "delete a segment you drew (with its label); the segmenter's are refused")
 
 
@@ -125,6 +132,29 @@ def run_join(args) -> int:
         frame = s.segment_frame(sid)
         px = next(int(g.mask.sum()) for g in frame_segments(s, frame) if g.id == sid)
         print_json({"segment": sid, "replaces": ids, "frame": frame, "pixels": px, "label": _class_of(s, frame, sid)})
+    return 0
+
+
+def run_brush(args) -> int:
+    from sonardesk.core.segments.brush import brush_segment
+    from sonardesk.core.segments.pipeline import frame_segments
+    dabs = parse_outline(args.at, "--at")
+    if not dabs:
+        raise InputError("--at: give at least one dab's centre as range,bearing")
+    with Session.open(args.session) as s:
+        frame = s.segment_frame(args.segment)
+        if frame is None:
+            raise InputError(f"{args.session}: no segment {args.segment}")
+        sid, steps = args.segment, []
+        for k, at in enumerate(dabs, 1):
+            try:
+                sid = brush_segment(s, sid, at, args.radius, erase=args.erase)
+            except InputError as e:       # the dabs before stay stored, each its own step
+                raise InputError(f"{args.session}: segment {sid}: dab {k}: {e}") from None
+            steps.append(sid)
+        px = next(int(g.mask.sum()) for g in frame_segments(s, frame) if g.id == sid)
+        print_json({"segment": sid, "replaces": args.segment, "dabs": len(steps), "frame": frame, "pixels": px,
+                    "label": _class_of(s, frame, sid)})
     return 0
 
 

@@ -241,6 +241,8 @@ class MainWindow(FileActions, InformativeActions, QtWidgets.QMainWindow):
         em.addSeparator()
         from .segment_drawing import menu_action
         self.act_draw_segment = menu_action(self, em)
+        from .segment_brush import install as install_brush
+        install_brush(self, em)
         rm = mb.addMenu("&Reconstruction")
         rm.addAction("Reconstruct the &annotated frames", lambda: self.recon.run("annotated"), QtGui.QKeySequence("Ctrl+R"))
         rm.addAction("Reconstruct the accepted &proposals", lambda: self.recon.run("proposed"))
@@ -275,7 +277,9 @@ class MainWindow(FileActions, InformativeActions, QtWidgets.QMainWindow):
     def _route_click(self, r: float, theta: float, modifiers=None) -> None:
         """A click on the view is a feature while a frame is being annotated, else it selects a segment
         (never both: a feature click must not also select the segment under it)."""
-        if self.annotator.active_frame is None and self.drawing.active:
+        if self.annotator.active_frame is None and self.brush.active:
+            self.brush.click(r, theta, modifiers)
+        elif self.annotator.active_frame is None and self.drawing.active:
             self.drawing.click(r, theta)
         elif self.annotator.active_frame is None and self.measure.active:
             self.measure.add_point(r, theta)
@@ -308,6 +312,8 @@ class MainWindow(FileActions, InformativeActions, QtWidgets.QMainWindow):
     def escape_pressed(self) -> None:
         if self.help.isVisible():
             self.help.hide()
+        elif self.brush.active:
+            self.brush.end("brushing ended")
         elif self.drawing.active:
             self.drawing.toggle()
         elif self.annotator.active_frame is not None:

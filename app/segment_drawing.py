@@ -30,6 +30,8 @@ class SegmentDrawing:
 
     def toggle(self, replacing: int | None = None, splitting: int | None = None, joining: int | None = None) -> None:
         s = self.w.session
+        if getattr(self.w, "brush", None) is not None and self.w.brush.active:
+            self.w.brush.end()
         if self.overlay.active:
             self.overlay.end()
             self._waiting = False

@@ -15,8 +15,10 @@ from sonardesk.core.live.process import LiveProcess
 ECHO = "sonardesk.core.live.process:echo_worker"
 
 
-def _spin(stop_at: float) -> None:
-    while time.time() < stop_at:
+def _spin(seconds: float, spinning) -> None:
+    spinning.set()
+    stop_at = time.perf_counter() + seconds
+    while time.perf_counter() < stop_at:
         pass
 
 
@@ -25,11 +27,14 @@ def _results_under_load(priority: LivePriority, load_s: float):
     proc = LiveProcess(ECHO, (), lambda i, r, lat: got.append((i, r)), name="t", priority=priority)
     try:
         assert proc.ready.wait(30) and proc.failed is None
-        hogs = [mp.get_context("spawn").Process(target=_spin, args=(time.time() + load_s + 1.0,), daemon=True)
-                for _ in range(os.cpu_count() or 2)]
+        cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 2
+        ctx = mp.get_context("spawn")
+        spinning = [ctx.Event() for _ in range(cores)]
+        hogs = [ctx.Process(target=_spin, args=(load_s + 5.0, e), daemon=True) for e in spinning]
         for h in hogs:
             h.start()
-        time.sleep(1.0)                                  # the spawned hogs are spinning
+        assert all(e.wait(30) for e in spinning)         # every core has its spinner
+        time.sleep(0.2)
         t0 = time.perf_counter()
         proc.offer(1, {"value": 7, "cpu_s": 0.2})        # a frame's work, several times over
         starved_seen = False
@@ -38,8 +43,9 @@ def _results_under_load(priority: LivePriority, load_s: float):
             starved_seen |= proc.starved
             time.sleep(0.05)
         during = list(got)
-        for h in hogs:
-            h.join(timeout=load_s + 5)
+        for h in hogs:                                   # the load ends
+            h.terminate()
+            h.join(timeout=10)
         end = time.perf_counter() + 30
         while not got and time.perf_counter() < end:      # the load is gone: the frame is done after all
             time.sleep(0.05)
@@ -57,6 +63,7 @@ def test_background_children_starve_on_a_busy_machine_and_shared_ones_keep_up():
     assert during == [(1, (7, 0))] and not starved, "shared, the frame is done beside the load"
     line = starved_message("naming", 4.2, 12)
     assert "4 s" in line and "12 frames dropped" in line and "Shared" in line
+    assert "Shared" not in starved_message("naming", 3.0, 0, LivePriority.SHARED)      # already chosen
 
 
 def test_the_priority_is_a_preference_with_a_default_and_a_clear_error(monkeypatch):

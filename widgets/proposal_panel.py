@@ -265,7 +265,7 @@ class ProposalPanel(QtWidgets.QWidget):
             txt = f"Live scoring failed: {L.failed}"
         elif L.starved:
             from sonardesk.core.live.priority import starved_message
-            txt = starved_message("scoring", L.waited_s, L.dropped)
+            txt = starved_message("scoring", L.waited_s, L.dropped, L.priority)
         else:
             txt = (f"Live scoring: {L.done} frame{'s' * (L.done != 1)} scored, {L.dropped} dropped "
                    "(offered while it was busy or starting)")

@@ -240,7 +240,7 @@ class SegmentPanel(LiveOverlayMixin, QtWidgets.QWidget):
             self.live_label.setText(f"live: starting the classifier (loading the model); {n} frame{'s' * (n != 1)} waited")
         elif self.live is not None and self.live.starved:
             from sonardesk.core.live.priority import starved_message
-            self.live_label.setText(starved_message("naming", self.live.waited_s, self.live.dropped))
+            self.live_label.setText(starved_message("naming", self.live.waited_s, self.live.dropped, self.live.priority))
         self._frame_timer.start()
 
     def _load_frame(self) -> None:

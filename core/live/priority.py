@@ -55,7 +55,9 @@ def set_live_priority(p: LivePriority | str | None) -> LivePriority:
     return live_priority()
 
 
-def starved_message(what: str, waited_s: float, dropped: int) -> str:
+def starved_message(what: str, waited_s: float, dropped: int,
+                    priority: LivePriority = LivePriority.BACKGROUND) -> str:
     """The one line a panel shows while its live child is starved."""
-    return (f"live {what}: waiting {waited_s:.0f} s for a free core (the machine is busy and live work runs in "
-            f"the background; File > Live work priority > Shared keeps it up); {dropped} frames dropped")
+    why = ("the machine is busy and live work runs in the background; File > Live work priority > Shared "
+           "keeps it up" if priority is LivePriority.BACKGROUND else "the machine is busy")
+    return f"live {what}: waiting {waited_s:.0f} s for a free core ({why}); {dropped} frames dropped"

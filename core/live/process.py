@@ -235,6 +235,7 @@ class LiveProcess:
 
     def stats(self) -> dict:
         lat = np.array(self.latencies) * 1e3
-        return {"state": self.state, "priority": self.priority.value, "starved": self.starved, "done": self.done, "dropped": self.dropped, "errors": len(self.errors),
+        return {"state": self.state, "priority": self.priority.value, "starved": self.starved, "done": self.done,
+                "dropped": self.dropped, "errors": len(self.errors),
                 "latency_ms_p50": float(np.percentile(lat, 50)) if lat.size else None,
                 "latency_ms_p99": float(np.percentile(lat, 99)) if lat.size else None}

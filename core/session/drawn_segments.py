@@ -7,7 +7,7 @@ segmenter taught from labelled segments (the pixels it holds are object, the fra
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, ClassVar
 
 from .commands import Command
 from .provenance import SegmentOrigin
@@ -111,6 +111,7 @@ class RedrawSegment(Command):
     training data again (a frame that carries labels keeps its segments when segmented again). A
     machine's suggestion is not the operator's class: the outline starts unlabelled. One undo step."""
 
+    event_kind: ClassVar[str] = "redraw_segment"     # the store's event log names the step so
     old_id: int
     draw: DrawSegment
     more: list[DrawSegment] = field(default_factory=list)     # SplitSegment's other parts
@@ -154,8 +155,7 @@ class RedrawSegment(Command):
             for step in steps:
                 step.do(s)
             self._steps = steps
-            kind = "split_segment" if self.more else "join_segments" if self.also else "redraw_segment"
-            s.store.log_event(kind, {"old": olds, "new": [d.segment_id for d in self.parts]})
+            s.store.log_event(self.event_kind, {"old": olds, "new": [d.segment_id for d in self.parts]})
 
     def undo(self, s: "Session") -> None:
         with s.store.transaction():
@@ -172,6 +172,8 @@ class SplitSegment(RedrawSegment):
     carrying the class a person gave the whole, so the operator relabels the part that is something
     else (a number key) or deletes a floor leak (Delete). The whole goes, the segmenter's too. One undo step."""
 
+    event_kind: ClassVar[str] = "split_segment"
+
     @property
     def text(self) -> str:
         return f"split segment {self.old_id}"
@@ -182,6 +184,22 @@ class JoinSegments(RedrawSegment):
     """Join pieces the segmenter cut one object into (old_id and also) into one drawn segment of all their
     cells, with the first class a person gave any of them. The pieces go, the segmenter's too. One undo step."""
 
+    event_kind: ClassVar[str] = "join_segments"
+
     @property
     def text(self) -> str:
         return f"join segments {', '.join(str(i) for i in [self.old_id, *self.also])}"
+
+
+@dataclass
+class BrushSegment(RedrawSegment):
+    """One dab of the round brush: a segment with a few cells too many (a rim of floor) or too few (a
+    dim edge the rule left out) becomes a drawn segment of its cells with the dab's taken away or added,
+    carrying the class a person gave it. The old one goes, the segmenter's too. One undo step a dab."""
+
+    erase: bool = False
+    event_kind: ClassVar[str] = "brush_segment"
+
+    @property
+    def text(self) -> str:
+        return f"{'erase from' if self.erase else 'paint onto'} segment {self.old_id}"

@@ -1,0 +1,83 @@
+"""A round brush for the last few cells: paint a dim edge the peak rule left out onto a segment, or
+erase a rim of floor it took in, one dab at a time (BrushSegment, one undo step each).
+
+Redraw (drawn.py) replaces a whole shape and split (split.py) cuts along a line; the brush is for
+shapes that are right but for their edge. A dab is a disc in the imaging plane, as it looks on the fan
+(not in range x beam cells, whose width grows with range), and holds every cell whose centre lies in it.
+The result is a drawn segment that keeps the class a person gave the old one."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import InputError
+from ..session import BrushSegment, Session
+from .segmenter import Segment
+
+BRUSH_RADII_M = (0.02, 0.04, 0.06, 0.1, 0.15, 0.25, 0.4, 0.6, 1.0)   # [ and ] step through these
+DEFAULT_RADIUS_M = 0.1
+
+
+def dab_cells(frame, centre: tuple[float, float], radius_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """(bins, beams) of the cells whose centres lie within radius_m of centre ((r m, theta rad)) in the
+    imaging plane; at least the cell under the centre when the disc is smaller than a cell."""
+    r0, t0 = (float(v) for v in centre)
+    if not (np.isfinite(r0) and np.isfinite(t0)) or not radius_m > 0:
+        raise InputError(f"a brush dab needs a finite centre and a radius above 0 (got r {r0}, radius {radius_m})")
+    ranges, bearings = np.asarray(frame.ranges, np.float64), np.asarray(frame.bearings, np.float64)
+    # only the rows and columns the disc can reach: a dab costs the same on any frame size
+    rows = np.flatnonzero(np.abs(ranges - r0) <= radius_m)
+    half = np.arcsin(min(1.0, radius_m / max(r0 - radius_m, 1e-6))) if r0 > radius_m else np.pi
+    cols = np.flatnonzero(np.abs(bearings - t0) <= half + 1e-9)
+    x0, y0 = r0 * np.sin(t0), r0 * np.cos(t0)
+    if rows.size and cols.size:
+        R, T = np.meshgrid(ranges[rows], bearings[cols], indexing="ij")
+        inside = np.hypot(R * np.sin(T) - x0, R * np.cos(T) - y0) <= radius_m
+        b, m = np.nonzero(inside)
+        bins, beams = rows[b], cols[m]
+    else:
+        bins = beams = np.zeros(0, np.int64)
+    if bins.size == 0:                      # a disc between cell centres: the nearest cell
+        i, j = int(np.argmin(np.abs(ranges - r0))), int(np.argmin(np.abs(bearings - t0)))
+        dr = abs(ranges[1] - ranges[0]) if ranges.size > 1 else 0.0
+        dt = abs(bearings[1] - bearings[0]) if bearings.size > 1 else 0.0
+        if abs(ranges[i] - r0) > radius_m + dr or abs(bearings[j] - t0) > half + dt:
+            raise InputError(f"the dab at r {r0:.2f} m, {np.degrees(t0):+.1f}° lies outside the fan "
+                             f"({ranges[0]:.2f}-{ranges[-1]:.2f} m, {np.degrees(bearings[0]):+.1f}° to "
+                             f"{np.degrees(bearings[-1]):+.1f}°)")
+        bins, beams = np.array([i]), np.array([j])
+    return bins.astype(np.int32), beams.astype(np.int32)
+
+
+def brushed(frame, bins: np.ndarray, beams: np.ndarray, centre: tuple[float, float], radius_m: float,
+            erase: bool = False) -> Segment:
+    """The segment's cells with one dab added (or taken away) as a Segment (peak: its brightest cell); a
+    one-line error where the dab changes nothing or would leave no cell."""
+    have = {(int(b), int(m)) for b, m in zip(bins, beams)}
+    dab = set(zip(*(a.tolist() for a in dab_cells(frame, centre, radius_m))))
+    cells = have - dab if erase else have | dab
+    if cells == have:
+        raise InputError("the dab misses the segment: erase on its cells" if erase else
+                         "the dab lies wholly inside the segment: paint on its edge, where cells are missing")
+    if not cells:
+        raise InputError("the dab would erase every cell of the segment: Delete takes a drawn segment away")
+    b, m = (np.array(v, np.int32) for v in zip(*sorted(cells)))
+    I = np.asarray(frame.intensity, np.float64)[b, m]
+    j = int(np.argmax(I))
+    return Segment(b, m, (int(b[j]), int(m[j])), float(I[j]))
+
+
+def brush_segment(session: Session, segment_id: int, centre: tuple[float, float], radius_m: float,
+                  erase: bool = False) -> int:
+    """Paint (or erase) one dab on the segment (one undoable command); the new drawn segment's id."""
+    from .drawn import segment_command
+    from .pipeline import frame_segments
+    frame_idx = session.segment_frame(int(segment_id))
+    if frame_idx is None:
+        raise InputError(f"segment {segment_id}: no such segment")
+    g = next(g for g in frame_segments(session, frame_idx) if g.id == int(segment_id))
+    f = session.frames[frame_idx]
+    bins, beams = g.pixels()
+    new = brushed(f, np.asarray(bins), np.asarray(beams), centre, radius_m, erase)
+    cmd = session.commands.push(BrushSegment(int(segment_id), segment_command(frame_idx, f, new), erase=erase))
+    return int(cmd.segment_id)
