@@ -15,7 +15,7 @@ from sonardesk.core.errors import InputError
 from sonardesk.core.segments.brush import brush_segment, brushed, dab_cells
 from sonardesk.core.session import LabelSegments, LabelSource, Session
 
-from test_split_segments import _frame
+from test_split_segments import _frame, largest_segment_labelled
 
 
 @settings(max_examples=80, deadline=None)
@@ -123,23 +123,10 @@ def test_brushing_a_segment_keeps_the_operators_class_one_undo_step_a_dab(tank, 
 
 
 def test_brushing_a_segment_on_the_view(make_window, tank, qtbot, artifacts):
-    from PySide6 import QtCore, QtWidgets
-    w = make_window(tank)
-    w.docks["Segments"].show()
-    w.docks["Segments"].raise_()
+    from PySide6 import QtCore
+    w, big = largest_segment_labelled(make_window, tank, qtbot, QtCore.Qt.Key_B, "brush")
     s = w.session
-    s.current_index = 4
-    qtbot.waitUntil(lambda: bool(w.segment_panel.segments), timeout=10000)
-    w.activateWindow()
-    w.sonar_view.glw.setFocus()
-    qtbot.waitUntil(lambda: QtWidgets.QApplication.activeWindow() is w, timeout=3000)
-    w.segment_panel.select(None)
-    qtbot.keyClick(w.sonar_view.glw, QtCore.Qt.Key_B)                 # nothing selected: says what to do
-    assert not w.brush.active and "select a segment of this ping to brush it" in w.statusBar().currentMessage()
-    big = max(w.segment_panel.segments, key=lambda g: g.mask.sum())
-    w.segment_panel.select(big.id)
-    w.segment_panel.assign_number(9)
-    w.segment_panel.select(big.id)
+    assert not w.brush.active
     qtbot.keyClick(w.sonar_view.glw, QtCore.Qt.Key_B)
     msg = w.statusBar().currentMessage()
     assert w.brush.active and f"brush segment {big.id}" in msg and "(0.1 m)" in msg

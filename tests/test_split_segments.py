@@ -129,26 +129,36 @@ def test_splitting_a_segment_keeps_the_operators_class_on_both_parts_in_one_undo
         assert why in err and "\n" not in err
 
 
-def test_splitting_a_segment_on_the_view(make_window, tank, qtbot, artifacts):
-    """K, then two clicks across the selected segment: it is cut in two, the smaller part selected with
-    the class of the whole; Delete takes that part away (a floor leak), Ctrl+Z brings it all back."""
+def largest_segment_labelled(make_window, tank, qtbot, key, what: str):
+    """A window on tank ping 5 with the Segments panel in front and the view focused; `key` pressed with
+    nothing selected says to select a segment to `what` it; the largest segment is then given class 9
+    and selected. Returns (window, that segment)."""
     from PySide6 import QtCore, QtWidgets
     w = make_window(tank)
     w.docks["Segments"].show()
     w.docks["Segments"].raise_()
-    s = w.session
-    s.current_index = 4
+    w.session.current_index = 4
     qtbot.waitUntil(lambda: bool(w.segment_panel.segments), timeout=10000)
     w.activateWindow()
     w.sonar_view.glw.setFocus()
     qtbot.waitUntil(lambda: QtWidgets.QApplication.activeWindow() is w, timeout=3000)
     w.segment_panel.select(None)
-    qtbot.keyClick(w.sonar_view.glw, QtCore.Qt.Key_K)                 # nothing selected: says what to do
-    assert not w.drawing.active and "select a segment of this ping to split it" in w.statusBar().currentMessage()
+    qtbot.keyClick(w.sonar_view.glw, key)                             # nothing selected: says what to do
+    assert f"select a segment of this ping to {what} it" in w.statusBar().currentMessage()
     big = max(w.segment_panel.segments, key=lambda g: g.mask.sum())
     w.segment_panel.select(big.id)
     w.segment_panel.assign_number(9)
     w.segment_panel.select(big.id)
+    return w, big
+
+
+def test_splitting_a_segment_on_the_view(make_window, tank, qtbot, artifacts):
+    """K, then two clicks across the selected segment: it is cut in two, the smaller part selected with
+    the class of the whole; Delete takes that part away (a floor leak), Ctrl+Z brings it all back."""
+    from PySide6 import QtCore
+    w, big = largest_segment_labelled(make_window, tank, qtbot, QtCore.Qt.Key_K, "split")
+    s = w.session
+    assert not w.drawing.active
     qtbot.keyClick(w.sonar_view.glw, QtCore.Qt.Key_K)
     assert w.drawing.active and f"split segment {big.id}" in w.statusBar().currentMessage()
     (p, q) = cut_across(s.frames[4], *big.pixels(), shift=0.15)

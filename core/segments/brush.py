@@ -70,14 +70,8 @@ def brushed(frame, bins: np.ndarray, beams: np.ndarray, centre: tuple[float, flo
 def brush_segment(session: Session, segment_id: int, centre: tuple[float, float], radius_m: float,
                   erase: bool = False) -> int:
     """Paint (or erase) one dab on the segment (one undoable command); the new drawn segment's id."""
-    from .drawn import segment_command
-    from .pipeline import frame_segments
-    frame_idx = session.segment_frame(int(segment_id))
-    if frame_idx is None:
-        raise InputError(f"segment {segment_id}: no such segment")
-    g = next(g for g in frame_segments(session, frame_idx) if g.id == int(segment_id))
-    f = session.frames[frame_idx]
-    bins, beams = g.pixels()
-    new = brushed(f, np.asarray(bins), np.asarray(beams), centre, radius_m, erase)
+    from .drawn import segment_cells, segment_command
+    frame_idx, f, bins, beams = segment_cells(session, segment_id)
+    new = brushed(f, bins, beams, centre, radius_m, erase)
     cmd = session.commands.push(BrushSegment(int(segment_id), segment_command(frame_idx, f, new), erase=erase))
     return int(cmd.segment_id)

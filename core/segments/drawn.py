@@ -97,6 +97,18 @@ def _draw_command(session: Session, frame_idx: int, outline: Sequence[tuple[floa
     return segment_command(int(frame_idx), f, drawn_segment(f, outline))
 
 
+def segment_cells(session: Session, segment_id: int) -> tuple[int, PolarFrame, np.ndarray, np.ndarray]:
+    """(frame index, frame, bins, beams) of a stored segment, for the tools that reshape one (split,
+    brush); a one-line error for an unknown id."""
+    from .pipeline import frame_segments
+    frame_idx = session.segment_frame(int(segment_id))
+    if frame_idx is None:
+        raise InputError(f"segment {segment_id}: no such segment")
+    g = next(g for g in frame_segments(session, frame_idx) if g.id == int(segment_id))
+    bins, beams = g.pixels()
+    return frame_idx, session.frames[frame_idx], np.asarray(bins), np.asarray(beams)
+
+
 def segment_command(frame_idx: int, frame: PolarFrame, seg: Segment) -> DrawSegment:
     """The command that stores a segment of the frame as the operator's (packed and described)."""
     from .pipeline import _pack

@@ -50,15 +50,9 @@ def split_parts(frame, bins: np.ndarray, beams: np.ndarray, cut: Sequence[tuple[
 
 def split_segment(session: Session, segment_id: int, cut: Sequence[tuple[float, float]]) -> list[int]:
     """Split the segment along the cut (one undoable command); the parts' ids, the larger first."""
-    from .drawn import segment_command
-    from .pipeline import frame_segments
-    frame_idx = session.segment_frame(int(segment_id))
-    if frame_idx is None:
-        raise InputError(f"segment {segment_id}: no such segment")
-    g = next(g for g in frame_segments(session, frame_idx) if g.id == int(segment_id))
-    f = session.frames[frame_idx]
-    bins, beams = g.pixels()
-    a, b = (segment_command(frame_idx, f, p) for p in split_parts(f, np.asarray(bins), np.asarray(beams), cut))
+    from .drawn import segment_cells, segment_command
+    frame_idx, f, bins, beams = segment_cells(session, segment_id)
+    a, b = (segment_command(frame_idx, f, p) for p in split_parts(f, bins, beams, cut))
     cmd = session.commands.push(SplitSegment(int(segment_id), a, [b]))
     return [int(d.segment_id) for d in cmd.parts]
 
