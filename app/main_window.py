@@ -114,6 +114,8 @@ class MainWindow(FileActions, InformativeActions, QtWidgets.QMainWindow):
         Form-like panels scroll rather than impose their full height on the window (laptop screens)."""
         holder = widget
         if title in ("Session", "Frame", "Proposals", "Segments"):
+            if widget.layout() is not None:     # grow at once when a line appears, never squeeze rows together
+                widget.layout().setSizeConstraint(QtWidgets.QLayout.SetMinimumSize)
             holder = QtWidgets.QScrollArea()
             holder.setWidgetResizable(True)
             holder.setFrameShape(QtWidgets.QFrame.NoFrame)

@@ -228,9 +228,9 @@ def test_training_and_choosing_the_learned_segmenter_in_the_panel(win, qtbot, ar
     want = seg(pat.apply(s.frames[6].intensity) if pat is not None else s.frames[6].intensity)
     stored = frame_segments(s, 6)
     assert want and sorted(g.mask.sum() for g in stored) == sorted(g.n_px for g in want)
+    assert p.progress_label.geometry().top() >= p.table.geometry().bottom()     # laid out, not drawn over the table
     p.grab().save(str(artifacts / "learned_segmenter_panel.png"))
     win.grab().save(str(artifacts / "learned_segmenter_window.png"))
-    assert p.progress_label.geometry().top() >= p.table.geometry().bottom()     # laid out, not drawn over the table
     box.combo.setCurrentIndex(0)
     assert chosen(s) == {"kind": "peak"}
     assert "the peak rule" in box.namer_warning.toolTip() and not box.namer_warning.isHidden()
@@ -257,3 +257,30 @@ def test_training_the_learned_segmenter_from_labelled_segments(win, qtbot, monke
     c = chosen(s)
     assert c["kind"] == "learned" and s.models("learned-segmenter")[-1].params["source"] == "labels"
     assert box.combo.currentData() == c["model_id"]
+
+
+def test_a_line_appearing_in_the_segments_panel_never_lays_rows_over_the_table(qtbot):
+    """In a scroll area that just fits the panel, the namer's amber line appearing must push the rows
+    below the table down at once: the scroll area gives the taller panel its height only a turn of the
+    event loop later, and a layout in between squeezed them onto the table (a CI run saw the progress
+    line at 363 px over a table ending at 390)."""
+    from sonardesk.widgets.segment_panel import SegmentPanel
+    p = SegmentPanel()
+    area = QtWidgets.QScrollArea()
+    area.setWidgetResizable(True)
+    area.setWidget(p)
+    qtbot.addWidget(area)
+    area.resize(560, 300)
+    area.show()
+    qtbot.waitExposed(area)
+    area.resize(560, p.minimumSizeHint().height() + 2)
+    qtbot.waitUntil(lambda: p.height() >= p.minimumSizeHint().height(), timeout=3000)
+    assert p.progress_label.geometry().top() >= p.table.geometry().bottom()
+    box = p.segmenter_box
+    box.namer_warning.setText("The CNN namer #1 learned from your labelled segments;\nthe session now segments with\n"
+                              "learned segmenter #2: train the classifier again")
+    box.namer_warning.show()
+    box.retrain_btn.show()
+    p.layout().activate()                                   # what the next layout pass does, before any event
+    assert p.progress_label.geometry().top() >= p.table.geometry().bottom()
+    assert box.retrain_btn.geometry().bottom() <= box.height()

@@ -103,6 +103,10 @@ class SegmentPanel(LiveOverlayMixin, QtWidgets.QWidget):
         self.params_box.apply_requested.connect(self.apply_params)
 
         lay = QtWidgets.QVBoxLayout(self)
+        # the panel grows at once when a line appears (the namer's warning, a live line): without this the
+        # scroll area round it gave the new height a turn of the event loop later, and a layout in between
+        # squeezed the rows under the table's minimum height onto it (a CI run: the progress line 27 px over it)
+        lay.setSizeConstraint(QtWidgets.QLayout.SetMinimumSize)
         lay.addWidget(QtWidgets.QLabel("Classes (number keys assign, double-click renames)"))
         lay.addWidget(self.class_list)
         lay.addWidget(add)
