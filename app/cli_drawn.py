@@ -34,8 +34,11 @@ def register(ss) -> None:
     j.add_argument("--segments", required=True, metavar="ID,ID[,...]", help="the segments' ids")
     j.set_defaults(func=run_join)
     b = _on_segment(ss, "brush", run_brush, "paint dabs of a round brush onto a segment's edge (or erase them with "
-                    "--erase); each dab is one step, and the segment keeps the class the operator gave it")
+                    "--erase); each dab is one step (or the points are one stroke with --stroke), and the segment "
+                    "keeps the class the operator gave it")
     b.add_argument("--at", required=True, metavar="R,DEG[;R,DEG...]", help="the dabs' centres, as for --outline")
+    b.add_argument("--stroke", action="store_true", help="paint one stroke along the points, as a drag on the view "
+                   "does (one step), instead of a dab at each")
     b.add_argument("--radius", type=float, default=DEFAULT_RADIUS_M, help="the brush's radius in m (default %(default)g)")
     b.add_argument("--erase", action="store_true", help="take the dabs' cells away instead of adding them")
     _on_segment(ss, "undraw", run_undraw, "delete a segment you drew (with its label); the segmenter's are refused")
@@ -146,14 +149,15 @@ def run_brush(args) -> int:
         if frame is None:
             raise InputError(f"{args.session}: no segment {args.segment}")
         sid, steps = args.segment, []
-        for k, at in enumerate(dabs, 1):
+        for k, at in enumerate([list(dabs)] if args.stroke else dabs, 1):
             try:
                 sid = brush_segment(s, sid, at, args.radius, erase=args.erase)
             except InputError as e:       # the dabs before stay stored, each its own step
-                raise InputError(f"{args.session}: segment {sid}: dab {k}: {e}") from None
+                raise InputError(f"{args.session}: segment {sid}: " + ("" if args.stroke else f"dab {k}: ") + str(e)) from None
             steps.append(sid)
         px = next(int(g.mask.sum()) for g in frame_segments(s, frame) if g.id == sid)
-        print_json({"segment": sid, "replaces": args.segment, "dabs": len(steps), "frame": frame, "pixels": px,
+        print_json({"segment": sid, "replaces": args.segment, "dabs": 0 if args.stroke else len(steps),
+                    "strokes": len(steps) if args.stroke else 0, "frame": frame, "pixels": px,
                     "label": _class_of(s, frame, sid)})
     return 0
 

@@ -258,6 +258,43 @@ def test_joining_on_the_view(make_window, tank, qtbot, artifacts):
     (new,) = s.drawn_segment_ids(4)
     assert w.segment_panel.selected == new
     assert w.statusBar().currentMessage() == f"segments {a.id} and {b.id} joined into {new} (Ctrl+Z takes it back)"
+    # the view outlines every piece of the joined segment, not only its largest
+    from sonardesk.core.segments.outline import outline_pieces
+    from sonardesk.widgets.segment_overlay import SegmentOverlay
+    joined = next(g for g in w.segment_panel.segments if g.id == new)
+    pieces = outline_pieces(joined.mask, int(joined.features.get("bridge", 0)))
+    ov = next(o for o in w.sonar_view.overlays if isinstance(o, SegmentOverlay))
+    (curve,) = [c for c in ov._curves if c.isVisible() and c.opts["pen"].color().name() == "#ffffff"]
+    x, y = curve.getData()
+    assert int(np.isnan(x).sum()) + 1 == len(pieces)
+    cb = np.concatenate([a.pixels()[0], b.pixels()[0]])
+    cm = np.concatenate([a.pixels()[1], b.pixels()[1]])
+    vx, vy = w.sonar_view.to_view(f.ranges[cb], f.bearings[cm])
+    assert np.nanmin(x) <= vx.min() + 1e-6 and np.nanmax(x) >= vx.max() - 1e-6
+    assert np.nanmin(y) <= vy.min() + 1e-6 and np.nanmax(y) >= vy.max() - 1e-6
     w.grab().save(str(artifacts / "segments_joined.png"))
     w.undo()
     assert s.drawn_segment_ids(4) == [] and {a.id, b.id} <= {g.id for g in w.segment_panel.segments}
+
+
+def test_a_segment_split_and_joined_again_is_described_as_the_segmenter_described_it(tank):
+    """The peak rule grows a segment across gaps (its bridge) and closes them to take its shape. A split
+    and a join of the parts give back the same cells; they must give back the same shape too, and the
+    drawn segments keep the bridge, so a reshaped segment's features are not those of its largest scrap."""
+    from sonardesk.core.segments.pipeline import ensure_frame_segments, frame_segments
+    from sonardesk.core.segments.split import join_segments, split_segment
+    with Session.open(tank) as s:
+        segs = ensure_frame_segments(s, 4)
+        big = max(segs, key=lambda g: g.mask.sum())
+        bridge = int(big.features["bridge"])
+        assert bridge > 0                          # the tank's preset grows segments across gaps
+        f = s.frames[4]
+        parts = split_segment(s, big.id, cut_across(f, *big.pixels()))
+        by_id = {g.id: g for g in frame_segments(s, 4)}
+        assert all(int(by_id[p].features["bridge"]) == bridge for p in parts)
+        whole = join_segments(s, parts)
+        (g,) = [x for x in frame_segments(s, 4) if x.id == whole]
+        cells = lambda x: set(zip(*(v.tolist() for v in x.pixels())))    # noqa: E731
+        assert cells(g) == cells(big) and int(g.features["bridge"]) == bridge
+        for k in ("area", "perimeter", "hull_area", "pixel_count"):
+            assert g.features[k] == pytest.approx(big.features[k], rel=1e-9), k

@@ -15,7 +15,7 @@ SHORTCUTS = [
     ("Shift+O", "redraw the selected segment round its object"),
     ("K", "split the selected segment along a line of two clicks across it"),
     ("J", "join the selected segment and the next one clicked (pieces of one object)"),
-    ("B", "brush the selected segment: a click paints cells onto it, Shift+click erases; [ ] brush size"),
+    ("B", "brush the selected segment: a click paints a dab onto it, a drag a stroke, with Shift erases; [ ] size"),
     ("Backspace", "take back the outline's last point"), ("Delete", "delete the selected drawn segment"), ("Ctrl+Shift+P", "snapshot to PNG"), ("F1 or ?", "this help"),
 ]
 

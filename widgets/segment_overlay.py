@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pyqtgraph as pg
 
-from sonardesk.core.segments.outline import outline
+from sonardesk.core.segments.outline import outline_pieces
 from sonardesk.core.segments.pipeline import StoredSegment
 from sonardesk.core.session.palette import UNLABELLED
 from sonardesk.core.sonar import PolarFrame
@@ -30,7 +30,7 @@ class SegmentOverlay(OverlayLayer):
         self.any_frame = False                    # live results: drawn over whichever frame is shown
         self._curves: list[pg.PlotCurveItem] = []
         self._labels: list[pg.TextItem] = []
-        self._outlines: dict[int, tuple[int, np.ndarray]] = {}   # id(segment) -> (segment id, outline)
+        self._outlines: dict[int, tuple[int, list[np.ndarray]]] = {}   # id(mask) -> (segment id, its pieces' outlines)
         self.n_drawn = self.n_texts = 0
 
     def set_segments(self, segments, colors, suggested, selected, texts=None, any_frame: bool = False) -> None:
@@ -46,13 +46,14 @@ class SegmentOverlay(OverlayLayer):
         self._curves, self._labels = [], []
         super().detach()
 
-    def _outline(self, s: StoredSegment) -> np.ndarray:
+    def _outline(self, s: StoredSegment) -> list[np.ndarray]:
+        """The outlines of the segment's pieces (one for most; a join or a brush stroke can leave more)."""
         if s.outline is not None:
-            return s.outline
+            return [s.outline]
         key = id(s.mask)
         hit = self._outlines.get(key)
         if hit is None or hit[0] != s.id:
-            hit = (s.id, outline(s.mask, int(s.features.get("bridge", 0))))
+            hit = (s.id, outline_pieces(s.mask, int(s.features.get("bridge", 0))))
             if len(self._outlines) > 512:
                 self._outlines.clear()
             self._outlines[key] = hit
@@ -108,25 +109,31 @@ class SegmentOverlay(OverlayLayer):
             for s in self.segments:
                 if s.frame_idx != frame.index and not self.any_frame:
                     continue
-                c = self._outline(s)
-                if len(c) == 0:
+                pieces = [c for c in self._outline(s) if len(c)]
+                if not pieces:
                     continue
-                r = np.interp(c[:, 0] + s.bbox[0], np.arange(frame.n_bins), frame.ranges)
-                th = np.interp(c[:, 1] + s.bbox[2], np.arange(frame.n_beams), frame.bearings)
-                x, y = self.view.to_view(np.append(r, r[0]), np.append(th, th[0]))
+                rs, ths = [], []
+                for c in pieces:                 # each piece closed, NaN between them (connect="finite")
+                    r = np.interp(c[:, 0] + s.bbox[0], np.arange(frame.n_bins), frame.ranges)
+                    th = np.interp(c[:, 1] + s.bbox[2], np.arange(frame.n_beams), frame.bearings)
+                    rs += [r, r[:1], [np.nan]]
+                    ths += [th, th[:1], [np.nan]]
+                x, y = self.view.to_view(np.concatenate(rs)[:-1], np.concatenate(ths)[:-1])
                 col = self.colors.get(s.id) or self.suggested.get(s.id) or UNLABELLED
                 dashed = s.id in self.suggested and s.id not in self.colors
                 style = pg.QtCore.Qt.DashLine if dashed else pg.QtCore.Qt.SolidLine
                 sel = s.id == self.selected
                 item = self._curve(n_curves)
-                item.setData(x, y, pen=pg.mkPen("w" if sel else col, width=3 if sel else 1.5, style=style))
+                item.setData(x, y, pen=pg.mkPen("w" if sel else col, width=3 if sel else 1.5, style=style),
+                             connect="finite")
                 item.setVisible(True)
                 n_curves += 1
                 text = self.texts.get(s.id)
                 if text:
                     lab = self._label(n_labels)
                     lab.setText(text, color=col)
-                    lab.setPos(*self._free_spot(placed, float(x.max()), float(y[np.argmax(x)]), len(text)))
+                    k = int(np.nanargmax(x))
+                    lab.setPos(*self._free_spot(placed, float(x[k]), float(y[k]), len(text)))
                     lab.setVisible(True)
                     n_labels += 1
         self.n_drawn, self.n_texts = n_curves, n_labels

@@ -39,6 +39,9 @@ class SonarView(QtWidgets.QWidget):
     hovered = QtCore.Signal(float, float)        # r, theta under the mouse (NaN outside)
     clicked = QtCore.Signal(float, float, object)  # r, theta, QMouseEvent modifiers
     right_clicked = QtCore.Signal(float, float)
+    # a left drag while capture_drag is set (the brush's stroke): "start" (where the button went down),
+    # then "move" as the mouse goes, then "finish"; r, theta, modifiers. Otherwise a drag pans the view
+    dragged = QtCore.Signal(str, float, float, object)
 
     def __init__(self, session: Session | None = None, parent=None):
         super().__init__(parent)
@@ -51,6 +54,7 @@ class SonarView(QtWidgets.QWidget):
         self._budget = 400_000
         self.overlays: list[OverlayLayer] = []
         self.frame_cost_ms = 0.0
+        self.capture_drag = False
 
         self.glw = pg.GraphicsLayoutWidget()
         self.plot = self.glw.addPlot(row=0, col=0)
@@ -129,6 +133,7 @@ class SonarView(QtWidgets.QWidget):
         self.auto_btn.clicked.connect(self.auto_levels)
         self._mouse_proxy = pg.SignalProxy(self.plot.scene().sigMouseMoved, rateLimit=60, slot=self._on_mouse_moved)
         self.plot.scene().sigMouseClicked.connect(self._on_mouse_clicked)
+        self._pan_drag, self.plot.vb.mouseDragEvent = self.plot.vb.mouseDragEvent, self._on_mouse_drag
         self.plot.vb.sigRangeChanged.connect(self._on_range_changed)
         self._resize_timer = QtCore.QTimer(self, singleShot=True, interval=150, timeout=self._refit_budget)
         self.set_session(session)
@@ -395,8 +400,7 @@ class SonarView(QtWidgets.QWidget):
         pos = evt[0]
         if self.frame is None or not self.plot.sceneBoundingRect().contains(pos):
             return
-        p = self.plot.vb.mapSceneToView(pos)
-        r, th = (float(v) for v in self.from_view(p.x(), p.y()))
+        r, th = self._scene_to_polar(pos)
         self.hovered.emit(r, th)
         self.readout.setText(self.describe(r, th))
 
@@ -417,11 +421,25 @@ class SonarView(QtWidgets.QWidget):
             txt += f"   world N {w[0]:.2f} E {w[1]:.2f} m (φ=0)"
         return txt
 
+    def _on_mouse_drag(self, ev, axis=None) -> None:
+        """The view box's drag: a pan, or the tool's drag while capture_drag is set (the left button only;
+        the wheel still zooms and the right button's drag still scales)."""
+        if not self.capture_drag or ev.button() != QtCore.Qt.LeftButton or self.frame is None or axis is not None:
+            return self._pan_drag(ev, axis)
+        ev.accept()
+        if ev.isStart():
+            self.dragged.emit("start", *self._scene_to_polar(ev.buttonDownScenePos()), ev.modifiers())
+        self.dragged.emit("finish" if ev.isFinish() else "move", *self._scene_to_polar(ev.scenePos()), ev.modifiers())
+
+    def _scene_to_polar(self, pos) -> tuple[float, float]:
+        p = self.plot.vb.mapSceneToView(pos)
+        r, th = self.from_view(p.x(), p.y())
+        return float(r), float(th)
+
     def _on_mouse_clicked(self, ev) -> None:
         if self.frame is None or ev.button() not in (QtCore.Qt.LeftButton, QtCore.Qt.RightButton):
             return
-        p = self.plot.vb.mapSceneToView(ev.scenePos())
-        r, th = (float(v) for v in self.from_view(p.x(), p.y()))
+        r, th = self._scene_to_polar(ev.scenePos())
         if not self.inside(r, th):
             return
         if ev.button() == QtCore.Qt.RightButton:

@@ -97,22 +97,26 @@ def _draw_command(session: Session, frame_idx: int, outline: Sequence[tuple[floa
     return segment_command(int(frame_idx), f, drawn_segment(f, outline))
 
 
-def segment_cells(session: Session, segment_id: int) -> tuple[int, PolarFrame, np.ndarray, np.ndarray]:
-    """(frame index, frame, bins, beams) of a stored segment, for the tools that reshape one (split,
-    brush); a one-line error for an unknown id."""
+def segment_cells(session: Session, segment_id: int) -> tuple[int, PolarFrame, np.ndarray, np.ndarray, int]:
+    """(frame index, frame, bins, beams, bridge) of a stored segment, for the tools that reshape one
+    (split, brush); a one-line error for an unknown id. The bridge is the gap the segmenter grew it
+    across (outline.py): its parts keep it, so their outline and shape features are taken as its were."""
     from .pipeline import frame_segments
     frame_idx = session.segment_frame(int(segment_id))
     if frame_idx is None:
         raise InputError(f"segment {segment_id}: no such segment")
     g = next(g for g in frame_segments(session, frame_idx) if g.id == int(segment_id))
     bins, beams = g.pixels()
-    return frame_idx, session.frames[frame_idx], np.asarray(bins), np.asarray(beams)
+    return (frame_idx, session.frames[frame_idx], np.asarray(bins), np.asarray(beams),
+            int(g.features.get("bridge", 0)))
 
 
-def segment_command(frame_idx: int, frame: PolarFrame, seg: Segment) -> DrawSegment:
-    """The command that stores a segment of the frame as the operator's (packed and described)."""
+def segment_command(frame_idx: int, frame: PolarFrame, seg: Segment, bridge: int = 0) -> DrawSegment:
+    """The command that stores a segment of the frame as the operator's (packed and described); bridge:
+    the gap of the segment(s) it was made from, kept so its outline closes as theirs did."""
     from .pipeline import _pack
     from .features import describe_all
+    seg.bridge = max(int(seg.bridge), int(bridge))
     bbox, blob = _pack(seg)
     return DrawSegment(int(frame_idx), bbox, seg.n_px, blob, json.dumps(describe_all(frame, [seg])[0]))
 

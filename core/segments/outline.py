@@ -19,17 +19,28 @@ def bridge_kernel(radius: int) -> np.ndarray | None:
     return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * radius + 1, 2 * radius + 1)) if radius > 0 else None
 
 
-def outline(mask: np.ndarray, bridge_radius: int = 0) -> np.ndarray:
-    """(K, 2) int array of (row, col) in `mask` coordinates: the largest outer contour, closed by the bridge."""
+def outline_pieces(mask: np.ndarray, bridge_radius: int = 0, most: int = 32) -> list[np.ndarray]:
+    """The outer contours of the segment's pieces once its gaps are closed by the bridge, longest first
+    (at most `most`), each a (K, 2) int array of (row, col) in `mask` coordinates. One piece for a grown
+    or learned segment; an operator's join, or a brush stroke off the segment's edge, can leave several,
+    and the view draws them all."""
     pad = bridge_radius + 1
     m = cv2.copyMakeBorder(mask.astype(np.uint8, copy=False), pad, pad, pad, pad, cv2.BORDER_CONSTANT, value=0)
     kernel = bridge_kernel(bridge_radius)
     if kernel is not None:
         m = cv2.morphologyEx(m, cv2.MORPH_CLOSE, kernel)
     contours, _ = cv2.findContours(m, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
-    if not contours:
-        return np.zeros((0, 2), np.int64)
-    c = max(contours, key=len)[:, 0, :]                  # the longest: the segment's main body
-    rows = np.clip(c[:, 1] - pad, 0, mask.shape[0] - 1)
-    cols = np.clip(c[:, 0] - pad, 0, mask.shape[1] - 1)
-    return np.stack([rows, cols], 1).astype(np.int64)
+    out = []
+    for c in sorted(contours, key=len, reverse=True)[:most]:
+        c = c[:, 0, :]
+        rows = np.clip(c[:, 1] - pad, 0, mask.shape[0] - 1)
+        cols = np.clip(c[:, 0] - pad, 0, mask.shape[1] - 1)
+        out.append(np.stack([rows, cols], 1).astype(np.int64))
+    return out
+
+
+def outline(mask: np.ndarray, bridge_radius: int = 0) -> np.ndarray:
+    """(K, 2) int array of (row, col) in `mask` coordinates: the largest outer contour, closed by the
+    bridge: the segment's main body, whose shape the features describe."""
+    pieces = outline_pieces(mask, bridge_radius, most=1)
+    return pieces[0] if pieces else np.zeros((0, 2), np.int64)

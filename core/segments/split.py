@@ -51,8 +51,8 @@ def split_parts(frame, bins: np.ndarray, beams: np.ndarray, cut: Sequence[tuple[
 def split_segment(session: Session, segment_id: int, cut: Sequence[tuple[float, float]]) -> list[int]:
     """Split the segment along the cut (one undoable command); the parts' ids, the larger first."""
     from .drawn import segment_cells, segment_command
-    frame_idx, f, bins, beams = segment_cells(session, segment_id)
-    a, b = (segment_command(frame_idx, f, p) for p in split_parts(f, bins, beams, cut))
+    frame_idx, f, bins, beams, bridge = segment_cells(session, segment_id)
+    a, b = (segment_command(frame_idx, f, p, bridge) for p in split_parts(f, bins, beams, cut))
     cmd = session.commands.push(SplitSegment(int(segment_id), a, [b]))
     return [int(d.segment_id) for d in cmd.parts]
 
@@ -83,5 +83,6 @@ def join_segments(session: Session, segment_ids: Sequence[int]) -> int:
     I = np.asarray(f.intensity, np.float64)[bins, beams]
     j = int(np.argmax(I))
     joined = Segment(bins, beams, (int(bins[j]), int(beams[j])), float(I[j]))
-    cmd = session.commands.push(JoinSegments(ids[0], segment_command(frame_idx, f, joined), also=ids[1:]))
+    bridge = max(int(by_id[i].features.get("bridge", 0)) for i in ids)
+    cmd = session.commands.push(JoinSegments(ids[0], segment_command(frame_idx, f, joined, bridge), also=ids[1:]))
     return int(cmd.segment_id)

@@ -193,13 +193,16 @@ class JoinSegments(RedrawSegment):
 
 @dataclass
 class BrushSegment(RedrawSegment):
-    """One dab of the round brush: a segment with a few cells too many (a rim of floor) or too few (a
-    dim edge the rule left out) becomes a drawn segment of its cells with the dab's taken away or added,
-    carrying the class a person gave it. The old one goes, the segmenter's too. One undo step a dab."""
+    """One dab (a click) or one stroke (a drag) of the round brush: a segment with a few cells too many
+    (a rim of floor) or too few (a dim edge the rule left out) becomes a drawn segment of its cells with
+    the brush's taken away or added, carrying the class a person gave it. The old one goes, the
+    segmenter's too. One undo step a dab or a stroke."""
 
     erase: bool = False
+    stroke: bool = False
     event_kind: ClassVar[str] = "brush_segment"
 
     @property
     def text(self) -> str:
-        return f"{'erase from' if self.erase else 'paint onto'} segment {self.old_id}"
+        what = "a stroke " if self.stroke else ""
+        return f"{'erase ' + what + 'from' if self.erase else 'paint ' + what + 'onto'} segment {self.old_id}"
