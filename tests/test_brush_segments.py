@@ -220,6 +220,12 @@ def test_brushing_a_segment_on_the_view(make_window, tank, qtbot, artifacts):
     grown = next(g for g in w.segment_panel.segments if g.id == stroke)
     assert grown.mask.sum() > painted.mask.sum() and s.commands.undo_text == f"paint a stroke onto segment {again}"
     w.grab().save(str(artifacts / "segment_brush_stroke.png"))
+    drag_on_view(qtbot, w.sonar_view, path[1:], modifiers=QtCore.Qt.ShiftModifier)   # Shift+drag erases a stroke
+    (rubbed,) = s.drawn_segment_ids(4)
+    assert rubbed != stroke and s.commands.undo_text == f"erase a stroke from segment {stroke}"
+    assert next(g for g in w.segment_panel.segments if g.id == rubbed).mask.sum() < grown.mask.sum()
+    w.undo()
+    assert s.drawn_segment_ids(4) == [stroke]
     qtbot.keyClick(w.sonar_view.glw, QtCore.Qt.Key_Escape)
     assert not w.brush.active and not w.brush.overlay.ring.isVisible() and not w.sonar_view.capture_drag
     drag_on_view(qtbot, w.sonar_view, path)                          # brushing ended: a drag pans again
