@@ -27,7 +27,8 @@ def register(ss) -> None:
     r.add_argument("--outline", required=True, metavar="R,DEG;R,DEG;...", help="as for draw")
     c = _on_segment(ss, "split", run_split, "cut a segment in two along a line across it (an object and the floor it "
                     "leaked onto, two objects that touch); each part keeps the class the operator gave it")
-    c.add_argument("--cut", required=True, metavar="R,DEG;R,DEG", help="the line's two points, as for --outline")
+    c.add_argument("--cut", required=True, metavar="R,DEG;R,DEG[;...]", help="the line's two points, as for --outline, "
+                   "or more for a cut that bends along the join (as a drag on the view draws it)")
     j = ss.add_parser("join", help="join segments of one frame into one (pieces the segmenter cut an object into); "
                                    "it takes the first class a person gave any of them")
     j.add_argument("session")

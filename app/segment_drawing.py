@@ -3,11 +3,13 @@ view; Enter stores the outline as a segment of that ping (one undoable step, kep
 selected in the Segments panel so a number key labels it; Backspace takes the last point back, Escape or
 O again gives up; Delete takes away the selected drawn segment. Shift+O redraws the selected segment: the
 outline replaces it and takes the class the operator gave it (a leak onto the floor trimmed, a part grown
-to the whole object). K splits the selected segment along a line of two clicks across it; J joins the
+to the whole object). K splits the selected segment along a line of two clicks across it, or along the
+path of a drag (a cut that bends with the join; the drag does not pan while K is on); J joins the
 selected segment and the next one clicked (pieces of one object)."""
 
 from __future__ import annotations
 
+import numpy as np
 from PySide6 import QtGui
 
 from sonardesk.core.errors import InputError
@@ -23,6 +25,7 @@ class SegmentDrawing:
         self._splitting: int | None = None     # K: the segment the line will cut
         self._joining: int | None = None       # J: the segment the next one clicked joins
         window.segment_panel.pattern_job.ready.connect(self._pattern_ready)
+        window.sonar_view.dragged.connect(self.drag)
 
     @property
     def active(self) -> bool:
@@ -36,6 +39,7 @@ class SegmentDrawing:
             self.overlay.end()
             self._waiting = False
             self._replacing = self._splitting = self._joining = None
+            self._sync_drag()
             self._say("drawing a segment: given up")
         elif self.w.annotator.active_frame is not None:
             self._say("a frame is being annotated: accept (Enter) or skip (Esc) it before drawing a segment")
@@ -47,12 +51,13 @@ class SegmentDrawing:
                 from .live import toggle_measure
                 toggle_measure(self.w)
             self._replacing, self._splitting, self._joining = replacing, splitting, joining
-            self.overlay.begin(s.current_index)
+            self.overlay.begin(s.current_index, closed=splitting is None)
+            self._sync_drag()
             if joining is not None:
                 return self._say(f"join segment {joining}: click the other piece of its object; Escape gives up", 0)
             if splitting is not None:
-                return self._say(f"split segment {splitting}: click two points on a line across it, where the two "
-                                 "things it holds meet; Escape gives up", 0)
+                return self._say(f"split segment {splitting}: click two points on a line across it, or drag along "
+                                 "where the two things it holds meet; Escape gives up", 0)
             what = "draw a segment" if replacing is None else f"redraw segment {replacing}"
             self._say(f"{what}: click round the object on the fan; Enter stores it, Backspace "
                       "takes a point back, Escape gives up", 0)
@@ -79,6 +84,7 @@ class SegmentDrawing:
             if self._replacing is not None or self._splitting is not None or self._joining is not None:
                 self.overlay.end()                      # the segment being redrawn lies on the other ping
                 self._replacing = self._splitting = self._joining = None
+                self._sync_drag()
                 self._say("redrawing ended: the segment lies on the ping before")
                 return
         if self._joining is not None:
@@ -88,6 +94,35 @@ class SegmentDrawing:
             self.finish()
             return
         self._count()
+
+    def drag(self, phase: str, r: float, theta: float, modifiers=None) -> int | None:
+        """A drag while splitting (K): its path is the cut, drawn as the mouse goes and made when the button
+        comes up (points closer than a range cell to the last one kept are left out)."""
+        s = self.w.session
+        if self._splitting is None or not self.overlay.active or s is None:
+            return None
+        if s.current_index != self.overlay.frame_idx:
+            return self.click(r, theta)                 # ends the split, saying why
+        if phase == "start":
+            self.overlay.points.clear()
+        f = s.frames[self.overlay.frame_idx]
+        step = float(abs(f.ranges[1] - f.ranges[0])) if f.n_bins > 1 else 0.0
+        last = self.overlay.points[-1] if self.overlay.points else None
+        far = last is None or np.hypot(r * np.sin(theta) - last[0] * np.sin(last[1]),
+                                       r * np.cos(theta) - last[0] * np.cos(last[1])) >= step
+        if far or phase == "finish":
+            self.overlay.add_point(r, theta)
+        if phase != "finish":
+            n = len(self.overlay.points)
+            self._say(f"split segment {self._splitting}: a cut of {n} point{'s' * (n != 1)}, made when the button comes up", 0)
+            return None
+        return self._finish_split(list(self.overlay.points))
+
+    def _sync_drag(self) -> None:
+        """A left drag on the view draws the cut while splitting, paints while brushing, and pans otherwise."""
+        brush = getattr(self.w, "brush", None)
+        self.w.sonar_view.capture_drag = bool((self.overlay.active and self._splitting is not None)
+                                              or (brush is not None and brush.active))
 
     def undo_point(self) -> None:
         if self.overlay.active:
@@ -149,8 +184,9 @@ class SegmentDrawing:
             return None
         self.overlay.end()
         self._splitting = None
+        self._sync_drag()
         try:
-            ids = split_segment(s, old, pts[:2])
+            ids = split_segment(s, old, pts)
         except InputError as e:
             self._say(f"segment {old} not split: {e}")
             return None
@@ -217,8 +253,9 @@ def menu_action(window, menu) -> QtGui.QAction:
     r.setStatusTip("Outline the selected segment's object again: the outline replaces it and keeps its class")
     k = menu.addAction("&Split the selected segment", lambda: window.drawing.toggle_redraw(split=True),
                        QtGui.QKeySequence("K"))
-    k.setStatusTip("Click two points on a line across the selected segment: it is cut in two, each part "
-                   "keeping its class. For two objects that touch; an object along the floor band: redraw it")
+    k.setStatusTip("Click two points on a line across the selected segment, or drag along the join: it is cut in "
+                   "two, each part keeping its class. For two objects that touch; an object along the floor band: "
+                   "redraw it")
     j = menu.addAction("&Join the selected segment to another", lambda: window.drawing.toggle_redraw(join=True),
                        QtGui.QKeySequence("J"))
     j.setStatusTip("Then click another segment of the ping: the pieces the segmenter cut one object into become one")

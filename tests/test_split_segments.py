@@ -67,6 +67,29 @@ def test_the_parts_are_the_cells_on_either_side_of_the_line(seed, r1, d1, r2, d2
     assert np.array_equal(left, want)
 
 
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 10**6), st.integers(3, 7), st.booleans())
+def test_a_bent_cut_puts_each_cell_on_its_side_of_the_curve(seed, n_points, backwards):
+    """A freehand cut that runs across the fan (x always growing) splits the plane into the cells above
+    it and those below, its end stretches carried on; left of it, seen from its first point, is above
+    when it runs to starboard and below when it runs to port."""
+    f = _frame()
+    rng = np.random.default_rng(seed)
+    x = np.sort(rng.uniform(-1.5, 1.5, n_points))
+    if np.min(np.diff(x)) < 0.05:
+        return
+    y = rng.uniform(3.0, 7.0, n_points)
+    cut = [(float(np.hypot(a, b)), float(np.arctan2(a, b))) for a, b in zip(x, y)]
+    bins, beams = rng.integers(0, f.n_bins, 400), rng.integers(0, f.n_beams, 400)
+    r, t = f.ranges[bins], f.bearings[beams]
+    qx, qy = r * np.sin(t), r * np.cos(t)
+    k = np.clip(np.searchsorted(x, qx) - 1, 0, n_points - 2)            # the stretch below each x, ends carried on
+    curve = y[k] + (y[k + 1] - y[k]) * (qx - x[k]) / (x[k + 1] - x[k])
+    clear = np.abs(qy - curve) > 1e-6
+    got = side_of_cut(f, bins, beams, cut[::-1] if backwards else cut)
+    assert np.array_equal(got[clear], (qy > curve)[clear] != backwards)
+
+
 def test_a_bad_cut_says_what_is_wrong_in_one_line():
     f = _frame()
     bins, beams = np.arange(40, 50), np.full(10, 30)
@@ -184,7 +207,33 @@ def test_splitting_a_segment_on_the_view(make_window, tank, qtbot, artifacts):
     qtbot.keyClick(w.sonar_view.glw, QtCore.Qt.Key_K)
     w._route_click(*p)
     qtbot.keyClick(w.sonar_view.glw, QtCore.Qt.Key_Escape)
-    assert not w.drawing.active and s.drawn_segment_ids(4) == []
+    assert not w.drawing.active and s.drawn_segment_ids(4) == [] and not w.sonar_view.capture_drag
+    # a drag draws a cut that bends: the parts lie on either side of the path the mouse took
+    from test_brush_segments import drag_on_view
+    f = s.frames[4]
+    (x0, y0), (x1, y1) = ((r * math.sin(t), r * math.cos(t)) for r, t in (p, q))
+    mx, my = (x0 + x1) / 2 + 0.25 * (y1 - y0), (y0 + y1) / 2 - 0.25 * (x1 - x0)     # a bend off the straight line
+    bent = [p, (math.hypot(mx, my), math.atan2(mx, my)), q]
+    qtbot.keyClick(w.sonar_view.glw, QtCore.Qt.Key_K)
+    assert w.sonar_view.capture_drag and "or drag along" in w.statusBar().currentMessage()
+    before, held = w.sonar_view.plot.vb.viewRange(), []
+
+    def mid_drag():
+        held.extend(w.drawing.overlay.points)
+        x, y = w.drawing.overlay.line.getData()
+        assert len(x) == len(held) >= 3 and (x[0], y[0]) != (x[-1], y[-1])     # an open line, not an outline
+        w.grab().save(str(artifacts / "segment_split_dragging.png"))
+    drag_on_view(qtbot, w.sonar_view, bent, hold=mid_drag)
+    assert not w.drawing.active and not w.sonar_view.capture_drag and w.sonar_view.plot.vb.viewRange() == before
+    a, b = s.drawn_segment_ids(4)
+    want = split_parts(f, *big.pixels(), held)
+    cells = lambda g: set(zip(*(v.tolist() for v in g.pixels())))    # noqa: E731
+    got = {g.id: cells(g) for g in w.segment_panel.segments if g.id in (a, b)}
+    assert [got[a], got[b]] == [set(zip(g.bins.tolist(), g.beams.tolist())) for g in want]
+    assert s.commands.undo_text == f"split segment {big.id}"
+    w.grab().save(str(artifacts / "segment_split_bent.png"))
+    w.undo()
+    assert s.drawn_segment_ids(4) == []
 
 
 def test_joining_pieces_makes_one_segment_with_a_persons_class_in_one_undo_step(tank, capsys):

@@ -13,7 +13,7 @@ SHORTCUTS = [
     ("Ctrl+L", "connect to a vehicle (live dive)"), ("M", "drop a target mark at the cursor"),
     ("D", "measure on / off (Esc ends)"), ("O", "draw a segment round a missed object (Enter stores it)"),
     ("Shift+O", "redraw the selected segment round its object"),
-    ("K", "split the selected segment along a line of two clicks across it"),
+    ("K", "split the selected segment along a line of two clicks across it, or along a drag"),
     ("J", "join the selected segment and the next one clicked (pieces of one object)"),
     ("B", "brush the selected segment: a click paints a dab onto it, a drag a stroke, with Shift erases; [ ] size"),
     ("Backspace", "take back the outline's last point"), ("Delete", "delete the selected drawn segment"), ("Ctrl+Shift+P", "snapshot to PNG"), ("F1 or ?", "this help"),

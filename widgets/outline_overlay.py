@@ -21,6 +21,7 @@ class OutlineOverlay(OverlayLayer):
         super().__init__()
         self.active = False
         self.points: list[tuple[float, float]] = []
+        self.closed = True
         self.frame_idx: int | None = None
 
     def attach(self, view) -> None:
@@ -34,8 +35,9 @@ class OutlineOverlay(OverlayLayer):
         self.view.plot.removeItem(self.line)
         super().detach()
 
-    def begin(self, frame_idx: int) -> None:
-        self.active, self.points, self.frame_idx = True, [], int(frame_idx)
+    def begin(self, frame_idx: int, closed: bool = True) -> None:
+        """Start a line on the frame: an outline (closed, joined back to its first point) or a cut (open)."""
+        self.active, self.points, self.frame_idx, self.closed = True, [], int(frame_idx), bool(closed)
         self.update(self.view.frame if self.view else None)
 
     def end(self) -> list[tuple[float, float]]:
@@ -61,6 +63,6 @@ class OutlineOverlay(OverlayLayer):
         self.line.setVisible(show)
         if not show:
             return
-        pts = self.points + ([self.points[0]] if len(self.points) >= 3 else [])
+        pts = self.points + ([self.points[0]] if len(self.points) >= 3 and self.closed else [])
         x, y = self.view.to_view([q[0] for q in pts], [q[1] for q in pts])
         self.line.setData(np.atleast_1d(x), np.atleast_1d(y))

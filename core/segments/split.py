@@ -2,9 +2,11 @@
 
 The peak rule grows a dim object into the bright floor band beside it, and two objects that touch come
 out as one segment. Redrawing (drawn.py) replaces a segment by an outline; a cut is quicker where the
-segment is right but for a second thing joined to it: two clicks across the join, and the cells on
-either side become two segments of the operator's (SplitSegment), each keeping the class a person gave
-the whole. The line runs straight in the imaging plane, as it looks on the fan, and on past its ends.
+segment is right but for a second thing joined to it: two clicks across the join (or a drag along it,
+for a join that curves, as an object's edge along the floor band does), and the cells on either side
+become two segments of the operator's (SplitSegment), each keeping the class a person gave the whole.
+The cut runs straight between its points in the imaging plane, as it looks on the fan, and on past its
+two ends along its first and last stretch.
 The other way round, the rule cuts an object into pieces (a chain's links, a tyre's two walls): joining
 makes them one segment of the operator's (JoinSegments)."""
 
@@ -20,22 +22,49 @@ from .segmenter import Segment
 
 
 def side_of_cut(frame, bins: np.ndarray, beams: np.ndarray, cut: Sequence[tuple[float, float]]) -> np.ndarray:
-    """True for the cells (bins, beams) whose centres lie left of the line a -> b ((r m, theta rad) points),
-    seen from a towards b in the imaging plane (x to starboard, y ahead)."""
-    (ra, ta), (rb, tb) = cut
-    ax, ay, bx, by = ra * np.sin(ta), ra * np.cos(ta), rb * np.sin(tb), rb * np.cos(tb)
-    if np.hypot(bx - ax, by - ay) < 1e-9:
+    """True for the cells (bins, beams) whose centres lie left of the cut ((r m, theta rad) points, two for
+    a straight line, more for a bent or freehand one), seen along it from its first point, in the imaging
+    plane (x to starboard, y ahead). Each cell takes the side of the stretch of the cut nearest it; one
+    nearest a bend lies on the outside of the bend. The first and last stretches run on past the ends."""
+    xy = np.array([(r * np.sin(t), r * np.cos(t)) for r, t in cut], np.float64)
+    keep = np.r_[True, np.hypot(*np.diff(xy, axis=0).T) > 1e-9]
+    xy = xy[keep]                                           # repeated points (a mouse held still) drop out
+    if len(xy) < 2:
         raise InputError("a cut needs two different points")
     r, t = frame.ranges[bins], frame.bearings[beams]
-    return (bx - ax) * (r * np.cos(t) - ay) - (by - ay) * (r * np.sin(t) - ax) > 0
+    q = np.stack([r * np.sin(t), r * np.cos(t)], -1)
+    n = len(xy) - 1
+    best = np.full(len(q), np.inf)
+    left = np.zeros(len(q), bool)
+    for k in range(n):
+        a, d = xy[k], xy[k + 1] - xy[k]
+        u = ((q - a) @ d) / float(d @ d)
+        uc = np.clip(u, -np.inf if k == 0 else 0.0, np.inf if k == n - 1 else 1.0)
+        dist = np.hypot(*(q - (a + uc[:, None] * d)).T)
+        side = d[0] * (q[:, 1] - a[1]) - d[1] * (q[:, 0] - a[0]) > 0
+        # nearest the bend at this stretch's end: the outside of the bend (right of a left turn)
+        if k < n - 1:
+            e = xy[k + 2] - xy[k + 1]
+            turn = d[0] * e[1] - d[1] * e[0]
+            if abs(turn) > 1e-12:
+                side = np.where(u >= 1.0, turn < 0, side)
+        if k > 0:
+            p = xy[k] - xy[k - 1]
+            turn = p[0] * d[1] - p[1] * d[0]
+            if abs(turn) > 1e-12:
+                side = np.where(u <= 0.0, turn < 0, side)
+        closer = dist < best - 1e-12
+        best = np.where(closer, dist, best)
+        left = np.where(closer, side, left)
+    return left
 
 
 def split_parts(frame, bins: np.ndarray, beams: np.ndarray, cut: Sequence[tuple[float, float]]) -> list[Segment]:
     """The segment's cells on either side of the cut as two Segments, the larger first (peak: each
     part's brightest cell); a one-line error where the line does not pass through the segment."""
     cut = [(float(r), float(t)) for r, t in cut]
-    if len(cut) != 2 or not np.all(np.isfinite(cut)):
-        raise InputError(f"a cut is a line of 2 finite (range, bearing) points, got {len(cut)}")
+    if len(cut) < 2 or not np.all(np.isfinite(cut)):
+        raise InputError(f"a cut is a line of at least 2 finite (range, bearing) points, got {len(cut)}")
     left = side_of_cut(frame, bins, beams, cut)
     if left.all() or not left.any():
         raise InputError("the line does not cross the segment: draw it through the segment, across the join")
