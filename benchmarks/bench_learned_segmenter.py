@@ -70,6 +70,8 @@ ap.add_argument("--label-cover", type=float, default=0.0,
                      "than this share of (0: only the objects no labelled segment found)")
 ap.add_argument("--split-loose", action="store_true", help="with --from-labels: the operator also splits (K) loose "
                 "unlabelled segments, labels the tight part and deletes the rest (benchmarks/_operator_cuts.py)")
+ap.add_argument("--traced-cuts", action="store_true", help="with --split-loose: the operator drags each cut along "
+                "the object's edge (K and a drag) instead of clicking a straight line, straight only where no edge traces")
 ap.add_argument("--name-from-labels", action="store_true",
                 help="with --from-labels: train the namers on what the stand-in operator labelled and outlined (the "
                      "session's labelled segments, first half) instead of the protocol's mask-labelled segments, and "
@@ -276,7 +278,8 @@ with tempfile.TemporaryDirectory() as d:
             out["labels_taught"] = {k: len(v) for k, v in by_class.items()}
             if args.split_loose:
                 from _operator_cuts import split_loose_segments
-                out["split_loose"] = split_loose_segments(s, mf[: len(mf) // 2], mks, names, max(args.label_share, 0.5))
+                out["split_loose"] = split_loose_segments(s, mf[: len(mf) // 2], mks, names, max(args.label_share, 0.5),
+                                                          traced=args.traced_cuts)
             if args.draw_missed:
                 from sonardesk.core.segments.drawn import draw_segment, outline_round
                 from sonardesk.core.segments.pipeline import frame_segments

@@ -39,8 +39,9 @@ class SonarView(QtWidgets.QWidget):
     hovered = QtCore.Signal(float, float)        # r, theta under the mouse (NaN outside)
     clicked = QtCore.Signal(float, float, object)  # r, theta, QMouseEvent modifiers
     right_clicked = QtCore.Signal(float, float)
-    # a left drag while capture_drag is set (the brush's stroke): "start" (where the button went down),
-    # then "move" as the mouse goes, then "finish"; r, theta, modifiers. Otherwise a drag pans the view
+    # a left drag while capture_drag is set (the brush's stroke, a split's bent cut): "start" (where the
+    # button went down), then "move" as the mouse goes, then "finish"; r, theta, modifiers. Otherwise a
+    # drag pans the view
     dragged = QtCore.Signal(str, float, float, object)
 
     def __init__(self, session: Session | None = None, parent=None):
