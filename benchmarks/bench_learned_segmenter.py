@@ -9,12 +9,12 @@
 3. Time per frame on one core: learned segmentation, + description, + CNN naming.
 
     .venv/bin/python benchmarks/bench_learned_segmenter.py [--frames 600] [--epochs 80] [--width 8] [--seeds 1] [--members 3]
-        [--save-segmenter SEG.safetensors] [--size-rule margin|largest-size] [--compare-size-rules]
+        [--save-segmenter SEG.safetensors] [--size-rule margin|largest-size] [--compare-size-rules] [--namer-threshold-delta D]
     .venv/bin/python benchmarks/bench_learned_segmenter.py --segmenter SEG.safetensors --skip-naming --time-frames 200
         (time only, of a stored segmenter, on a quiet machine)
     .venv/bin/python benchmarks/bench_learned_segmenter.py --segmenter SEG.safetensors --ablation-seeds 5 --ablation-only
         (one naming network per seed, box view alone or with the native view, best epoch or refit)
-    .venv/bin/python benchmarks/bench_learned_segmenter.py --from-labels --draw-missed [--label-share 0.8] [--split-loose]
+    .venv/bin/python benchmarks/bench_learned_segmenter.py --from-labels --draw-missed [--label-share 0.8] [--split-loose [--traced-cuts]]
         --seeds 1 --skip-naming --no-peak-rule (taught by a stand-in operator; --name-from-labels: the namers too)
 """
 
@@ -72,6 +72,8 @@ ap.add_argument("--split-loose", action="store_true", help="with --from-labels: 
                 "unlabelled segments, labels the tight part and deletes the rest (benchmarks/_operator_cuts.py)")
 ap.add_argument("--traced-cuts", action="store_true", help="with --split-loose: the operator drags each cut along "
                 "the object's edge (K and a drag) instead of clicking a straight line, straight only where no edge traces")
+ap.add_argument("--namer-threshold-delta", type=float, default=0.0, help="the namers also learn from the learned segmenter's "
+                "segments at its threshold +-D on their training frames (benchmarks/_namer_variants.py; 0: none)")
 ap.add_argument("--name-from-labels", action="store_true",
                 help="with --from-labels: train the namers on what the stand-in operator labelled and outlined (the "
                      "session's labelled segments, first half) instead of the protocol's mask-labelled segments, and "
@@ -369,6 +371,12 @@ with tempfile.TemporaryDirectory() as d:
             out["naming_from_operator"] = operator_naming(s, frames, images, masks, best, names_map, cnn_cfg, test_fraction)
         for label, seg in () if args.skip_naming or args.name_from_labels else (*peak, *variants):
             D, C = naming_data(s, frames, images, masks, seg, names_map)
+            if args.namer_threshold_delta and label == "learned":
+                from _namer_variants import with_threshold_variants
+                D, n_extra = with_threshold_variants(D, s, frames, images, masks, seg, names_map, args.namer_threshold_delta,
+                                                     test_fraction, lambda i, im, gs: (describe_all(s.frames[i], gs), *cut_patches(
+                                                         im, ((g.bbox, g.mask_patch()) for g in gs), native=NATIVE)))
+                out["naming"]["threshold_variants"] = {"delta": args.namer_threshold_delta, "extra_training_segments": n_extra}
             if args.ablation_seeds:
                 out.setdefault("ablation", {})[label] = ablation(D, cnn_cfg, test_fraction, args.ablation_seeds)
                 if args.ablation_only:
