@@ -21,9 +21,10 @@ def bridge_kernel(radius: int) -> np.ndarray | None:
 
 def outline_pieces(mask: np.ndarray, bridge_radius: int = 0, most: int = 32) -> list[np.ndarray]:
     """The outer contours of the segment's pieces once its gaps are closed by the bridge, longest first
-    (at most `most`), each a (K, 2) int array of (row, col) in `mask` coordinates. One piece for a grown
-    or learned segment; an operator's join, or a brush stroke off the segment's edge, can leave several,
-    and the view draws them all."""
+    (at most `most`), each a (K, 2) int array of (row, col) in `mask` coordinates. One for a learned
+    segment (a connected region); a grown one keeps scraps the closing does not reach (on the real tank
+    frames a median of 3 pieces), and an operator's join or a stroke off its edge adds more. The view
+    draws them all: they are pixels a label takes with it."""
     pad = bridge_radius + 1
     m = cv2.copyMakeBorder(mask.astype(np.uint8, copy=False), pad, pad, pad, pad, cv2.BORDER_CONSTANT, value=0)
     kernel = bridge_kernel(bridge_radius)
