@@ -44,13 +44,13 @@ class SegmentBrush:
             return self._say("select a segment of this ping to brush it (click it, or Tab)")
         self._chain, self._frame = [sid], s.current_index
         self.overlay.set_active(True, self.radius_m, erase=False)
-        self.w.sonar_view.capture_drag = True
+        self.w.drawing.sync_drag()
         self._prompt()
 
     def end(self, why: str | None = None) -> None:
         self.overlay.set_active(False)
         self.overlay.set_stroke(None)
-        self.w.sonar_view.capture_drag = False
+        self.w.drawing.sync_drag()
         self._chain, self._frame, self._stroke = [], None, None
         if why:
             self._say(why)

@@ -39,7 +39,7 @@ class SegmentDrawing:
             self.overlay.end()
             self._waiting = False
             self._replacing = self._splitting = self._joining = None
-            self._sync_drag()
+            self.sync_drag()
             self._say("drawing a segment: given up")
         elif self.w.annotator.active_frame is not None:
             self._say("a frame is being annotated: accept (Enter) or skip (Esc) it before drawing a segment")
@@ -52,7 +52,7 @@ class SegmentDrawing:
                 toggle_measure(self.w)
             self._replacing, self._splitting, self._joining = replacing, splitting, joining
             self.overlay.begin(s.current_index, closed=splitting is None)
-            self._sync_drag()
+            self.sync_drag()
             if joining is not None:
                 return self._say(f"join segment {joining}: click the other piece of its object; Escape gives up", 0)
             if splitting is not None:
@@ -84,7 +84,7 @@ class SegmentDrawing:
             if self._replacing is not None or self._splitting is not None or self._joining is not None:
                 self.overlay.end()                      # the segment being redrawn lies on the other ping
                 self._replacing = self._splitting = self._joining = None
-                self._sync_drag()
+                self.sync_drag()
                 self._say("redrawing ended: the segment lies on the ping before")
                 return
         if self._joining is not None:
@@ -118,8 +118,9 @@ class SegmentDrawing:
             return None
         return self._finish_split(list(self.overlay.points))
 
-    def _sync_drag(self) -> None:
-        """A left drag on the view draws the cut while splitting, paints while brushing, and pans otherwise."""
+    def sync_drag(self) -> None:
+        """A left drag on the view draws the cut while splitting, paints while brushing, and pans otherwise
+        (the one place that sets the view's capture_drag; the brush calls it too)."""
         brush = getattr(self.w, "brush", None)
         self.w.sonar_view.capture_drag = bool((self.overlay.active and self._splitting is not None)
                                               or (brush is not None and brush.active))
@@ -184,7 +185,7 @@ class SegmentDrawing:
             return None
         self.overlay.end()
         self._splitting = None
-        self._sync_drag()
+        self.sync_drag()
         try:
             ids = split_segment(s, old, pts)
         except InputError as e:

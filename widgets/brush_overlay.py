@@ -38,6 +38,7 @@ class BrushOverlay(OverlayLayer):
     def detach(self) -> None:
         self.view.hovered.disconnect(self.move)
         self.view.plot.removeItem(self.ring)
+        self.view.plot.removeItem(self.path)
         super().detach()
 
     def set_active(self, on: bool, radius_m: float | None = None, erase: bool | None = None) -> None:

@@ -47,7 +47,7 @@ class SegmentOverlay(OverlayLayer):
         super().detach()
 
     def _outline(self, s: StoredSegment) -> list[np.ndarray]:
-        """The outlines of the segment's pieces (one for most; a join or a brush stroke can leave more)."""
+        """The outlines of the segment's pieces (outline_pieces: a grown segment's scraps, a join's pieces)."""
         if s.outline is not None:
             return [s.outline]
         key = id(s.mask)
