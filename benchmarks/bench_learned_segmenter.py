@@ -396,6 +396,7 @@ with tempfile.TemporaryDirectory() as d:
             for k, h in kinds:
                 cm = np.array(h["confusion"]["matrix"])
                 out["naming"][label][k]["all"] = round(float(np.trace(cm) / max(cm.sum(), 1)), 3)
+                out["naming"][label][k]["confusion"] = h["confusion"]     # rows: the mask's class, columns: the name given
             if args.temporal_vote:
                 out["naming"][label]["temporal_vote"] = temporal_vote(
                     D, C, test_fraction, _replace(cnn_cfg, members=max(args.members, 1)), radius_px=args.vote_radius)
