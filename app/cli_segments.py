@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import sys
+
 from sonardesk.core.errors import InputError
 
 import numpy as np
@@ -208,12 +210,17 @@ def run_classify(args) -> int:
 def run_live(args) -> int:
     from sonardesk.core.io.export import parse_range
     from sonardesk.core.segments.live import LATEST, LiveClassifier
+    from sonardesk.core.segments.namer_origin import namer_mismatch
     from sonardesk.core.segments.naming import load_file
     with Session.open(args.session) as s:
         model = load_file(args.model) if args.model else LATEST
         live = LiveClassifier(s, model=model, min_confidence=args.min_confidence)
         if live.model is None:
             raise InputError(f"{args.session}: no segment model in the session; train one or give --model")
+        stale = None if args.model else namer_mismatch(s)      # the stored namer names segments of another shape
+        if stale:
+            print(f"{args.session}: {stale} (sonardesk segments train {args.session} --model cnn --store --out FILE)",
+                  file=sys.stderr)
         frames, ms, counts = [], [], {}
         for i in parse_range(args.frames, len(s)):
             r = live.classify(int(i))
@@ -226,7 +233,7 @@ def run_live(args) -> int:
                                         "bearing_deg": round(float(np.degrees(g.features["bearing"])), 2)}
                                        for g, c, p in zip(r.segments, r.classes, r.confidence) if c is not None]})
     out = {"frames": len(frames), "named": counts, "ms_per_frame_median": round(float(np.median(ms)), 2) if ms else None,
-           "ms_per_frame_p99": round(float(np.percentile(ms, 99)), 2) if ms else None}
+           "ms_per_frame_p99": round(float(np.percentile(ms, 99)), 2) if ms else None, **({"namer": stale} if stale else {})}
     if args.json:
         out["per_frame"] = frames
     print_json(out)

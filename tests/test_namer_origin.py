@@ -79,3 +79,30 @@ def test_the_session_says_when_the_cnn_namer_learned_from_other_segments(empty_s
         X = np.abs(np.random.default_rng(1).normal(1, 0.3, (12, 2))) + 0.1
         save_model(s2, SegmentClassifier.train(X, np.array(["tire", "bottle"] * 6), ClassifierConfig.named("2d", 2)), "svm")
         assert namer_mismatch(s2) is None
+
+
+def test_live_naming_on_the_command_line_says_when_the_stored_namer_does_not_fit(tank, capsys, tmp_path):
+    """`segments live` names with the session's newest namer: where that CNN learned from a learned
+    segmenter's segments and the session now segments with the peak rule, the names come, and so does
+    the line saying why they are worse and what to do (once, on stderr, and in the JSON)."""
+    from sonardesk.app.cli import main
+    from sonardesk.core.segments.pipeline import save_model
+    from sonardesk.core.segments.segmenters import choose
+    from sonardesk.core.session import Session
+    path = str(tank)
+    with Session.open(path) as s:
+        a = s.add_model(SEGMENTER, "learned segmenter a", {"threshold": 0.5}, b"")
+        cnn = tiny_cnn()
+        save_model(s, cnn, "cnn", learned_from=NamerOrigin(CARRIED, a, 30))
+        choose(s, "peak")
+        assert "the peak rule" in namer_mismatch(s)
+    cnn.save(tmp_path / "namer.safetensors")
+    assert main(["segments", "live", path, "--frames", "0:3"]) == 0
+    out, err = capsys.readouterr()
+    got = json.loads(out)
+    assert got["frames"] == 3 and sum(got["named"].values()) > 0 and "the peak rule" in got["namer"]
+    assert err.count("\n") == 1 and path in err and "--model cnn" in err
+    # a namer given on the command line is the user's choice: nothing to say
+    assert main(["segments", "live", path, "--frames", "0:3", "--model", str(tmp_path / "namer.safetensors")]) == 0
+    out, err = capsys.readouterr()
+    assert "namer" not in json.loads(out) and err == ""
