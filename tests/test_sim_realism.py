@@ -39,8 +39,9 @@ def test_cli_measures_the_simulator(real, capsys):
     assert r["frames"] == {"real": 6, "simulated": 6}
     assert 0.0 <= r["auc_patch_statistics"] <= 1.0 and 0.0 <= r["auc_cnn"] <= 1.0
     assert r["picture_layout"]["kind"] == "real" and r["picture_layout"]["aspect"] == pytest.approx(0.81, abs=0.02)
-    assert set(r["statistics"]) == {"floor_mean", "speckle_range_px", "speckle_bearing_px", "object_floor_contrast", "banding",
-                                    "row_streaks", "crosstalk_excess", "texture_by_level"}
+    assert set(r["statistics"]) == {"floor_mean", "speckle_range_px", "speckle_bearing_px", "texture_range_px",
+                                    "texture_bearing_px", "object_floor_contrast", "banding", "row_streaks",
+                                    "crosstalk_excess", "texture_by_level"}
     assert r["eight_bit_chain"] == {"kind": "PowerLawChain", "gamma": 0.17, "hi_pct": 99.8, "lo_pct": 0.0, "hi_level": 212.0}
     assert r["picture_layout"]["beams"] == "wedges" and r["speckle_grain"] == [0.5, 0.5]
     assert main(["simulate", "realism", "--real", str(WT), "--frames", "6", "--chain", "log"]) == 0
@@ -213,3 +214,44 @@ def test_a_fit_keeps_the_candidate_closest_to_the_real_frames(real):
     r = fit_banding(real[:6], n_sim=3, spreads=(0.0, 0.2, 0.6))
     assert r["sensitivity_spread"] == 0.2 and r["trials"] == 3
     assert r["relative_difference"] == pytest.approx(abs(r["banding_simulated"] - r["banding_real"]) / r["banding_real"], abs=0.01)
+
+
+def test_speckle_length_is_the_floors_and_bright_returns_do_not_lengthen_it():
+    """Speckle is measured on the floor: a few bright returns stretched along range (an object's face)
+    carry most of a frame's high-passed energy, and on every pixel their length was taken for the
+    speckle's (on the real tank frames 53 % of that energy lies near the brightest tenth). Their length
+    is reported beside it, as texture_range_px."""
+    from scipy.ndimage import gaussian_filter
+    from sonardesk.core.sim.realism import frame_statistics
+    rng = np.random.default_rng(4)
+    floors, scenes = [], []
+    for _ in range(4):
+        speckle = sum(gaussian_filter(rng.standard_normal((200, 128)), 0.6) ** 2 for _ in range(2))
+        floor = 40 + 25 * speckle / speckle.mean()
+        scene = floor.copy()
+        for r0, c0 in ((40, 20), (120, 70), (60, 100), (150, 30)):   # bright returns, smoother than speckle
+            scene[r0:r0 + 24, c0:c0 + 10] += 120 + 600 * gaussian_filter(rng.standard_normal((24, 10)), (2.5, 3))
+        floors.append(np.clip(floor, 1, 255).astype(np.uint8))
+        scenes.append(np.clip(scene, 1, 255).astype(np.uint8))
+    bare, st = frame_statistics(floors), frame_statistics(scenes)
+    assert st["speckle_range_px"] == pytest.approx(bare["speckle_range_px"], rel=0.1), (st, bare)
+    assert st["speckle_bearing_px"] == pytest.approx(bare["speckle_bearing_px"], rel=0.1), (st, bare)
+    assert st["texture_range_px"] > 1.4 * st["speckle_range_px"], st
+    assert bare["texture_range_px"] == pytest.approx(bare["speckle_range_px"], rel=0.15), bare
+
+
+def test_the_floors_speckle_is_measured_in_the_pictures_and_the_simulated_one_matches_it(real):
+    """Resampled to 128 polar beams, the real floor's speckle looked 31 % longer across the beams than the
+    simulated one: the resampler's beams fall between the real pictures' own and mix them, while the
+    simulated pictures are drawn on its grid (at 64 beams the two agreed). Measured along the pictures'
+    own rows and columns, as the patch discriminator sees them, the simulated floor matches the real."""
+    from sonardesk.core.sim.realism import frame_statistics, picture_statistics, to_polar
+    from sonardesk.core.sim.tank import display_fan, simulated_tank_pings, tank_layout
+    layout = tank_layout(real)
+    pings, g = simulated_tank_pings(8, 0, size=(real[0].shape[1], real[0].shape[0]))
+    sim = [display_fan(p, g, layout=layout) for p in pings]
+    want, got = picture_statistics(real[:8]), picture_statistics(sim)
+    for k in ("speckle_range_px", "speckle_bearing_px"):
+        assert got[k] == pytest.approx(want[k], rel=0.2), (k, got[k], want[k])
+    polar = [frame_statistics([to_polar(f, n) for f in real[:8]])["speckle_bearing_px"] for n in (64, 256)]
+    assert polar[1] > 1.8 * polar[0]                  # across resampled beams: the resampler's length

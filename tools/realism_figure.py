@@ -48,7 +48,7 @@ sets = {"real ARIS 3000": real,
         BEFORE: [tank.display_fan(p, g, layout=layout) for p in pings_before],
         PLAIN: [tank.display_fan(p, g, layout=layout) for p in pings_plain]}
 polars = {k: [to_polar(f) for f in v] for k, v in sets.items()}
-stats = {k: frame_statistics(v) for k, v in polars.items()}
+stats = {k: frame_statistics(v, sets[k]) for k, v in polars.items()}
 auc = {}
 if a.bench:
     b = json.loads(Path(a.bench).read_text())

@@ -144,10 +144,17 @@ def auc_cnn(P: np.ndarray, y: np.ndarray, groups: np.ndarray, epochs: int = 8, s
     return float(roc_auc_score(y, score))
 
 
-def _acf_length(polar: np.ndarray, axis: int) -> float:
+def _acf_length(polar: np.ndarray, axis: int, floor_only: bool = True) -> float:
     """Lag (pixels) where the normalised autocorrelation of the speckle along `axis` first falls below 1/e
-    (the frame minus its local 15 x 15 mean: the grain, not the range profile or the objects' layout)."""
-    a, _ = _highpass(polar)
+    (the frame minus its local 15 x 15 mean: the grain, not the range profile or the objects' layout).
+    floor_only: on the floor alone (_floor_highpass), as speckle is measured on a homogeneous scene;
+    else on every pixel, where bright returns carry over half the high-passed energy (53 % of it on the
+    real tank frames) and the length is mostly theirs (the frame's texture, objects included)."""
+    a = _floor_highpass(polar) if floor_only else _highpass(polar)[0]
+    return _first_below_e(a, axis)
+
+
+def _first_below_e(a: np.ndarray, axis: int) -> float:
     n = a.shape[axis]
     F = np.fft.rfft(a, n=2 * n, axis=axis)
     acf = np.fft.irfft(F * np.conj(F), axis=axis).take(range(n), axis=axis).sum(axis=1 - axis)
@@ -157,6 +164,25 @@ def _acf_length(polar: np.ndarray, axis: int) -> float:
         return float(n)
     k = int(below[0])
     return float(k - 1 + (acf[k - 1] - np.exp(-1)) / max(acf[k - 1] - acf[k], 1e-12))
+
+
+def _floor_highpass(polar: np.ndarray, above: float = 1.5) -> np.ndarray:
+    """_highpass on the floor only: 0 within 7 cells (the local mean's half-width) of a bright return, so
+    neither it nor its pull on the local mean counts. A bright return: a 7 x 7 mean `above` times its
+    range row's median (1.5 levels: about 10 dB in the tank pictures' power-law chain, gamma 0.17), so the
+    speckle's own peaks and the floor's profile along range are not taken for one."""
+    import cv2
+    from scipy.ndimage import uniform_filter
+    hp, ok = _highpass(polar)
+    a = polar.astype(np.float64)
+    inside = a > 0
+    if not ok.any():
+        return hp
+    box = uniform_filter(a, 7) / np.maximum(uniform_filter(inside.astype(np.float64), 7), 1e-9)
+    rows = np.array([np.median(r[r > 0]) if np.any(r > 0) else np.inf for r in a])
+    bright = (inside & (box > above * rows[:, None])).astype(np.uint8)
+    near = cv2.dilate(bright, np.ones((15, 15), np.uint8)) > 0
+    return np.where(near, 0, hp)
 
 
 def _highpass(polar: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -222,17 +248,31 @@ def crosstalk_excess(polar: np.ndarray, gap: int = 12, off: int = 8) -> float:
     return float(np.mean(out)) if out else 0.0
 
 
-def frame_statistics(polars: list[np.ndarray]) -> dict:
-    """Medians over frames of what a sonar engineer compares (8-bit polar frames)."""
-    floor_px, ar, ab, contrast, band, prof, streak, xtalk, tex = [], [], [], [], [], [], [], [], []
-    for p in polars:
+def picture_statistics(fans: list[np.ndarray]) -> dict:
+    """frame_statistics of 8-bit fan pictures: resampled to polar, the speckle measured on the pictures."""
+    return frame_statistics([to_polar(f) for f in fans], fans)
+
+
+def frame_statistics(polars: list[np.ndarray], pictures: list[np.ndarray] | None = None) -> dict:
+    """Medians over frames of what a sonar engineer compares (8-bit polar frames). The speckle's lengths
+    are measured on the floor of the fan `pictures` the polars were resampled from, where given (down
+    their columns: along range; across their rows: across the beams, in picture pixels): resampling
+    mixes neighbouring beams wherever its beams fall between the picture's own (on the real tank
+    pictures the floor's length across 128 polar beams is 1.35, across 64 0.88, across 256 2.23; the
+    simulated pictures, drawn on the resampler's grid, give 0.93 / 0.93 / 1.95, and along the pictures'
+    rows the two agree: 1.51 and 1.45). The texture lengths are the polar frames', every pixel counted."""
+    floor_px, ar, ab, tr, tb, contrast, band, prof, streak, xtalk, tex = ([] for _ in range(11))
+    for k, p in enumerate(polars):
         v = p[p > 0].astype(np.float64)
         if v.size < 100:
             continue
         cut = np.percentile(v, 90)
         floor_px.append(v[v <= cut][:: max(1, v.size // 2000)])
-        ar.append(_acf_length(p, 0))
-        ab.append(_acf_length(p, 1))
+        q = p if pictures is None else pictures[k]
+        ar.append(_acf_length(q, 0))
+        ab.append(_acf_length(q, 1))
+        tr.append(_acf_length(p, 0, floor_only=False))
+        tb.append(_acf_length(p, 1, floor_only=False))
         contrast.append(np.percentile(v, 99.5) / max(np.median(v), 1.0))
         beam = np.array([c[c > 0].mean() if np.any(c > 0) else np.nan for c in p.T])
         band.append(np.nanstd(np.diff(beam)) / max(np.nanmean(beam), 1e-9))
@@ -242,6 +282,7 @@ def frame_statistics(polars: list[np.ndarray]) -> dict:
         tex.append(texture_by_level(p))
         prof.append(np.interp(np.linspace(0, 1, 50), np.linspace(0, 1, rows.size), np.nan_to_num(rows / np.nanmean(rows))))
     return {"floor": np.concatenate(floor_px), "speckle_range_px": float(np.median(ar)), "speckle_bearing_px": float(np.median(ab)),
+            "texture_range_px": float(np.median(tr)), "texture_bearing_px": float(np.median(tb)),
             "object_floor_contrast": float(np.median(contrast)), "banding": float(np.median(band)),
             "floor_mean": float(np.mean(np.concatenate(floor_px))), "range_profile": np.median(prof, axis=0),
             "row_streaks": float(np.nanmedian(streak)), "crosstalk_excess": float(np.nanmean(xtalk)),
@@ -250,8 +291,8 @@ def frame_statistics(polars: list[np.ndarray]) -> dict:
 
 # what compare() puts side by side: the issue's statistics, then the row streaks and crosstalk added with
 # the crosstalk and interference of the simulator (realism_fit.fit_crosstalk)
-STATISTICS = ("floor_mean", "speckle_range_px", "speckle_bearing_px", "object_floor_contrast", "banding", "row_streaks",
-              "crosstalk_excess", "texture_by_level")
+STATISTICS = ("floor_mean", "speckle_range_px", "speckle_bearing_px", "texture_range_px", "texture_bearing_px",
+              "object_floor_contrast", "banding", "row_streaks", "crosstalk_excess", "texture_by_level")
 
 
 def compare(real: list[np.ndarray], sim: list[np.ndarray], per_frame: int = 24, seed: int = 0, cnn_epochs: int = 8) -> dict:
@@ -263,8 +304,7 @@ def compare(real: list[np.ndarray], sim: list[np.ndarray], per_frame: int = 24, 
     P = np.concatenate([Pr, Ps])
     y = np.r_[np.zeros(len(Pr)), np.ones(len(Ps))]
     groups = np.r_[gr, gs + len(real)]
-    sr = frame_statistics([to_polar(f) for f in real])
-    ss = frame_statistics([to_polar(f) for f in sim])
+    sr, ss = picture_statistics(real), picture_statistics(sim)
     stats = {}
     for k in STATISTICS:
         stats[k] = {"real": round(sr[k], 4), "simulated": round(ss[k], 4),

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .realism import compare, frame_statistics, patch_statistics, sample_patches, to_polar
+from .realism import compare, patch_statistics, picture_statistics, sample_patches
 
 
 FITTED = ("floor_mean", "object_floor_contrast", "speckle_range_px", "speckle_bearing_px")
@@ -20,11 +20,11 @@ def fit_eight_bit_chain(real: list[np.ndarray], pings: list[np.ndarray], g,
     simulated statistics are closest to the real ones (smallest worst relative difference over FITTED)."""
     from .tank import EightBitChain, display_fan, tank_layout
     layout = tank_layout(real)
-    sr = frame_statistics([to_polar(f) for f in real])
+    sr = picture_statistics(real)
     trials = []
     for fp in floor_pcts:
         for dyn in dynamic_dbs:
-            ss = frame_statistics([to_polar(display_fan(p, g, EightBitChain(fp, dyn), layout)) for p in pings])
+            ss = picture_statistics([display_fan(p, g, EightBitChain(fp, dyn), layout) for p in pings])
             worst = max(abs(ss[k] - sr[k]) / abs(sr[k]) for k in FITTED)
             trials.append((worst, fp, dyn))
     worst, fp, dyn = min(trials)
@@ -38,12 +38,12 @@ def fit_power_law_chain(real: list[np.ndarray], pings: list[np.ndarray], g, gamm
     worst relative difference over FITTED)."""
     from .tank import PowerLawChain, display_fan, tank_layout
     layout = tank_layout(real)
-    sr = frame_statistics([to_polar(f) for f in real])
+    sr = picture_statistics(real)
     trials = []
     for ga in gammas:
         for hp in hi_pcts:
             for lp in lo_pcts:
-                ss = frame_statistics([to_polar(display_fan(p, g, PowerLawChain(ga, hp, lp), layout)) for p in pings])
+                ss = picture_statistics([display_fan(p, g, PowerLawChain(ga, hp, lp), layout) for p in pings])
                 trials.append((max(abs(ss[k] - sr[k]) / abs(sr[k]) for k in FITTED), ga, hp, lp))
     worst, ga, hp, lp = min(trials)
     return {"gamma": ga, "hi_pct": hp, "lo_pct": lp, "worst_relative_difference": round(float(worst), 3),
@@ -65,7 +65,7 @@ def _tank_fans(real: list[np.ndarray], n: int, seed: int, sonar: str):
 def _grain_statistics(fans: list[np.ndarray], rng: np.random.Generator) -> dict:
     P, _ = sample_patches(fans, 24, rng)
     S = patch_statistics(P)
-    st = frame_statistics([to_polar(f) for f in fans])
+    st = picture_statistics(fans)
     return {"lag1_range": float(np.median(S[:, 6])), "lag1_bearing": float(np.median(S[:, 7])),
             "speckle_range_px": st["speckle_range_px"], "speckle_bearing_px": st["speckle_bearing_px"]}
 
@@ -95,11 +95,11 @@ def fit_banding(real: list[np.ndarray], n_sim: int = 20, sonar: str = "aris-3000
                 spreads=(0.08, 0.12, 0.16, 0.2, 0.24, 0.3), seed: int = 0) -> dict:
     """The per-transducer gain spread (AcousticParams.sensitivity_spread: the per-beam gain steps that
     show as banding) fitted to real pictures: the spread whose banding statistic is closest to the real."""
-    want = frame_statistics([to_polar(f) for f in real])["banding"]
+    want = picture_statistics(real)["banding"]
     fans = _tank_fans(real, n_sim, seed, sonar)
     trials = []
     for sp in spreads:
-        got = frame_statistics([to_polar(f) for f in fans(sensitivity_spread=sp)])["banding"]
+        got = picture_statistics(fans(sensitivity_spread=sp))["banding"]
         trials.append((abs(got - want) / want, sp, got))
     rel, sp, got = min(trials)
     return {"sensitivity_spread": sp, "banding_real": round(float(want), 4), "banding_simulated": round(float(got), 4),
@@ -113,12 +113,12 @@ def fit_crosstalk(real: list[np.ndarray], n_sim: int = 20, sonar: str = "aris-30
     row_gain_db) fitted to real pictures: the pair whose crosstalk excess and row streakiness are closest
     to the real ones (smallest worst relative difference)."""
     keys = ("crosstalk_excess", "row_streaks")
-    sr = frame_statistics([to_polar(f) for f in real])
+    sr = picture_statistics(real)
     fans = _tank_fans(real, n_sim, seed, sonar)
     trials = []
     for lv in levels_db:
         for rg in row_gains_db:
-            ss = frame_statistics([to_polar(f) for f in fans(crosstalk_db=lv, row_gain_db=rg)])
+            ss = picture_statistics(fans(crosstalk_db=lv, row_gain_db=rg))
             trials.append((max(abs(ss[k] - sr[k]) / abs(sr[k]) for k in keys), lv, rg, {k: round(ss[k], 3) for k in keys}))
     worst, lv, rg, got = min(trials, key=lambda t: t[0])
     return {"crosstalk_db": lv, "row_gain_db": rg, "worst_relative_difference": round(float(worst), 3),
