@@ -4,7 +4,8 @@ real beside simulated.
 
 Both sides go through the same chain: 8-bit fan pictures (the real ones as the sonar wrote them, the
 simulated ones by tank.display_fan), resampled to polar by the fan importer's own resampler, so no
-difference comes from the pipeline. Patches (32 x 32) are drawn inside the fan. Discriminators: a
+difference comes from the pipeline; the floor's speckle is measured in the pictures themselves, where
+resampling has not mixed neighbouring beams (frame_statistics). Patches (32 x 32) are drawn inside the fan. Discriminators: a
 logistic regression on patch statistics (mean, spread, skew, percentiles, lag-1 correlation along range
 and bearing, gradient energy) and a small CNN; 3 folds grouped by frame, never a frame on both sides.
 """

@@ -163,6 +163,17 @@ WEDGE_ACOUSTICS = {"speckle_grain_bins": 0.5, "speckle_grain_beams": 0.5, "cross
 # the coherent share at 1.5, 11 deg gives 0.581 / 0.513, 21 within, texture +15 %; but the share is the
 # sonar's (fitted.py: every ARIS and Gemini dive takes it), so that pair would move the dives and all that was
 # measured on them. Kept at 14 deg and 1.0.
+# Stop 47: the speckle's lengths are now the floor's, in the pictures' own pixels (realism.frame_statistics;
+# before, every pixel of the 128-beam polar frame, where bright returns carry over half the high-passed
+# energy: that figure is kept as texture_range_px / texture_bearing_px). Held out (seeds 0 / 1 / 2): floor
+# speckle along range +0.6 / -0.8 / +0.1 %, across the beams -8 %; 10 / 7 / 9 of 10 statistics within 20 %,
+# the bright returns' texture along range +17 / +23 / +23 % the one out on two seeds. The range point
+# spread (psf_range_bins, the pulse; 1.2 bins, not fitted before) tried at 0.8 and 0.5: on the fitting
+# frames mean patch AUC 0.613 / 0.611 against 0.624, CNN 0.563 / 0.556 against 0.568 (within one seed's
+# spread); held out 10 / 8 / 9 and 9 / 9 / 9 within (texture along range in, crosstalk out: -30 to -38 %
+# at 0.5), patch AUC 0.564 / 0.645 / 0.619 and 0.594 / 0.633 / 0.628. Kept at 1.2: no seed clearly
+# better. Tilt 11 deg with share 1.5, held out: AUC 0.572 / 0.661 / 0.615 and 0.619 / 0.606 / 0.542,
+# 6 / 5 / 5 of 8 by the old count (14 deg and 1.0: 8 / 5 / 7): not taken either.
 TANK_CHAIN = PICTURE_8BIT
 
 
