@@ -174,6 +174,16 @@ WEDGE_ACOUSTICS = {"speckle_grain_bins": 0.5, "speckle_grain_beams": 0.5, "cross
 # at 0.5), patch AUC 0.564 / 0.645 / 0.619 and 0.594 / 0.633 / 0.628. Kept at 1.2: no seed clearly
 # better. Tilt 11 deg with share 1.5, held out: AUC 0.572 / 0.661 / 0.615 and 0.619 / 0.606 / 0.542,
 # 6 / 5 / 5 of 8 by the old count (14 deg and 1.0: 8 / 5 / 7): not taken either.
+# Shots with the real frames' count of objects (stop 47): the dataset's frames hold 1.8-2.05 debris (its
+# boxes, the wall apart), this scene's fans 4.1. Each ping keeping every debris with probability 0.5 (the
+# wall always; drawn again when its fan holds none: 2.0-2.3 per fan), fitting frames, seeds 100-102 means:
+# patch / CNN AUC 0.691 / 0.589, 7.0 of 10 within (the floor +15 to +22 %: the chain's 99.8th percentile
+# falls with fewer objects); with object_gain 2 / 3 / 4: 0.611 / 0.586 / 0.587 and 0.515 / 0.485 / 0.509,
+# 8.0 / 7.7 / 8.0 within, the texture across the beams -25 to -40 % out. Gain 3 held out (seeds 0 / 1 / 2):
+# AUC 0.649 / 0.648 / 0.636 and 0.493 / 0.524 / 0.586, 8 / 8 / 8 of 10 (texture across the beams -22 to
+# -27 %, banding +20 to +21 %; texture along range, crosstalk and texture by level in). Not taken: every
+# fit above was made on the fuller scene, which stands in for brighter objects and for bright returns
+# wider across the beams; shots would need the chain, crosstalk and coherence refitted with them.
 TANK_CHAIN = PICTURE_8BIT
 
 
