@@ -183,7 +183,8 @@ WEDGE_ACOUSTICS = {"speckle_grain_bins": 0.5, "speckle_grain_beams": 0.5, "cross
 # AUC 0.649 / 0.648 / 0.636 and 0.493 / 0.524 / 0.586, 8 / 8 / 8 of 10 (texture across the beams -22 to
 # -27 %, banding +20 to +21 %; texture along range, crosstalk and texture by level in). Not taken: every
 # fit above was made on the fuller scene, which stands in for brighter objects and for bright returns
-# wider across the beams; shots would need the chain, crosstalk and coherence refitted with them.
+# wider across the beams (not the beams' spread: psf_beams 1.4 / 2.0 with gain 3 give -32 to -39 %);
+# shots would need the chain, crosstalk and coherence refitted with them.
 TANK_CHAIN = PICTURE_8BIT
 
 
