@@ -255,3 +255,21 @@ def test_the_floors_speckle_is_measured_in_the_pictures_and_the_simulated_one_ma
         assert got[k] == pytest.approx(want[k], rel=0.2), (k, got[k], want[k])
     polar = [frame_statistics([to_polar(f, n) for f in real[:8]])["speckle_bearing_px"] for n in (64, 256)]
     assert polar[1] > 1.8 * polar[0]                  # across resampled beams: the resampler's length
+
+
+def test_on_a_bare_floor_the_texture_is_the_speckle_both_measured_in_the_pictures(real):
+    """The texture lengths (every pixel) are measured in the fan pictures, as the floor's speckle is: on a
+    floor with nothing on it they are the same figure. In the 128-beam polar grid (before) they were
+    34-36 % off it on this floor, and the resampling lengthened the real pictures' texture where it did
+    not the simulated ones' (the simulated texture along range +17 / +23 / +23 % there, held out;
+    +11 / +16 / +15 % in the pictures)."""
+    from dataclasses import replace
+
+    from sonardesk.core.sim import tank
+    from sonardesk.core.sim.realism import picture_statistics
+    sim = tank.tank_simulator("aris-3000", 2)
+    sim.scene = replace(sim.scene, objects=[])
+    pings, g = tank.simulated_tank_pings(6, 0, size=(real[0].shape[1], real[0].shape[0]), simulator=sim)
+    st = picture_statistics([tank.display_fan(p, g, layout=tank.tank_layout(real)) for p in pings])
+    assert st["texture_range_px"] == pytest.approx(st["speckle_range_px"], rel=0.05), st
+    assert st["texture_bearing_px"] == pytest.approx(st["speckle_bearing_px"], rel=0.05), st

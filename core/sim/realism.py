@@ -261,7 +261,10 @@ def frame_statistics(polars: list[np.ndarray], pictures: list[np.ndarray] | None
     mixes neighbouring beams wherever its beams fall between the picture's own (on the real tank
     pictures the floor's length across 128 polar beams is 1.35, across 64 0.88, across 256 2.23; the
     simulated pictures, drawn on the resampler's grid, give 0.93 / 0.93 / 1.95, and along the pictures'
-    rows the two agree: 1.51 and 1.45). The texture lengths are the polar frames', every pixel counted."""
+    rows the two agree: 1.51 and 1.45). The texture lengths, every pixel counted, are measured in the
+    pictures too (before stop 48, in the polar frames: there the resampling lengthened the real pictures'
+    texture as it did their floor's, and the simulated texture along range came out +17 / +23 / +23 % on
+    the held-out frames against +11 / +16 / +15 % in the pictures). Without pictures, all on the polars."""
     floor_px, ar, ab, tr, tb, contrast, band, prof, streak, xtalk, tex = ([] for _ in range(11))
     for k, p in enumerate(polars):
         v = p[p > 0].astype(np.float64)
@@ -272,8 +275,8 @@ def frame_statistics(polars: list[np.ndarray], pictures: list[np.ndarray] | None
         q = p if pictures is None else pictures[k]
         ar.append(_acf_length(q, 0))
         ab.append(_acf_length(q, 1))
-        tr.append(_acf_length(p, 0, floor_only=False))
-        tb.append(_acf_length(p, 1, floor_only=False))
+        tr.append(_acf_length(q, 0, floor_only=False))
+        tb.append(_acf_length(q, 1, floor_only=False))
         contrast.append(np.percentile(v, 99.5) / max(np.median(v), 1.0))
         beam = np.array([c[c > 0].mean() if np.any(c > 0) else np.nan for c in p.T])
         band.append(np.nanstd(np.diff(beam)) / max(np.nanmean(beam), 1e-9))
