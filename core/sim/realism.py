@@ -170,8 +170,9 @@ def _first_below_e(a: np.ndarray, axis: int) -> float:
 def _floor_highpass(polar: np.ndarray, above: float = 1.5) -> np.ndarray:
     """_highpass on the floor only: 0 within 7 cells (the local mean's half-width) of a bright return, so
     neither it nor its pull on the local mean counts. A bright return: a 7 x 7 mean `above` times its
-    range row's median (1.5 levels: about 10 dB in the tank pictures' power-law chain, gamma 0.17), so the
-    speckle's own peaks and the floor's profile along range are not taken for one."""
+    row's median (a range in a polar frame; a picture row in a fan picture, whose range varies along it
+    by 3.5 % out to the 30 deg fan's edges) (1.5 levels: about 10 dB in the tank pictures' power-law
+    chain, gamma 0.17), so the speckle's own peaks and the floor's profile along range are not taken for one."""
     import cv2
     from scipy.ndimage import uniform_filter
     hp, ok = _highpass(polar)
