@@ -35,9 +35,10 @@ def register(sub) -> None:
                    help="realism: Rician speckle, coherent-to-diffuse power K x (echo / the frame's median echo), so "
                         "bright returns are smoother (default: the preset's fitted share, 1.0 for the ARIS 3000 tank drawn as wedges; 0: "
                         "fully developed speckle)")
-    p.add_argument("--debris", choices=("all", "three"), default="all",
-                   help="realism: the simulated tank's debris: every kind the watertank masks name and the tank's wall "
-                        "(in use), or the tyre, bottle and chain of the scene before stop 36")
+    p.add_argument("--debris", choices=("shots", "all", "three"), default="shots",
+                   help="realism: the simulated tank's debris: each ping a shot of the kinds the watertank masks name, "
+                        "each kept with probability 0.5, and the tank's wall (in use; the real frames hold about 2), "
+                        "every kind in every ping (before stop 48), or the tyre, bottle and chain of the scene before stop 36")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--seeds", type=int, default=1, metavar="N",
                    help="realism: measure at seeds SEED..SEED+N-1 (other simulated pings, patches and CNN starts) and "

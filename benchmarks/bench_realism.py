@@ -5,7 +5,8 @@ the tank pictures' chain, tank.TANK_CHAIN; in the real pictures' own layout, cor
 in use before stop 37 (drawn bilinearly, the old grain, the chain stretched to full scale, ARIS_8BIT),
 drawn bilinearly with the tank chain (the chain's share of the change), with the fitted log chain
 (tank.LOG_8BIT), without the fitted crosstalk and range-row interference, drawn with square pixels (as
-before stop 32), the tank scene before stop 36 (three objects, no wall), with the pings clipped at 16
+before stop 32), the tank scene before stop 36 (three objects, no wall), every debris in every ping
+(as before stop 48: the scene in use is a shot of them a ping, tank.TANK_SHOTS), with the pings clipped at 16
 bits (as before stop 39), and the in-use simulator at seeds 1 and 2; and real against real, the floor
 every figure is read against: two interleaved halves of 120 frames, and the 27 fitting frames against the
 60 evaluation frames.
@@ -43,6 +44,8 @@ bilinear = realism(src, n_frames=a.frames, beams="bilinear")   # the tank chain 
 bilinear.pop("range_profile")
 three = realism(src, n_frames=a.frames, debris="three")   # the tank scene before stop 36: tyre, bottle, chain
 three.pop("range_profile")
+whole = realism(src, n_frames=a.frames, debris="all")   # every debris in every ping, as before stop 48
+whole.pop("range_profile")
 clipped = realism(src, n_frames=a.frames, counts16=True)   # pings clipped at 16 bits, as before stop 39
 clipped.pop("range_profile")
 seeds = [realism(src, n_frames=a.frames, seed=s) for s in (1, 2)]   # other simulated pings, patches, CNN starts
@@ -60,5 +63,5 @@ emit("realism", {"simulated_vs_real": sim, "simulated_log_chain_vs_real": log,
                  "simulated_square_pixels_vs_real": square, "simulated_as_before_stop_37_vs_real": stop36,
                  "simulated_16bit_clipped_as_before_stop_39_vs_real": clipped,
                  "simulated_bilinear_with_tank_chain_vs_real": bilinear,
-                 "simulated_three_objects_vs_real": three, "simulated_vs_real_seeds_1_2": seeds,
+                 "simulated_three_objects_vs_real": three, "simulated_whole_scene_as_before_stop_48_vs_real": whole, "simulated_vs_real_seeds_1_2": seeds,
                  "real_vs_real": rr, "real_fitting_frames_vs_real_evaluation_frames": rf, "seconds": round(time.perf_counter() - t0, 1)})

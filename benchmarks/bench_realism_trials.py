@@ -1,9 +1,11 @@
-"""The tank simulator's trials of stop 47 (issue 16), each on the 27 fitting frames (seeds 100-102) or the
+"""The tank simulator's trials of stops 47-48 (issue 16), each on the 27 fitting frames (seeds 100-102) or the
 60 evaluation frames (seeds 0-2): one set of AcousticParams or tank_simulator overrides, optionally with
 each ping a shot of its own (every debris kept with probability KEEP, the wall always, a ping whose fan
 holds no debris drawn again, up to 5 times), as the dataset's independent shots of 1-4 objects. Prints
 the AUCs, the statistics' relative differences per seed and their means (JSON). About 5 min a trial on
-one core.
+one core. The simulator is the whole scene's (debris "all", its fits) with the overrides; the tank as in
+use since stop 48 is --shots 0.5 --set '{"object_gain": 3, "sensitivity_spread": 0.165}' (tank.TANK_SHOTS,
+tank.SHOT_ACOUSTICS).
 
     .venv/bin/python benchmarks/bench_realism_trials.py [--frames fitting|evaluation] [--set '{"psf_range_bins": 0.8}']
         [--set '{"tilt_deg": 11, "coherent_share": 1.5}'] [--shots 0.5 --set '{"object_gain": 3}']
@@ -13,7 +15,6 @@ import argparse
 import json
 import os
 import sys
-from dataclasses import replace
 
 import numpy as np
 
@@ -22,7 +23,7 @@ from _util import emit  # noqa: E402
 
 from sonardesk.core.sim import tank  # noqa: E402
 from sonardesk.core.sim.realism import compare, read_fitting_fans, read_real_fans  # noqa: E402
-from sonardesk.core.sonar import FanGeometry, Pose  # noqa: E402
+from sonardesk.core.sonar import FanGeometry  # noqa: E402
 
 ap = argparse.ArgumentParser()
 ap.add_argument("--frames", default="fitting", choices=("fitting", "evaluation"))
@@ -36,35 +37,12 @@ seeds = (100, 101, 102) if a.frames == "fitting" else (0, 1, 2)
 size, layout = (real[0].shape[1], real[0].shape[0]), tank.tank_layout(real)
 
 
-def shot_pings(n: int, seed: int, sim, keep: float) -> tuple[list[np.ndarray], list[int]]:
-    """simulated_tank_pings' poses, each ping with its own subset of the debris; and the debris per fan."""
-    rng, pick, full = np.random.default_rng(seed), np.random.default_rng(seed + 1000), sim.scene
-    pings, counts = [], []
-    for k in range(n):
-        pose = Pose(0, (rng.uniform(-0.4, 1.0), rng.uniform(-0.4, 0.4), 3.0), (0, 0, rng.uniform(-0.3, 0.3)))
-        for _ in range(5):
-            objs = [o for o in full.objects if o.name == "wall" or pick.random() < keep]
-            sim.scene = replace(full, objects=objs)
-            img, truth = sim.render(0.1 * k, pose)
-            ids = [i for i in np.unique(truth.object_mask) if i > 0 and objs[i - 1].name != "wall"]
-            c = sum(1 for i in ids if (truth.object_mask == i).sum() >= 20)
-            if c:
-                break
-        pings.append(img)
-        counts.append(c)
-    sim.scene = full
-    return pings, counts
-
-
 runs, counts = [], []
 for s in seeds:
-    sim = tank.tank_simulator("aris-3000", s + 2, **overrides)
-    if a.shots is None:
-        pings, g = tank.simulated_tank_pings(len(real), s, size=size, simulator=sim)
-    else:
-        g = FanGeometry.fit(sim.bearings, sim.ranges, width=size[0], height=size[1])
-        pings, c = shot_pings(len(real), s, sim, a.shots)
-        counts += c
+    sim = tank.tank_simulator("aris-3000", s + 2, "all", **overrides)
+    g = FanGeometry.fit(sim.bearings, sim.ranges, width=size[0], height=size[1])
+    pings, c = tank.shot_pings(len(real), s, sim, a.shots)
+    counts += c
     r = compare(real, [tank.display_fan(p, g, tank.TANK_CHAIN, layout) for p in pings], seed=s)
     r.pop("range_profile")
     runs.append({"seed": s, **r})
@@ -74,6 +52,6 @@ out = {"frames": a.frames, "set": overrides, "shots": a.shots,
        "within_20pct": [r["statistics_within_20pct"] for r in runs],
        "relative_difference": {k: [r["statistics"][k]["relative_difference"] for r in runs] for k in runs[0]["statistics"]}}
 out["mean"] = {k: round(float(np.mean(out[k])), 3) for k in ("auc_patch", "auc_cnn", "within_20pct")}
-if counts:
+if a.shots is not None:
     out["debris_per_fan"] = {"median": float(np.median(counts)), "mean": round(float(np.mean(counts)), 2)}
 emit("realism_trials", out)

@@ -52,11 +52,12 @@ def test_cli_measures_the_simulator(real, capsys):
     assert main(["simulate", "realism", "--real", str(WT), "--frames", "6", "--draw-beams", "bilinear"]) == 0
     p = json.loads(capsys.readouterr().out)
     assert p["picture_layout"]["beams"] == "bilinear" and p["speckle_grain"] == [0.8, 0.5] and p["acoustics_overridden"] == {}
-    assert r["debris"] == "all"
+    assert r["debris"] == "shots" and r["shots"] == 0.5 and r["object_gain"] == 3.0
     assert main(["simulate", "realism", "--real", str(WT), "--frames", "6", "--coherent-share", "0.5",
                  "--debris", "three"]) == 0
     p = json.loads(capsys.readouterr().out)
-    assert p["acoustics_overridden"] == {"coherent_share": 0.5} and p["debris"] == "three"
+    assert p["acoustics_overridden"] == {"coherent_share": 0.5} and p["debris"] == "three" and p["shots"] is None
+    assert p["object_gain"] == 1.0
     assert main(["simulate", "realism", "--real", str(WT), "--frames", "6", "--seeds", "2", "--seed", "3"]) == 0
     p = json.loads(capsys.readouterr().out)
     assert p["seeds"] == [3, 4] and [q["seed"] for q in p["runs"]] == [3, 4]
@@ -122,10 +123,12 @@ def test_the_tank_pictures_are_not_stretched_to_full_scale_as_the_real_ones_are_
     from sonardesk.core.sim.realism_fit import picture_top_level
     from sonardesk.core.sim.tank import TANK_CHAIN, simulated_tank_fans, tank_layout
     assert picture_top_level(real) == pytest.approx(TANK_CHAIN.hi_level, abs=8)
-    fans = simulated_tank_fans(2, 0, size=(real[0].shape[1], real[0].shape[0]), layout=tank_layout(real))
+    fans = simulated_tank_fans(4, 0, size=(real[0].shape[1], real[0].shape[0]), layout=tank_layout(real))
     for f in fans:
-        v = f[f > 0]
-        assert np.percentile(v, 99.8) == pytest.approx(212, abs=3) and (v == 255).mean() < 0.001
+        assert np.percentile(f[f > 0], 99.8) == pytest.approx(212, abs=3)
+    # at 255, over frames (a shot's few bright objects put 0.11 % of one frame there; 0.03 % in the mean of
+    # 30, the whole scene 0.04 %, the real pictures 0.0001 %: 2 of 60 reach 255)
+    assert np.mean([(f[f > 0] == 255).mean() for f in fans]) < 0.001
     ramp = np.linspace(0, 5, 1000)[None]
     out = TANK_CHAIN(ramp, np.ones(ramp.shape, bool)).ravel()
     assert out[0] == 0 and np.all(np.diff(out.astype(int)) >= 0) and 212 <= out[-1] < 255

@@ -1,6 +1,6 @@
 """The statistics figure of the realism measurement (issue 16): real ARIS watertank frames beside the
 simulated ARIS 3000 as in use (drawn in the real pictures' layout, each beam a wedge, the tank pictures'
-chain), as in use before stop 39 (the pings clipped at 16 bits before the chain), and without
+chain, a shot of the debris a ping), as in use before stop 48 (every debris in every ping), and without
 the fitted crosstalk and range-row interference: floor intensity
 histograms, intensity along range, mean per beam (banding), and every statistic's relative difference
 with the +-20 % goal.
@@ -36,12 +36,12 @@ real = read_real_fans(a.real, a.frames)
 size = (real[0].shape[1], real[0].shape[0])
 layout = tank.tank_layout(real)
 pings, g = tank.simulated_tank_pings(len(real), 0, size=size)
-before = tank.tank_simulator("aris-3000", 2, counts16=True)
-pings_before, _ = tank.simulated_tank_pings(len(real), 0, size=size, simulator=before)
+whole = tank.tank_simulator("aris-3000", 2, "all")
+pings_before, _ = tank.simulated_tank_pings(len(real), 0, size=size, simulator=whole, shots=None)
 plain = tank.tank_simulator("aris-3000", 2, crosstalk_db=None, row_gain_db=0.0)
 pings_plain, _ = tank.simulated_tank_pings(len(real), 0, size=size, simulator=plain)
-IN_USE, BEFORE, PLAIN = ("simulated (in use: beams as wedges, tank chain)",
-                         "simulated as before stop 39 (pings clipped at 16 bits)",
+IN_USE, BEFORE, PLAIN = ("simulated (in use: a shot of the debris a ping, beams as wedges, tank chain)",
+                         "simulated as before stop 48 (every debris in every ping)",
                          "simulated, no crosstalk or row interference")
 sets = {"real ARIS 3000": real,
         IN_USE: [tank.display_fan(p, g, layout=layout) for p in pings],
@@ -53,7 +53,7 @@ auc = {}
 if a.bench:
     b = json.loads(Path(a.bench).read_text())
     b = b.get("realism", b)
-    for k, key in ((IN_USE, "simulated_vs_real"), (BEFORE, "simulated_16bit_clipped_as_before_stop_39_vs_real"),
+    for k, key in ((IN_USE, "simulated_vs_real"), (BEFORE, "simulated_whole_scene_as_before_stop_48_vs_real"),
                    (PLAIN, "simulated_without_crosstalk_vs_real")):
         if key in b:
             auc[k] = f" (AUC {b[key]['auc_patch_statistics']:.2f} / {b[key]['auc_cnn']:.2f})"

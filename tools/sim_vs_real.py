@@ -3,7 +3,8 @@
     .venv/bin/python tools/sim_vs_real.py [--out sim_vs_real.png]
 The simulated frames use the ARIS 3000 preset (30 deg, 128 beams, 14 deg vertical) looking at the debris the
 dataset's masks name (tyre, bottle, chain, can, drink carton, valve, propeller, hook) on a concrete tank floor,
-with the tank's wall across the far range (core/sim/tank.py tank_scene), shown with the
+with the tank's wall across the far range (core/sim/tank.py tank_scene), each ping a shot of them as the
+realism measure draws them (tank.shot_pings: every debris kept with probability 0.5), shown with the
 same display chain as the real 8-bit fans (the tank pictures' fitted 8-bit chain, each beam drawn as a wedge in the real
 pictures' own layout).
 """
@@ -15,8 +16,8 @@ import cv2
 import numpy as np
 
 from sonardesk.core.sim.realism import read_real_fans
-from sonardesk.core.sim.tank import display_fan, tank_layout, tank_simulator
-from sonardesk.core.sonar import FanGeometry, Pose
+from sonardesk.core.sim.tank import TANK_SHOTS, display_fan, shot_pings, tank_layout, tank_simulator
+from sonardesk.core.sonar import FanGeometry
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 REAL = os.path.join(HERE, "..", "..", "shared", "data", "watertank-fls", "images")
@@ -30,10 +31,7 @@ if __name__ == "__main__":
     g = FanGeometry.fit(sim.bearings, sim.ranges, width=320, height=480)
     real = [cv2.imread(os.path.join(REAL, f"marine-debris-aris3k-{i}.png"), 0) for i in (10, 120, 305)]
     layout = tank_layout(read_real_fans(os.path.dirname(REAL), 60))     # the real pictures' own layout
-    tiles = []
-    for x, y, yaw in ((0.0, 0.0, 0.0), (0.4, 0.1, -0.25), (0.9, 0.3, 0.25)):    # ahead, and turned to each side
-        img, _ = sim.render(0.0, Pose(0, (x, y, 3.0), (0, 0, yaw)))
-        tiles.append(display_fan(img, g, layout=layout))
+    tiles = [display_fan(p, g, layout=layout) for p in shot_pings(3, 0, sim, TANK_SHOTS)[0]]   # the measure's first three
     pad = lambda a: cv2.copyMakeBorder(cv2.resize(a, (320, 480)), 20, 4, 4, 4, cv2.BORDER_CONSTANT, value=40)
     top = np.hstack([pad(t) for t in tiles])
     bot = np.hstack([pad(r) for r in real])

@@ -328,7 +328,7 @@ def compare(real: list[np.ndarray], sim: list[np.ndarray], per_frame: int = 24, 
 
 def realism(real_dir, n_frames: int = 60, seed: int = 0, sonar: str = "aris-3000", cnn_epochs: int = 8,
             chain="fitted", acoustics: dict | None = None, layout: str = "real", beams: str | None = None,
-            debris: str = "all", counts16: bool = False) -> dict:
+            debris: str = "shots", counts16: bool = False) -> dict:
     """The whole measurement: n_frames real pictures from real_dir against as many simulated ones, written
     by the 8-bit chain ("fitted": tank.TANK_CHAIN, the tank pictures'; a chain of tank's; None: the old
     linear stretch).
@@ -337,20 +337,23 @@ def realism(real_dir, n_frames: int = 60, seed: int = 0, sonar: str = "aris-3000
     square pixels in a frame of the real pictures' size (the measurement before stop 32). beams: how the
     real layout draws the beams (tank.BEAMS by default: "wedges", which takes tank.WEDGE_ACOUSTICS, the
     grain fitted so, under any `acoustics` given; "bilinear" the grain fitted before stop 37). debris: the
-    tank scene's (tank.tank_scene: "all" the dataset's kinds and the wall; "three" the scene before stop 36).
+    tank scene's (tank.tank_scene: "shots" each ping a shot of the dataset's kinds, the wall always; "all"
+    every kind in every ping, as before stop 48; "three" the scene before stop 36).
     counts16: the pings as 16-bit counts, clipped at 65535, as before stop 39 (tank.tank_simulator)."""
-    from .tank import BEAMS, TANK_CHAIN, display_fan, simulated_tank_pings, tank_layout, tank_simulator
+    from .tank import BEAMS, TANK_CHAIN, TANK_SHOTS, display_fan, simulated_tank_pings, tank_layout, tank_simulator
     if layout not in ("real", "square"):
         raise InputError(f"picture layout {layout!r}: give 'real' or 'square'")
     beams = beams or BEAMS
     real = read_real_fans(real_dir, n_frames, seed)
     simulator = tank_simulator(sonar, seed + 2, debris, beams=beams, counts16=counts16, **(acoustics or {}))
     pings, g = simulated_tank_pings(len(real), seed, sonar, size=(real[0].shape[1], real[0].shape[0]), simulator=simulator,
-                                    yaw_swing=0.3 if debris == "all" else 0.12)
+                                    yaw_swing=0.12 if debris == "three" else 0.3,
+                                    shots=TANK_SHOTS if debris == "shots" else None)
     ch = TANK_CHAIN if chain == "fitted" else chain
     pl = tank_layout(real, sonar, beams) if layout == "real" else None
     sim = [display_fan(p, g, ch, pl) for p in pings]
-    out = {"sonar": sonar, "real": str(real_dir), "acoustics_overridden": acoustics or {}, "debris": debris, "seed": seed,
+    out = {"sonar": sonar, "real": str(real_dir), "acoustics_overridden": acoustics or {}, "debris": debris,
+           "shots": TANK_SHOTS if debris == "shots" else None, "object_gain": simulator.p.object_gain, "seed": seed,
            "pings": "16-bit counts" if counts16 else "float intensities",
            "speckle_grain": [simulator.p.speckle_grain_bins, simulator.p.speckle_grain_beams],
            "eight_bit_chain": None if ch is None else {"kind": type(ch).__name__, **asdict(ch)},
