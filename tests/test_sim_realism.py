@@ -276,3 +276,17 @@ def test_on_a_bare_floor_the_texture_is_the_speckle_both_measured_in_the_picture
     st = picture_statistics([tank.display_fan(p, g, layout=tank.tank_layout(real)) for p in pings])
     assert st["texture_range_px"] == pytest.approx(st["speckle_range_px"], rel=0.05), st
     assert st["texture_bearing_px"] == pytest.approx(st["speckle_bearing_px"], rel=0.05), st
+
+
+def test_each_tank_ping_is_a_shot_of_about_as_many_debris_as_the_real_frames_hold():
+    """The dataset's frames are independent shots of 1-4 debris (1.8-2.05 a frame by its boxes): each
+    simulated ping keeps every debris with probability TANK_SHOTS, redrawn while its fan holds none; the
+    whole scene in every ping (debris "all", before stop 48) put a median 4 in each fan."""
+    from sonardesk.core.sim import tank
+    sim = tank.tank_simulator("aris-3000", 2)
+    full = sim.scene
+    _, shots = tank.shot_pings(12, 0, sim, tank.TANK_SHOTS)
+    assert sim.scene is full                            # the scene is given back whole
+    _, whole = tank.shot_pings(12, 0, tank.tank_simulator("aris-3000", 2, "all"), None)
+    assert min(shots) >= 1 and 1.5 <= np.median(shots) <= 3, shots
+    assert np.median(whole) >= 3.5, whole
