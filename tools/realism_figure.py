@@ -40,8 +40,8 @@ whole = tank.tank_simulator("aris-3000", 2, "all")
 pings_before, _ = tank.simulated_tank_pings(len(real), 0, size=size, simulator=whole, shots=None)
 plain = tank.tank_simulator("aris-3000", 2, crosstalk_db=None, row_gain_db=0.0)
 pings_plain, _ = tank.simulated_tank_pings(len(real), 0, size=size, simulator=plain)
-IN_USE, BEFORE, PLAIN = ("simulated (in use: a shot of the debris a ping, beams as wedges, tank chain)",
-                         "simulated as before stop 48 (every debris in every ping)",
+IN_USE, BEFORE, PLAIN = ("simulated (in use: shots of the debris, wedges, tank chain)",
+                         "simulated before stop 48 (every debris in every ping)",
                          "simulated, no crosstalk or row interference")
 sets = {"real ARIS 3000": real,
         IN_USE: [tank.display_fan(p, g, layout=layout) for p in pings],
@@ -66,7 +66,7 @@ for (k, s), c in zip(stats.items(), colours):
     beam = np.nanmean([[col[col > 0].mean() if np.any(col > 0) else np.nan for col in p.T] for p in polars[k]], axis=0)
     ax[1, 0].plot(beam, color=c, label=k)
 ax[0, 0].set(title="floor intensity (pixels below each frame's 90th percentile)", xlabel="8-bit level", ylabel="density")
-ax[0, 0].legend(fontsize=8)
+ax[0, 0].legend(fontsize=7, loc="upper right")
 ax[0, 1].set(title="mean intensity along range (per frame, over its mean)", xlabel="range, near to far", ylabel="relative")
 ax[1, 0].set(title="mean per beam (banding)", xlabel="beam", ylabel="8-bit level")
 ks = list(STATISTICS)

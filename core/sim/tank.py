@@ -194,7 +194,8 @@ TANK_CHAIN = PICTURE_8BIT
 # 0.165 / 0.18 / 0.2 give 14.4 / 9.2 / 2.2 / 6.7 / 17.7 %, patch AUC 0.592 / 0.591 / 0.591 / 0.588 /
 # 0.586 (0.165 was first read off the held-out banding, 0.2 / 1.21; the fitting frames pick it too). Held
 # out, shots with objects x 3 and spread 0.165: 10 / 10 / 10 of 10, patch AUC 0.655 / 0.647 / 0.634, CNN
-# 0.495 / 0.531 / 0.585, floor KS 0.05: the tank's scene since (debris "shots"; "all" gives back the whole
+# 0.495 / 0.531 / 0.585, floor KS 0.05 (0.029-0.043 before), range profile's mean |difference| 0.153-0.157
+# (0.125-0.138 before: the far floor dimmer still): the tank's scene since (debris "shots"; "all" gives back the whole
 # scene in every ping with its fits, as before stop 48). The spread is the tank's here only: the dives
 # keep GAIN_SPREAD (0.2, fitted on the whole scene), with which all measured on them was measured. The
 # crosstalk was not refitted with the shots: on the fitting frames it is +20 to +52 % over, held out -11
