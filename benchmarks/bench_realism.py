@@ -63,5 +63,6 @@ emit("realism", {"simulated_vs_real": sim, "simulated_log_chain_vs_real": log,
                  "simulated_square_pixels_vs_real": square, "simulated_as_before_stop_37_vs_real": stop36,
                  "simulated_16bit_clipped_as_before_stop_39_vs_real": clipped,
                  "simulated_bilinear_with_tank_chain_vs_real": bilinear,
-                 "simulated_three_objects_vs_real": three, "simulated_whole_scene_as_before_stop_48_vs_real": whole, "simulated_vs_real_seeds_1_2": seeds,
+                 "simulated_three_objects_vs_real": three, "simulated_whole_scene_as_before_stop_48_vs_real": whole,
+                 "simulated_vs_real_seeds_1_2": seeds,
                  "real_vs_real": rr, "real_fitting_frames_vs_real_evaluation_frames": rf, "seconds": round(time.perf_counter() - t0, 1)})

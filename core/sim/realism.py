@@ -345,15 +345,16 @@ def realism(real_dir, n_frames: int = 60, seed: int = 0, sonar: str = "aris-3000
         raise InputError(f"picture layout {layout!r}: give 'real' or 'square'")
     beams = beams or BEAMS
     real = read_real_fans(real_dir, n_frames, seed)
+    shots = TANK_SHOTS if debris == "shots" else None
     simulator = tank_simulator(sonar, seed + 2, debris, beams=beams, counts16=counts16, **(acoustics or {}))
     pings, g = simulated_tank_pings(len(real), seed, sonar, size=(real[0].shape[1], real[0].shape[0]), simulator=simulator,
                                     yaw_swing=0.12 if debris == "three" else 0.3,
-                                    shots=TANK_SHOTS if debris == "shots" else None)
+                                    shots=shots)
     ch = TANK_CHAIN if chain == "fitted" else chain
     pl = tank_layout(real, sonar, beams) if layout == "real" else None
     sim = [display_fan(p, g, ch, pl) for p in pings]
     out = {"sonar": sonar, "real": str(real_dir), "acoustics_overridden": acoustics or {}, "debris": debris,
-           "shots": TANK_SHOTS if debris == "shots" else None, "object_gain": simulator.p.object_gain, "seed": seed,
+           "shots": shots, "object_gain": simulator.p.object_gain, "seed": seed,
            "pings": "16-bit counts" if counts16 else "float intensities",
            "speckle_grain": [simulator.p.speckle_grain_bins, simulator.p.speckle_grain_beams],
            "eight_bit_chain": None if ch is None else {"kind": type(ch).__name__, **asdict(ch)},

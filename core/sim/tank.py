@@ -264,11 +264,12 @@ def shot_pings(n: int, seed: int, sim: SonarSimulator, keep: float | None, yaw_s
     times): the dataset's frames are independent shots of 1-4 objects (1.8-2.05 a frame by its boxes,
     against 4.1 with the whole scene in every ping). None: the whole scene in every ping."""
     rng, pick, full = np.random.default_rng(seed), np.random.default_rng(seed + 1000), sim.scene
+    tries = 1 if keep is None or all(o.name == "wall" for o in full.objects) else 5   # no debris: no shot to redraw
     pings, counts = [], []
     try:
         for k in range(n):
             pose = Pose(0, (rng.uniform(-0.4, 1.0), rng.uniform(-0.4, 0.4), 3.0), (0, 0, rng.uniform(-yaw_swing, yaw_swing)))
-            for _ in range(1 if keep is None else 5):
+            for _ in range(tries):
                 objs = full.objects if keep is None else [o for o in full.objects if o.name == "wall" or pick.random() < keep]
                 if keep is not None:
                     sim.scene = replace(full, objects=objs)
